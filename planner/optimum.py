@@ -1,0 +1,250 @@
+"""Exact references for the colony: the corridor optimum and the global optimum.
+
+* Corridor optimum: the shortest path from S to T that crosses the given link lines in order.
+  Consecutive link lines bound a common convex cell, so they form a channel and the funnel
+  algorithm (string pulling) solves it exactly in linear time.
+* Global optimum: the shortest collision-free path among the obstacles, by Dijkstra over the
+  visibility graph of S, T and the obstacles' convex corners (only those can be turning points).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from planner.dijkstra import dijkstra
+from planner.geometry import path_length, tolerance
+from planner.graph import MidpointGraph
+from planner.scene import Scene
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """An exact shortest path: its ``length``, its ``path`` points and, for a corridor, the
+    ``lambdas`` where it crosses each link line (0 at end A, 1 at end B)."""
+
+    length: float
+    path: np.ndarray
+    lambdas: np.ndarray | None = None
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """> 0 when b lies to the left of the ray o -> a."""
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def orient_portals(start: Sequence[float], target: Sequence[float],
+                   portals: np.ndarray) -> np.ndarray:
+    """(n, 2) booleans per portal: True where end B is on the traveller's left."""
+    s = np.asarray(start, dtype=float)
+    t = np.asarray(target, dtype=float)
+    mids = portals.mean(axis=1)
+    n = len(portals)
+    flip = np.zeros(n, dtype=bool)
+    for i, (a, b) in enumerate(portals):
+        prev = s if i == 0 else mids[i - 1]
+        nxt = t if i == n - 1 else mids[i + 1]
+        side = _cross(a, b, prev)
+        if abs(side) <= 1e-12 * (1 + np.abs(portals).max()) ** 2:
+            side = -_cross(a, b, nxt)
+        if side == 0.0:
+            side = -_cross(a, b, a + (t - s))
+        flip[i] = side > 0  # prev on the left of A->B: travelling across, B is on the left
+    return flip
+
+
+def corridor_optimum(start: Sequence[float], target: Sequence[float],
+                     portals: np.ndarray) -> Optimum:
+    """Shortest S -> T path crossing ``portals`` (n, 2, 2) in order: the funnel algorithm.
+
+    Returns the path as S, Q_1 .. Q_n, T (one point per portal) so it is directly comparable
+    with a colony's path, with the lambda of each crossing.
+    """
+    s = np.asarray(start, dtype=float)
+    t = np.asarray(target, dtype=float)
+    portals = np.asarray(portals, dtype=float).reshape(-1, 2, 2)
+    n = len(portals)
+    if n == 0:
+        path = np.array([s, t])
+        return Optimum(path_length(path), _ro(path), _ro(np.zeros(0)))
+    flip = orient_portals(s, t, portals)
+    lefts = [s] + [p[1] if f else p[0] for p, f in zip(portals, flip)] + [t]
+    rights = [s] + [p[0] if f else p[1] for p, f in zip(portals, flip)] + [t]
+    eps = 1e-12 * (1.0 + float(np.abs(portals).max())) ** 2
+
+    apex, left, right = s, s, s
+    apex_i = left_i = right_i = 0
+    corners: list[tuple[int, np.ndarray]] = [(0, s)]
+    i = 1
+    while i < len(lefts):
+        lp, rp = lefts[i], rights[i]
+        # Tighten the right side of the funnel.
+        if _cross(apex, right, rp) >= -eps:
+            if np.array_equal(apex, right) or _cross(apex, left, rp) < -eps:
+                right, right_i = rp, i
+            else:
+                apex, apex_i = left, left_i
+                corners.append((apex_i, apex))
+                left = right = apex
+                left_i = right_i = apex_i
+                i = apex_i + 1
+                continue
+        # Tighten the left side.
+        if _cross(apex, left, lp) <= eps:
+            if np.array_equal(apex, left) or _cross(apex, right, lp) > eps:
+                left, left_i = lp, i
+            else:
+                apex, apex_i = right, right_i
+                corners.append((apex_i, apex))
+                left = right = apex
+                left_i = right_i = apex_i
+                i = apex_i + 1
+                continue
+        i += 1
+    corners.append((n + 1, t))
+
+    lambdas = np.empty(n)
+    for (j, pj), (k, pk) in zip(corners[:-1], corners[1:]):
+        for m in range(j + 1, k + 1):
+            if m > n:
+                continue
+            lambdas[m - 1] = _crossing(pj, pk, portals[m - 1])
+        if 1 <= j <= n:
+            a, b = portals[j - 1]
+            lambdas[j - 1] = _param_on(a, b, pj)
+    pts = portals[:, 0] + (portals[:, 1] - portals[:, 0]) * lambdas[:, None]
+    path = np.vstack([s, pts, t])
+    return Optimum(path_length(path), _ro(path), _ro(lambdas))
+
+
+def _param_on(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> float:
+    d = b - a
+    return float(np.clip(np.dot(p - a, d) / np.dot(d, d), 0.0, 1.0))
+
+
+def _crossing(p: np.ndarray, q: np.ndarray, portal: np.ndarray) -> float:
+    """Lambda where the segment p-q meets the portal's line (clipped to the portal)."""
+    a, b = portal
+    u = b - a
+    r = q - p
+    den = r[0] * u[1] - r[1] * u[0]
+    if abs(den) <= 1e-300:
+        return _param_on(a, b, p)
+    lam = ((a[0] - p[0]) * r[1] - (a[1] - p[1]) * r[0]) / den
+    return float(np.clip(lam, 0.0, 1.0))
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+# --- global optimum: visibility graph -------------------------------------------------------
+
+@dataclass(frozen=True)
+class VisibilityGraph:
+    """Convex obstacle corners and the free segments between them (S/T attached per query)."""
+
+    corners: np.ndarray
+    edges: np.ndarray
+    blockers: tuple[Polygon, ...]
+    tree: shapely.STRtree
+
+
+_VIS_CACHE: dict[int, tuple[Scene, VisibilityGraph]] = {}
+
+
+def visibility_graph(scene: Scene) -> VisibilityGraph:
+    """Visibility among the convex corners of the obstacles (cached per scene object)."""
+    hit = _VIS_CACHE.get(id(scene.obstacles))
+    if hit is not None and hit[0].obstacles is scene.obstacles:
+        return hit[1]
+    union = shapely.unary_union(scene.obstacles) if scene.obstacles else shapely.Polygon()
+    blockers = tuple(shapely.get_parts(union)) if not union.is_empty else ()
+    tree = shapely.STRtree(blockers)
+    corners = _convex_corners(scene, union)
+    n = len(corners)
+    if n >= 2:
+        ii, jj = np.triu_indices(n, 1)
+        ok = _visible(np.stack([corners[ii], corners[jj]], axis=1), blockers, tree)
+        edges = np.stack([ii[ok], jj[ok]], axis=1)
+    else:
+        edges = np.zeros((0, 2), dtype=int)
+    vg = VisibilityGraph(corners=_ro(corners), edges=edges, blockers=blockers, tree=tree)
+    if len(_VIS_CACHE) > 64:
+        _VIS_CACHE.clear()
+    _VIS_CACHE[id(scene.obstacles)] = (scene, vg)
+    return vg
+
+
+def _convex_corners(scene: Scene, union: shapely.Geometry) -> np.ndarray:
+    tol = tolerance(scene.bounds)
+    pts = []
+    for o in scene.obstacles:
+        c = np.asarray(o.exterior.coords[:-1])
+        prev, nxt = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
+        turn = (c[:, 0] - prev[:, 0]) * (nxt[:, 1] - c[:, 1]) - \
+               (c[:, 1] - prev[:, 1]) * (nxt[:, 0] - c[:, 0])
+        pts.append(c[turn > 0])  # counter-clockwise ring: a left turn is a convex corner
+    if not pts:
+        return np.zeros((0, 2))
+    corners = np.unique(np.concatenate(pts), axis=0)
+    if len(corners) and not union.is_empty:
+        # A corner swallowed by a neighbouring obstacle (touching obstacles) is no corner.
+        inside = shapely.contains_xy(union, corners[:, 0], corners[:, 1])
+        near = shapely.distance(union.boundary, shapely.points(corners)) <= tol
+        corners = corners[~inside | near]
+    return corners
+
+
+def _visible(segs: np.ndarray, blockers: Sequence[Polygon], tree: shapely.STRtree) -> np.ndarray:
+    """Mask of segments whose interior misses the interior of every (merged) obstacle."""
+    ok = np.ones(len(segs), dtype=bool)
+    if len(segs) == 0 or not blockers:
+        return ok
+    lines = shapely.linestrings(segs)
+    si, bi = tree.query(lines, predicate="intersects")
+    if len(si):
+        arr = np.array(blockers, dtype=object)
+        blocked = shapely.relate_pattern(lines[si], arr[bi], "T********")
+        ok[si[blocked]] = False
+    return ok
+
+
+def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float]
+                   ) -> Optimum | None:
+    """Shortest collision-free S -> T path among the obstacles, or None if T is enclosed."""
+    vg = visibility_graph(scene)
+    s = np.asarray(start, dtype=float)
+    t = np.asarray(target, dtype=float)
+    k = len(vg.corners)
+    pts = np.vstack([vg.corners.reshape(-1, 2), s, t])
+    ends = np.arange(k + 2)
+    s_segs = np.stack([np.broadcast_to(s, (k + 1, 2)), pts[np.r_[np.arange(k), k + 1]]], axis=1)
+    t_segs = np.stack([np.broadcast_to(t, (k, 2)), pts[:k]], axis=1)
+    s_ok = _visible(s_segs, vg.blockers, vg.tree)
+    t_ok = _visible(t_segs, vg.blockers, vg.tree)
+    edges = [tuple(e) for e in vg.edges.tolist()]
+    edges += [(int(j), k) for j, ok in zip(ends[np.r_[np.arange(k), k + 1]], s_ok) if ok]
+    edges += [(int(j), k + 1) for j, ok in zip(range(k), t_ok) if ok]
+    e = np.array(edges, dtype=int).reshape(-1, 2)
+    w = np.hypot(*(pts[e[:, 0]] - pts[e[:, 1]]).T) if len(e) else np.zeros(0)
+    adj: list[list[tuple[int, float]]] = [[] for _ in range(k + 2)]
+    for (i, j), d in zip(e.tolist(), w.tolist()):
+        if i == j or d == 0.0 and i >= k and j >= k:
+            continue
+        adj[i].append((j, d))
+        adj[j].append((i, d))
+    names = tuple(f"C{i + 1}" for i in range(k)) + ("S", "T")
+    graph = MidpointGraph(names=names, points=pts, edges=tuple(map(tuple, e.tolist())),
+                          weights=tuple(w.tolist()), adjacency=tuple(tuple(a) for a in adj))
+    res = dijkstra(graph)
+    if not res.reachable:
+        return None
+    return Optimum(res.length, res.path, None)
+

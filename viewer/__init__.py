@@ -1,0 +1,1 @@
+"""antlink's viser viewer (``antlink serve``)."""
