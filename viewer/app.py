@@ -1,0 +1,166 @@
+"""The viser server of ``antlink serve``: sessions per tab (default) or one shared session.
+
+``planner/cli.py`` calls :func:`run_server` (blocking, prints the URL, returns an exit code);
+tests and benchmarks use :func:`start_server` (non-blocking, any port) and
+:meth:`ViewerApp.stop`.
+
+Per-tab mode draws into ``client.scene``/``client.gui`` (client-scoped nodes: a student's S, T,
+parameters and colony are theirs alone) and ends the session when the tab closes. Shared mode
+draws into ``server.scene``/``server.gui``, so every tab sees and drives the same session;
+camera presets and notifications stay per browser.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import viser
+
+from planner.scene import Scene, SceneError, load_scene
+from viewer.session import Session, camera_preset, set_view
+
+log = logging.getLogger("antlink.viewer")
+
+LOOPBACK = frozenset({"127.0.0.1", "localhost", "::1"})
+
+
+class ViewerApp:
+    """A running viewer: the viser server and its sessions.
+
+    Attributes:
+        server: the ``viser.ViserServer``.
+        port: the port actually bound (viser moves to the next free one if busy).
+        shared: one session for every tab when True.
+        sessions: live sessions by client id (per-tab mode).
+        shared_session: the session of shared mode (None otherwise).
+    """
+
+    def __init__(self, scene: Scene, host: str = "127.0.0.1", port: int = 0,
+                 shared: bool = False, verbose: bool = False) -> None:
+        self.scene = scene
+        self.shared = shared
+        self.host = host
+        self._lock = threading.Lock()
+        self.sessions: dict[int, Session] = {}
+        self.shared_session: Session | None = None
+        self.closed_sessions = 0
+        self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
+        self.port = int(self.server.get_port())
+        self.server.gui.configure_theme(show_share_button=False, control_width="medium",
+                                        titlebar_content=None)
+        self.server.scene.world_axes.visible = False
+        pos, look, fov, near, far = camera_preset(scene.bounds, "3D")
+        cam = self.server.initial_camera
+        cam.up = (0.0, 0.0, 1.0)
+        cam.position = pos
+        cam.look_at = look
+        cam.fov = fov
+        cam.near = near
+        cam.far = far
+        if shared:
+            self.shared_session = Session(
+                self.server.scene, self.server.gui, scene,
+                clients=lambda: list(self.server.get_clients().values()),
+                atomic=self.server.atomic, name="shared", shared=True).start()
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(self._on_disconnect)
+
+    @property
+    def url(self) -> str:
+        """The address to open in a browser."""
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "") else self.host
+        if ":" in host:
+            host = f"[{host}]"
+        return f"http://{host}:{self.port}"
+
+    def session_for(self, client_id: int) -> Session | None:
+        """The session a client sees (the shared one in shared mode)."""
+        if self.shared_session is not None:
+            return self.shared_session
+        with self._lock:
+            return self.sessions.get(client_id)
+
+    def _on_connect(self, client: Any) -> None:
+        try:
+            set_view(client, self.scene.bounds if self.shared_session is None
+                     else self.shared_session.scene.bounds, "3D")
+            if self.shared_session is not None:
+                return
+            session = Session(client.scene, client.gui, self.scene,
+                              clients=lambda: [client], atomic=client.atomic,
+                              name=f"client-{client.client_id}")
+            with self._lock:
+                self.sessions[client.client_id] = session
+            session.start()
+        except Exception:
+            log.exception("setting up client %s failed", getattr(client, "client_id", "?"))
+
+    def _on_disconnect(self, client: Any) -> None:
+        with self._lock:
+            session = self.sessions.pop(client.client_id, None)
+        if session is not None:
+            session.close()
+            self.closed_sessions += 1
+        elif self.shared_session is not None and not self.server.get_clients():
+            self.shared_session.request("pause")  # nobody watching: stop burning CPU
+
+    def stop(self) -> None:
+        """Stop every session and the server."""
+        with self._lock:
+            sessions = list(self.sessions.values())
+            self.sessions.clear()
+        if self.shared_session is not None:
+            sessions.append(self.shared_session)
+        for s in sessions:
+            s.close()
+        self.server.stop()
+
+
+def _load(scene: Scene | str | Path) -> Scene:
+    return scene if isinstance(scene, Scene) else load_scene(scene)
+
+
+def start_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", port: int = 0,
+                 shared: bool = False, verbose: bool = False) -> ViewerApp:
+    """Start the viewer without blocking (tests, benchmarks). ``port=0`` picks a free port.
+
+    Raises:
+        SceneError: if the scene cannot be loaded.
+    """
+    return ViewerApp(_load(scene), host=host, port=port, shared=shared, verbose=verbose)
+
+
+def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", port: int = 8080,
+               shared: bool = False) -> int:
+    """Serve until Ctrl-C; prints the URL. Returns a process exit code (2: bad scene)."""
+    try:
+        loaded = _load(scene)
+    except SceneError as exc:
+        print(f"antlink serve: {exc}", file=sys.stderr)
+        return 2
+    if host not in LOOPBACK:
+        print(f"antlink serve: WARNING: listening on {host}: anyone who can reach this "
+              "machine can use the viewer (no authentication).", file=sys.stderr)
+    try:
+        app = ViewerApp(loaded, host=host, port=port, shared=shared)
+    except OSError as exc:
+        print(f"antlink serve: cannot listen on {host}:{port}: {exc}", file=sys.stderr)
+        return 1
+    if app.port != port and port != 0:
+        print(f"antlink serve: port {port} is busy, using {app.port}", file=sys.stderr)
+    mode = "one shared session" if shared else "one session per browser tab"
+    print(f"antlink serve: scene {loaded.name!r}, {mode}", flush=True)
+    print(f"antlink serve: open {app.url}  (Ctrl-C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        print("antlink serve: stopping", file=sys.stderr)
+    finally:
+        app.stop()
+    return 0

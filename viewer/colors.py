@@ -1,0 +1,96 @@
+"""Colours of the viewer, in one place so every layer and its legend agree.
+
+All colours are RGB uint8 triples (what viser expects). The pheromone colour scale is a small
+piecewise-linear approximation of matplotlib's "inferno" so the viewer does not need matplotlib;
+the legend is drawn from the same stops, so what the legend shows is what the points show.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+Rgb = tuple[int, int, int]
+
+GROUND: Rgb = (236, 236, 230)
+BORDER: Rgb = (60, 60, 60)
+OBSTACLE: Rgb = (92, 104, 122)
+LINK: Rgb = (220, 30, 30)
+MIDPOINT: Rgb = (200, 40, 40)
+GRAPH_EDGE: Rgb = (170, 170, 170)
+CELL_EDGE: Rgb = (70, 140, 210)
+VISIBILITY: Rgb = (150, 90, 200)
+GLOBAL_OPT: Rgb = (130, 50, 190)
+START: Rgb = (30, 160, 60)
+TARGET: Rgb = (200, 60, 30)
+INVALID: Rgb = (255, 0, 200)
+
+# Dijkstra teaching colours: N (unsettled), M (settled), the node just moved from N to M.
+DIJKSTRA_N: Rgb = (150, 150, 150)
+DIJKSTRA_M: Rgb = (240, 150, 20)
+DIJKSTRA_CURRENT: Rgb = (255, 230, 0)
+DIJKSTRA_TREE: Rgb = (240, 150, 20)
+INITIAL_PATH: Rgb = (30, 90, 230)
+
+ANT_SHORT: Rgb = (255, 170, 0)
+ANT_LONG: Rgb = (120, 120, 120)
+BEST_PATH: Rgb = (20, 190, 60)
+CORRIDOR_GHOST: Rgb = (245, 245, 255)
+
+# (position in [0, 1], colour) stops of the pheromone scale ("inferno"-like).
+HEAT_STOPS: tuple[tuple[float, Rgb], ...] = (
+    (0.00, (0, 0, 4)),
+    (0.25, (87, 16, 110)),
+    (0.50, (188, 55, 84)),
+    (0.75, (249, 142, 9)),
+    (1.00, (252, 255, 164)),
+)
+
+
+def heat(values: np.ndarray) -> np.ndarray:
+    """Map values in [0, 1] to (N, 3) uint8 colours on the pheromone scale.
+
+    Values outside [0, 1] (and NaN, treated as 0) are clamped, so a bad snapshot cannot make
+    viser reject the colour array.
+    """
+    v = np.nan_to_num(np.asarray(values, dtype=np.float64).ravel(), nan=0.0)
+    v = np.clip(v, 0.0, 1.0)
+    xs = np.array([s[0] for s in HEAT_STOPS])
+    rgb = np.array([s[1] for s in HEAT_STOPS], dtype=np.float64)
+    out = np.stack([np.interp(v, xs, rgb[:, c]) for c in range(3)], axis=-1)
+    return np.round(out).astype(np.uint8)
+
+
+def blend(a: Rgb, b: Rgb, t: np.ndarray) -> np.ndarray:
+    """Linear blend from colour ``a`` (t=0) to ``b`` (t=1) for each t: (N, 3) uint8."""
+    t = np.clip(np.nan_to_num(np.asarray(t, dtype=np.float64).ravel(), nan=1.0), 0.0, 1.0)
+    ca = np.asarray(a, dtype=np.float64)
+    cb = np.asarray(b, dtype=np.float64)
+    return np.round(ca + (cb - ca) * t[:, None]).astype(np.uint8)
+
+
+def css(rgb: Rgb) -> str:
+    """CSS ``rgb(...)`` string for a colour (used by the HTML legends)."""
+    return f"rgb({rgb[0]},{rgb[1]},{rgb[2]})"
+
+
+def heat_legend_html(lo: float, hi: float, title: str = "pheromone on candidate points") -> str:
+    """HTML for the pheromone colour bar, labelled with the current min and max intensity."""
+    stops = ", ".join(f"{css(c)} {int(p * 100)}%" for p, c in HEAT_STOPS)
+    return (
+        '<div style="font-size:0.8em;line-height:1.3">'
+        f"<div>{title}</div>"
+        f'<div style="height:10px;border-radius:3px;background:linear-gradient(90deg, {stops})">'
+        "</div>"
+        '<div style="display:flex;justify-content:space-between">'
+        f"<span>{lo:.3g}</span><span>{hi:.3g}</span></div></div>"
+    )
+
+
+def swatch_legend_html(items: list[tuple[str, Rgb]]) -> str:
+    """HTML for a list of coloured swatches with labels (the layer legend)."""
+    rows = "".join(
+        f'<div><span style="display:inline-block;width:14px;height:4px;margin-right:6px;'
+        f'vertical-align:middle;background:{css(c)}"></span>{label}</div>'
+        for label, c in items
+    )
+    return f'<div style="font-size:0.8em;line-height:1.4">{rows}</div>'

@@ -1,0 +1,359 @@
+"""Scene nodes of one session: created once per scene, then updated in place.
+
+Why this shape: viser re-sends a whole node when it is re-added (about 1 ms for 2000 segments)
+but only the changed props when a handle is assigned (about 0.2 ms), and many small nodes do not
+scale. So every layer is a handful of nodes (all ant tours are ONE line-segments node), built
+when the scene changes and afterwards only assigned. Only the session's worker thread calls
+into a ``Drawing`` (viser does not lock concurrent writes to one handle).
+
+The field lives in the z = 0 plane; flat layers are lifted by small, distinct heights so they
+never z-fight with the ground or with each other.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from viewer import colors
+
+ROOT = "/antlink"
+
+# Layer name -> label shown on its checkbox. Order is the order of the checkboxes.
+LAYERS: dict[str, str] = {
+    "obstacles": "obstacles",
+    "links": "free link lines",
+    "labels": "V labels",
+    "graph": "midpoint graph",
+    "cells": "convex cells",
+    "visibility": "visibility graph / global optimum",
+    "dijkstra": "Dijkstra (N/M, tree, initial path)",
+    "ants": "ant tours",
+    "pheromone": "pheromone",
+    "best": "best path",
+    "corridor": "corridor optimum (ghost)",
+}
+DEFAULT_HIDDEN = frozenset({"cells", "visibility", "graph"})
+
+
+def lift(points2d: np.ndarray, z: float) -> np.ndarray:
+    """(..., 2) -> (..., 3) at height z (viser wants float32 3D points)."""
+    p = np.asarray(points2d, dtype=np.float32)
+    out = np.empty(p.shape[:-1] + (3,), dtype=np.float32)
+    out[..., :2] = p
+    out[..., 2] = z
+    return out
+
+
+def polyline_segments(path: np.ndarray | None) -> np.ndarray:
+    """(k, 2) polyline -> (k-1, 2, 2) segments; empty for None or fewer than 2 points."""
+    if path is None:
+        return np.zeros((0, 2, 2))
+    p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    if len(p) < 2:
+        return np.zeros((0, 2, 2))
+    return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def dash_segments(segments: np.ndarray, dash: float, gap: float) -> np.ndarray:
+    """Split (L, 2, 2) segments into dashes of length ``dash`` separated by ``gap``.
+
+    Dashes are what the paper's figure uses for free link lines; drawing them as many short
+    segments in one node is the only way viser can dash a line.
+    """
+    out: list[np.ndarray] = []
+    period = dash + gap
+    for a, b in np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2):
+        d = b - a
+        length = float(np.hypot(*d))
+        if length <= 1e-12:
+            continue
+        starts = np.arange(0.0, length, period)
+        ends = np.minimum(starts + dash, length)
+        u = d / length
+        out.append(np.stack([a + starts[:, None] * u, a + ends[:, None] * u], axis=1))
+    if not out:
+        return np.zeros((0, 2, 2))
+    return np.concatenate(out, axis=0)
+
+
+def polygon_edges(polygons: Iterable[Any]) -> np.ndarray:
+    """Boundary edges of shapely polygons as (E, 2, 2) segments."""
+    segs: list[np.ndarray] = []
+    for poly in polygons:
+        ring = np.asarray(poly.exterior.coords, dtype=np.float64)[:, :2]
+        if len(ring) >= 2:
+            segs.append(np.stack([ring[:-1], ring[1:]], axis=1))
+    if not segs:
+        return np.zeros((0, 2, 2))
+    return np.concatenate(segs, axis=0)
+
+
+def _seg_colors(n: int, rgb: colors.Rgb) -> np.ndarray:
+    return np.broadcast_to(np.asarray(rgb, dtype=np.uint8), (n, 2, 3)).copy()
+
+
+class Drawing:
+    """All scene nodes of one session, under ``/antlink`` of one viser ``SceneApi``.
+
+    ``api`` is ``server.scene`` for a shared session or ``client.scene`` for a per-tab one;
+    nothing here cares which.
+    """
+
+    def __init__(self, api: Any) -> None:
+        self.api = api
+        self.visible: dict[str, bool] = {k: k not in DEFAULT_HIDDEN for k in LAYERS}
+        self.layers: dict[str, list[Any]] = {k: [] for k in LAYERS}
+        self.nodes: dict[str, Any] = {}
+        self.unit = 1.0
+        self.bounds = (0.0, 0.0, 1.0, 1.0)
+        self.gizmos: dict[str, Any] = {}
+
+    # ------------------------------------------------------------------ helpers
+    def _add(self, layer: str | None, key: str, handle: Any) -> Any:
+        self.nodes[key] = handle
+        if layer is not None:
+            self.layers[layer].append(handle)
+            handle.visible = self.visible[layer]
+        return handle
+
+    def _segments(self, layer: str | None, key: str, segs: np.ndarray, rgb: colors.Rgb,
+                  z: float, px: float) -> Any:
+        segs = np.asarray(segs, dtype=np.float64).reshape(-1, 2, 2)
+        return self._add(layer, key, self.api.add_line_segments(
+            f"{ROOT}/{key}", lift(segs, z), _seg_colors(len(segs), rgb),
+            thickness=px, thickness_units="screen"))
+
+    def set_segments(self, key: str, segs: np.ndarray, rgb: colors.Rgb | np.ndarray,
+                     z: float) -> None:
+        """Replace the segments of an existing line-segments node in place."""
+        segs = np.asarray(segs, dtype=np.float64).reshape(-1, 2, 2)
+        handle = self.nodes[key]
+        cols = (_seg_colors(len(segs), rgb) if isinstance(rgb, tuple)
+                else np.asarray(rgb, dtype=np.uint8).reshape(len(segs), 2, 3))
+        handle.points = lift(segs, z)
+        handle.colors = cols
+
+    # ------------------------------------------------------------------ static scene
+    def build_scene(self, scene: Any, free_space: Any) -> None:
+        """(Re)create every node for a scene. Called at start and when the scene changes."""
+        if self.nodes:
+            self.api.remove_by_name(ROOT)
+        self.layers = {k: [] for k in LAYERS}
+        self.nodes = {}
+        self.gizmos = {}
+        xmin, ymin, xmax, ymax = (float(v) for v in scene.bounds)
+        self.bounds = (xmin, ymin, xmax, ymax)
+        extent = max(xmax - xmin, ymax - ymin)
+        u = extent / 200.0
+        self.unit = u
+        api = self.api
+
+        # Ground: a quad slightly below z=0, and a dark border around the field.
+        ground_v = np.array([[xmin, ymin, -0.05 * u], [xmax, ymin, -0.05 * u],
+                             [xmax, ymax, -0.05 * u], [xmin, ymax, -0.05 * u]], np.float32)
+        self._add(None, "ground", api.add_mesh_simple(
+            f"{ROOT}/ground", ground_v, np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
+            color=colors.GROUND, side="double", cast_shadow=False))
+        corners = np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax], [xmin, ymin]])
+        self._segments(None, "border", polyline_segments(corners), colors.BORDER, 0.1 * u, 2.0)
+
+        # Obstacles extruded from their shapely polygons.
+        height = 0.06 * extent
+        for i, poly in enumerate(scene.obstacles):
+            mesh = trimesh.creation.extrude_polygon(poly, height)
+            self._add("obstacles", f"obstacles/{i}", api.add_mesh_simple(
+                f"{ROOT}/obstacles/{i}", np.asarray(mesh.vertices, np.float32),
+                np.asarray(mesh.faces, np.uint32), color=colors.OBSTACLE, flat_shading=True))
+
+        # Free link lines, dashed, with their midpoints and V labels.
+        links = np.asarray(free_space.links, dtype=np.float64).reshape(-1, 2, 2)
+        mids = np.asarray(free_space.midpoints, dtype=np.float64).reshape(-1, 2)
+        self._segments("links", "links", dash_segments(links, 2.5 * u, 1.8 * u),
+                       colors.LINK, 0.4 * u, 2.0)
+        self._add("links", "midpoints", api.add_point_cloud(
+            f"{ROOT}/midpoints", lift(mids, 0.45 * u), colors.MIDPOINT,
+            point_size=2.2 * u, point_shape="circle", precision="float32"))
+        for k, m in enumerate(mids):
+            self._add("labels", f"labels/V{k + 1}", api.add_label(
+                f"{ROOT}/labels/V{k + 1}", f"V{k + 1}", position=tuple(lift(m, 1.0 * u)),
+                anchor="bottom-center", font_screen_scale=0.75))
+
+        # Optional layers: convex cells (outlines) and the visibility graph (filled per route).
+        self._segments("cells", "cells", polygon_edges(getattr(free_space, "cells", ())),
+                       colors.CELL_EDGE, 0.2 * u, 1.5)
+        self._segments("visibility", "visibility/edges", np.zeros((0, 2, 2)),
+                       colors.VISIBILITY, 0.25 * u, 1.0)
+        self._segments("visibility", "visibility/path", np.zeros((0, 2, 2)),
+                       colors.GLOBAL_OPT, 1.6 * u, 3.0)
+
+        # Route layers (filled by set_route / set_dijkstra).
+        self._segments("graph", "graph", np.zeros((0, 2, 2)), colors.GRAPH_EDGE, 0.5 * u, 1.0)
+        self._segments("dijkstra", "dijkstra/tree", np.zeros((0, 2, 2)),
+                       colors.DIJKSTRA_TREE, 0.7 * u, 3.0)
+        self._segments("dijkstra", "dijkstra/path", np.zeros((0, 2, 2)),
+                       colors.INITIAL_PATH, 1.1 * u, 4.0)
+        self._add("dijkstra", "dijkstra/nodes", api.add_point_cloud(
+            f"{ROOT}/dijkstra/nodes", np.zeros((0, 3), np.float32), colors.DIJKSTRA_N,
+            point_size=3.2 * u, point_shape="circle", precision="float32"))
+        self._segments("corridor", "corridor", np.zeros((0, 2, 2)),
+                       colors.CORRIDOR_GHOST, 1.0 * u, 6.0)
+
+        # Colony layers (filled by set_snapshot).
+        self._segments("ants", "ants", np.zeros((0, 2, 2)), colors.ANT_LONG, 0.9 * u, 1.0)
+        self._add("pheromone", "pheromone", api.add_point_cloud(
+            f"{ROOT}/pheromone", np.zeros((0, 3), np.float32), colors.ANT_SHORT,
+            point_size=2.0 * u, point_shape="circle", precision="float32"))
+        self._segments("best", "best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u, 4.0)
+
+        # Start and target: a gizmo held on the ground plane, with a ball and a label.
+        limits = ((xmin, xmax), (ymin, ymax), (0.0, 0.0))
+        for key, pos, rgb in (("S", scene.start, colors.START), ("T", scene.target, colors.TARGET)):
+            g = api.add_transform_controls(
+                f"{ROOT}/{key}", scale=0.09 * extent, position=(float(pos[0]), float(pos[1]), 0.0),
+                active_axes=(True, True, False), disable_rotations=True,
+                translation_limits=limits, depth_test=False)
+            self.gizmos[key] = g
+            self.nodes[key] = g
+            self.nodes[f"{key}/ball"] = api.add_icosphere(
+                f"{ROOT}/{key}/ball", radius=2.6 * u, color=rgb, position=(0.0, 0.0, 2.6 * u))
+            self.nodes[f"{key}/label"] = api.add_label(
+                f"{ROOT}/{key}/label", key, position=(0.0, 0.0, 6.0 * u), anchor="bottom-center")
+
+    # ------------------------------------------------------------------ per route
+    def set_route(self, route: Any, visibility_edges: np.ndarray | None = None) -> None:
+        """Draw what depends on S/T but not on the animation: graph, optima."""
+        u = self.unit
+        g = route.graph
+        pts = np.asarray(g.points, dtype=np.float64).reshape(-1, 2)
+        edges = np.asarray(g.edges, dtype=np.int64).reshape(-1, 2)
+        self.set_segments("graph", pts[edges] if len(edges) else np.zeros((0, 2, 2)),
+                          colors.GRAPH_EDGE, 0.5 * u)
+        corridor = route.corridor.path if route.corridor is not None else None
+        self.set_segments("corridor", polyline_segments(corridor), colors.CORRIDOR_GHOST, 1.0 * u)
+        glob = route.global_opt.path if route.global_opt is not None else None
+        self.set_segments("visibility/path", polyline_segments(glob), colors.GLOBAL_OPT, 1.6 * u)
+        vis = np.zeros((0, 2, 2)) if visibility_edges is None else visibility_edges
+        self.set_segments("visibility/edges", vis, colors.VISIBILITY, 0.25 * u)
+        self.clear_colony()
+
+    def set_dijkstra(self, route: Any, step: Any | None, finished: bool) -> None:
+        """Colour the midpoint-graph nodes by Dijkstra's sets after ``step``.
+
+        N (not yet settled) grey, M (settled) orange, the node just moved yellow; the
+        predecessor tree of M in orange; once ``finished`` the initial path in blue.
+        """
+        u = self.unit
+        g = route.graph
+        pts = np.asarray(g.points, dtype=np.float64).reshape(-1, 2)
+        cols = np.broadcast_to(np.asarray(colors.DIJKSTRA_N, np.uint8), (len(pts), 3)).copy()
+        tree = np.zeros((0, 2, 2))
+        if step is not None:
+            order = [int(i) for i in step.order]
+            cols[order] = colors.DIJKSTRA_M
+            cols[int(step.settled)] = colors.DIJKSTRA_CURRENT
+            pred = list(step.pred)
+            pairs = [(pred[i], i) for i in order if 0 <= int(pred[i]) < len(pts)]
+            if pairs:
+                idx = np.asarray(pairs, dtype=np.int64)
+                tree = pts[idx]
+        handle = self.nodes["dijkstra/nodes"]
+        handle.points = lift(pts, 0.8 * u)
+        handle.colors = cols
+        self.set_segments("dijkstra/tree", tree, colors.DIJKSTRA_TREE, 0.7 * u)
+        path = route.dijkstra.path if finished and route.dijkstra.reachable else None
+        self.set_segments("dijkstra/path", polyline_segments(path), colors.INITIAL_PATH, 1.1 * u)
+
+    # ------------------------------------------------------------------ per iteration
+    def clear_colony(self) -> None:
+        """Empty the colony layers (new route, reset, or no path)."""
+        u = self.unit
+        self.set_segments("ants", np.zeros((0, 2, 2)), colors.ANT_LONG, 0.9 * u)
+        self.set_segments("best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u)
+        self.nodes["pheromone"].points = np.zeros((0, 3), np.float32)
+        self.nodes["pheromone"].colors = np.zeros((0, 3), np.uint8)
+
+    def set_snapshot(self, snap: Any, portals: np.ndarray) -> tuple[float, float]:
+        """Draw one colony iteration; returns the pheromone (min, max) for the legend."""
+        u = self.unit
+        tours = np.asarray(snap.tours, dtype=np.float64)
+        if tours.ndim == 3 and tours.shape[1] >= 2:
+            segs = np.stack([tours[:, :-1], tours[:, 1:]], axis=2).reshape(-1, 2, 2)
+            lengths = np.asarray(snap.lengths, dtype=np.float64).ravel()
+            lo, hi = float(np.min(lengths)), float(np.max(lengths))
+            t = (lengths - lo) / (hi - lo) if hi > lo else np.zeros_like(lengths)
+            ant_cols = colors.blend(colors.ANT_SHORT, colors.ANT_LONG, t)
+            seg_cols = np.repeat(ant_cols, tours.shape[1] - 1, axis=0)
+            seg_cols = np.repeat(seg_cols[:, None, :], 2, axis=1)
+        else:
+            segs = np.zeros((0, 2, 2))
+            seg_cols = np.zeros((0, 2, 3), np.uint8)
+        self.set_segments("ants", segs, seg_cols, 0.9 * u)
+        self.set_segments("best", polyline_segments(snap.best_path), colors.BEST_PATH, 1.4 * u)
+        pts, values = pheromone_points(snap, portals)
+        if len(values):
+            vlo, vhi = float(values.min()), float(values.max())
+            norm = (values - vlo) / (vhi - vlo) if vhi > vlo else np.full_like(values, 0.5)
+        else:
+            vlo = vhi = 0.0
+            norm = values
+        handle = self.nodes["pheromone"]
+        handle.points = lift(pts, 1.2 * u)
+        handle.colors = colors.heat(norm)
+        return vlo, vhi
+
+    # ------------------------------------------------------------------ misc
+    def set_layer(self, layer: str, visible: bool) -> None:
+        """Show or hide every node of a layer (remembered across scene rebuilds)."""
+        self.visible[layer] = bool(visible)
+        for h in self.layers.get(layer, []):
+            h.visible = bool(visible)
+
+    def set_endpoint(self, key: str, pos: Sequence[float], valid: bool = True) -> None:
+        """Move the S/T gizmo (does not fire its callbacks) and colour its ball."""
+        self.gizmos[key].position = (float(pos[0]), float(pos[1]), 0.0)
+        self.mark_endpoint(key, valid)
+
+    def mark_endpoint(self, key: str, valid: bool) -> None:
+        """Colour the S/T ball: its own colour when valid, magenta while invalid."""
+        rgb = (colors.START if key == "S" else colors.TARGET) if valid else colors.INVALID
+        self.nodes[f"{key}/ball"].color = rgb
+
+
+def pheromone_points(snap: Any, portals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate points Q_i(lambda) of each crossed link and the pheromone arriving at each.
+
+    The intensity of a point is the largest pheromone on the edges that enter it from the
+    previous layer: it is what an ant standing one layer before sees. Block 0 of the colony's
+    pheromone is ``G x G`` but only its row 0 (S) is ever used (``planner/aco.py``). Shapes
+    are read from the snapshot rather than assumed, so a grid per link works too.
+    """
+    portals = np.asarray(portals, dtype=np.float64).reshape(-1, 2, 2)
+    grid = np.asarray(snap.grid_values, dtype=np.float64)
+    n = len(portals)
+    if n == 0 or grid.size == 0:
+        return np.zeros((0, 2)), np.zeros(0)
+    if grid.ndim == 1:
+        grid = np.broadcast_to(grid, (n, grid.shape[0]))
+    a = portals[:, 0][:, None, :]
+    b = portals[:, 1][:, None, :]
+    pts = a + (b - a) * grid[:, :, None]  # (n, G, 2)
+    values = np.zeros(grid.shape, dtype=np.float64)
+    pher = snap.pheromone
+    for i in range(n):
+        try:
+            p = np.asarray(pher[i], dtype=np.float64)
+            if p.ndim < 2:
+                incoming = p.ravel()
+            elif i == 0:
+                incoming = p.reshape(-1, p.shape[-1])[0]  # only row 0 (S) of block 0 is used
+            else:
+                incoming = p.reshape(-1, p.shape[-1]).max(axis=0)
+            g = min(len(incoming), grid.shape[1])
+            values[i, :g] = incoming[:g]
+        except (IndexError, ValueError, TypeError):
+            continue
+    return pts.reshape(-1, 2), values.ravel()

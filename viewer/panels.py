@@ -1,0 +1,211 @@
+"""The GUI of one session, generated where it can be from declarations.
+
+Every colony control comes from ``planner.params.COLONY_PARAMS`` (so a new parameter shows up
+in the browser without touching this file), every layer checkbox from ``drawing.LAYERS``.
+
+Callbacks here never plan, step or draw: they only hand a request to the session
+(``Session.request``), which its worker thread serves. That keeps viser's 32 callback threads
+free, makes slider drags coalesce (latest value wins), and leaves one writer per session.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+import viser
+import viser.uplot
+
+from planner.params import COLONY_PARAMS, Param
+from viewer import colors
+from viewer.drawing import LAYERS
+
+GRID_OPTIONS: tuple[str, ...] = ("paper", "5", "11", "21", "41", "101")
+"""Lambda grids offered in the dropdown ("paper" = {0.1, ..., 1.0}, N = N evenly spaced)."""
+
+SPEED_MAX = 240
+
+
+class Requester(Protocol):
+    """What the panels need from a session."""
+
+    def request(self, kind: str, value: Any = None, client: Any = None) -> None: ...
+
+    def is_worker(self) -> bool: ...
+
+
+def grid_to_gui(value: Any) -> str:
+    """The dropdown string for a grid parameter value."""
+    return str(value)
+
+
+def grid_from_gui(text: str) -> int | str:
+    """The grid parameter value for a dropdown string ("paper" or an int)."""
+    return text if text == "paper" else int(text)
+
+
+def param_control(gui: Any, p: Param, value: Any) -> Any:
+    """Create the control for one declared parameter with its current ``value``.
+
+    int/float become sliders over the declared range (huge ranges such as the seed or the
+    iteration budget become number inputs: a slider over 0..2^32 is unusable), choice a
+    dropdown, bool a checkbox, grid a dropdown of common grids plus the current one.
+    """
+    label = p.label or p.name
+    hint = f"{p.name}: {p.help}"
+    if p.kind == "choice":
+        return gui.add_dropdown(label, tuple(str(c) for c in p.choices), initial_value=str(value),
+                                hint=hint)
+    if p.kind == "bool":
+        return gui.add_checkbox(label, bool(value), hint=hint)
+    if p.kind == "grid":
+        options = list(GRID_OPTIONS)
+        if grid_to_gui(value) not in options:
+            options.append(grid_to_gui(value))
+        return gui.add_dropdown(label, tuple(options), initial_value=grid_to_gui(value),
+                                hint=hint)
+    if p.kind == "int":
+        lo, hi, step = int(p.lo), int(p.hi), int(p.step or 1)
+        if hi - lo > 2000:
+            return gui.add_number(label, int(value), min=lo, max=hi, step=step, hint=hint)
+        return gui.add_slider(label, lo, hi, step, int(value), hint=hint)
+    lo, hi, step = float(p.lo), float(p.hi), float(p.step or 0.01)
+    if (hi - lo) / step > 5000:
+        return gui.add_number(label, float(value), min=lo, max=hi, step=step, hint=hint)
+    return gui.add_slider(label, lo, hi, step, float(value), hint=hint)
+
+
+def control_value(p: Param, raw: Any) -> Any:
+    """Convert what a control holds into the parameter's value type (may raise ValueError)."""
+    if p.kind == "grid":
+        return grid_from_gui(str(raw))
+    if p.kind == "int":
+        f = float(raw)
+        if not np.isfinite(f):
+            raise ValueError(f"{p.name}={raw!r}: expected an integer")
+        return int(round(f))
+    if p.kind == "float":
+        return float(raw)
+    if p.kind == "bool":
+        return bool(raw)
+    return str(raw)
+
+
+class Panels:
+    """Handles of every control of one session's GUI (``server.gui`` or ``client.gui``)."""
+
+    def __init__(self, gui: Any, session: Requester, *, scene_names: list[str], scene_name: str,
+                 params: Any, speed: int, visible_layers: dict[str, bool],
+                 shared: bool) -> None:
+        self.gui = gui
+        self.session = session
+        self.params: dict[str, Any] = {}
+
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Run", viser.Icon.PLAYER_PLAY):
+            self.status = gui.add_markdown("**Iteration** 0 · loading")
+            with gui.add_folder("Controls"):
+                self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, color="green")
+                self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+                self.step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT)
+                self.reset = gui.add_button("Reset", icon=viser.Icon.REFRESH)
+                self.speed = gui.add_slider("speed (it/s)", 1, SPEED_MAX, 1, speed,
+                                            hint="colony iterations per second")
+                self.unlimited = gui.add_checkbox("unlimited speed", False,
+                                                  hint="step as fast as the machine allows")
+                self.animate = gui.add_checkbox("animate Dijkstra", True,
+                                                hint="one step per node moved from N to M")
+            with gui.add_folder("Stats"):
+                self.stats = gui.add_markdown("")
+            with gui.add_folder("Convergence"):
+                self.plot = gui.add_uplot(
+                    (np.zeros(1), np.full(1, np.nan), np.full(1, np.nan), np.full(1, np.nan)),
+                    (
+                        viser.uplot.Series(label="iteration"),
+                        viser.uplot.Series(label="best so far", stroke=colors.css(colors.BEST_PATH),
+                                           width=2),
+                        viser.uplot.Series(label="iteration best",
+                                           stroke=colors.css(colors.ANT_SHORT), width=1),
+                        viser.uplot.Series(label="corridor optimum", stroke="rgb(90,90,90)",
+                                           dash=(6, 4), width=1),
+                    ),
+                    scales={"x": viser.uplot.Scale(time=False, auto=True),
+                            "y": viser.uplot.Scale(auto=True)},
+                    aspect=1.4,
+                )
+        with tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS):
+            gui.add_markdown("Changes apply from the next iteration; *variant, m, Nc, grid, "
+                             "refine, seed* restart the colony.")
+            for p in COLONY_PARAMS:
+                handle = param_control(gui, p, getattr(params, p.name))
+                self.params[p.name] = handle
+                handle.on_update(self._param_cb(p))
+        with tabs.add_tab("Scene", viser.Icon.MAP):
+            self.scene = gui.add_dropdown("scene", tuple(scene_names), initial_value=scene_name)
+            self.view = gui.add_button_group("view", ("3D", "2D"))
+            self.layers: dict[str, Any] = {}
+            with gui.add_folder("Layers"):
+                for key, label in LAYERS.items():
+                    cb = gui.add_checkbox(label, visible_layers.get(key, True))
+                    self.layers[key] = cb
+                    cb.on_update(self._layer_cb(key))
+            self.legend = gui.add_html(colors.heat_legend_html(0.0, 0.0))
+            gui.add_html(colors.swatch_legend_html([
+                ("free link line", colors.LINK), ("Dijkstra: N", colors.DIJKSTRA_N),
+                ("Dijkstra: M", colors.DIJKSTRA_M), ("initial path", colors.INITIAL_PATH),
+                ("ant tour (short → long)", colors.ANT_SHORT), ("best so far", colors.BEST_PATH),
+                ("corridor optimum", (200, 200, 215)), ("global optimum", colors.GLOBAL_OPT),
+            ]))
+            self.export = gui.add_button("Export JSON", icon=viser.Icon.DOWNLOAD,
+                                         hint="download the scene, parameters and result")
+            gui.add_markdown("Drag **S** and **T** with their gizmos." +
+                             (" *Shared session: every tab sees and drives it.*" if shared else ""))
+
+        self.play.on_click(self._simple("play"))
+        self.pause.on_click(self._simple("pause"))
+        self.step.on_click(self._simple("step"))
+        self.reset.on_click(self._simple("reset"))
+        self.export.on_click(self._simple("export"))
+        self.speed.on_update(self._value_cb("speed"))
+        self.unlimited.on_update(self._value_cb("unlimited"))
+        self.animate.on_update(self._value_cb("animate"))
+        self.scene.on_update(self._value_cb("scene"))
+        self.view.on_click(self._value_cb("view"))
+
+    # Callback factories: each returns a tiny function that records a request.
+    def _simple(self, kind: str):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request(kind, None, event.client)
+        return cb
+
+    def _value_cb(self, kind: str):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request(kind, event.target.value, event.client)
+        return cb
+
+    def _param_cb(self, p: Param):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request("param", (p.name, event.target.value), event.client)
+        return cb
+
+    def _layer_cb(self, key: str):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request("layer", (key, bool(event.target.value)), event.client)
+        return cb
+
+    def show_params(self, params: Any) -> None:
+        """Put every control back to ``params`` (after a refused or clamped change)."""
+        for p in COLONY_PARAMS:
+            handle = self.params[p.name]
+            value = getattr(params, p.name)
+            shown = grid_to_gui(value) if p.kind == "grid" else value
+            if p.kind == "choice":
+                shown = str(value)
+            if p.kind == "grid" and shown not in handle.options:
+                handle.options = tuple(handle.options) + (shown,)
+            if handle.value != shown:
+                handle.value = shown

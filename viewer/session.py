@@ -1,0 +1,663 @@
+"""One planning session: its problem, parameters, colony and the one thread that acts on them.
+
+Why a worker thread per session: viser runs plain callbacks on a shared 32-thread pool, where
+they can run concurrently and out of order (a slider drag fires dozens). If callbacks planned or
+stepped, two could step one colony at once and a slow re-plan would hold a pool thread. So the
+callbacks only *record* a request (:meth:`Session.request`, a dict write under a lock, latest
+value wins), and one worker per session serves the requests, plans, steps and draws. It is also
+the only writer of the session's scene and GUI handles (viser does not lock concurrent writes
+to one handle).
+
+The worker sleeps on a condition variable when there is nothing to do (paused, nothing pending):
+an idle server costs ~0 CPU. While playing it steps at the chosen speed and draws at most
+``DRAW_HZ`` times a second, whatever the speed: many iterations per frame when fast.
+
+Nothing a browser sends may kill the worker: every request is served inside ``try``, failures
+become a notification to the browser that asked.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from planner.aco import Colony, ColonySnapshot
+from planner.dijkstra import DijkstraStep, dijkstra_steps
+from planner.freespace import FreeSpace, build_free_space
+from planner.optimum import visibility_graph
+from planner.params import PARAMS_BY_NAME, ColonyParams
+from planner.route import Route, plan_route
+from planner.scene import Scene, SceneError, list_scenes, load_scene
+from viewer.drawing import Drawing, lift
+from viewer.panels import Panels, control_value
+
+log = logging.getLogger("antlink.viewer")
+
+DRAW_HZ = 30.0
+"""Upper bound on redraws per second (viser sends in ~1/60 s windows anyway)."""
+STATS_HZ = 8.0
+"""Upper bound on stats/plot updates per second (text and plot re-layouts are costlier)."""
+DIJKSTRA_HZ = 6.0
+"""Dijkstra animation speed cap (steps per second): slow enough to follow N -> M."""
+SNAP_BACK_S = 0.6
+"""An invalid S/T position without a drag end is reverted after this long."""
+DEFAULT_SPEED = 20
+
+# Request kinds whose values accumulate instead of the latest one winning.
+_LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move"})
+
+
+def scene_names() -> list[str]:
+    """Names of the shipped scenes (file stems), for the scene picker."""
+    try:
+        return [p.stem for p in list_scenes()]
+    except Exception:  # a broken install must not stop the viewer
+        log.exception("listing scenes failed")
+        return []
+
+
+class Session:
+    """A problem (scene + S/T), colony parameters, a colony, its drawing and its GUI.
+
+    Args:
+        scene_api, gui_api: where to draw (``client.scene``/``client.gui`` for a per-tab
+            session, ``server.scene``/``server.gui`` for the shared one).
+        scene: the initial scene.
+        clients: returns the clients that see this session (for notifications with no
+            obvious addressee and for camera presets).
+        atomic: context manager factory grouping a frame's assignments (``client.atomic`` or
+            ``server.atomic``).
+        name: for log messages.
+    """
+
+    def __init__(self, scene_api: Any, gui_api: Any, scene: Scene, *,
+                 clients: Callable[[], list[Any]], atomic: Callable[[], Any],
+                 name: str = "session", shared: bool = False,
+                 params: ColonyParams | None = None) -> None:
+        self.name = name
+        self.shared = shared
+        self._clients = clients
+        self._atomic = atomic
+        self.scene: Scene = scene
+        self.params: ColonyParams = params or ColonyParams()
+        self.free_space: FreeSpace | None = None
+        self.route: Route | None = None
+        self.colony: Colony | None = None
+        self.snapshot: ColonySnapshot | None = None
+        self.visibility_edges: np.ndarray | None = None
+        self.dsteps: list[DijkstraStep] = []
+        self.dstep_i = 0
+        self.phase = "dijkstra"  # "dijkstra" | "colony" | "done" | "nopath"
+        self.playing = False
+        self.speed = float(DEFAULT_SPEED)
+        self.unlimited = False
+        self.animate = True
+        self.endpoints: dict[str, tuple[float, float]] = {
+            "S": tuple(map(float, scene.start)), "T": tuple(map(float, scene.target))}
+        self.iterations_done = 0  # colony iterations stepped by this session (all routes)
+        self.draw_count = 0
+        self.errors = 0
+        self._rate: collections.deque[float] = collections.deque(maxlen=400)
+        self._next_step = 0.0
+        self._last_draw = 0.0
+        self._last_stats = 0.0
+        self._dirty = True
+        self._stats_dirty = True
+        self._snap_deadline: dict[str, tuple[float, Any]] = {}
+        self._view_nudge = 0
+
+        self._cond = threading.Condition()
+        self._pending: dict[str, Any] = {}
+        self._stopping = False
+        self._thread = threading.Thread(target=self._run, name=f"antlink-{name}", daemon=True)
+
+        self.drawing = Drawing(scene_api)
+        self.panels = Panels(gui_api, self, scene_names=scene_names() or [scene.name],
+                             scene_name=scene.name, params=self.params, speed=DEFAULT_SPEED,
+                             visible_layers=self.drawing.visible, shared=shared)
+        # Build the first scene synchronously so a fresh client sees it at once.
+        self._load(scene)
+
+    # ------------------------------------------------------------------ public
+    def start(self) -> Session:
+        """Start the worker thread."""
+        self._thread.start()
+        return self
+
+    def close(self, timeout: float = 2.0) -> None:
+        """Stop the worker (and wait for it): the session draws nothing afterwards."""
+        with self._cond:
+            self._stopping = True
+            self._cond.notify_all()
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    @property
+    def alive(self) -> bool:
+        """True while the worker thread runs."""
+        return self._thread.is_alive()
+
+    def is_worker(self) -> bool:
+        """True in the worker thread: its own GUI writes fire callbacks that must be ignored."""
+        return threading.current_thread() is self._thread
+
+    def request(self, kind: str, value: Any = None, client: Any = None) -> None:
+        """Record a request from a callback; the worker serves it. Never blocks for long."""
+        with self._cond:
+            if kind in _LIST_KINDS:
+                self._pending.setdefault(kind, []).append((value, client))
+            else:
+                self._pending[kind] = (value, client)
+            self._cond.notify_all()
+
+    def wait_idle(self, timeout: float = 5.0) -> bool:
+        """Wait until no request is pending (tests and benchmarks). True if it got there."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self._cond:
+                if not self._pending and not self._busy:
+                    return True
+            time.sleep(0.005)
+        return False
+
+    _busy = False
+
+    @property
+    def iteration(self) -> int:
+        """The colony's current iteration (0 before the colony starts)."""
+        return self.snapshot.iteration if self.snapshot is not None else 0
+
+    def iterations_per_second(self) -> float:
+        """Colony iterations per second over the last second."""
+        now = time.monotonic()
+        recent = [t for t in list(self._rate) if now - t <= 1.0]
+        return float(len(recent))
+
+    # ------------------------------------------------------------------ worker
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                if self._stopping:
+                    return
+                if not self._pending:
+                    timeout = self._timeout()
+                    if timeout is None or timeout > 0:
+                        self._cond.wait(timeout)
+                if self._stopping:
+                    return
+                pending, self._pending = self._pending, {}
+                self._busy = True
+            try:
+                self._serve(pending)
+                self._tick()
+            except Exception:  # never let the worker die; the session keeps serving
+                self.errors += 1
+                log.exception("%s: worker error", self.name)
+                time.sleep(0.05)
+            finally:
+                self._busy = False
+
+    def _timeout(self) -> float | None:
+        now = time.monotonic()
+        waits: list[float] = []
+        if self.playing:
+            waits.append(self._next_step - now)
+        if self._dirty or self._stats_dirty:
+            waits.append(min(self._last_draw + 1.0 / DRAW_HZ,
+                             self._last_stats + 1.0 / STATS_HZ) - now)
+        for deadline, _ in self._snap_deadline.values():
+            waits.append(deadline - now)
+        if not waits:
+            return None
+        return max(0.0, min(waits))
+
+    def _serve(self, pending: dict[str, Any]) -> None:
+        # Order matters: a scene change invalidates moves; params before a step.
+        order = ("scene", "reset", "move", "param", "speed", "unlimited", "animate", "layer",
+                 "pause", "play", "step", "view", "export")
+        for kind in order:
+            if kind not in pending:
+                continue
+            items = pending[kind] if kind in _LIST_KINDS else [pending[kind]]
+            if kind == "move":
+                items = _latest_moves(items)
+            for value, client in items:
+                try:
+                    getattr(self, f"_on_{kind}")(value, client)
+                except SceneError as exc:
+                    self._notify(client, "Not possible", str(exc))
+                except Exception as exc:
+                    self.errors += 1
+                    log.exception("%s: request %s=%r failed", self.name, kind, value)
+                    self._notify(client, "Request failed", f"{kind}: {exc}")
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        for key, (deadline, client) in list(self._snap_deadline.items()):
+            if now >= deadline:
+                self._refuse_endpoint(key, client)
+        if self.playing:
+            batch_end = now + 1.0 / DRAW_HZ
+            while self.playing and time.monotonic() >= self._next_step:
+                self._advance()
+                interval = self._interval()
+                t = time.monotonic()
+                self._next_step = t if interval == 0.0 else self._next_step + interval
+                if self._next_step < t - 0.25:  # fell behind: drop the backlog, keep the pace
+                    self._next_step = t
+                if t >= batch_end:
+                    break
+                with self._cond:
+                    if self._pending:  # serve requests promptly even at unlimited speed
+                        break
+        now = time.monotonic()
+        if self._dirty and now - self._last_draw >= 1.0 / DRAW_HZ:
+            self._draw()
+            self._last_draw = now
+        if self._stats_dirty and now - self._last_stats >= 1.0 / STATS_HZ:
+            self._draw_stats()
+            self._last_stats = now
+
+    def _interval(self) -> float:
+        if self.phase == "dijkstra":
+            return 1.0 / min(DIJKSTRA_HZ, max(self.speed, 1.0))
+        if self.unlimited:
+            return 0.0
+        return 1.0 / max(self.speed, 1e-3)
+
+    # ------------------------------------------------------------------ model
+    def _load(self, scene: Scene) -> None:
+        """Adopt a scene: free space, drawing, route (used at start and by the scene picker)."""
+        fs = build_free_space(scene)
+        self.scene = scene
+        self.free_space = fs
+        try:
+            vg = visibility_graph(scene)
+            c = np.asarray(vg.corners, dtype=np.float64).reshape(-1, 2)
+            e = np.asarray(vg.edges, dtype=np.int64).reshape(-1, 2)
+            self.visibility_edges = c[e] if len(e) else np.zeros((0, 2, 2))
+        except Exception:
+            log.exception("visibility graph failed")
+            self.visibility_edges = None
+        self.endpoints = {"S": tuple(map(float, scene.start)),
+                          "T": tuple(map(float, scene.target))}
+        self._snap_deadline.clear()
+        self.drawing.build_scene(scene, fs)
+        for key, gizmo in self.drawing.gizmos.items():
+            gizmo.on_update(self._gizmo_cb(key))
+        self._replan(animate=self.animate)
+
+    def _gizmo_cb(self, key: str) -> Callable[[Any], None]:
+        def cb(event: Any) -> None:
+            pos = tuple(float(v) for v in np.asarray(event.target.position).ravel()[:2])
+            self.request("move", (key, pos, event.phase == "end"), event.client)
+        return cb
+
+    def _replan(self, animate: bool) -> None:
+        """Plan S -> T again and restart the colony (raises SceneError for a bad S/T)."""
+        assert self.free_space is not None
+        route = plan_route(self.free_space, self.endpoints["S"], self.endpoints["T"])
+        self.route = route
+        self.colony = None
+        self.snapshot = None
+        self.dsteps = list(dijkstra_steps(route.graph))
+        self.drawing.set_route(route, self.visibility_edges)
+        if not route.reachable:
+            self.phase = "nopath"
+            self.dstep_i = len(self.dsteps)
+            self.playing = False
+            self._notify(None, "No path", "T cannot be reached from S in this scene.")
+        elif animate:
+            self.phase = "dijkstra"
+            self.dstep_i = 0
+        else:
+            self.dstep_i = len(self.dsteps)
+            self._start_colony()
+        self._dirty = self._stats_dirty = True
+        self._next_step = time.monotonic()
+
+    def _start_colony(self) -> None:
+        route = self.route
+        assert route is not None
+        self.colony = Colony(route.start, route.target, route.portals, self.scene.obstacles,
+                             self.params)
+        self.snapshot = None
+        self.phase = "colony"
+
+    def _advance(self) -> None:
+        """One unit of progress: a Dijkstra step, or a colony iteration."""
+        if self.phase == "dijkstra":
+            self.dstep_i = min(self.dstep_i + 1, len(self.dsteps))
+            if self.dstep_i >= len(self.dsteps):
+                self._start_colony()
+        elif self.phase == "colony" and self.colony is not None:
+            self.snapshot = self.colony.step()
+            self.iterations_done += 1
+            self._rate.append(time.monotonic())
+            if self.snapshot.done:
+                self.phase = "done"
+                self.playing = False
+        else:
+            self.playing = False
+        self._dirty = self._stats_dirty = True
+
+    # ------------------------------------------------------------------ requests
+    def _on_scene(self, name: Any, client: Any) -> None:
+        name = str(name)
+        if name not in scene_names():
+            raise SceneError(f"unknown scene {name!r}")
+        if name == self.scene.name and self.free_space is not None:
+            return
+        try:
+            scene = load_scene(name)
+        except SceneError:
+            self.panels.scene.value = self.scene.name
+            raise
+        self.playing = False
+        self._load(scene)
+        if client is not None:
+            self._on_view("3D", None)
+
+    def _on_reset(self, _value: Any, _client: Any) -> None:
+        self.playing = False
+        self._replan(animate=self.animate)
+
+    def _on_move(self, value: Any, client: Any) -> None:
+        key, pos, final = value
+        if key not in ("S", "T"):
+            return
+        x, y = float(pos[0]), float(pos[1])
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise SceneError("position is not a number")
+        old = dict(self.endpoints)
+        self.endpoints[key] = (x, y)
+        try:
+            self._replan(animate=False)
+        except SceneError:
+            self.endpoints = old
+            # Keep the last valid route; revert the gizmo now (drag end) or soon.
+            self.drawing.mark_endpoint(key, False)
+            if final:
+                self._refuse_endpoint(key, client)
+            else:
+                self._snap_deadline[key] = (time.monotonic() + SNAP_BACK_S, client)
+            return
+        self._snap_deadline.pop(key, None)
+        self.drawing.mark_endpoint(key, True)
+
+    def _refuse_endpoint(self, key: str, client: Any) -> None:
+        """Tell the browser why, and put the gizmo back at the last valid place."""
+        self._snap_deadline.pop(key, None)
+        name = "start S" if key == "S" else "target T"
+        self._notify(client, f"Invalid {name}",
+                     f"{name} must lie in free space inside the field; moved back.")
+        self.drawing.set_endpoint(key, self.endpoints[key], valid=True)
+
+    def _on_param(self, value: Any, client: Any) -> None:
+        name, raw = value
+        p = PARAMS_BY_NAME.get(str(name))
+        if p is None:
+            raise ValueError(f"unknown parameter {name!r}")
+        try:
+            v = control_value(p, raw)
+            new = self.params.replace(**{p.name: v})
+        except (ValueError, TypeError) as exc:
+            self.panels.show_params(self.params)  # put the control back
+            self._notify(client, "Invalid parameter", str(exc))
+            return
+        if new == self.params:
+            return
+        self.params = new
+        if self.colony is not None:
+            restarted = self.colony.set_params(**{p.name: v})
+            if restarted:
+                self.snapshot = None
+                self.phase = "colony"
+                self.drawing.clear_colony()
+        self._dirty = self._stats_dirty = True
+
+    def _on_speed(self, value: Any, _client: Any) -> None:
+        v = float(value)
+        if not math.isfinite(v) or v <= 0:
+            raise ValueError("speed must be positive")
+        self.speed = min(v, 1000.0)
+        self._next_step = time.monotonic()
+
+    def _on_unlimited(self, value: Any, _client: Any) -> None:
+        self.unlimited = bool(value)
+        self._next_step = time.monotonic()
+
+    def _on_animate(self, value: Any, _client: Any) -> None:
+        self.animate = bool(value)
+        if not self.animate and self.phase == "dijkstra":
+            self.dstep_i = len(self.dsteps)
+            self._start_colony()
+            self._dirty = self._stats_dirty = True
+
+    def _on_layer(self, value: Any, _client: Any) -> None:
+        key, visible = value
+        if key in self.drawing.visible:
+            self.drawing.set_layer(key, bool(visible))
+
+    def _on_play(self, _value: Any, _client: Any) -> None:
+        if self.phase in ("done", "nopath"):
+            if self.phase == "done":
+                self._replan(animate=False)  # play again from a fresh colony
+            else:
+                return
+        self.playing = True
+        self._next_step = time.monotonic()
+        self._stats_dirty = True
+
+    def _on_pause(self, _value: Any, _client: Any) -> None:
+        self.playing = False
+        self._stats_dirty = True
+
+    def _on_step(self, _value: Any, _client: Any) -> None:
+        self.playing = False
+        if self.phase in ("dijkstra", "colony"):
+            self._advance()
+
+    def _on_view(self, value: Any, client: Any) -> None:
+        targets = [client] if client is not None else self._clients()
+        for c in targets:
+            set_view(c, self.scene.bounds, str(value), self._view_nudge)
+        self._view_nudge += 1
+
+    def _on_export(self, _value: Any, client: Any) -> None:
+        data = json.dumps(self.export(), indent=1).encode()
+        targets = [client] if client is not None else self._clients()
+        for c in targets:
+            c.send_file_download(f"antlink-{self.scene.name}.json", data, save_immediately=True)
+
+    # ------------------------------------------------------------------ output
+    def _notify(self, client: Any, title: str, body: str) -> None:
+        targets = [client] if client is not None else self._clients()
+        for c in targets:
+            try:
+                c.add_notification(title, body, auto_close_seconds=5.0, color="red")
+            except Exception:  # the client may just have gone
+                log.debug("notification to a closed client dropped", exc_info=True)
+
+    def _draw(self) -> None:
+        """Push the current state to the scene nodes (one atomic frame)."""
+        route = self.route
+        if route is None:
+            return
+        with self._atomic():
+            if self.phase == "dijkstra":
+                step = self.dsteps[self.dstep_i - 1] if self.dstep_i > 0 else None
+                self.drawing.set_dijkstra(route, step, finished=False)
+                self.drawing.clear_colony()
+            else:
+                step = self.dsteps[-1] if self.dsteps else None
+                self.drawing.set_dijkstra(route, step, finished=True)
+                if self.snapshot is not None:
+                    lo, hi = self.drawing.set_snapshot(self.snapshot, route.portals)
+                    self._legend = (lo, hi)
+                else:
+                    self.drawing.clear_colony()
+        self._dirty = False
+        self.draw_count += 1
+
+    _legend = (0.0, 0.0)
+
+    def _draw_stats(self) -> None:
+        from viewer import colors
+
+        self._stats_dirty = False
+        p = self.panels
+        snap = self.snapshot
+        route = self.route
+        it = snap.iteration if snap is not None else 0
+        state = "playing" if self.playing else "paused"
+        if self.phase == "dijkstra":
+            what = f"Dijkstra step {self.dstep_i} / {len(self.dsteps)}"
+        elif self.phase == "nopath":
+            what = "no path"
+        else:
+            what = f"colony{' (done)' if self.phase == 'done' else ''}"
+        p.status.content = (f"**Iteration** {it} / {self.params.iterations} · {what} · {state}"
+                            f" · {self.iterations_per_second():.0f} it/s")
+        p.stats.content = stats_markdown(route, snap)
+        p.legend.content = colors.heat_legend_html(*self._legend)
+        x = np.arange(1, it + 1, dtype=np.float64)
+        if snap is not None and it > 0:
+            best = np.asarray(snap.history, dtype=np.float64)[:it]
+            ib = np.asarray(snap.iter_best_history, dtype=np.float64)[:it]
+            corr = np.full(it, route.corridor.length if route and route.corridor else np.nan)
+            p.plot.data = (x, best, ib, corr)
+        else:
+            p.plot.data = (np.zeros(1), np.full(1, np.nan), np.full(1, np.nan),
+                           np.full(1, np.nan))
+
+    def export(self) -> dict[str, Any]:
+        """The scene, parameters and current result as plain JSON data."""
+        route = self.route
+        snap = self.snapshot
+        scene = self.scene.with_endpoints(self.endpoints["S"], self.endpoints["T"])
+        fs = self.free_space
+        out: dict[str, Any] = {
+            "format": "antlink-result/1",
+            "scene": scene.to_dict(),
+            "links": [] if fs is None else np.asarray(fs.links).tolist(),
+            "params": self.params.to_dict(),
+            "phase": self.phase,
+        }
+        if route is not None:
+            out["dijkstra"] = {
+                "reachable": bool(route.dijkstra.reachable),
+                "length": _num(route.dijkstra.length),
+                "nodes": list(route.dijkstra.names),
+                "path": np.asarray(route.dijkstra.path).tolist(),
+            }
+            out["link_ids"] = [int(i) + 1 for i in route.link_ids]
+            for key, opt in (("corridor_optimum", route.corridor),
+                             ("global_optimum", route.global_opt)):
+                out[key] = None if opt is None else {
+                    "length": _num(opt.length), "path": np.asarray(opt.path).tolist()}
+        if snap is not None:
+            out["colony"] = {
+                "iteration": int(snap.iteration),
+                "best_length": _num(snap.best_length),
+                "best_iteration": int(snap.best_iteration),
+                "best_lambdas": np.asarray(snap.best_lambdas).tolist(),
+                "best_path": np.asarray(snap.best_path).tolist(),
+                "history": np.asarray(snap.history).tolist(),
+                "iter_best_history": np.asarray(snap.iter_best_history).tolist(),
+            }
+        return out
+
+
+def _num(v: Any) -> float | None:
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
+def _latest_moves(items: list[tuple[Any, Any]]) -> list[tuple[Any, Any]]:
+    """Coalesce gizmo moves: only the latest position of each endpoint is planned.
+
+    A drag end arrives last and carries the final position, so keeping the latest item also
+    keeps the end flag.
+    """
+    latest: dict[str, tuple[Any, Any]] = {}
+    for value, client in items:
+        latest[str(value[0])] = (value, client)
+    return list(latest.values())
+
+
+def stats_markdown(route: Route | None, snap: ColonySnapshot | None) -> str:
+    """The stats table: Dijkstra, best, improvement, both optima and the gap to the corridor."""
+    if route is None:
+        return ""
+    dj = route.dijkstra.length if route.dijkstra.reachable else math.inf
+    rows = [("Dijkstra (initial)", _fmt(dj))]
+    if snap is not None:
+        imp = 100.0 * (dj - snap.best_length) / dj if math.isfinite(dj) and dj > 0 else math.nan
+        rows.append((f"best (iteration {snap.best_iteration})",
+                     f"{_fmt(snap.best_length)} ({_fmt(imp, 1)} % shorter)"))
+    else:
+        rows.append(("best", "–"))
+    if route.corridor is not None:
+        c = route.corridor.length
+        gap = (f" · gap {_fmt(100.0 * (snap.best_length - c) / c, 2)} %"
+               if snap is not None and c > 0 else "")
+        rows.append(("corridor optimum", f"{_fmt(c)}{gap}"))
+    if route.global_opt is not None:
+        rows.append(("global optimum", _fmt(route.global_opt.length)))
+    rows.append(("links crossed", " ".join(f"l{i + 1}" for i in route.link_ids) or "–"))
+    body = "\n".join(f"| {k} | {v} |" for k, v in rows)
+    return "| | length (m) |\n|---|---|\n" + body
+
+
+def _fmt(v: float, digits: int = 4) -> str:
+    return f"{v:.{digits}f}" if math.isfinite(v) else "–"
+
+
+def set_view(client: Any, bounds: tuple[float, float, float, float], mode: str,
+             nudge: int = 0) -> None:
+    """Move a client's camera to the 3D preset or to the top-down "2D" plan view.
+
+    viser has no orthographic camera: the plan view is a 10 degree field of view from far
+    above, which is nearly undistorted. The near plane moves out with it, or the depth
+    buffer could no longer separate the flat layers. Each preset is nudged by a different
+    tiny amount every time, because viser skips camera writes close to its (one echo late)
+    cached pose, which would make a quick 3D -> 2D -> 3D toggle do nothing.
+    """
+    pos, look, fov, near, far = camera_preset(bounds, mode, nudge)
+    cam = client.camera
+    cam.fov = fov
+    cam.near = near
+    cam.far = far
+    cam.up_direction = (0.0, 0.0, 1.0)
+    cam.position = pos
+    cam.look_at = look
+
+
+def camera_preset(bounds: tuple[float, float, float, float], mode: str, nudge: int = 0
+                  ) -> tuple[tuple[float, float, float], tuple[float, float, float],
+                             float, float, float]:
+    """(position, look_at, fov, near, far) of the "3D" or "2D" preset for a field."""
+    xmin, ymin, xmax, ymax = bounds
+    cx, cy = (xmin + xmax) / 2.0, (ymin + ymax) / 2.0
+    extent = max(xmax - xmin, ymax - ymin, 1e-9)
+    eps = extent * 1e-4 * (nudge % 7 + 1)
+    if mode == "2D":
+        fov = math.radians(10.0)
+        dist = 0.62 * extent / math.tan(fov / 2.0)
+        pos = (cx + eps, cy - dist * 1e-3, dist)
+        return pos, (cx, cy, 0.0), fov, dist * 0.5, dist * 2.0
+    fov = math.radians(50.0)
+    pos = (cx + eps, cy - 1.15 * extent, 0.95 * extent)
+    return pos, (cx, cy + 0.05 * extent, 0.0), fov, extent * 0.005, extent * 20.0
+
+
+__all__ = ["Session", "set_view", "camera_preset", "stats_markdown", "scene_names", "lift"]
