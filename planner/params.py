@@ -87,13 +87,13 @@ COLONY_PARAMS: tuple[Param, ...] = (
     Param("local_rate", "--local-rate", 0.8, 0.0, 1.0, 0.05,
           "local evaporation rate lambda of formula 14 (Table I: 0.8)",
           "float", (), False, "λ"),
-    Param("delta", "--delta", 0.9, 0.0, 1.0, 0.05,
+    Param("delta", "--delta", 0.5, 0.0, 1.0, 0.05,
           "q0 schedule coefficient: q0 = delta (Nc - Nm) / Nc (paper: 0.5..1)",
           "float", (), False, "δ"),
     Param("mu0", "--mu0", 1.0, 1.0, 10.0, 0.05,
           "A* weight at the start: mu = 1 + (mu0 - 1) d_jT / d_ST (1 = plain A*)",
           "float", (), False, "μ0"),
-    Param("epsilon", "--epsilon", 1.0, 0.0, 10.0, 0.1,
+    Param("epsilon", "--epsilon", 0.25, 0.0, 10.0, 0.1,
           "obstacle factor exponent epsilon on gamma = 1 / (d(j, b) + r)",
           "float", (), False, "ε"),
     Param("global_update", "--global-update", "classic", None, None, None,
@@ -175,9 +175,9 @@ class ColonyParams:
     q: float = 100.0
     tau0: float = 1.5
     local_rate: float = 0.8
-    delta: float = 0.9
+    delta: float = 0.5
     mu0: float = 1.0
-    epsilon: float = 1.0
+    epsilon: float = 0.25
     global_update: str = "classic"
     global_floor: float = 0.01
     grid: GridValue = 11

@@ -1,0 +1,453 @@
+"""Ant colony refinement over the link lines of a route (method.md section 3).
+
+The route crosses link lines (portals) ``l_1 .. l_n``; a point on ``l_i`` is
+``Q_i(lambda_i) = A_i + (B_i - A_i) * lambda_i`` (formula 3). ``lambda`` is sampled on a grid of
+``G`` values per link, and the ants walk a layered graph: layer 0 = {S}, layer ``i`` = the grid
+points of ``l_i``, layer ``n + 1`` = {T}. Pheromone and heuristic live on the edges between
+consecutive layers.
+
+Array layout (documented contract, used by the viewer):
+
+* ``grid_values``: ``(n, G)``, the candidate lambdas of each link (rows differ after refining).
+* Layer points ``X``: ``(n + 2, G, 2)``; layer 0 is S repeated ``G`` times and layer ``n + 1``
+  is T repeated ``G`` times, so every layer pair is a ``G x G`` block.
+* ``pheromone``: ``(n + 1, G, G)``; ``pheromone[p, i, j]`` is the edge from point ``i`` of layer
+  ``p`` to point ``j`` of layer ``p + 1``. Only row 0 of block 0 (ants start at S) and column 0
+  of block ``n`` (every ant ends at T) are ever used; the other entries of those two blocks are
+  carried along untouched by choice and may be ignored.
+* Tours are index arrays ``(m, n + 2)`` into the layers (columns 0 and n + 1 are always 0).
+
+All ants of an iteration are computed together with numpy: there is no Python loop over ants.
+The only Python loop inside an iteration is over the ``n`` layers, and (for small problems)
+each step of it is a single gather, because every ant's choice from every possible row is
+computed in one vectorised comparison first.
+
+See ``docs/algorithm.md`` for the formula-to-code map and every interpretation made.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import shapely
+
+from planner.params import ColonyParams
+
+__all__ = [
+    "Colony",
+    "ColonySnapshot",
+    "run_colony",
+    "grid_lambdas",
+    "path_length",
+    "PAPER_GRID",
+]
+
+PAPER_GRID: np.ndarray = np.round(np.arange(1, 11) / 10.0, 12)
+"""The paper grid {0.1, 0.2, ..., 1.0} of the classic teaching code (lambda 0 excluded)."""
+
+DIST_REG = 1e-3
+"""Classic heuristic: eta = 1 / max(d_ij, DIST_REG * d_ST) (two grid points may coincide)."""
+
+OBSTACLE_REG = 0.01
+"""Obstacle factor: gamma_j = 1 / (d(j, b) + OBSTACLE_REG * d_ST) (d(j, b) = 0 at vertices)."""
+
+TAU_MIN_REL = 1e-9
+"""Pheromone floor tau_min = TAU_MIN_REL * tau0: every grid path keeps a positive probability."""
+
+REFINE_SHRINK = 0.5
+"""With refine: a link's window half-width is multiplied by this when its best lambda is inside."""
+
+REFINE_INTERVALS = 25
+"""With refine: the grids are re-centred every max(5, Nc // REFINE_INTERVALS) iterations."""
+
+
+def grid_lambdas(grid: int | str) -> np.ndarray:
+    """The lambda grid: ``N`` evenly spaced values in [0, 1], or the paper grid for ``"paper"``."""
+    if grid == "paper":
+        return PAPER_GRID.copy()
+    return np.linspace(0.0, 1.0, int(grid))
+
+
+def path_length(points: np.ndarray) -> float:
+    """Length of a polyline given as ``(k, 2)`` points (the colony's reported lengths use this)."""
+    pts = np.asarray(points, dtype=float)
+    if len(pts) < 2:
+        return 0.0
+    return float(np.sqrt(((pts[1:] - pts[:-1]) ** 2).sum(axis=1)).sum())
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``a``."""
+    b = np.array(a, copy=True)
+    b.flags.writeable = False
+    return b
+
+
+@dataclass(frozen=True)
+class ColonySnapshot:
+    """The colony's state after one iteration (all arrays are read-only copies).
+
+    Attributes:
+        iteration: iterations done so far (1-based; the iteration this snapshot follows).
+        lambdas: ``(m, n)`` every ant's lambdas in this iteration.
+        tours: ``(m, n + 2, 2)`` every ant's tour points, S first and T last.
+        lengths: ``(m,)`` tour lengths.
+        iter_best: index of this iteration's best ant (lowest index on ties).
+        iter_worst: index of this iteration's worst ant.
+        best_length: best length so far (exactly ``path_length(best_path)``).
+        best_lambdas: ``(n,)`` lambdas of the best so far.
+        best_path: ``(n + 2, 2)`` points of the best so far.
+        best_iteration: iteration in which ``best_length`` was first reached.
+        pheromone: ``(n + 1, G, G)`` pheromone per layer pair after this iteration's updates
+            (see the module docstring for the layout).
+        grid_values: ``(n, G)`` candidate lambdas per link used in this iteration.
+        q0: the exploitation probability used in this iteration (0 for classic).
+        history: ``(iteration,)`` best so far after each iteration.
+        iter_best_history: ``(iteration,)`` iteration best length of each iteration.
+        done: True once ``iteration == Nc``.
+    """
+
+    iteration: int
+    lambdas: np.ndarray
+    tours: np.ndarray
+    lengths: np.ndarray
+    iter_best: int
+    iter_worst: int
+    best_length: float
+    best_lambdas: np.ndarray
+    best_path: np.ndarray
+    best_iteration: int
+    pheromone: np.ndarray
+    grid_values: np.ndarray
+    q0: float
+    history: np.ndarray
+    iter_best_history: np.ndarray
+    done: bool
+
+
+class Colony:
+    """An ant colony refining a route through ``portals`` (classic or improved variant).
+
+    Args:
+        start, target: shape ``(2,)``.
+        portals: ``(n, 2, 2)``; portal ``i`` runs from end A (lambda 0) to end B (lambda 1).
+            ``n`` may be 0 (S and T in one cell: the path is S -> T).
+        obstacles: shapely Polygons, for the improved variant's obstacle factor d(j, b).
+        params: the colony parameters.
+
+    ``step()`` advances one iteration and returns a :class:`ColonySnapshot`; ``run()`` goes to
+    the end. ``set_params(**changes)`` changes parameters between steps (structural ones restart).
+    """
+
+    def __init__(
+        self,
+        start: Sequence[float] | np.ndarray,
+        target: Sequence[float] | np.ndarray,
+        portals: np.ndarray,
+        obstacles: Sequence[Any] = (),
+        params: ColonyParams | None = None,
+    ) -> None:
+        self._start = np.asarray(start, dtype=float).reshape(2)
+        self._target = np.asarray(target, dtype=float).reshape(2)
+        portals = np.asarray(portals, dtype=float)
+        if portals.size == 0:
+            portals = np.zeros((0, 2, 2))
+        if portals.ndim != 3 or portals.shape[1:] != (2, 2):
+            raise ValueError(f"portals must have shape (n, 2, 2), got {portals.shape}")
+        self._portals = portals
+        self._n = len(portals)
+        obstacles = tuple(obstacles)
+        self._obstacle_union = shapely.union_all(obstacles) if obstacles else None
+        self._d_st = float(np.hypot(*(self._target - self._start))) or 1.0
+        self._params = params if params is not None else ColonyParams()
+        self._restart()
+
+    # ------------------------------------------------------------------ public API
+
+    @property
+    def params(self) -> ColonyParams:
+        """The current parameters."""
+        return self._params
+
+    @property
+    def done(self) -> bool:
+        """True once the iteration budget Nc is spent."""
+        return self._iteration >= self._params.iterations
+
+    @property
+    def snapshot(self) -> ColonySnapshot | None:
+        """The latest snapshot (None before the first step)."""
+        if self._iteration == 0:
+            return None
+        if self._snap is None or self._snap.iteration != self._iteration:
+            self._snap = self._make_snapshot()
+        return self._snap
+
+    @property
+    def n_links(self) -> int:
+        """Number of link lines ``n`` the route crosses."""
+        return self._n
+
+    def step(self) -> ColonySnapshot:
+        """Advance one iteration and return its snapshot (no-op once done)."""
+        if not self.done:
+            self._iterate()
+        snap = self.snapshot
+        if snap is None:  # Nc == 0 cannot happen (params range), kept for type checkers
+            raise RuntimeError("colony has no iterations")
+        return snap
+
+    def run(self) -> ColonySnapshot:
+        """Run the remaining iterations and return the final snapshot."""
+        while not self.done:
+            self._iterate()
+        return self.step()
+
+    def set_params(self, **changes: Any) -> bool:
+        """Change parameters; returns True if the colony restarted.
+
+        Structural parameters (variant, ants, iterations, grid, refine, seed) restart the
+        colony from iteration 0. The others (alpha, beta, rho, q, tau0, local_rate, delta, mu0,
+        epsilon, global_update, global_floor) apply from the next iteration, keeping the
+        pheromone and the best so far.
+
+        Raises:
+            ValueError: for an unknown name or an out-of-range value (nothing changes).
+        """
+        new = self._params.replace(**changes)
+        restart = self._params.changed_structural(new)
+        old = self._params
+        self._params = new
+        if restart:
+            self._restart()
+        elif (new.beta, new.mu0, new.epsilon) != (old.beta, old.mu0, old.epsilon):
+            self._update_heuristic()
+        return restart
+
+    # ------------------------------------------------------------------ set-up
+
+    def _restart(self) -> None:
+        p = self._params
+        n = self._n
+        self._rng = np.random.default_rng(p.seed)
+        base = grid_lambdas(p.grid)
+        self._G = G = len(base)
+        self._grid = np.tile(base, (n, 1))  # (n, G)
+        self._half = np.full(n, 0.5)  # refine window half-widths
+        self._tau = np.full((n + 1, G, G), p.tau0)
+        self._iteration = 0
+        self._refine_every = max(5, p.iterations // REFINE_INTERVALS)
+        self._history = np.empty(p.iterations)
+        self._iter_hist = np.empty(p.iterations)
+        self._best_length = np.inf
+        self._best_idx = np.zeros(n + 2, dtype=np.intp)
+        self._best_lambdas = np.full(n, np.nan)
+        self._best_path = np.zeros((n + 2, 2))
+        self._best_iteration = 0
+        self._snap: ColonySnapshot | None = None
+        self._last: tuple = ()
+        self._idx = np.zeros((p.ants, n + 2), dtype=np.intp)
+        self._layer_idx = np.arange(n + 2)
+        self._edge_base = (np.arange(n + 1) * G * G)[None, :]
+        self._update_geometry()
+
+    def _update_geometry(self) -> None:
+        """Points, distances, heuristic inputs for the current grids (once per grid)."""
+        n, G = self._n, self._G
+        a = self._portals[:, 0, :]
+        b = self._portals[:, 1, :]
+        pts = a[:, None, :] + (b - a)[:, None, :] * self._grid[:, :, None]  # (n, G, 2)
+        X = np.empty((n + 2, G, 2))
+        X[0] = self._start
+        X[1:-1] = pts
+        X[-1] = self._target
+        self._X = X
+        diff = X[1:, None, :, :] - X[:-1, :, None, :]  # (n+1, G, G, 2)
+        self._D = np.sqrt((diff**2).sum(axis=-1))  # (n+1, G, G)
+        self._Dflat = self._D.reshape(-1)
+        # target-side quantities of the n choice blocks (block p lands on layer p+1 = link p)
+        self._dT = np.sqrt(((pts - self._target) ** 2).sum(axis=-1))  # (n, G)
+        if self._obstacle_union is not None and n:
+            dob = shapely.distance(shapely.points(pts.reshape(-1, 2)), self._obstacle_union)
+            self._dob = np.asarray(dob, dtype=float).reshape(n, G)
+        else:
+            self._dob = np.full((n, G), np.inf)
+        self._update_heuristic()
+
+    def _update_heuristic(self) -> None:
+        """H = eta^beta * gamma^epsilon for the n choice blocks, shape (n, G, G)."""
+        p = self._params
+        n, G = self._n, self._G
+        D = self._D[:n]
+        if p.variant == "classic":
+            eta = 1.0 / np.maximum(D, DIST_REG * self._d_st)
+            self._H = (eta**p.beta).reshape(n * G, G)
+            return
+        # improved: A*-style eta (formula 9) with mu = 1 + (mu0 - 1) d_jT / d_ST
+        mu = np.maximum(1.0 + (p.mu0 - 1.0) * self._dT / self._d_st, 1.0)  # (n, G)
+        n_next = np.full((n, 1), float(G))
+        if n:
+            n_next[-1] = 1.0  # from the last link the only next node is T
+        f = D + (mu * self._dT + 1.0 / n_next)[:, None, :]
+        gamma = 1.0 / (self._dob + OBSTACLE_REG * self._d_st)  # (n, G), formula 11
+        self._H = ((1.0 / f) ** p.beta * (gamma**p.epsilon)[:, None, :]).reshape(n * G, G)
+
+    # ------------------------------------------------------------------ one iteration
+
+    def _iterate(self) -> None:
+        p = self._params
+        n, G, m = self._n, self._G, p.ants
+        it = self._iteration + 1
+        improved = p.variant == "improved"
+        q0 = p.delta * (p.iterations - it) / p.iterations if improved else 0.0
+
+        idx = self._idx  # (m, n + 2) layer indices; columns 0 and n + 1 stay 0
+        if n:
+            nG = n * G
+            tau = self._tau[:n].reshape(nG, G)
+            W = (tau if p.alpha == 1.0 else tau**p.alpha) * self._H  # formula 4 / 10 weights
+            # per-row normalised cumulative weights, row r = k * G + i occupying (r, r + 1]
+            cdf = np.cumsum((W / W.sum(axis=1)[:, None]).ravel())
+            u = self._rng.random((2, n, m) if improved else (1, n, m))
+            greedy_rows = W.argmax(axis=1) if improved and q0 > 0.0 else None
+            pos = idx[:, 0]
+            last = G - 1
+            for k in range(n):
+                r = pos + k * G
+                j = cdf.searchsorted(r + u[0, k]) - r * G  # roulette wheel (formula 4 / 10)
+                np.minimum(j, last, out=j)  # guard the row ends against rounding
+                np.maximum(j, 0, out=j)
+                if greedy_rows is not None:  # pseudo-random proportional rule (formula 12)
+                    j = np.where(u[1, k] <= q0, greedy_rows[r], j)
+                idx[:, k + 1] = j
+                pos = j
+
+        edges = self._edge_base + idx[:, :-1] * G + idx[:, 1:]  # (m, n+1) flat edge ids
+        lengths = self._Dflat.take(edges).sum(axis=1)
+        ib = int(lengths.argmin())
+        iw = int(lengths.argmax())
+        lg = float(lengths[ib])
+        lb = float(lengths[iw])
+        if lg < self._best_length:
+            self._best_idx = idx[ib].copy()
+            self._best_path = self._X[self._layer_idx, self._best_idx]
+            self._best_lambdas = self._grid[self._layer_idx[1:-1] - 1, self._best_idx[1:-1]]
+            self._best_length = lg
+            self._best_iteration = it
+        lG = self._best_length
+
+        flat = self._tau.reshape(-1)
+        if improved:
+            # local update (formula 14) in lockstep: an edge crossed by c ants, c times
+            cnt = np.bincount(edges.ravel(), minlength=flat.size)
+            keep = (1.0 - p.local_rate) ** np.arange(m + 1)
+            flat -= p.tau0
+            flat *= keep.take(cnt)
+            flat += p.tau0
+            # improved global update (formula 15) on the iteration-best tour
+            factor = (lg - lG) / lG
+            if p.global_update == "floor":
+                factor = max(factor, p.global_floor)
+            deposit = (p.q / lg) * factor * (lg + lb) / 2.0
+            if factor == 0.0 and p.global_update == "classic":
+                deposit = p.q / lg
+            flat *= 1.0 - p.rho
+            flat[edges[ib]] += p.rho * deposit
+        else:
+            # classic global update (formulas 6-7): every ant deposits Q / L_k on its tour
+            dep = np.bincount(
+                edges.ravel(), weights=np.repeat(p.q / lengths, n + 1), minlength=flat.size
+            )
+            flat *= 1.0 - p.rho
+            flat += p.rho * dep
+        np.maximum(flat, TAU_MIN_REL * p.tau0, out=flat)
+
+        self._history[it - 1] = lG
+        self._iter_hist[it - 1] = lg
+        self._iteration = it
+        self._last = (idx.copy(), lengths, ib, iw, q0, self._grid, self._X)
+        if p.refine and n and it % self._refine_every == 0 and it < p.iterations:
+            self._refine()
+
+    def _refine(self) -> None:
+        """Re-centre each link's grid on its best lambda, shrinking the window if inside it."""
+        G = self._G
+        best = self._best_lambdas
+        bidx = self._best_idx[1:-1]
+        at_lo = (bidx == 0) & (self._grid[:, 0] > 0.0)
+        at_hi = (bidx == G - 1) & (self._grid[:, -1] < 1.0)
+        inside = ~(at_lo | at_hi)
+        self._half = np.where(inside, self._half * REFINE_SHRINK, self._half)
+        lo = np.maximum(best - self._half, 0.0)
+        hi = np.minimum(best + self._half, 1.0)
+        grid = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, G)[None, :]
+        near = np.abs(grid - best[:, None]).argmin(axis=1)
+        rows = np.arange(self._n)
+        grid[rows, near] = best  # the best so far stays on the grid, exactly
+        self._grid = grid
+        self._best_idx = np.concatenate(([0], near, [0])).astype(np.intp)
+        self._tau.fill(self._params.tau0)
+        self._update_geometry()
+
+    # ------------------------------------------------------------------ snapshots
+
+    def _make_snapshot(self) -> ColonySnapshot:
+        idx, lengths, ib, iw, q0, grid, X = self._last
+        n = self._n
+        tours = X[np.arange(n + 2)[None, :], idx]
+        lambdas = grid[np.arange(n)[None, :], idx[:, 1:-1]]
+        it = self._iteration
+        return ColonySnapshot(
+            iteration=it,
+            lambdas=_ro(lambdas),
+            tours=_ro(tours),
+            lengths=_ro(lengths),
+            iter_best=ib,
+            iter_worst=iw,
+            best_length=path_length(self._best_path),
+            best_lambdas=_ro(self._best_lambdas),
+            best_path=_ro(self._best_path),
+            best_iteration=self._best_iteration,
+            pheromone=_ro(self._tau),
+            grid_values=_ro(grid),
+            q0=float(q0),
+            history=_ro(self._history[:it]),
+            iter_best_history=_ro(self._iter_hist[:it]),
+            done=self.done,
+        )
+
+
+def run_colony(
+    start: Sequence[float] | np.ndarray,
+    target: Sequence[float] | np.ndarray,
+    portals: np.ndarray,
+    obstacles: Sequence[Any] = (),
+    params: ColonyParams | None = None,
+) -> dict[str, Any]:
+    """Run a colony to the end and return the CLI's ``"aco"`` JSON object.
+
+    Keys: ``variant, grid, length, path, lambdas, history, best_iteration, iterations, seed,
+    elapsed_s`` (plain lists and floats). ``elapsed_s`` is the colony's own time: set-up of the
+    grids and obstacle distances plus all iterations, excluding imports.
+    """
+    params = params if params is not None else ColonyParams()
+    t0 = time.perf_counter()
+    colony = Colony(start, target, portals, obstacles, params)
+    snap = colony.run()
+    elapsed = time.perf_counter() - t0
+    return {
+        "variant": params.variant,
+        "grid": params.grid,
+        "length": float(snap.best_length),
+        "path": snap.best_path.tolist(),
+        "lambdas": snap.best_lambdas.tolist(),
+        "history": snap.history.tolist(),
+        "best_iteration": int(snap.best_iteration),
+        "iterations": int(snap.iteration),
+        "seed": params.seed,
+        "elapsed_s": elapsed,
+    }
