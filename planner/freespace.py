@@ -149,13 +149,14 @@ def automatic_links(scene: Scene) -> np.ndarray:
         return np.zeros((0, 2, 2))
     corners = _Corners(scene, verts, tol)
     cands = _candidates(scene, verts, _NEAREST, tol)
-    kept = _greedy(cands, tol)
-    kept = _prune(kept, corners)
+    maximal = _greedy(cands, tol)
+    kept = _prune(maximal, corners)
     missing = corners.violations(kept)
     if missing:
-        # The nearest-neighbour shortlist missed a needed line: widen it for those vertices.
+        # The nearest-neighbour shortlist missed a needed line: widen it for those vertices
+        # and carry on from the same maximal set (it stays free of crossings).
         extra = _candidates(scene, verts, len(verts), tol, only=missing)
-        kept = _prune(_greedy(np.concatenate([cands, extra]), tol), corners)
+        kept = _prune(_greedy(extra, tol, kept=maximal), corners)
     order = np.lexsort((kept[:, 0, 1], kept[:, 0, 0], np.hypot(*(kept[:, 1] - kept[:, 0]).T)))
     return kept[order]
 
@@ -209,48 +210,95 @@ def _free(scene: Scene, segs: np.ndarray, tol: float) -> np.ndarray:
     return ok
 
 
-def _greedy(cands: np.ndarray, tol: float) -> np.ndarray:
-    """Keep candidates in order unless they cross an already kept segment."""
-    kept = np.zeros((len(cands), 2, 2))
-    n = 0
-    for seg in cands:
-        if n == 0 or not _conflicts(seg, kept[:n], tol).any():
-            kept[n] = seg
-            n += 1
-    return kept[:n].copy()
+def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None) -> np.ndarray:
+    """Keep candidates in order unless they cross an already kept segment.
+
+    A uniform grid over segment bounding boxes keeps each test local, so the loop costs
+    about the number of nearby kept lines per candidate, not all of them.
+    """
+    grid = _SegmentGrid(cands, tol)
+    out: list[tuple[float, float, float, float]] = []
+    for seg in ([] if kept is None else kept.tolist()):
+        grid.add(len(out), seg)
+        out.append(tuple(seg[0] + seg[1]))
+    for seg in cands.tolist():
+        p = (seg[0][0], seg[0][1], seg[1][0], seg[1][1])
+        if any(_conflict(p, out[j], tol) for j in grid.near(p)):
+            continue
+        grid.add(len(out), seg)
+        out.append(p)
+    return np.array(out, dtype=float).reshape(-1, 2, 2)
 
 
-def _conflicts(seg: np.ndarray, others: np.ndarray, tol: float) -> np.ndarray:
-    """Mask of ``others`` whose contact with ``seg`` is more than a shared endpoint."""
-    p, q = seg
-    a, b = others[:, 0], others[:, 1]
-    r = q - p
-    s = b - a
-    len_r = math.hypot(*r)
-    len_s = np.hypot(s[:, 0], s[:, 1])
+class _SegmentGrid:
+    """Buckets of segment indices by the grid cells their bounding boxes cover."""
 
-    def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    def __init__(self, segs: np.ndarray, tol: float) -> None:
+        if len(segs):
+            lo = segs.reshape(-1, 2).min(axis=0)
+            hi = segs.reshape(-1, 2).max(axis=0)
+            med = float(np.median(np.hypot(*(segs[:, 1] - segs[:, 0]).T)))
+        else:
+            lo, hi, med = np.zeros(2), np.ones(2), 1.0
+        self.x0, self.y0 = float(lo[0]), float(lo[1])
+        self.size = max(med, float(max(hi - lo)) / 256, tol * 1e3, 1e-300)
+        self.pad = tol * 10
+        self.cells: dict[tuple[int, int], list[int]] = {}
 
-    d1 = cross(s, p - a)
-    d2 = cross(s, q - a)
-    d3 = cross(r, a - p)
-    d4 = cross(r, b - p)
-    e_s = tol * np.maximum(len_s, 1.0) * 10
+    def _span(self, p: Sequence[float]) -> tuple[range, range]:
+        x0, y0, x1, y1 = p
+        pad, sz = self.pad, self.size
+        ix = range(int((min(x0, x1) - pad - self.x0) // sz), int((max(x0, x1) + pad - self.x0)
+                                                                 // sz) + 1)
+        iy = range(int((min(y0, y1) - pad - self.y0) // sz), int((max(y0, y1) + pad - self.y0)
+                                                                 // sz) + 1)
+        return ix, iy
+
+    def add(self, k: int, seg: Sequence[Sequence[float]]) -> None:
+        ix, iy = self._span((seg[0][0], seg[0][1], seg[1][0], seg[1][1]))
+        for i in ix:
+            for j in iy:
+                self.cells.setdefault((i, j), []).append(k)
+
+    def near(self, p: Sequence[float]) -> set[int]:
+        ix, iy = self._span(p)
+        found: set[int] = set()
+        for i in ix:
+            for j in iy:
+                found.update(self.cells.get((i, j), ()))
+        return found
+
+
+def _conflict(s1: Sequence[float], s2: Sequence[float], tol: float) -> bool:
+    """True if two segments meet anywhere but at an endpoint shared by both."""
+    px, py, qx, qy = s1
+    ax, ay, bx, by = s2
+    rx, ry = qx - px, qy - py
+    sx, sy = bx - ax, by - ay
+    len_r = math.hypot(rx, ry)
+    len_s = math.hypot(sx, sy)
+    d1 = sx * (py - ay) - sy * (px - ax)
+    d2 = sx * (qy - ay) - sy * (qx - ax)
+    d3 = rx * (ay - py) - ry * (ax - px)
+    d4 = rx * (by - py) - ry * (bx - px)
+    e_s = tol * max(len_s, 1.0) * 10
     e_r = tol * max(len_r, 1.0) * 10
-    proper = (((d1 > e_s) & (d2 < -e_s)) | ((d1 < -e_s) & (d2 > e_s))) & \
-             (((d3 > e_r) & (d4 < -e_r)) | ((d3 < -e_r) & (d4 > e_r)))
+    if ((d1 > e_s and d2 < -e_s) or (d1 < -e_s and d2 > e_s)) and \
+            ((d3 > e_r and d4 < -e_r) or (d3 < -e_r and d4 > e_r)):
+        return True
 
-    def strictly_inside(pt: np.ndarray, base: np.ndarray, vec: np.ndarray, length: np.ndarray,
-                        dist: np.ndarray, eps: np.ndarray) -> np.ndarray:
-        t = np.sum((pt - base) * vec, axis=-1) / np.maximum(length, 1e-300) ** 2
-        margin = tol / np.maximum(length, 1e-300) * 10
-        return (np.abs(dist) <= eps) & (t > margin) & (t < 1 - margin)
+    def inside(x: float, y: float, ox: float, oy: float, vx: float, vy: float, length: float,
+               dist: float, eps: float) -> bool:
+        if abs(dist) > eps or length <= 0:
+            return False
+        t = ((x - ox) * vx + (y - oy) * vy) / (length * length)
+        margin = tol / length * 10
+        return margin < t < 1 - margin
 
-    touch = strictly_inside(p, a, s, len_s, d1, e_s) | strictly_inside(q, a, s, len_s, d2, e_s) \
-        | strictly_inside(a, p, r, np.full(len(a), len_r), d3, np.full(len(a), e_r)) \
-        | strictly_inside(b, p, r, np.full(len(a), len_r), d4, np.full(len(a), e_r))
-    return proper | touch
+    return (inside(px, py, ax, ay, sx, sy, len_s, d1, e_s)
+            or inside(qx, qy, ax, ay, sx, sy, len_s, d2, e_s)
+            or inside(ax, ay, px, py, rx, ry, len_r, d3, e_r)
+            or inside(bx, by, px, py, rx, ry, len_r, d4, e_r))
 
 
 class _Corners:

@@ -15,9 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
+from shapely.geometry.polygon import orient
 
 from planner.dijkstra import dijkstra
-from planner.geometry import path_length, tolerance
+from planner.geometry import path_length
 from planner.graph import MidpointGraph
 from planner.scene import Scene
 
@@ -116,6 +117,7 @@ def corridor_optimum(start: Sequence[float], target: Sequence[float],
         if 1 <= j <= n:
             a, b = portals[j - 1]
             lambdas[j - 1] = _param_on(a, b, pj)
+    lambdas += 0.0  # no -0.0 in the output
     pts = portals[:, 0] + (portals[:, 1] - portals[:, 0]) * lambdas[:, None]
     path = np.vstack([s, pts, t])
     return Optimum(path_length(path), _ro(path), _ro(lambdas))
@@ -148,62 +150,111 @@ def _ro(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class VisibilityGraph:
-    """Convex obstacle corners and the free segments between them (S/T attached per query)."""
+    """Convex obstacle corners and the tangent free segments between them.
+
+    ``blockers`` are the obstacles merged with slabs outside the field wherever an obstacle's
+    edge lies on a wall, so that a segment running along the wall there counts as blocked.
+    S and T are attached per query.
+    """
 
     corners: np.ndarray
     edges: np.ndarray
     blockers: tuple[Polygon, ...]
     tree: shapely.STRtree
+    prev: np.ndarray
+    next: np.ndarray
 
 
 _VIS_CACHE: dict[int, tuple[Scene, VisibilityGraph]] = {}
 
 
 def visibility_graph(scene: Scene) -> VisibilityGraph:
-    """Visibility among the convex corners of the obstacles (cached per scene object)."""
+    """The reduced visibility graph of the scene's obstacles (cached per scene object)."""
     hit = _VIS_CACHE.get(id(scene.obstacles))
     if hit is not None and hit[0].obstacles is scene.obstacles:
         return hit[1]
-    union = shapely.unary_union(scene.obstacles) if scene.obstacles else shapely.Polygon()
+    field = scene.field
+    union = shapely.unary_union([*scene.obstacles, *_wall_slabs(scene)])
     blockers = tuple(shapely.get_parts(union)) if not union.is_empty else ()
     tree = shapely.STRtree(blockers)
-    corners = _convex_corners(scene, union)
+    corners, prev, nxt = _convex_corners(blockers, field)
     n = len(corners)
     if n >= 2:
         ii, jj = np.triu_indices(n, 1)
+        tangent = _tangent(corners[ii], corners[jj], prev[ii], nxt[ii]) & \
+            _tangent(corners[jj], corners[ii], prev[jj], nxt[jj])
+        ii, jj = ii[tangent], jj[tangent]
         ok = _visible(np.stack([corners[ii], corners[jj]], axis=1), blockers, tree)
         edges = np.stack([ii[ok], jj[ok]], axis=1)
     else:
         edges = np.zeros((0, 2), dtype=int)
-    vg = VisibilityGraph(corners=_ro(corners), edges=edges, blockers=blockers, tree=tree)
+    vg = VisibilityGraph(corners=_ro(corners), edges=edges, blockers=blockers, tree=tree,
+                         prev=prev, next=nxt)
     if len(_VIS_CACHE) > 64:
         _VIS_CACHE.clear()
     _VIS_CACHE[id(scene.obstacles)] = (scene, vg)
     return vg
 
 
-def _convex_corners(scene: Scene, union: shapely.Geometry) -> np.ndarray:
-    tol = tolerance(scene.bounds)
-    pts = []
+def _wall_slabs(scene: Scene) -> list[Polygon]:
+    """Thin rectangles just outside the walls, under every obstacle edge lying on a wall."""
+    field = scene.field
+    xmin, ymin, xmax, ymax = scene.bounds
+    depth = 0.01 * max(xmax - xmin, ymax - ymin)
+    slabs = []
     for o in scene.obstacles:
-        c = np.asarray(o.exterior.coords[:-1])
-        prev, nxt = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
-        turn = (c[:, 0] - prev[:, 0]) * (nxt[:, 1] - c[:, 1]) - \
-               (c[:, 1] - prev[:, 1]) * (nxt[:, 0] - c[:, 0])
-        pts.append(c[turn > 0])  # counter-clockwise ring: a left turn is a convex corner
+        contact = o.boundary.intersection(field.exterior)
+        for part in shapely.get_parts(contact):
+            if part.geom_type != "LineString" or part.length == 0:
+                continue
+            (x0, y0), (x1, y1) = part.coords[0], part.coords[-1]
+            if x0 == x1 == xmin:
+                slabs.append(shapely.box(xmin - depth, min(y0, y1), xmin, max(y0, y1)))
+            elif x0 == x1 == xmax:
+                slabs.append(shapely.box(xmax, min(y0, y1), xmax + depth, max(y0, y1)))
+            elif y0 == y1 == ymin:
+                slabs.append(shapely.box(min(x0, x1), ymin - depth, max(x0, x1), ymin))
+            elif y0 == y1 == ymax:
+                slabs.append(shapely.box(min(x0, x1), ymax, max(x0, x1), ymax + depth))
+    return slabs
+
+
+def _convex_corners(blockers: Sequence[Polygon], field: Polygon
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Corners that bulge into free space, with their ring neighbours (for tangency)."""
+    pts, prevs, nxts = [], [], []
+    for part in blockers:
+        part = orient(part, sign=1.0)
+        for ring in [part.exterior, *part.interiors]:
+            c = np.asarray(ring.coords[:-1])
+            if len(c) < 3:
+                continue
+            prev, nxt = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
+            turn = (c[:, 0] - prev[:, 0]) * (nxt[:, 1] - c[:, 1]) - \
+                   (c[:, 1] - prev[:, 1]) * (nxt[:, 0] - c[:, 0])
+            # The polygon lies to the left of each oriented ring, so a left turn bulges out.
+            keep = turn > 0
+            pts.append(c[keep])
+            prevs.append(prev[keep])
+            nxts.append(nxt[keep])
     if not pts:
-        return np.zeros((0, 2))
-    corners = np.unique(np.concatenate(pts), axis=0)
-    if len(corners) and not union.is_empty:
-        # A corner swallowed by a neighbouring obstacle (touching obstacles) is no corner.
-        inside = shapely.contains_xy(union, corners[:, 0], corners[:, 1])
-        near = shapely.distance(union.boundary, shapely.points(corners)) <= tol
-        corners = corners[~inside | near]
-    return corners
+        z = np.zeros((0, 2))
+        return z, z, z
+    c, p, q = np.concatenate(pts), np.concatenate(prevs), np.concatenate(nxts)
+    inside = shapely.covers(field, shapely.points(c))  # the frame's outer corners are not ours
+    return c[inside], p[inside], q[inside]
+
+
+def _tangent(u: np.ndarray, v: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> np.ndarray:
+    """Mask: the line u -> v has both ring neighbours of corner u on one side (or on it)."""
+    d = v - u
+    a = d[:, 0] * (prev[:, 1] - u[:, 1]) - d[:, 1] * (prev[:, 0] - u[:, 0])
+    b = d[:, 0] * (nxt[:, 1] - u[:, 1]) - d[:, 1] * (nxt[:, 0] - u[:, 0])
+    return a * b >= 0
 
 
 def _visible(segs: np.ndarray, blockers: Sequence[Polygon], tree: shapely.STRtree) -> np.ndarray:
-    """Mask of segments whose interior misses the interior of every (merged) obstacle."""
+    """Mask of segments whose interior misses the interior of every blocker."""
     ok = np.ones(len(segs), dtype=bool)
     if len(segs) == 0 or not blockers:
         return ok
@@ -224,20 +275,24 @@ def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float]
     t = np.asarray(target, dtype=float)
     k = len(vg.corners)
     pts = np.vstack([vg.corners.reshape(-1, 2), s, t])
-    ends = np.arange(k + 2)
-    s_segs = np.stack([np.broadcast_to(s, (k + 1, 2)), pts[np.r_[np.arange(k), k + 1]]], axis=1)
-    t_segs = np.stack([np.broadcast_to(t, (k, 2)), pts[:k]], axis=1)
-    s_ok = _visible(s_segs, vg.blockers, vg.tree)
-    t_ok = _visible(t_segs, vg.blockers, vg.tree)
-    edges = [tuple(e) for e in vg.edges.tolist()]
-    edges += [(int(j), k) for j, ok in zip(ends[np.r_[np.arange(k), k + 1]], s_ok) if ok]
-    edges += [(int(j), k + 1) for j, ok in zip(range(k), t_ok) if ok]
-    e = np.array(edges, dtype=int).reshape(-1, 2)
-    w = np.hypot(*(pts[e[:, 0]] - pts[e[:, 1]]).T) if len(e) else np.zeros(0)
+    # S and T join the corners they see along a tangent (and each other).
+    s_to = np.flatnonzero(_tangent(vg.corners, np.broadcast_to(s, (k, 2)), vg.prev, vg.next))
+    t_to = np.flatnonzero(_tangent(vg.corners, np.broadcast_to(t, (k, 2)), vg.prev, vg.next))
+    segs = np.concatenate([
+        np.stack([np.broadcast_to(s, (len(s_to), 2)), vg.corners[s_to]], axis=1),
+        np.stack([np.broadcast_to(t, (len(t_to), 2)), vg.corners[t_to]], axis=1),
+        np.array([[s, t]]),
+    ])
+    ok = _visible(segs, vg.blockers, vg.tree)
+    pairs = np.concatenate([
+        np.stack([s_to, np.full(len(s_to), k)], axis=1),
+        np.stack([t_to, np.full(len(t_to), k + 1)], axis=1),
+        np.array([[k, k + 1]]),
+    ])[ok]
+    e = np.concatenate([vg.edges.reshape(-1, 2), pairs]).astype(int)
+    w = np.hypot(*(pts[e[:, 0]] - pts[e[:, 1]]).T)
     adj: list[list[tuple[int, float]]] = [[] for _ in range(k + 2)]
     for (i, j), d in zip(e.tolist(), w.tolist()):
-        if i == j or d == 0.0 and i >= k and j >= k:
-            continue
         adj[i].append((j, d))
         adj[j].append((i, d))
     names = tuple(f"C{i + 1}" for i in range(k)) + ("S", "T")
@@ -247,4 +302,3 @@ def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float]
     if not res.reachable:
         return None
     return Optimum(res.length, res.path, None)
-

@@ -1,0 +1,228 @@
+"""The ``antlink`` command: ``solve`` a scene, ``bench`` the colonies, ``serve`` the viewer.
+
+Exit codes: 0 ok, 2 invalid input (a one-line message on stderr), 3 no path from S to T.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from planner.scene import SceneError, list_scenes, load_scene
+
+EXIT_OK = 0
+EXIT_INVALID = 2
+EXIT_NO_PATH = 3
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit code."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "config", None):
+        # Config values become defaults; flags given on the command line still win.
+        from planner.params import ColonyParams
+
+        try:
+            with open(args.config, encoding="utf-8") as fh:
+                parser_defaults = ColonyParams.from_dict(json.load(fh)).to_dict()
+        except (OSError, ValueError) as exc:
+            return _fail(f"{args.config}: invalid colony config: {_one_line(exc)}")
+        args.subparser.set_defaults(**parser_defaults)
+        args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except SceneError as exc:
+        return _fail(str(exc))
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+def _fail(message: str) -> int:
+    print(f"antlink: error: {_one_line(message)}", file=sys.stderr)
+    return EXIT_INVALID
+
+
+def _one_line(obj: object) -> str:
+    return " ".join(str(obj).split())
+
+
+def _parser() -> argparse.ArgumentParser:
+    from planner.params import add_colony_arguments
+
+    parser = argparse.ArgumentParser(
+        prog="antlink",
+        description="MAKLINK free space + Dijkstra + ant colony path planning.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    solve = sub.add_parser("solve", help="plan on a scene and print the result",
+                           description="Plan a path on a scene: Dijkstra over the link "
+                           "midpoints, the ant colony along the link lines, and the exact "
+                           "corridor and global optima.")
+    solve.add_argument("scene", help="scene file or shipped scene name (see 'antlink scenes')")
+    solve.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
+                       help="start point (default: the scene's)")
+    solve.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"),
+                       help="target point (default: the scene's)")
+    solve.add_argument("--json", action="store_true", help="print one JSON object")
+    solve.add_argument("--no-colony", dest="colony", action="store_false",
+                       help="skip the ant colony (Dijkstra and optima only)")
+    solve.add_argument("--config", help="JSON file of colony parameters (flags override it)")
+    add_colony_arguments(solve)
+    solve.set_defaults(func=_solve, subparser=solve)
+
+    bench = sub.add_parser("bench", help="run variants x grids x seeds and summarise",
+                           description="Benchmark the colony variants on scenes.")
+    try:
+        from planner.bench import add_bench_arguments
+    except ImportError:  # pragma: no cover - during development only
+        add_bench_arguments = None
+    if add_bench_arguments is not None:
+        add_bench_arguments(bench)
+    bench.set_defaults(func=_bench, subparser=bench)
+
+    serve = sub.add_parser("serve", help="start the interactive viewer in the browser",
+                           description="Start the viser viewer and print its URL.")
+    serve.add_argument("scene", nargs="?", default="paper",
+                       help="scene file or shipped scene name (default: paper)")
+    serve.add_argument("--host", default="127.0.0.1",
+                       help="interface to bind (default 127.0.0.1; 0.0.0.0 opens it to the LAN)")
+    serve.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    serve.add_argument("--shared", action="store_true",
+                       help="one session for every browser tab (a lecture)")
+    serve.set_defaults(func=_serve, subparser=serve)
+
+    scenes = sub.add_parser("scenes", help="list the shipped scenes")
+    scenes.set_defaults(func=_scenes, subparser=scenes)
+    return parser
+
+
+def _solve(args: argparse.Namespace) -> int:
+    from planner.freespace import build_free_space
+    from planner.params import colony_params_from_args
+    from planner.route import plan_route
+
+    scene = load_scene(args.scene)
+    start = tuple(args.start) if args.start else scene.start
+    target = tuple(args.target) if args.target else scene.target
+    fs = build_free_space(scene)
+    route = plan_route(fs, start, target)
+    result = solve_result(scene, fs, route)
+    if route.reachable and args.colony:
+        from planner.aco import run_colony
+
+        params = colony_params_from_args(args)
+        result["aco"] = run_colony(route.start, route.target, route.portals, scene.obstacles,
+                                   params)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(_table(result, fs))
+    if not route.reachable:
+        print(f"antlink: no path from S {_pt(route.start)} to T {_pt(route.target)} in "
+              f"{scene.source}", file=sys.stderr)
+        return EXIT_NO_PATH
+    return EXIT_OK
+
+
+def solve_result(scene: Any, fs: Any, route: Any) -> dict[str, Any]:
+    """The JSON object of ``antlink solve --json`` without the colony part."""
+    dj = route.dijkstra
+    out: dict[str, Any] = {
+        "scene": scene.name,
+        "source": scene.source,
+        "start": list(route.start),
+        "target": list(route.target),
+        "links": fs.links.tolist(),
+        "automatic_links": fs.automatic,
+        "cells": len(fs.cells),
+        "reachable": route.reachable,
+        "dijkstra": {
+            "length": dj.length if route.reachable else None,
+            "nodes": list(dj.names),
+            "path": dj.path.tolist(),
+            "links": [k + 1 for k in route.link_ids],
+        },
+        "optimum": None,
+    }
+    if route.reachable:
+        out["optimum"] = {
+            "corridor_length": route.corridor.length,
+            "corridor_path": route.corridor.path.tolist(),
+            "corridor_lambdas": route.corridor.lambdas.tolist(),
+            "global_length": route.global_opt.length,
+            "global_path": route.global_opt.path.tolist(),
+        }
+    return out
+
+
+def _pt(p: Sequence[float]) -> str:
+    return "(" + ", ".join(f"{v:g}" for v in p) + ")"
+
+
+def _table(r: dict[str, Any], fs: Any) -> str:
+    links = f"{len(r['links'])} ({'automatic' if r['automatic_links'] else 'from the file'})"
+    lines = [
+        f"scene      {r['scene']}  ({r['source']})",
+        f"start      {_pt(r['start'])}    target {_pt(r['target'])}",
+        f"links      {links}    cells {r['cells']}",
+        "",
+    ]
+    if not r["reachable"]:
+        lines.append("no path: T cannot be reached from S")
+        return "\n".join(lines)
+    dj = r["dijkstra"]
+    opt = r["optimum"]
+    rows = [("Dijkstra", dj["length"], " ".join(dj["nodes"]))]
+    if "aco" in r:
+        a = r["aco"]
+        gain = 100 * (1 - a["length"] / dj["length"]) if dj["length"] else 0.0
+        rows.append((f"ACO {a['variant']}", a["length"],
+                     f"{gain:.2f} % shorter; best at iteration {a['best_iteration']} of "
+                     f"{a['iterations']}, {a['elapsed_s'] * 1e3:.1f} ms"))
+    rows.append(("corridor optimum", opt["corridor_length"], "exact, same link lines"))
+    rows.append(("global optimum", opt["global_length"], "exact, visibility graph"))
+    lines.append(f"{'':18s}{'length':>12s}   ")
+    for name, length, note in rows:
+        lines.append(f"{name:18s}{length:12.4f}   {note}")
+    if "aco" in r:
+        a = r["aco"]
+        gap = 100 * (a["length"] / opt["corridor_length"] - 1) if opt["corridor_length"] else 0
+        lines.append("")
+        lines.append(f"colony gap to the corridor optimum: {gap:.4f} %")
+    return "\n".join(lines)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from planner.bench import run_bench
+
+    return int(run_bench(args))
+
+
+def _serve(args: argparse.Namespace) -> int:
+    load_scene(args.scene)  # a bad scene is a one-line error before the server starts
+    if not (0 <= args.port <= 65535):
+        return _fail(f"--port {args.port}: must be 0..65535")
+    from viewer.app import run_server
+
+    return int(run_server(args.scene, host=args.host, port=args.port, shared=args.shared))
+
+
+def _scenes(args: argparse.Namespace) -> int:
+    for path in list_scenes():
+        try:
+            s = load_scene(path)
+            print(f"{path.stem:16s} {len(s.obstacles):4d} obstacles  {s.description}")
+        except SceneError as exc:
+            print(f"{path.stem:16s} invalid: {exc}")
+    return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
+
