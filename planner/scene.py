@@ -231,6 +231,8 @@ def _self_intersection(pts: list[tuple[float, float]]) -> str:
 
 
 def _check_disjoint(source: str, obstacles: tuple[Polygon, ...], bounds: tuple[float, ...]) -> None:
+    if len(obstacles) < 2:
+        return
     tree = shapely.STRtree(obstacles)
     left, right = tree.query(obstacles, predicate="intersects")
     for a, b in zip(left.tolist(), right.tolist()):

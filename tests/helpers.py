@@ -1,0 +1,54 @@
+"""Shared test helpers: scene construction and geometric checks built on shapely."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString
+
+from planner.scene import Scene, scene_from_dict
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "scenes" / "paper.json"
+
+
+def paper_dict() -> dict:
+    """The paper scene as a plain dict (a fresh copy each call)."""
+    return json.loads(PAPER.read_text())
+
+
+def make_scene(obstacles, start=(1, 1), target=(9, 9), bounds=(0, 0, 10, 10), links=None,
+               name="t") -> Scene:
+    """A scene from plain lists, validated like a file."""
+    data = {"name": name, "bounds": list(bounds), "obstacles": obstacles,
+            "start": list(start), "target": list(target)}
+    if links is not None:
+        data["links"] = links
+    return scene_from_dict(data, source="test.json")
+
+
+def enters_obstacle(scene: Scene, a, b) -> bool:
+    """True if the open segment a-b meets an obstacle's interior."""
+    seg = LineString([tuple(a), tuple(b)])
+    if seg.length == 0:
+        return any(o.contains(shapely.Point(a)) for o in scene.obstacles)
+    return any(seg.relate_pattern(o, "T********") for o in scene.obstacles)
+
+
+def path_is_free(scene: Scene, path) -> bool:
+    """Every segment of the path stays out of obstacle interiors and inside the bounds."""
+    pts = np.asarray(path, dtype=float)
+    xmin, ymin, xmax, ymax = scene.bounds
+    eps = 1e-9 * max(abs(v) for v in scene.bounds + (1.0,))
+    if not (np.all(pts[:, 0] >= xmin - eps) and np.all(pts[:, 0] <= xmax + eps)
+            and np.all(pts[:, 1] >= ymin - eps) and np.all(pts[:, 1] <= ymax + eps)):
+        return False
+    return not any(enters_obstacle(scene, a, b) for a, b in zip(pts[:-1], pts[1:]))
+
+
+def polyline_length(path) -> float:
+    pts = np.asarray(path, dtype=float)
+    return float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
