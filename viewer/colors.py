@@ -1,7 +1,7 @@
 """Colours of the viewer, in one place so every layer and its legend agree.
 
 All colours are RGB uint8 triples (what viser expects). The pheromone colour scale is a small
-piecewise-linear approximation of matplotlib's "inferno" so the viewer does not need matplotlib;
+piecewise-linear approximation of a ColorBrewer ramp so the viewer does not need matplotlib;
 the legend is drawn from the same stops, so what the legend shows is what the points show.
 """
 
@@ -29,20 +29,22 @@ DIJKSTRA_N: Rgb = (150, 150, 150)
 DIJKSTRA_M: Rgb = (240, 150, 20)
 DIJKSTRA_CURRENT: Rgb = (255, 230, 0)
 DIJKSTRA_TREE: Rgb = (240, 150, 20)
+DIJKSTRA_TREE_DONE: Rgb = (248, 210, 150)
 INITIAL_PATH: Rgb = (30, 90, 230)
 
-ANT_SHORT: Rgb = (255, 170, 0)
-ANT_LONG: Rgb = (120, 120, 120)
+ANT_SHORT: Rgb = (255, 140, 0)
+ANT_LONG: Rgb = (150, 150, 150)
 BEST_PATH: Rgb = (20, 190, 60)
-CORRIDOR_GHOST: Rgb = (245, 245, 255)
+CORRIDOR_GHOST: Rgb = (185, 185, 215)
 
-# (position in [0, 1], colour) stops of the pheromone scale ("inferno"-like).
+# (position in [0, 1], colour) stops of the pheromone scale ("YlOrRd"-like): little pheromone
+# is pale and fades into the light ground, much is dark red, so the trail stands out.
 HEAT_STOPS: tuple[tuple[float, Rgb], ...] = (
-    (0.00, (0, 0, 4)),
-    (0.25, (87, 16, 110)),
-    (0.50, (188, 55, 84)),
-    (0.75, (249, 142, 9)),
-    (1.00, (252, 255, 164)),
+    (0.00, (255, 255, 204)),
+    (0.25, (254, 217, 118)),
+    (0.50, (253, 141, 60)),
+    (0.75, (227, 26, 28)),
+    (1.00, (128, 0, 38)),
 )
 
 

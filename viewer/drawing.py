@@ -200,13 +200,13 @@ class Drawing:
             f"{ROOT}/dijkstra/nodes", np.zeros((0, 3), np.float32), colors.DIJKSTRA_N,
             point_size=3.2 * u, point_shape="circle", precision="float32"))
         self._segments("corridor", "corridor", np.zeros((0, 2, 2)),
-                       colors.CORRIDOR_GHOST, 1.0 * u, 6.0)
+                       colors.CORRIDOR_GHOST, 1.0 * u, 9.0)
 
         # Colony layers (filled by set_snapshot).
         self._segments("ants", "ants", np.zeros((0, 2, 2)), colors.ANT_LONG, 0.9 * u, 1.0)
         self._add("pheromone", "pheromone", api.add_point_cloud(
             f"{ROOT}/pheromone", np.zeros((0, 3), np.float32), colors.ANT_SHORT,
-            point_size=2.0 * u, point_shape="circle", precision="float32"))
+            point_size=1.6 * u, point_shape="circle", precision="float32"))
         self._segments("best", "best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u, 4.0)
 
         # Start and target: a gizmo held on the ground plane, with a ball and a label.
@@ -263,7 +263,9 @@ class Drawing:
         handle = self.nodes["dijkstra/nodes"]
         handle.points = lift(pts, 0.8 * u)
         handle.colors = cols
-        self.set_segments("dijkstra/tree", tree, colors.DIJKSTRA_TREE, 0.7 * u)
+        # Once the search is over the tree is context, not news: draw it faded.
+        self.set_segments("dijkstra/tree", tree,
+                          colors.DIJKSTRA_TREE_DONE if finished else colors.DIJKSTRA_TREE, 0.7 * u)
         path = route.dijkstra.path if finished and route.dijkstra.reachable else None
         self.set_segments("dijkstra/path", polyline_segments(path), colors.INITIAL_PATH, 1.1 * u)
 

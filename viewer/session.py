@@ -163,7 +163,7 @@ class Session:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             with self._cond:
-                if not self._pending and not self._busy:
+                if not (self._pending or self._busy or self._dirty or self._stats_dirty):
                     return True
             time.sleep(0.005)
         return False
@@ -310,6 +310,7 @@ class Session:
         self.snapshot = None
         self.dsteps = list(dijkstra_steps(route.graph))
         self.drawing.set_route(route, self.visibility_edges)
+        self._drawn_dj = self._drawn_colony = ()
         if not route.reachable:
             self.phase = "nopath"
             self.dstep_i = len(self.dsteps)
@@ -421,7 +422,6 @@ class Session:
             if restarted:
                 self.snapshot = None
                 self.phase = "colony"
-                self.drawing.clear_colony()
         self._dirty = self._stats_dirty = True
 
     def _on_speed(self, value: Any, _client: Any) -> None:
@@ -490,25 +490,33 @@ class Session:
     def _draw(self) -> None:
         """Push the current state to the scene nodes (one atomic frame)."""
         route = self.route
-        if route is None:
+        if route is None or self._stopping:
             return
+        if self.phase == "dijkstra":
+            step = self.dsteps[self.dstep_i - 1] if self.dstep_i > 0 else None
+            finished = False
+        else:
+            step = self.dsteps[-1] if self.dsteps else None
+            finished = True
+        # Only send what changed: the Dijkstra layers change per step, not per iteration.
+        dj_key = (id(route), self.dstep_i, finished)
+        colony_key = (id(self.colony), self.snapshot.iteration if self.snapshot else 0)
         with self._atomic():
-            if self.phase == "dijkstra":
-                step = self.dsteps[self.dstep_i - 1] if self.dstep_i > 0 else None
-                self.drawing.set_dijkstra(route, step, finished=False)
-                self.drawing.clear_colony()
-            else:
-                step = self.dsteps[-1] if self.dsteps else None
-                self.drawing.set_dijkstra(route, step, finished=True)
-                if self.snapshot is not None:
-                    lo, hi = self.drawing.set_snapshot(self.snapshot, route.portals)
-                    self._legend = (lo, hi)
+            if dj_key != self._drawn_dj:
+                self.drawing.set_dijkstra(route, step, finished=finished)
+                self._drawn_dj = dj_key
+            if colony_key != self._drawn_colony:
+                if self.snapshot is not None and self.phase != "dijkstra":
+                    self._legend = self.drawing.set_snapshot(self.snapshot, route.portals)
                 else:
                     self.drawing.clear_colony()
+                self._drawn_colony = colony_key
         self._dirty = False
         self.draw_count += 1
 
     _legend = (0.0, 0.0)
+    _drawn_dj: tuple[Any, ...] = ()
+    _drawn_colony: tuple[Any, ...] = ()
 
     def _draw_stats(self) -> None:
         from viewer import colors
@@ -647,17 +655,23 @@ def camera_preset(bounds: tuple[float, float, float, float], mode: str, nudge: i
                              float, float, float]:
     """(position, look_at, fov, near, far) of the "3D" or "2D" preset for a field."""
     xmin, ymin, xmax, ymax = bounds
-    cx, cy = (xmin + xmax) / 2.0, (ymin + ymax) / 2.0
     extent = max(xmax - xmin, ymax - ymin, 1e-9)
-    eps = extent * 1e-4 * (nudge % 7 + 1)
+    # Aim a little right of the field's centre: the control panel covers the right side.
+    cx, cy = (xmin + xmax) / 2.0 + PANEL_SHIFT * extent, (ymin + ymax) / 2.0
+    stretch = 1.0 + 1e-4 * (nudge % 7 + 1)  # nudge along the view ray: no roll, no tilt
     if mode == "2D":
         fov = math.radians(10.0)
-        dist = 0.62 * extent / math.tan(fov / 2.0)
-        pos = (cx + eps, cy - dist * 1e-3, dist)
+        dist = 0.62 * extent / math.tan(fov / 2.0) * stretch
+        pos = (cx, cy - dist * 1e-3, dist)
         return pos, (cx, cy, 0.0), fov, dist * 0.5, dist * 2.0
     fov = math.radians(50.0)
-    pos = (cx + eps, cy - 1.15 * extent, 0.95 * extent)
-    return pos, (cx, cy + 0.05 * extent, 0.0), fov, extent * 0.005, extent * 20.0
+    look = (cx, cy + 0.05 * extent, 0.0)
+    pos = (cx - 0.0, look[1] - 1.2 * extent * stretch, 0.95 * extent * stretch)
+    return pos, look, fov, extent * 0.005, extent * 20.0
+
+
+PANEL_SHIFT = 0.16
+"""Horizontal offset of the camera target, in field extents (room for the GUI panel)."""
 
 
 __all__ = ["Session", "set_view", "camera_preset", "stats_markdown", "scene_names", "lift"]

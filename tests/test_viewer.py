@@ -1,0 +1,358 @@
+"""The viewer against a real server on port 0, driven through viser's websocket protocol.
+
+Each test connects its own FakeBrowser (tests/viewer_fixtures.py), so each gets a fresh
+per-tab session from one module-wide server; shared mode gets its own server.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from planner.params import COLONY_PARAMS
+from tests.viewer_fixtures import connect, wait_for
+from viewer.app import start_server
+from viewer.drawing import LAYERS, dash_segments, pheromone_points, polyline_segments
+from viewer.panels import control_value, grid_from_gui
+from viewer.session import camera_preset, stats_markdown
+
+# A tab that closes while its worker is mid-frame makes viser warn about that last frame; the
+# session stops right after. Expected, so not an error here.
+pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+
+
+
+@pytest.fixture(scope="module")
+def app():
+    a = start_server("paper", port=0)
+    yield a
+    a.stop()
+
+
+@pytest.fixture
+def tab(app):
+    browser, session, cid = connect(app)
+    yield browser, session, cid
+    browser.close()
+
+
+def _quick(browser, session) -> None:
+    """Skip the Dijkstra animation so Step drives the colony."""
+    browser.set_value(session.panels.animate, False)
+    wait_for(lambda: session.phase == "colony")
+
+
+# ---------------------------------------------------------------- nodes and controls
+def test_scene_nodes_and_controls_exist(tab):
+    browser, s, _ = tab
+    nodes = s.drawing.nodes
+    for key in ("ground", "border", "links", "midpoints", "cells", "graph", "dijkstra/nodes",
+                "dijkstra/tree", "dijkstra/path", "corridor", "ants", "pheromone", "best",
+                "visibility/edges", "visibility/path", "S", "T", "S/ball", "T/label"):
+        assert key in nodes, key
+    assert sum(k.startswith("obstacles/") for k in nodes) == 4
+    assert sum(k.startswith("labels/V") for k in nodes) == 20
+    assert nodes["labels/V8"].text == "V8"
+    # Links are dashed: many more segments than the 20 links.
+    assert len(nodes["links"].points) > 100
+    p = s.panels
+    for name in ("play", "pause", "step", "reset", "speed", "unlimited", "animate", "scene",
+                 "view", "export", "stats", "plot", "legend", "status"):
+        assert getattr(p, name) is not None
+    assert set(p.params) == {q.name for q in COLONY_PARAMS}
+    assert set(p.layers) == set(LAYERS)
+    assert "paper" in p.scene.options and len(p.scene.options) >= 2
+    # Every slider spans the declared range.
+    for q in COLONY_PARAMS:
+        h = p.params[q.name]
+        if q.kind in ("int", "float") and hasattr(h, "min"):
+            assert h.min == q.lo and h.max == q.hi
+    # The route of the paper scene is the published one.
+    assert s.route.dijkstra.length == pytest.approx(229.0611, abs=1e-3)
+    wait_for(lambda: "229.0611" in p.stats.content)
+
+
+def test_dijkstra_animation_steps_n_to_m(tab):
+    browser, s, _ = tab
+    assert s.phase == "dijkstra"
+    browser.click(s.panels.step)
+    wait_for(lambda: s.dstep_i == 1 and s.draw_count > 0)
+    wait_for(lambda: len(s.drawing.nodes["dijkstra/nodes"].points) == len(s.route.graph.points))
+    cols1 = np.array(s.drawing.nodes["dijkstra/nodes"].colors).copy()
+    browser.click(s.panels.step)
+    wait_for(lambda: s.dstep_i == 2)
+    wait_for(lambda: not np.array_equal(s.drawing.nodes["dijkstra/nodes"].colors, cols1))
+    assert len(s.drawing.nodes["dijkstra/tree"].points) >= 1
+
+
+def test_stepping_changes_what_is_drawn(tab):
+    browser, s, _ = tab
+    _quick(browser, s)
+    browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 1)
+    ants = s.drawing.nodes["ants"]
+    n = len(s.route.portals)
+    wait_for(lambda: len(ants.points) == s.params.ants * (n + 1))
+    first = np.array(ants.points).copy()
+    assert len(s.drawing.nodes["best"].points) == n + 1
+    assert len(s.drawing.nodes["pheromone"].points) == n * s.snapshot.grid_values.shape[1]
+    for _ in range(3):
+        browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 4)
+    wait_for(lambda: not np.array_equal(np.array(ants.points), first))
+    wait_for(lambda: "**Iteration** 4" in s.panels.status.content)
+    assert s.errors == 0
+
+
+def test_play_pause_and_speed(tab):
+    browser, s, _ = tab
+    _quick(browser, s)
+    browser.set_value(s.panels.speed, 100)
+    browser.click(s.panels.play)
+    wait_for(lambda: s.iteration >= 10)
+    browser.click(s.panels.pause)
+    wait_for(lambda: not s.playing)
+    it = s.iteration
+    time.sleep(0.3)
+    assert s.iteration == it
+    assert s.speed == 100
+
+
+def test_slider_change_reaches_colony(tab):
+    browser, s, _ = tab
+    _quick(browser, s)
+    browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 1)
+    colony = s.colony
+    browser.set_value(s.panels.params["alpha"], 2.5)
+    wait_for(lambda: s.colony.params.alpha == 2.5)
+    assert s.colony is colony and s.iteration == 1  # non-structural: no restart
+    browser.set_value(s.panels.params["ants"], 12)  # structural: restart
+    wait_for(lambda: s.colony.params.ants == 12 and s.snapshot is None)
+    browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 1 and s.snapshot.tours.shape[0] == 12)
+    browser.set_value(s.panels.params["grid"], "paper")
+    wait_for(lambda: s.colony.params.grid == "paper")
+
+
+def test_out_of_range_parameter_is_refused(tab):
+    browser, s, _ = tab
+    before = s.params
+    browser.set_value(s.panels.params["rho"], 7.0)  # declared range [0, 1]
+    wait_for(lambda: "Invalid parameter" in browser.notifications())
+    assert s.params == before
+    assert s.panels.params["rho"].value == before.rho
+    browser.set_value(s.panels.params["grid"], "banana")
+    wait_for(lambda: browser.notifications().count("Invalid parameter") >= 2)
+    assert s.alive and s.errors == 0
+
+
+def test_gizmo_move_to_valid_place_replans(tab, app):
+    browser, s, cid = tab
+    _quick(browser, s)
+    browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 1)
+    old_route = s.route
+    browser.drag("/antlink/S", [(20.0, 150.0), (20.0, 120.0), (20.0, 100.0)], owner=str(cid))
+    wait_for(lambda: s.endpoints["S"] == (20.0, 100.0))
+    wait_for(lambda: s.route is not old_route and s.route.start == (20.0, 100.0))
+    assert s.route.dijkstra.length != pytest.approx(old_route.dijkstra.length)
+    assert s.phase == "colony" and s.snapshot is None  # colony restarted
+    assert not browser.notifications()
+
+
+def test_gizmo_move_into_obstacle_is_refused(tab):
+    browser, s, cid = tab
+    browser.drag("/antlink/T", [(145.0, 60.0)], owner=str(cid))  # inside O4
+    wait_for(lambda: "Invalid target T" in browser.notifications())
+    assert s.endpoints["T"] == (160.0, 90.0)
+    assert s.route.target == (160.0, 90.0)
+    np.testing.assert_allclose(s.drawing.gizmos["T"].position, (160.0, 90.0, 0.0))
+    # Outside the field, without a drag end: reverted after a short delay.
+    browser.drag("/antlink/S", [(250.0, 100.0)], owner=str(cid), end=False)
+    wait_for(lambda: "Invalid start S" in browser.notifications())
+    np.testing.assert_allclose(s.drawing.gizmos["S"].position, (20.0, 180.0, 0.0))
+    assert s.alive and s.errors == 0
+
+
+def test_layer_toggle_and_view_switch(tab):
+    browser, s, _ = tab
+    ants = s.drawing.nodes["ants"]
+    assert ants.visible
+    browser.set_value(s.panels.layers["ants"], False)
+    wait_for(lambda: not ants.visible)
+    browser.set_value(s.panels.layers["cells"], True)
+    wait_for(lambda: s.drawing.nodes["cells"].visible)
+    n0 = len(browser.of_type("SetCameraFovMessage"))
+    browser.send("GuiUpdateMessage", uuid=s.panels.view._impl.uuid, updates={"value": "2D"})
+    wait_for(lambda: len(browser.of_type("SetCameraFovMessage")) > n0)
+    assert browser.of_type("SetCameraFovMessage")[-1]["fov"] == pytest.approx(np.radians(10))
+
+
+def test_scene_picker_switches_scene(tab):
+    browser, s, _ = tab
+    other = next(n for n in s.panels.scene.options if n != "paper")
+    browser.set_value(s.panels.scene, other)
+    wait_for(lambda: s.scene.name == other and s.route is not None)
+    assert sum(k.startswith("obstacles/") for k in s.drawing.nodes) == len(s.scene.obstacles)
+    assert s.errors == 0
+
+
+def test_export_json_download(tab):
+    browser, s, _ = tab
+    _quick(browser, s)
+    browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 1)
+    browser.click(s.panels.export)
+    start = wait_for(lambda: browser.of_type("FileTransferStartDownload"))[0]
+    assert start["filename"] == "antlink-paper.json"
+    parts = wait_for(lambda: browser.of_type("FileTransferPart"))
+    assert parts
+    data = s.export()
+    json.dumps(data)  # serialisable
+    assert data["scene"]["name"] == "paper"
+    assert data["dijkstra"]["nodes"][0] == "S" and data["dijkstra"]["nodes"][-1] == "T"
+    assert data["colony"]["iteration"] == 1
+    assert data["params"]["ants"] == s.params.ants
+
+
+def test_two_clients_have_independent_sessions(app):
+    b1, s1, c1 = connect(app)
+    b2, s2, c2 = connect(app)
+    try:
+        assert s1 is not s2
+        b1.set_value(s1.panels.params["beta"], 5.0)
+        wait_for(lambda: s1.params.beta == 5.0)
+        b1.drag("/antlink/S", [(20.0, 100.0)], owner=str(c1))
+        wait_for(lambda: s1.endpoints["S"] == (20.0, 100.0))
+        time.sleep(0.2)
+        assert s2.params.beta != 5.0
+        assert s2.endpoints["S"] == (20.0, 180.0)
+        # A gizmo message aimed at another client's node does nothing to it.
+        b2.drag("/antlink/S", [(60.0, 140.0)], owner=str(c2))
+        wait_for(lambda: "Invalid start S" in b2.notifications())
+        assert "Invalid start S" not in b1.notifications()
+        assert s1.endpoints["S"] == (20.0, 100.0)
+    finally:
+        b1.close()
+        b2.close()
+
+
+def test_client_disconnect_mid_run_leaves_server_healthy(app):
+    b1, s1, _ = connect(app)
+    _quick(b1, s1)
+    b1.set_value(s1.panels.unlimited, True)
+    b1.click(s1.panels.play)
+    wait_for(lambda: s1.iteration >= 5)
+    closed = app.closed_sessions
+    b1.close()
+    wait_for(lambda: app.closed_sessions > closed)
+    wait_for(lambda: not s1.alive)
+    assert s1 not in app.sessions.values()
+    # The server still serves a new tab normally.
+    b2, s2, _ = connect(app)
+    try:
+        _quick(b2, s2)
+        b2.click(s2.panels.step)
+        wait_for(lambda: s2.iteration == 1)
+    finally:
+        b2.close()
+
+
+def test_garbage_from_browser_does_not_crash(tab, app):
+    browser, s, cid = tab
+    browser.send("GuiUpdateMessage", uuid=s.panels.params["ants"]._impl.uuid,
+                 updates={"value": 1e12})
+    browser.send("GuiUpdateMessage", uuid=s.panels.speed._impl.uuid, updates={"value": -5})
+    browser.send("GuiUpdateMessage", uuid="no-such-uuid", updates={"value": 1})
+    browser.send("TransformControlsUpdateMessage", name="/antlink/S", wxyz=(1.0, 0, 0, 0),
+                 position=(float("nan"), 3.0, 0.0), owner=str(cid))
+    browser.ws.send(b"\x00\x01not msgpack")
+    time.sleep(0.5)
+    assert s.params.ants == 40
+    assert s.speed > 0
+    assert s.endpoints["S"] == (20.0, 180.0)
+    # The server still accepts new tabs.
+    b2, s2, _ = connect(app)
+    b2.close()
+
+
+# ---------------------------------------------------------------- shared mode
+def test_shared_mode_one_session_for_all():
+    app = start_server("paper", port=0, shared=True)
+    try:
+        b1, s1, c1 = connect(app)
+        b2, s2, c2 = connect(app)
+        try:
+            assert s1 is s2 is app.shared_session
+            assert not app.sessions
+            b1.set_value(s1.panels.params["alpha"], 3.0)
+            wait_for(lambda: s1.params.alpha == 3.0)
+            b2.drag("/antlink/T", [(170.0, 120.0)], owner="")
+            wait_for(lambda: s1.endpoints["T"] == (170.0, 120.0))
+            # Refusals go to the browser that asked only.
+            b2.drag("/antlink/T", [(145.0, 60.0)], owner="")
+            wait_for(lambda: "Invalid target T" in b2.notifications())
+            assert "Invalid target T" not in b1.notifications()
+            b1.close()
+            time.sleep(0.2)
+            assert app.shared_session.alive
+        finally:
+            b1.close()
+            b2.close()
+    finally:
+        app.stop()
+
+
+# ---------------------------------------------------------------- idle and threads
+def test_idle_session_sleeps(tab):
+    _, s, _ = tab
+    assert s.wait_idle()
+    draws = s.draw_count
+    time.sleep(0.5)
+    assert s.draw_count == draws  # nothing to do: no redraws
+    assert s._thread.is_alive()
+
+
+def test_callbacks_only_record_requests(tab):
+    """A burst of slider messages is served by the worker, coalesced, in order."""
+    browser, s, _ = tab
+    for v in np.linspace(0.1, 0.9, 30):
+        browser.set_value(s.panels.params["rho"], round(float(v), 2))
+    wait_for(lambda: s.params.rho == pytest.approx(0.9))
+    assert threading.active_count() < 200
+
+
+# ---------------------------------------------------------------- pure helpers
+def test_dash_and_polyline_helpers():
+    segs = dash_segments(np.array([[[0.0, 0.0], [10.0, 0.0]]]), 2.0, 1.0)
+    assert len(segs) == 4 and segs[-1, 1, 0] == pytest.approx(10.0)
+    assert polyline_segments(None).shape == (0, 2, 2)
+    assert polyline_segments(np.array([[0, 0], [1, 1], [2, 0]])).shape == (2, 2, 2)
+
+
+def test_pheromone_points_layout():
+    class Snap:
+        grid_values = np.array([[0.0, 0.5, 1.0], [0.0, 0.5, 1.0]])
+        pheromone = np.stack([np.full((3, 3), 9.0), np.arange(9.0).reshape(3, 3),
+                              np.ones((3, 3))])
+    Snap.pheromone[0, 0] = (1.0, 2.0, 3.0)
+    portals = np.array([[[0, 0], [0, 2]], [[1, 0], [1, 2]]], dtype=float)
+    pts, vals = pheromone_points(Snap, portals)
+    assert pts.shape == (6, 2)
+    np.testing.assert_allclose(pts[:3], [[0, 0], [0, 1], [0, 2]])
+    np.testing.assert_allclose(vals, [1, 2, 3, 6, 7, 8])  # row 0 of block 0; column max else
+
+
+def test_control_values_and_presets():
+    from planner.params import PARAMS_BY_NAME
+
+    assert grid_from_gui("paper") == "paper" and grid_from_gui("21") == 21
+    assert control_value(PARAMS_BY_NAME["ants"], 12.0) == 12
+    pos, look, fov, near, far = camera_preset((0, 0, 200, 200), "2D")
+    assert fov == pytest.approx(np.radians(10)) and near < pos[2] < far
+    assert stats_markdown(None, None) == ""

@@ -1,0 +1,124 @@
+"""A browser stand-in for viewer tests: a real websocket client speaking viser's protocol.
+
+Why not only the server-side API: what a browser sends arrives as msgpack messages on viser's
+event loop and reaches our callbacks through viser's thread pool; driving the app through the
+socket tests that whole path (types cast by viser, owner-scoped gizmo dispatch, per-client
+notifications) without a browser.
+
+Wire format (viser 1.1.x, ``viser/infra/_infra.py``): client -> server is one msgpack map with
+a ``type`` key per websocket message; server -> client is a window of messages:
+``[u64 msgpack size][u64 zstd size][zstd(msgpack {"messages": [...], ...})][binary buffers]``.
+The first ``ViewerCameraMessage`` registers the client and fires ``on_client_connect``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import msgspec
+import viser
+import websockets.sync.client
+import zstandard
+
+
+def wait_for(cond: Callable[[], Any], timeout: float = 10.0, interval: float = 0.01) -> Any:
+    """Poll ``cond`` until it returns something truthy; raise AssertionError on timeout."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = cond()
+        if value:
+            return value
+        time.sleep(interval)
+    raise AssertionError(f"timed out after {timeout} s waiting for {cond}")
+
+
+class FakeBrowser:
+    """Connects to a viser server, registers as a client, records every message it receives."""
+
+    def __init__(self, port: int, width: int = 1280, height: int = 800) -> None:
+        self.ws = websockets.sync.client.connect(
+            f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None, open_timeout=10)
+        self.messages: list[dict[str, Any]] = []
+        self._lock = threading.Lock()
+        self._dctx = zstandard.ZstdDecompressor()
+        self.closed = threading.Event()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+        self.send("ViewerCameraMessage", wxyz=(1.0, 0.0, 0.0, 0.0), position=(100.0, -100.0, 200.0),
+                  fov=0.9, near=0.1, far=5000.0, image_height=height, image_width=width,
+                  look_at=(100.0, 100.0, 0.0), up_direction=(0.0, 0.0, 1.0))
+
+    def _read(self) -> None:
+        try:
+            while True:
+                raw = self.ws.recv()
+                if not isinstance(raw, bytes) or len(raw) < 16:
+                    continue
+                size = int.from_bytes(raw[0:8], "little")
+                csize = int.from_bytes(raw[8:16], "little")
+                inner = self._dctx.decompress(raw[16:16 + csize], max_output_size=size)
+                window = msgspec.msgpack.decode(inner)
+                with self._lock:
+                    self.messages.extend(window.get("messages", ()))
+        except Exception:
+            pass
+        finally:
+            self.closed.set()
+
+    def send(self, type_name: str, **fields: Any) -> None:
+        """Send one client -> server message."""
+        self.ws.send(msgspec.msgpack.encode({"type": type_name, **fields}))
+
+    def of_type(self, type_name: str) -> list[dict[str, Any]]:
+        """Received messages of one type, oldest first."""
+        with self._lock:
+            return [m for m in self.messages if m.get("type") == type_name]
+
+    def notifications(self) -> list[str]:
+        """Titles of the notifications this client was sent."""
+        return [str((m.get("props") or {}).get("title", ""))
+                for m in self.of_type("NotificationShowMessage")]
+
+    # GUI and gizmo interaction, as the web client does it.
+    def set_value(self, handle: Any, value: Any) -> None:
+        """Change a GUI input (slider, checkbox, dropdown, number)."""
+        self.send("GuiUpdateMessage", uuid=handle._impl.uuid, updates={"value": value})
+
+    def click(self, handle: Any) -> None:
+        """Click a GUI button."""
+        self.send("GuiUpdateMessage", uuid=handle._impl.uuid, updates={"value": True})
+
+    def drag(self, gizmo_name: str, positions: list[tuple[float, float]], owner: str,
+             end: bool = True) -> None:
+        """Drag a transform gizmo through ``positions`` (z = 0), optionally releasing it."""
+        self.send("TransformControlsDragStartMessage", name=gizmo_name, owner=owner)
+        for x, y in positions:
+            self.send("TransformControlsUpdateMessage", name=gizmo_name,
+                      wxyz=(1.0, 0.0, 0.0, 0.0), position=(float(x), float(y), 0.0), owner=owner)
+        if end:
+            self.send("TransformControlsDragEndMessage", name=gizmo_name, owner=owner)
+
+    def close(self) -> None:
+        """Close the socket like a closing tab."""
+        try:
+            self.ws.close()
+        finally:
+            self.closed.wait(5)
+
+
+def connect(app: Any, timeout: float = 15.0) -> tuple[FakeBrowser, Any, Any]:
+    """Connect a FakeBrowser to a ViewerApp; returns (browser, session, client id).
+
+    In per-tab mode the session is the one created for this client; in shared mode the
+    shared session.
+    """
+    before = set(app.server.get_clients())
+    browser = FakeBrowser(app.port)
+    new = wait_for(lambda: set(app.server.get_clients()) - before, timeout)
+    cid = next(iter(new))
+    session = wait_for(lambda: app.session_for(cid), timeout)
+    return browser, session, cid
