@@ -61,6 +61,11 @@ TAU_MIN_REL = 1e-9
 REFINE_SHRINK = 0.5
 """With refine: a link's window half-width is multiplied by this when its best lambda is inside."""
 
+REFINE_MODE = "trust"
+
+REFINE_BOOST = 1.0
+"""With refine: after re-centring, the best-so-far tour's edges start at REFINE_BOOST * tau0."""
+
 REFINE_INTERVALS = 25
 """With refine: the grids are re-centred every max(5, Nc // REFINE_INTERVALS) iterations."""
 
@@ -238,6 +243,7 @@ class Colony:
         self._G = G = len(base)
         self._grid = np.tile(base, (n, 1))  # (n, G)
         self._half = np.full(n, 0.5)  # refine window half-widths
+        self._refine_ref = np.inf
         self._tau = np.full((n + 1, G, G), p.tau0)
         self._iteration = 0
         self._refine_every = max(5, p.iterations // REFINE_INTERVALS)
@@ -374,14 +380,25 @@ class Colony:
             self._refine()
 
     def _refine(self) -> None:
-        """Re-centre each link's grid on its best lambda, shrinking the window if inside it."""
+        """Re-centre each link's grid on its best lambda (a trust region, see algorithm.md).
+
+        A link whose best lambda sits on an inner edge of its window gets a wider window
+        (x 1 / REFINE_SHRINK, at most the whole link); otherwise the window shrinks by
+        REFINE_SHRINK only if the best length did not improve since the last refine.
+        """
         G = self._G
         best = self._best_lambdas
         bidx = self._best_idx[1:-1]
         at_lo = (bidx == 0) & (self._grid[:, 0] > 0.0)
         at_hi = (bidx == G - 1) & (self._grid[:, -1] < 1.0)
-        inside = ~(at_lo | at_hi)
-        self._half = np.where(inside, self._half * REFINE_SHRINK, self._half)
+        edge = at_lo | at_hi
+        stalled = not (self._best_length < self._refine_ref)
+        self._refine_ref = self._best_length
+        if REFINE_MODE == "always":
+            self._half = np.where(edge, self._half, self._half * REFINE_SHRINK)
+        else:
+            grow = np.minimum(self._half / REFINE_SHRINK, 0.5)
+            self._half = np.where(edge, grow, self._half * REFINE_SHRINK if stalled else self._half)
         lo = np.maximum(best - self._half, 0.0)
         hi = np.minimum(best + self._half, 1.0)
         grid = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, G)[None, :]
@@ -391,6 +408,10 @@ class Colony:
         self._grid = grid
         self._best_idx = np.concatenate(([0], near, [0])).astype(np.intp)
         self._tau.fill(self._params.tau0)
+        if REFINE_BOOST != 1.0:
+            G2 = G * G
+            e = np.arange(self._n + 1) * G2 + self._best_idx[:-1] * G + self._best_idx[1:]
+            self._tau.reshape(-1)[e] *= REFINE_BOOST
         self._update_geometry()
 
     # ------------------------------------------------------------------ snapshots

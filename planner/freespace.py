@@ -281,8 +281,8 @@ def _conflict(s1: Sequence[float], s2: Sequence[float], tol: float) -> bool:
     d2 = sx * (qy - ay) - sy * (qx - ax)
     d3 = rx * (ay - py) - ry * (ax - px)
     d4 = rx * (by - py) - ry * (bx - px)
-    e_s = tol * max(len_s, 1.0) * 10
-    e_r = tol * max(len_r, 1.0) * 10
+    e_s = tol * len_s * 10
+    e_r = tol * len_r * 10
     if ((d1 > e_s and d2 < -e_s) or (d1 < -e_s and d2 > e_s)) and \
             ((d3 > e_r and d4 < -e_r) or (d3 < -e_r and d4 > e_r)):
         return True
@@ -318,7 +318,7 @@ class _Corners:
         """Free angular sectors (start angle, width) at p between fixed boundary rays."""
         if p in self._sectors:
             return self._sectors[p]
-        angles = self._fixed_rays(p)
+        angles, reach = self._fixed_rays(p)
         out: list[tuple[float, float]] = []
         if not angles:
             out = [(0.0, 2 * math.pi)]
@@ -331,14 +331,17 @@ class _Corners:
                     width = 2 * math.pi
                 if width <= _ANGLE_EPS:
                     continue
-                if self._is_free(p, a0 + width / 2):
+                if self._is_free(p, a0 + width / 2, reach):
                     out.append((a0, width))
         self._sectors[p] = out
         return out
 
-    def _fixed_rays(self, p: tuple[float, float]) -> list[float]:
+    def _fixed_rays(self, p: tuple[float, float]) -> tuple[list[float], float]:
+        """Directions of the obstacle edges and walls leaving p, and the shortest such edge."""
         tol = self.tol
         rays: list[float] = []
+        xmin, ymin, xmax, ymax = self.scene.bounds
+        reach = max(xmax - xmin, ymax - ymin)
         pt = Point(p)
         if self._obstacles is not None:
             for oi in self._obstacles.query(pt, predicate="dwithin", distance=tol):
@@ -350,7 +353,7 @@ class _Corners:
                     for end in (a, b):
                         if math.dist(end, p) > tol:
                             rays.append(math.atan2(end[1] - p[1], end[0] - p[0]))
-        xmin, ymin, xmax, ymax = self.scene.bounds
+                            reach = min(reach, math.dist(end, p))
         x, y = p
         if abs(x - xmin) <= tol or abs(x - xmax) <= tol:
             if y < ymax - tol:
@@ -368,10 +371,12 @@ class _Corners:
                 uniq.append(a)
         if len(uniq) > 1 and uniq[0] + 2 * math.pi - uniq[-1] <= _ANGLE_EPS:
             uniq.pop()
-        return uniq
+        return uniq, reach
 
-    def _is_free(self, p: tuple[float, float], angle: float) -> bool:
-        r = max(self.tol * 1e4, 1e-7 * (self.scene.bounds[2] - self.scene.bounds[0]))
+    def _is_free(self, p: tuple[float, float], angle: float, reach: float) -> bool:
+        # Probe just off p along the sector's bisector, well short of the nearest feature.
+        xmin, ymin, xmax, ymax = self.scene.bounds
+        r = min(1e-4 * max(xmax - xmin, ymax - ymin), 0.1 * reach)
         q = Point(p[0] + r * math.cos(angle), p[1] + r * math.sin(angle))
         if not self._field.contains(q):
             return False

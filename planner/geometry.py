@@ -20,15 +20,16 @@ CLEAR_OF = "FF*******"
 ENDS_ONLY = "FF*F*****"
 
 
-def scale_of(bounds: Sequence[float]) -> float:
-    """Characteristic length of a scene: tolerances are relative to it (coordinates near 1e6)."""
-    xmin, ymin, xmax, ymax = bounds
-    return max(xmax - xmin, ymax - ymin, abs(xmin), abs(ymin), abs(xmax), abs(ymax), 1.0)
-
-
 def tolerance(bounds: Sequence[float]) -> float:
-    """Absolute length below which two points count as the same point."""
-    return 1e-9 * scale_of(bounds)
+    """Absolute length below which two points count as the same point.
+
+    Relative to the field's extent, but never below what the coordinates' magnitude lets
+    floating point resolve (a 2 m field placed at x = 5e5 still works).
+    """
+    xmin, ymin, xmax, ymax = bounds
+    extent = max(xmax - xmin, ymax - ymin)
+    magnitude = max(abs(xmin), abs(ymin), abs(xmax), abs(ymax))
+    return max(1e-9 * extent, 1e-12 * magnitude)
 
 
 def path_length(points: np.ndarray) -> float:

@@ -50,7 +50,7 @@ def orient_portals(start: Sequence[float], target: Sequence[float],
         prev = s if i == 0 else mids[i - 1]
         nxt = t if i == n - 1 else mids[i + 1]
         side = _cross(a, b, prev)
-        if abs(side) <= 1e-12 * (1 + np.abs(portals).max()) ** 2:
+        if abs(side) <= 1e-13 * (np.abs(a).max() + np.abs(b - a).max()) * np.abs(b - a).max():
             side = -_cross(a, b, nxt)
         if side == 0.0:
             side = -_cross(a, b, a + (t - s))
@@ -75,7 +75,10 @@ def corridor_optimum(start: Sequence[float], target: Sequence[float],
     flip = orient_portals(s, t, portals)
     lefts = [s] + [p[1] if f else p[0] for p, f in zip(portals, flip)] + [t]
     rights = [s] + [p[0] if f else p[1] for p, f in zip(portals, flip)] + [t]
-    eps = 1e-12 * (1.0 + float(np.abs(portals).max())) ** 2
+    # Cross products are length^2; their rounding error grows with |coordinates| * extent.
+    every = np.vstack([portals.reshape(-1, 2), s, t])
+    extent = float(np.ptp(every, axis=0).max())
+    eps = 1e-13 * (float(np.abs(every).max()) + extent) * extent
 
     apex, left, right = s, s, s
     apex_i = left_i = right_i = 0

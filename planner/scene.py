@@ -199,13 +199,14 @@ def _obstacle(source: str, i: int, raw: Any, bounds: tuple[float, ...]) -> Polyg
                              f"{hint}")
         seen[p] = j
     poly = Polygon(pts)
-    tol = tolerance(bounds)
-    if poly.area <= tol * tol * 1e3 or poly.area <= 1e-12 * (bounds[2] - bounds[0]) * \
-            (bounds[3] - bounds[1]):
+    crossing = _self_intersection(pts, adjacent=False)
+    if crossing:
+        raise SceneError(f"{source}: {where} is not a simple polygon: {crossing}")
+    if poly.area <= 1e-12 * (bounds[2] - bounds[0]) * (bounds[3] - bounds[1]):
         raise SceneError(f"{source}: {where} has zero area (its vertices are collinear)")
     if not poly.is_valid:
         raise SceneError(f"{source}: {where} is not a simple polygon: "
-                         f"{_self_intersection(pts) or explain_validity(poly)}")
+                         f"{_self_intersection(pts, adjacent=True) or explain_validity(poly)}")
     field = box(*bounds)
     if not field.covers(poly):
         for j, p in enumerate(pts, 1):
@@ -215,18 +216,22 @@ def _obstacle(source: str, i: int, raw: Any, bounds: tuple[float, ...]) -> Polyg
     return orient(poly, sign=1.0)
 
 
-def _self_intersection(pts: list[tuple[float, float]]) -> str:
-    """Name the first pair of edges that cross, in the file's 1-based vertex numbers."""
+def _self_intersection(pts: list[tuple[float, float]], adjacent: bool) -> str:
+    """Name the first pair of edges that cross (or, with ``adjacent``, that fold back)."""
     n = len(pts)
     edges = [LineString([pts[k], pts[(k + 1) % n]]) for k in range(n)]
+
+    def name(k: int) -> str:
+        return f"{k + 1}-{(k + 1) % n + 1}"
+
     for a in range(n):
         for b in range(a + 1, n):
-            if b == a + 1 or (a == 0 and b == n - 1):
+            neighbours = b == a + 1 or (a == 0 and b == n - 1)
+            if neighbours and adjacent:
                 if edges[a].intersection(edges[b]).geom_type != "Point":
-                    return f"edges {a + 1}-{a + 2} and {b + 1}-{(b + 1) % n + 1} overlap"
-                continue
-            if edges[a].intersects(edges[b]):
-                return (f"edge {a + 1}-{a + 2} crosses edge {b + 1}-{(b + 1) % n + 1}")
+                    return f"edges {name(a)} and {name(b)} overlap"
+            elif not neighbours and edges[a].intersects(edges[b]):
+                return f"edge {name(a)} crosses edge {name(b)}"
     return ""
 
 

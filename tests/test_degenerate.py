@@ -1,0 +1,125 @@
+"""Degenerate geometry: points on boundaries, collinear vertices, touching, huge coordinates."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.freespace import build_free_space
+from planner.route import plan_route
+from planner.scene import SceneError, scene_from_dict
+from tests.helpers import make_scene, paper_dict, path_is_free
+
+SQUARE = [[4, 4], [6, 4], [6, 6], [4, 6]]
+
+
+def check(scene, start=None, target=None):
+    fs = build_free_space(scene)
+    route = plan_route(fs, start or scene.start, target or scene.target)
+    assert route.reachable
+    for path in (route.dijkstra.path, route.corridor.path, route.global_opt.path):
+        assert path_is_free(scene, path)
+    assert route.global_opt.length <= route.corridor.length * (1 + 1e-12)
+    assert route.corridor.length <= route.dijkstra.length * (1 + 1e-12)
+    return route
+
+
+@pytest.mark.parametrize("start", [(5, 4), (4, 5), (4, 4), (6, 6)])
+def test_start_on_an_obstacle_edge_or_vertex(start):
+    route = check(make_scene([SQUARE], start=start, target=(9, 1)))
+    assert route.dijkstra.path[0].tolist() == list(start)
+
+
+def test_target_on_a_vertex_behind_the_obstacle():
+    route = check(make_scene([SQUARE], start=(1, 1), target=(6, 6)))
+    # Straight along the diagonal would cut the square: the path wraps a corner.
+    assert route.global_opt.length == pytest.approx(math.dist((1, 1), (6, 4)) + 2)
+
+
+def test_straight_path_through_a_vertex_is_allowed():
+    # S, the vertex (4, 4) and T are collinear; the path may graze the vertex.
+    route = check(make_scene([[[4, 4], [6, 3], [6, 5]]], start=(1, 1), target=(3, 3)))
+    assert route.global_opt.length == pytest.approx(math.dist((1, 1), (3, 3)))
+
+
+def test_collinear_vertices_on_an_edge():
+    obstacle = [[4, 4], [5, 4], [6, 4], [6, 6], [4, 6]]  # (5, 4) lies on the bottom edge
+    route = check(make_scene([obstacle], start=(5, 1), target=(5, 9)))
+    assert route.global_opt.length == pytest.approx(2 * math.dist((5, 1), (4, 4)) + 2)
+
+
+def test_obstacles_sharing_an_edge_block_the_gap_between_them():
+    left = [[2, 4], [5, 4], [5, 6], [2, 6]]
+    right = [[5, 4], [8, 4], [8, 6], [5, 6]]  # shares the edge x = 5
+    route = check(make_scene([left, right], start=(5, 1), target=(5, 9)))
+    # No slipping along the shared edge: around one end, 2 + 2*dist.
+    assert route.global_opt.length == pytest.approx(
+        math.dist((5, 1), (2, 4)) + 2 + math.dist((2, 6), (5, 9)))
+
+
+def test_obstacle_flush_with_a_wall_cannot_be_passed_along_the_wall():
+    bar = [[0, 4], [7, 4], [7, 6], [0, 6]]
+    route = check(make_scene([bar], start=(1, 1), target=(1, 9)))
+    assert route.global_opt.length == pytest.approx(
+        math.dist((1, 1), (7, 4)) + 2 + math.dist((7, 6), (1, 9)))
+
+
+def test_wall_to_wall_obstacle_means_no_path(capsys):
+    from planner.cli import main
+
+    bar = [[0, 4], [10, 4], [10, 6], [0, 6]]
+    scene = make_scene([bar], start=(1, 1), target=(1, 9))
+    route = plan_route(build_free_space(scene), scene.start, scene.target)
+    assert not route.reachable and route.corridor is None and route.global_opt is None
+    assert route.dijkstra.length == math.inf
+
+
+def test_vertex_touching_a_wall():
+    diamond = [[0, 5], [3, 2], [6, 5], [3, 8]]
+    check(make_scene([diamond], start=(1, 1), target=(1, 9)))
+
+
+@pytest.mark.parametrize("offset,scale", [(1e6, 1.0), (1e6, 1e3), (-5e5, 0.01)])
+def test_large_and_small_coordinates_scale_the_paper_answer(offset, scale):
+    data = paper_dict()
+
+    def tf(p):
+        return [p[0] * scale + offset, p[1] * scale + offset]
+
+    data["bounds"] = tf(data["bounds"][:2]) + tf(data["bounds"][2:])
+    data["obstacles"] = [[tf(p) for p in o] for o in data["obstacles"]]
+    data["links"] = [[tf(a), tf(b)] for a, b in data["links"]]
+    data["start"], data["target"] = tf(data["start"]), tf(data["target"])
+    scene = scene_from_dict(data, source="scaled")
+    route = check(scene)
+    assert route.dijkstra.names == ("S", "V8", "V7", "V6", "V12", "V13", "V11", "T")
+    assert route.dijkstra.length == pytest.approx(229.0611436 * scale, rel=1e-9)
+    assert route.corridor.length == pytest.approx(168.3719414 * scale, rel=1e-9)
+
+    auto = dict(data)
+    del auto["links"]
+    check(scene_from_dict(auto, source="scaled-auto"))
+
+
+def test_same_cell_start_and_target_is_a_straight_line():
+    route = check(make_scene([SQUARE], start=(1, 1), target=(3, 1)))
+    assert route.dijkstra.names == ("S", "T")
+    assert route.corridor.length == pytest.approx(2.0)
+    assert route.portals.shape == (0, 2, 2)
+
+
+def test_moving_start_into_an_obstacle_is_refused():
+    scene = make_scene([SQUARE])
+    fs = build_free_space(scene)
+    with pytest.raises(SceneError, match=r"start \(5, 5\) lies inside obstacle 1"):
+        plan_route(fs, (5, 5), scene.target)
+    with pytest.raises(SceneError, match="outside the bounds"):
+        plan_route(fs, scene.start, (11, 5))
+
+
+def test_free_space_with_no_obstacles():
+    route = check(make_scene([], start=(1, 1), target=(9, 9)))
+    assert route.dijkstra.names == ("S", "T")
+    assert np.isclose(route.global_opt.length, math.dist((1, 1), (9, 9)))
