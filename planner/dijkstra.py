@@ -41,8 +41,8 @@ class DijkstraResult:
     path: np.ndarray
 
 
-def dijkstra_steps(graph: MidpointGraph) -> Iterator[DijkstraStep]:
-    """Settle nodes one by one from M = {S} until N holds only unreachable nodes."""
+def _settle(graph: MidpointGraph) -> Iterator[tuple[int, list[int], list[float], list[int]]]:
+    """Move nodes from N to M one at a time; yields the live (node, M, dist, pred) lists."""
     n = len(graph.names)
     dist = [math.inf] * n
     pred = [-1] * n
@@ -63,6 +63,12 @@ def dijkstra_steps(graph: MidpointGraph) -> Iterator[DijkstraStep]:
                 dist[v] = nd
                 pred[v] = u
                 heapq.heappush(heap, (nd, v))
+        yield u, order, dist, pred
+
+
+def dijkstra_steps(graph: MidpointGraph) -> Iterator[DijkstraStep]:
+    """Settle nodes one by one from M = {S} until N holds only unreachable nodes."""
+    for u, order, dist, pred in _settle(graph):
         yield DijkstraStep(settled=u, order=tuple(order), dist=tuple(dist), pred=tuple(pred))
 
 
@@ -83,5 +89,10 @@ def route_from(graph: MidpointGraph, step: DijkstraStep | None) -> DijkstraResul
 
 def dijkstra(graph: MidpointGraph) -> DijkstraResult:
     """Shortest S -> T route; T unreachable gives ``reachable=False``, not an exception."""
-    steps = list(dijkstra_steps(graph))
-    return route_from(graph, steps[-1] if steps else None)
+    last = None
+    for u, order, dist, pred in _settle(graph):
+        last = (u, order, dist, pred)
+    if last is None:
+        return route_from(graph, None)
+    u, order, dist, pred = last
+    return route_from(graph, DijkstraStep(u, tuple(order), tuple(dist), tuple(pred)))

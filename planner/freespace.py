@@ -23,7 +23,7 @@ from planner.geometry import CLEAR_OF, tolerance
 from planner.scene import Scene, SceneError
 
 _ANGLE_EPS = 1e-9
-_NEAREST = 24
+_NEAREST = 12
 
 
 @dataclass(frozen=True)

@@ -267,8 +267,15 @@ def _check_point(source: str, what: str, value: Any, bounds: tuple[float, ...],
         raise SceneError(f"{source}: {what} {_fmt((x, y))} lies outside the bounds "
                          f"{list(bounds)}")
     pt = Point(x, y)
+    tol = tolerance(bounds)
     for i, o in enumerate(obstacles, 1):
-        if o.contains(pt):
+        if o.exterior.distance(pt) <= tol:
+            # Within rounding of a vertex: snap onto it, so that paths leaving along the
+            # obstacle's edges are exactly on them rather than 1e-12 inside.
+            for vx, vy in o.exterior.coords[:-1]:
+                if math.dist((vx, vy), (x, y)) <= tol:
+                    return (float(vx), float(vy))
+        elif o.contains(pt):
             raise SceneError(f"{source}: {what} {_fmt((x, y))} lies inside obstacle {i}")
     return (x, y)
 

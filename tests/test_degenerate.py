@@ -66,9 +66,7 @@ def test_obstacle_flush_with_a_wall_cannot_be_passed_along_the_wall():
         math.dist((1, 1), (7, 4)) + 2 + math.dist((7, 6), (1, 9)))
 
 
-def test_wall_to_wall_obstacle_means_no_path(capsys):
-    from planner.cli import main
-
+def test_wall_to_wall_obstacle_means_no_path():
     bar = [[0, 4], [10, 4], [10, 6], [0, 6]]
     scene = make_scene([bar], start=(1, 1), target=(1, 9))
     route = plan_route(build_free_space(scene), scene.start, scene.target)
