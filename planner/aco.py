@@ -58,12 +58,17 @@ OBSTACLE_REG = 0.01
 TAU_MIN_REL = 1e-9
 """Pheromone floor tau_min = TAU_MIN_REL * tau0: every grid path keeps a positive probability."""
 
-REFINE_SHRINK = 0.5
+REFINE_SHRINK = 0.7
 """With refine: a link's window half-width is multiplied by this when its best lambda is inside."""
 
 REFINE_MODE = "trust"
 
-REFINE_BOOST = 1.0
+REFINE_PATIENCE = 5
+"""With refine: re-centre once the best has not improved for this many iterations."""
+
+GAMMA_FIRST_STAGE_ONLY = True
+
+REFINE_BOOST = 5.0
 """With refine: after re-centring, the best-so-far tour's edges start at REFINE_BOOST * tau0."""
 
 REFINE_INTERVALS = 25
@@ -244,6 +249,8 @@ class Colony:
         self._grid = np.tile(base, (n, 1))  # (n, G)
         self._half = np.full(n, 0.5)  # refine window half-widths
         self._refine_ref = np.inf
+        self._refines = 0
+        self._last_refine = 0
         self._tau = np.full((n + 1, G, G), p.tau0)
         self._iteration = 0
         self._refine_every = max(5, p.iterations // REFINE_INTERVALS)
@@ -256,7 +263,20 @@ class Colony:
         self._best_iteration = 0
         self._snap: ColonySnapshot | None = None
         self._last: tuple = ()
-        self._idx = np.zeros((p.ants, n + 2), dtype=np.intp)
+        self._zeros_m = np.zeros(p.ants, dtype=np.intp)
+        self._counts = np.arange(p.ants * (n + 1) + 1, dtype=float)
+        self._keep_rate = -1.0
+        self._keep = self._counts
+        nG = n * G
+        self._table = np.empty((2 * nG, G))  # sampling rows, then greedy rows
+        self._gstep = np.empty((nG, G), dtype=bool)
+        self._rowid = np.arange(2 * nG, dtype=float)[:, None]
+        self._colid = np.arange(G)[None, :]
+        self._layer_off = (np.arange(n) * G).astype(float)[:, None]
+        flat_pos = np.arange(2 * nG * G, dtype=np.intp)
+        self._jtab = flat_pos % G
+        self._etab = flat_pos % (nG * G) if nG else flat_pos
+        self._last_base = n * G * G
         self._layer_idx = np.arange(n + 2)
         self._edge_base = (np.arange(n + 1) * G * G)[None, :]
         self._update_geometry()
@@ -300,7 +320,10 @@ class Colony:
             n_next[-1] = 1.0  # from the last link the only next node is T
         f = D + (mu * self._dT + 1.0 / n_next)[:, None, :]
         gamma = 1.0 / (self._dob + OBSTACLE_REG * self._d_st)  # (n, G), formula 11
-        self._H = ((1.0 / f) ** p.beta * (gamma**p.epsilon)[:, None, :]).reshape(n * G, G)
+        # the obstacle factor is used "at the beginning of searching": on the full-link grid
+        # only; once refine has narrowed the windows it is dropped (docs/algorithm.md)
+        eps = 0.0 if (self._refines and GAMMA_FIRST_STAGE_ONLY) else p.epsilon
+        self._H = ((1.0 / f) ** p.beta * (gamma**eps)[:, None, :]).reshape(n * G, G)
 
     # ------------------------------------------------------------------ one iteration
 
@@ -311,35 +334,49 @@ class Colony:
         improved = p.variant == "improved"
         q0 = p.delta * (p.iterations - it) / p.iterations if improved else 0.0
 
-        idx = self._idx  # (m, n + 2) layer indices; columns 0 and n + 1 stay 0
+        # E[k, a]: flat id (k*G*G + i*G + j) of the edge ant a takes from layer k to k + 1
+        E = np.empty((n + 1, m), dtype=np.intp)
+        pos = self._zeros_m  # every ant starts at S (index 0 of layer 0)
         if n:
             nG = n * G
             tau = self._tau[:n].reshape(nG, G)
-            W = (tau if p.alpha == 1.0 else tau**p.alpha) * self._H  # formula 4 / 10 weights
-            # per-row normalised cumulative weights, row r = k * G + i occupying (r, r + 1]
-            cdf = np.cumsum((W / W.sum(axis=1)[:, None]).ravel())
-            u = self._rng.random((2, n, m) if improved else (1, n, m))
-            greedy_rows = W.argmax(axis=1) if improved and q0 > 0.0 else None
-            pos = idx[:, 0]
-            last = G - 1
+            W = (tau if p.alpha == 1.0 else tau**p.alpha) * self._H  # weights of formulas 4/10
+            # Row r = k*G + i of the table holds r + (cumulative probabilities of row i of
+            # block k), ending exactly at r + 1; rows nG + r (improved) hold the greedy choice
+            # (argmax, formula 12) as a step from r' to r' + 1 at the argmax column.
+            # A query r + u, u in (0, 1], found with searchsorted, lands in row r at the
+            # roulette-wheel choice: one vectorised lookup per layer for all ants.
+            table = self._table
+            cdf = table[:nG]
+            np.cumsum(W, axis=1, out=cdf)
+            cdf /= cdf[:, -1:]
+            cdf += self._rowid[:nG]
+            draws = self._rng.random((2 if improved else 1, n, m))
+            query = 1.0 - draws[0]  # u in (0, 1]
+            query += self._layer_off  # + k*G: row of the ant's current point, minus pos
+            rows = nG
+            if improved and q0 > 0.0:
+                rows = 2 * nG
+                np.greater_equal(self._colid, W.argmax(axis=1)[:, None], out=self._gstep)
+                table[nG:] = self._gstep
+                table[nG:] += self._rowid[nG:]
+                query += np.where(draws[1] <= q0, float(nG), 0.0)  # q <= q0: greedy rows
+            flat_table = table[:rows].reshape(-1)
+            jtab = self._jtab
             for k in range(n):
-                r = pos + k * G
-                j = cdf.searchsorted(r + u[0, k]) - r * G  # roulette wheel (formula 4 / 10)
-                np.minimum(j, last, out=j)  # guard the row ends against rounding
-                np.maximum(j, 0, out=j)
-                if greedy_rows is not None:  # pseudo-random proportional rule (formula 12)
-                    j = np.where(u[1, k] <= q0, greedy_rows[r], j)
-                idx[:, k + 1] = j
-                pos = j
+                F = flat_table.searchsorted(pos + query[k])
+                E[k] = F
+                pos = jtab.take(F)
+            E[:n] = self._etab.take(E[:n])
+        E[n] = self._last_base + pos * G  # the forced step to T (column 0 of block n)
 
-        edges = self._edge_base + idx[:, :-1] * G + idx[:, 1:]  # (m, n+1) flat edge ids
-        lengths = self._Dflat.take(edges).sum(axis=1)
+        lengths = self._Dflat.take(E).sum(axis=0)
         ib = int(lengths.argmin())
         iw = int(lengths.argmax())
         lg = float(lengths[ib])
         lb = float(lengths[iw])
         if lg < self._best_length:
-            self._best_idx = idx[ib].copy()
+            self._best_idx = self._tour_indices(E[:, ib : ib + 1])[0]
             self._best_path = self._X[self._layer_idx, self._best_idx]
             self._best_lambdas = self._grid[self._layer_idx[1:-1] - 1, self._best_idx[1:-1]]
             self._best_length = lg
@@ -349,10 +386,12 @@ class Colony:
         flat = self._tau.reshape(-1)
         if improved:
             # local update (formula 14) in lockstep: an edge crossed by c ants, c times
-            cnt = np.bincount(edges.ravel(), minlength=flat.size)
-            keep = (1.0 - p.local_rate) ** np.arange(m + 1)
+            cnt = np.bincount(E.ravel(), minlength=flat.size)
             flat -= p.tau0
-            flat *= keep.take(cnt)
+            if self._keep_rate != p.local_rate:
+                self._keep = (1.0 - p.local_rate) ** self._counts  # (1 - lambda)^c table
+                self._keep_rate = p.local_rate
+            flat *= self._keep.take(cnt)
             flat += p.tau0
             # improved global update (formula 15) on the iteration-best tour
             factor = (lg - lG) / lG
@@ -362,11 +401,11 @@ class Colony:
             if factor == 0.0 and p.global_update == "classic":
                 deposit = p.q / lg
             flat *= 1.0 - p.rho
-            flat[edges[ib]] += p.rho * deposit
+            flat[E[:, ib]] += p.rho * deposit
         else:
             # classic global update (formulas 6-7): every ant deposits Q / L_k on its tour
             dep = np.bincount(
-                edges.ravel(), weights=np.repeat(p.q / lengths, n + 1), minlength=flat.size
+                E.ravel(), weights=np.tile(p.q / lengths, n + 1), minlength=flat.size
             )
             flat *= 1.0 - p.rho
             flat += p.rho * dep
@@ -375,9 +414,22 @@ class Colony:
         self._history[it - 1] = lG
         self._iter_hist[it - 1] = lg
         self._iteration = it
-        self._last = (idx.copy(), lengths, ib, iw, q0, self._grid, self._X)
-        if p.refine and n and it % self._refine_every == 0 and it < p.iterations:
-            self._refine()
+        self._last = (E, lengths, ib, iw, q0, self._grid, self._X)
+        if p.refine and n and it < p.iterations:
+            if REFINE_PATIENCE:
+                if (it - self._best_iteration >= REFINE_PATIENCE
+                        and it - self._last_refine >= REFINE_PATIENCE):
+                    self._last_refine = it
+                    self._refine()
+            elif it % self._refine_every == 0:
+                self._refine()
+
+    def _tour_indices(self, E: np.ndarray) -> np.ndarray:
+        """Layer indices ``(k, n + 2)`` of the tours whose edge ids are the columns of E."""
+        G = self._G
+        idx = np.zeros((E.shape[1], self._n + 2), dtype=np.intp)
+        idx[:, 1:-1] = E[:-1].T % G  # column j of block k = point of layer k + 1
+        return idx
 
     def _refine(self) -> None:
         """Re-centre each link's grid on its best lambda (a trust region, see algorithm.md).
@@ -407,6 +459,7 @@ class Colony:
         grid[rows, near] = best  # the best so far stays on the grid, exactly
         self._grid = grid
         self._best_idx = np.concatenate(([0], near, [0])).astype(np.intp)
+        self._refines += 1
         self._tau.fill(self._params.tau0)
         if REFINE_BOOST != 1.0:
             G2 = G * G
@@ -417,8 +470,9 @@ class Colony:
     # ------------------------------------------------------------------ snapshots
 
     def _make_snapshot(self) -> ColonySnapshot:
-        idx, lengths, ib, iw, q0, grid, X = self._last
+        E, lengths, ib, iw, q0, grid, X = self._last
         n = self._n
+        idx = self._tour_indices(E)
         tours = X[np.arange(n + 2)[None, :], idx]
         lambdas = grid[np.arange(n)[None, :], idx[:, 1:-1]]
         it = self._iteration
