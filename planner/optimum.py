@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+import heapq
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -17,9 +19,7 @@ import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
-from planner.dijkstra import dijkstra
 from planner.geometry import path_length
-from planner.graph import MidpointGraph
 from planner.scene import Scene
 
 
@@ -151,48 +151,70 @@ def _ro(a: np.ndarray) -> np.ndarray:
 
 # --- global optimum: visibility graph -------------------------------------------------------
 
-@dataclass(frozen=True)
 class VisibilityGraph:
-    """Convex obstacle corners and the tangent free segments between them.
+    """Convex obstacle corners of a scene and, on demand, the tangent free segments between.
 
     ``blockers`` are the obstacles merged with slabs outside the field wherever an obstacle's
     edge lies on a wall, so that a segment running along the wall there counts as blocked.
-    S and T are attached per query.
+    A corner's neighbours are computed the first time a search reaches it and kept, so big
+    scenes pay only for the corners their queries explore; ``edges`` builds the whole graph
+    (for drawing it).
     """
 
-    corners: np.ndarray
-    edges: np.ndarray
-    blockers: tuple[Polygon, ...]
-    tree: shapely.STRtree
-    prev: np.ndarray
-    next: np.ndarray
+    def __init__(self, scene: Scene) -> None:
+        union = shapely.unary_union([*scene.obstacles, *_wall_slabs(scene)])
+        self.blockers: tuple[Polygon, ...] = (
+            tuple(shapely.get_parts(union)) if not union.is_empty else ())
+        self.tree = shapely.STRtree(self.blockers)
+        corners, self.prev, self.next = _convex_corners(self.blockers, scene.field)
+        self.corners = _ro(corners)
+        self._neighbours: dict[int, np.ndarray] = {}
+        self._edges: np.ndarray | None = None
+
+    def neighbours(self, i: int) -> np.ndarray:
+        """Corners visible from corner i along lines tangent at both ends (cached)."""
+        hit = self._neighbours.get(i)
+        if hit is None:
+            c = self.corners
+            n = len(c)
+            u = np.broadcast_to(c[i], (n, 2))
+            cand = _tangent(u, c, np.broadcast_to(self.prev[i], (n, 2)),
+                            np.broadcast_to(self.next[i], (n, 2))) & \
+                _tangent(c, u, self.prev, self.next)
+            cand[i] = False
+            idx = np.flatnonzero(cand)
+            ok = _visible(np.stack([u[idx], c[idx]], axis=1), self.blockers, self.tree)
+            hit = idx[ok]
+            self._neighbours[i] = hit
+        return hit
+
+    @property
+    def edges(self) -> np.ndarray:
+        """Every corner-to-corner edge (i < j) of the reduced visibility graph."""
+        if self._edges is None:
+            pairs = [(i, int(j)) for i in range(len(self.corners)) for j in self.neighbours(i)
+                     if i < j]
+            self._edges = np.array(pairs, dtype=int).reshape(-1, 2)
+        return self._edges
+
+    def sees(self, points: np.ndarray, p: np.ndarray, tangent_at_points: bool) -> np.ndarray:
+        """Mask of ``points`` (corners if ``tangent_at_points``) from which p is visible."""
+        m = len(points)
+        if m == 0:
+            return np.zeros(0, dtype=bool)
+        q = np.broadcast_to(p, (m, 2))
+        return _visible(np.stack([q, points], axis=1), self.blockers, self.tree)
 
 
 _VIS_CACHE: dict[int, tuple[Scene, VisibilityGraph]] = {}
 
 
 def visibility_graph(scene: Scene) -> VisibilityGraph:
-    """The reduced visibility graph of the scene's obstacles (cached per scene object)."""
+    """The scene's (lazily built) reduced visibility graph, cached per scene object."""
     hit = _VIS_CACHE.get(id(scene.obstacles))
     if hit is not None and hit[0].obstacles is scene.obstacles:
         return hit[1]
-    field = scene.field
-    union = shapely.unary_union([*scene.obstacles, *_wall_slabs(scene)])
-    blockers = tuple(shapely.get_parts(union)) if not union.is_empty else ()
-    tree = shapely.STRtree(blockers)
-    corners, prev, nxt = _convex_corners(blockers, field)
-    n = len(corners)
-    if n >= 2:
-        ii, jj = np.triu_indices(n, 1)
-        tangent = _tangent(corners[ii], corners[jj], prev[ii], nxt[ii]) & \
-            _tangent(corners[jj], corners[ii], prev[jj], nxt[jj])
-        ii, jj = ii[tangent], jj[tangent]
-        ok = _visible(np.stack([corners[ii], corners[jj]], axis=1), blockers, tree)
-        edges = np.stack([ii[ok], jj[ok]], axis=1)
-    else:
-        edges = np.zeros((0, 2), dtype=int)
-    vg = VisibilityGraph(corners=_ro(corners), edges=edges, blockers=blockers, tree=tree,
-                         prev=prev, next=nxt)
+    vg = VisibilityGraph(scene)
     if len(_VIS_CACHE) > 64:
         _VIS_CACHE.clear()
     _VIS_CACHE[id(scene.obstacles)] = (scene, vg)
@@ -272,36 +294,61 @@ def _visible(segs: np.ndarray, blockers: Sequence[Polygon], tree: shapely.STRtre
 
 def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float]
                    ) -> Optimum | None:
-    """Shortest collision-free S -> T path among the obstacles, or None if T is enclosed."""
+    """Shortest collision-free S -> T path among the obstacles, or None if T is enclosed.
+
+    A* (straight-line distance to T, admissible) over the reduced visibility graph of S, T and
+    the convex corners; corner neighbours come from the scene's cached graph.
+    """
     vg = visibility_graph(scene)
     s = np.asarray(start, dtype=float)
     t = np.asarray(target, dtype=float)
-    k = len(vg.corners)
-    pts = np.vstack([vg.corners.reshape(-1, 2), s, t])
-    # S and T join the corners they see along a tangent (and each other).
-    s_to = np.flatnonzero(_tangent(vg.corners, np.broadcast_to(s, (k, 2)), vg.prev, vg.next))
-    t_to = np.flatnonzero(_tangent(vg.corners, np.broadcast_to(t, (k, 2)), vg.prev, vg.next))
-    segs = np.concatenate([
-        np.stack([np.broadcast_to(s, (len(s_to), 2)), vg.corners[s_to]], axis=1),
-        np.stack([np.broadcast_to(t, (len(t_to), 2)), vg.corners[t_to]], axis=1),
-        np.array([[s, t]]),
-    ])
-    ok = _visible(segs, vg.blockers, vg.tree)
-    pairs = np.concatenate([
-        np.stack([s_to, np.full(len(s_to), k)], axis=1),
-        np.stack([t_to, np.full(len(t_to), k + 1)], axis=1),
-        np.array([[k, k + 1]]),
-    ])[ok]
-    e = np.concatenate([vg.edges.reshape(-1, 2), pairs]).astype(int)
-    w = np.hypot(*(pts[e[:, 0]] - pts[e[:, 1]]).T)
-    adj: list[list[tuple[int, float]]] = [[] for _ in range(k + 2)]
-    for (i, j), d in zip(e.tolist(), w.tolist()):
-        adj[i].append((j, d))
-        adj[j].append((i, d))
-    names = tuple(f"C{i + 1}" for i in range(k)) + ("S", "T")
-    graph = MidpointGraph(names=names, points=pts, edges=tuple(map(tuple, e.tolist())),
-                          weights=tuple(w.tolist()), adjacency=tuple(tuple(a) for a in adj))
-    res = dijkstra(graph)
-    if not res.reachable:
+    c = vg.corners
+    k = len(c)
+    if vg.sees(t[None, :], s, False)[0]:
+        path = np.array([s, t])
+        return Optimum(path_length(path), _ro(path), None)
+    pts = np.vstack([c.reshape(-1, 2), s, t])
+    src, dst = k, k + 1
+    # S joins the corners it sees along a tangent; T is reached from corners tangent to it.
+    from_s = np.flatnonzero(_tangent(c, np.broadcast_to(s, (k, 2)), vg.prev, vg.next))
+    from_s = from_s[vg.sees(c[from_s], s, True)]
+    to_t = _tangent(c, np.broadcast_to(t, (k, 2)), vg.prev, vg.next)
+    sees_t: dict[int, bool] = {}
+
+    def h(i: int) -> float:
+        return math.dist(pts[i], t)
+
+    dist = {src: 0.0}
+    pred = {src: -1}
+    heap = [(h(src), 0.0, src)]
+    done: set[int] = set()
+    while heap:
+        _, d, u = heapq.heappop(heap)
+        if u in done:
+            continue
+        done.add(u)
+        if u == dst:
+            break
+        if u == src:
+            nbrs = from_s
+        else:
+            nbrs = vg.neighbours(u)
+            if to_t[u]:
+                if u not in sees_t:
+                    sees_t[u] = bool(vg.sees(c[u][None, :], t, True)[0])
+                if sees_t[u]:
+                    nbrs = np.append(nbrs, dst)
+        steps = np.hypot(*(pts[nbrs] - pts[u]).T) if len(nbrs) else ()
+        for v, w in zip(nbrs.tolist(), np.asarray(steps).tolist()):
+            nd = d + w
+            if v not in done and nd < dist.get(v, math.inf):
+                dist[v] = nd
+                pred[v] = u
+                heapq.heappush(heap, (nd + h(v), nd, v))
+    if dst not in done:
         return None
-    return Optimum(res.length, res.path, None)
+    nodes = [dst]
+    while nodes[-1] != src:
+        nodes.append(pred[nodes[-1]])
+    path = pts[nodes[::-1]]
+    return Optimum(float(dist[dst]), _ro(path), None)

@@ -31,11 +31,23 @@ def make_scene(obstacles, start=(1, 1), target=(9, 9), bounds=(0, 0, 10, 10), li
 
 
 def enters_obstacle(scene: Scene, a, b) -> bool:
-    """True if the open segment a-b meets an obstacle's interior."""
+    """True if the segment a-b reaches more than rounding (1e-9 of the field) into an obstacle.
+
+    Points computed on a link line are exact only to the last bit, so a path that grazes a
+    vertex may dip 1e-14 inside it; that is not a collision.
+    """
+    depth = 1e-9 * max(scene.bounds[2] - scene.bounds[0], scene.bounds[3] - scene.bounds[1])
     seg = LineString([tuple(a), tuple(b)])
-    if seg.length == 0:
-        return any(o.contains(shapely.Point(a)) for o in scene.obstacles)
-    return any(seg.relate_pattern(o, "T********") for o in scene.obstacles)
+    for o in scene.obstacles:
+        core = o.buffer(-depth)
+        if core.is_empty:
+            continue
+        if seg.length == 0:
+            if core.contains(shapely.Point(a)):
+                return True
+        elif seg.relate_pattern(core, "T********"):
+            return True
+    return False
 
 
 def path_is_free(scene: Scene, path) -> bool:
