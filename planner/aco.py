@@ -301,7 +301,7 @@ class Colony:
             dob = shapely.distance(shapely.points(pts.reshape(-1, 2)), self._obstacle_union)
             self._dob = np.asarray(dob, dtype=float).reshape(n, G)
         else:
-            self._dob = np.full((n, G), np.inf)
+            self._dob = np.full((n, G), np.nan)  # no obstacles: gamma = 1
         self._update_heuristic()
 
     def _update_heuristic(self) -> None:
@@ -320,6 +320,7 @@ class Colony:
             n_next[-1] = 1.0  # from the last link the only next node is T
         f = D + (mu * self._dT + 1.0 / n_next)[:, None, :]
         gamma = 1.0 / (self._dob + OBSTACLE_REG * self._d_st)  # (n, G), formula 11
+        gamma[np.isnan(gamma)] = 1.0
         # the obstacle factor is used "at the beginning of searching": on the full-link grid
         # only; once refine has narrowed the windows it is dropped (docs/algorithm.md)
         eps = 0.0 if (self._refines and GAMMA_FIRST_STAGE_ONLY) else p.epsilon
@@ -341,6 +342,7 @@ class Colony:
             nG = n * G
             tau = self._tau[:n].reshape(nG, G)
             W = (tau if p.alpha == 1.0 else tau**p.alpha) * self._H  # weights of formulas 4/10
+            np.maximum(W, 1e-300, out=W)  # no all-zero row even if extreme exponents underflow
             # Row r = k*G + i of the table holds r + (cumulative probabilities of row i of
             # block k), ending exactly at r + 1; rows nG + r (improved) hold the greedy choice
             # (argmax, formula 12) as a step from r' to r' + 1 at the argmax column.
