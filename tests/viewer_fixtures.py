@@ -46,6 +46,8 @@ class FakeBrowser:
         self._lock = threading.Lock()
         self._dctx = zstandard.ZstdDecompressor()
         self.closed = threading.Event()
+        self.bytes_received = 0
+        self.reader_tid: int | None = None  # native id, to tell its CPU time from the server's
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
         self.send("ViewerCameraMessage", wxyz=(1.0, 0.0, 0.0, 0.0), position=(100.0, -100.0, 200.0),
@@ -53,11 +55,13 @@ class FakeBrowser:
                   look_at=(100.0, 100.0, 0.0), up_direction=(0.0, 0.0, 1.0))
 
     def _read(self) -> None:
+        self.reader_tid = threading.get_native_id()
         try:
             while True:
                 raw = self.ws.recv()
                 if not isinstance(raw, bytes) or len(raw) < 16:
                     continue
+                self.bytes_received += len(raw)
                 size = int.from_bytes(raw[0:8], "little")
                 csize = int.from_bytes(raw[8:16], "little")
                 inner = self._dctx.decompress(raw[16:16 + csize], max_output_size=size)

@@ -48,23 +48,26 @@ HEAT_STOPS: tuple[tuple[float, Rgb], ...] = (
 )
 
 
+_HEAT_X = np.array([s[0] for s in HEAT_STOPS])
+_HEAT_RGB = np.array([s[1] for s in HEAT_STOPS], dtype=np.float64)
+
+
 def heat(values: np.ndarray) -> np.ndarray:
     """Map values in [0, 1] to (N, 3) uint8 colours on the pheromone scale.
 
     Values outside [0, 1] (and NaN, treated as 0) are clamped, so a bad snapshot cannot make
     viser reject the colour array.
     """
-    v = np.nan_to_num(np.asarray(values, dtype=np.float64).ravel(), nan=0.0)
-    v = np.clip(v, 0.0, 1.0)
-    xs = np.array([s[0] for s in HEAT_STOPS])
-    rgb = np.array([s[1] for s in HEAT_STOPS], dtype=np.float64)
-    out = np.stack([np.interp(v, xs, rgb[:, c]) for c in range(3)], axis=-1)
+    v = np.asarray(values, dtype=np.float64).ravel()
+    v = np.clip(np.where(np.isfinite(v), v, 0.0), 0.0, 1.0)
+    out = np.stack([np.interp(v, _HEAT_X, _HEAT_RGB[:, c]) for c in range(3)], axis=-1)
     return np.round(out).astype(np.uint8)
 
 
 def blend(a: Rgb, b: Rgb, t: np.ndarray) -> np.ndarray:
     """Linear blend from colour ``a`` (t=0) to ``b`` (t=1) for each t: (N, 3) uint8."""
-    t = np.clip(np.nan_to_num(np.asarray(t, dtype=np.float64).ravel(), nan=1.0), 0.0, 1.0)
+    t = np.asarray(t, dtype=np.float64).ravel()
+    t = np.clip(np.where(np.isfinite(t), t, 1.0), 0.0, 1.0)
     ca = np.asarray(a, dtype=np.float64)
     cb = np.asarray(b, dtype=np.float64)
     return np.round(ca + (cb - ca) * t[:, None]).astype(np.uint8)

@@ -111,6 +111,7 @@ class Drawing:
         self.unit = 1.0
         self.bounds = (0.0, 0.0, 1.0, 1.0)
         self.gizmos: dict[str, Any] = {}
+        self._const_colors: dict[str, colors.Rgb] = {}
 
     # ------------------------------------------------------------------ helpers
     def _add(self, layer: str | None, key: str, handle: Any) -> Any:
@@ -123,6 +124,7 @@ class Drawing:
     def _segments(self, layer: str | None, key: str, segs: np.ndarray, rgb: colors.Rgb,
                   z: float, px: float) -> Any:
         segs = np.asarray(segs, dtype=np.float64).reshape(-1, 2, 2)
+        self._const_colors[key] = rgb
         return self._add(layer, key, self.api.add_line_segments(
             f"{ROOT}/{key}", lift(segs, z), _seg_colors(len(segs), rgb),
             thickness=px, thickness_units="screen"))
@@ -132,10 +134,16 @@ class Drawing:
         """Replace the segments of an existing line-segments node in place."""
         segs = np.asarray(segs, dtype=np.float64).reshape(-1, 2, 2)
         handle = self.nodes[key]
-        cols = (_seg_colors(len(segs), rgb) if isinstance(rgb, tuple)
-                else np.asarray(rgb, dtype=np.uint8).reshape(len(segs), 2, 3))
+        n_before = len(handle.points)
         handle.points = lift(segs, z)
-        handle.colors = cols
+        if isinstance(rgb, tuple):
+            # A constant colour only needs sending when it or the segment count changes.
+            if n_before != len(segs) or self._const_colors.get(key) != rgb:
+                handle.colors = _seg_colors(len(segs), rgb)
+                self._const_colors[key] = rgb
+        else:
+            handle.colors = np.asarray(rgb, dtype=np.uint8).reshape(len(segs), 2, 3)
+            self._const_colors.pop(key, None)
 
     # ------------------------------------------------------------------ static scene
     def build_scene(self, scene: Any, free_space: Any) -> None:
@@ -145,6 +153,7 @@ class Drawing:
         self.layers = {k: [] for k in LAYERS}
         self.nodes = {}
         self.gizmos = {}
+        self._const_colors = {}
         xmin, ymin, xmax, ymax = (float(v) for v in scene.bounds)
         self.bounds = (xmin, ymin, xmax, ymax)
         extent = max(xmax - xmin, ymax - ymin)

@@ -42,9 +42,43 @@ from viewer.panels import Panels, control_value
 log = logging.getLogger("antlink.viewer")
 
 DRAW_HZ = 30.0
-"""Upper bound on redraws per second (viser sends in ~1/60 s windows anyway)."""
+"""Upper bound on redraws per second of one session (viser sends in ~1/60 s windows anyway)."""
 STATS_HZ = 8.0
 """Upper bound on stats/plot updates per second (text and plot re-layouts are costlier)."""
+TOTAL_DRAW_HZ = 150.0
+TOTAL_STATS_HZ = 40.0
+MIN_DRAW_HZ = 10.0
+MIN_STATS_HZ = 2.0
+"""Frame budgets shared by all playing sessions of the process. A frame costs ~2 ms of
+Python and an iteration ~0.6 ms (paper scene, 40 ants): with ten sessions playing, 30 frames
+per second each would leave no CPU for the colonies, so the per-session rates shrink as more
+sessions play, down to the floors."""
+
+
+class _Playing:
+    """The set of sessions currently playing, for the shared frame budget."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._ids: set[int] = set()
+
+    def set(self, session_id: int, playing: bool) -> None:
+        with self._lock:
+            (self._ids.add if playing else self._ids.discard)(session_id)
+
+    def count(self) -> int:
+        with self._lock:
+            return len(self._ids)
+
+
+PLAYING = _Playing()
+
+
+def frame_rates() -> tuple[float, float]:
+    """(draws per second, stats updates per second) each playing session may use now."""
+    n = max(1, PLAYING.count())
+    return (max(MIN_DRAW_HZ, min(DRAW_HZ, TOTAL_DRAW_HZ / n)),
+            max(MIN_STATS_HZ, min(STATS_HZ, TOTAL_STATS_HZ / n)))
 DIJKSTRA_HZ = 6.0
 """Dijkstra animation speed cap (steps per second): slow enough to follow N -> M."""
 SNAP_BACK_S = 0.6
@@ -96,7 +130,7 @@ class Session:
         self.dsteps: list[DijkstraStep] = []
         self.dstep_i = 0
         self.phase = "dijkstra"  # "dijkstra" | "colony" | "done" | "nopath"
-        self.playing = False
+        self._playing = False
         self.speed = float(DEFAULT_SPEED)
         self.unlimited = False
         self.animate = True
@@ -127,6 +161,16 @@ class Session:
         self._load(scene)
 
     # ------------------------------------------------------------------ public
+    @property
+    def playing(self) -> bool:
+        """True while the session advances on its own."""
+        return self._playing
+
+    @playing.setter
+    def playing(self, value: bool) -> None:
+        self._playing = bool(value)
+        PLAYING.set(id(self), self._playing)
+
     def start(self) -> Session:
         """Start the worker thread."""
         self._thread.start()
@@ -137,6 +181,7 @@ class Session:
         with self._cond:
             self._stopping = True
             self._cond.notify_all()
+        PLAYING.set(id(self), False)
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
@@ -210,9 +255,11 @@ class Session:
         waits: list[float] = []
         if self.playing:
             waits.append(self._next_step - now)
-        if self._dirty or self._stats_dirty:
-            waits.append(min(self._last_draw + 1.0 / DRAW_HZ,
-                             self._last_stats + 1.0 / STATS_HZ) - now)
+        draw_hz, stats_hz = frame_rates()
+        if self._dirty:
+            waits.append(self._last_draw + 1.0 / draw_hz - now)
+        if self._stats_dirty:
+            waits.append(self._last_stats + 1.0 / stats_hz - now)
         for deadline, _ in self._snap_deadline.values():
             waits.append(deadline - now)
         if not waits:
@@ -244,10 +291,18 @@ class Session:
         for key, (deadline, client) in list(self._snap_deadline.items()):
             if now >= deadline:
                 self._refuse_endpoint(key, client)
+        draw_hz, stats_hz = frame_rates()
         if self.playing:
-            batch_end = now + 1.0 / DRAW_HZ
+            batch_end = now + 1.0 / draw_hz
             while self.playing and time.monotonic() >= self._next_step:
-                self._advance()
+                try:
+                    self._advance()
+                except Exception as exc:  # a failing planner pauses this session only
+                    self.playing = False
+                    self.errors += 1
+                    log.exception("%s: stepping failed", self.name)
+                    self._notify(None, "Planner error", f"paused: {type(exc).__name__}: {exc}")
+                    break
                 interval = self._interval()
                 t = time.monotonic()
                 self._next_step = t if interval == 0.0 else self._next_step + interval
@@ -259,10 +314,10 @@ class Session:
                     if self._pending:  # serve requests promptly even at unlimited speed
                         break
         now = time.monotonic()
-        if self._dirty and now - self._last_draw >= 1.0 / DRAW_HZ:
+        if self._dirty and now - self._last_draw >= 1.0 / draw_hz:
             self._draw()
             self._last_draw = now
-        if self._stats_dirty and now - self._last_stats >= 1.0 / STATS_HZ:
+        if self._stats_dirty and now - self._last_stats >= 1.0 / stats_hz:
             self._draw_stats()
             self._last_stats = now
 
@@ -461,10 +516,15 @@ class Session:
         self.playing = False
         self._stats_dirty = True
 
-    def _on_step(self, _value: Any, _client: Any) -> None:
+    def _on_step(self, _value: Any, client: Any) -> None:
         self.playing = False
         if self.phase in ("dijkstra", "colony"):
-            self._advance()
+            try:
+                self._advance()
+            except Exception as exc:
+                self.errors += 1
+                log.exception("%s: stepping failed", self.name)
+                self._notify(client, "Planner error", f"{type(exc).__name__}: {exc}")
 
     def _on_view(self, value: Any, client: Any) -> None:
         targets = [client] if client is not None else self._clients()
@@ -533,19 +593,19 @@ class Session:
             what = "no path"
         else:
             what = f"colony{' (done)' if self.phase == 'done' else ''}"
-        p.status.content = (f"**Iteration** {it} / {self.params.iterations} · {what} · {state}"
-                            f" · {self.iterations_per_second():.0f} it/s")
-        p.stats.content = stats_markdown(route, snap)
-        p.legend.content = colors.heat_legend_html(*self._legend)
-        x = np.arange(1, it + 1, dtype=np.float64)
-        if snap is not None and it > 0:
-            best = np.asarray(snap.history, dtype=np.float64)[:it]
-            ib = np.asarray(snap.iter_best_history, dtype=np.float64)[:it]
-            corr = np.full(it, route.corridor.length if route and route.corridor else np.nan)
-            p.plot.data = (x, best, ib, corr)
-        else:
-            p.plot.data = (np.zeros(1), np.full(1, np.nan), np.full(1, np.nan),
-                           np.full(1, np.nan))
+        _assign(p.status, "content",
+                f"**Iteration** {it} / {self.params.iterations} · {what} · {state}"
+                f" · {self.iterations_per_second():.0f} it/s")
+        _assign(p.stats, "content", stats_markdown(route, snap))
+        _assign(p.legend, "content", colors.heat_legend_html(*self._legend))
+        corridor = route.corridor.length if route is not None and route.corridor else math.nan
+        data = plot_data(snap, corridor)
+        if data[0].shape != self._plot_shape or it != self._plot_it:
+            p.plot.data = data
+            self._plot_shape, self._plot_it = data[0].shape, it
+
+    _plot_shape: tuple[int, ...] = ()
+    _plot_it = -1
 
     def export(self) -> dict[str, Any]:
         """The scene, parameters and current result as plain JSON data."""
@@ -583,6 +643,37 @@ class Session:
                 "iter_best_history": np.asarray(snap.iter_best_history).tolist(),
             }
         return out
+
+
+PLOT_POINTS = 400
+"""The convergence plot is binned to at most this many points: it is re-sent whole."""
+
+
+def plot_data(snap: ColonySnapshot | None, corridor: float) -> tuple[np.ndarray, ...]:
+    """(iteration, best so far, iteration best, corridor optimum) arrays for the plot.
+
+    Long runs are binned to ``PLOT_POINTS`` points (best so far at each bin's end, the lowest
+    iteration best inside it) so a 100 000 iteration run costs what a 400 iteration one does.
+    """
+    it = snap.iteration if snap is not None else 0
+    if snap is None or it <= 0:
+        nan = np.full(1, np.nan, dtype=np.float32)
+        return (np.zeros(1, dtype=np.float32), nan, nan, nan)
+    best = np.asarray(snap.history, dtype=np.float64)[:it]
+    ib = np.asarray(snap.iter_best_history, dtype=np.float64)[:it]
+    x = np.arange(1, it + 1, dtype=np.float64)
+    if it > PLOT_POINTS:
+        starts = np.linspace(0, it, PLOT_POINTS + 1).astype(np.int64)[:-1]
+        ends = np.r_[starts[1:], it]
+        x, best, ib = x[ends - 1], best[ends - 1], np.minimum.reduceat(ib, starts)
+    corr = np.full(len(x), corridor)
+    return tuple(a.astype(np.float32) for a in (x, best, ib, corr))
+
+
+def _assign(handle: Any, prop: str, value: Any) -> None:
+    """Set a GUI prop only when it changes (every assignment is a message to the browser)."""
+    if getattr(handle, prop) != value:
+        setattr(handle, prop, value)
 
 
 def _num(v: Any) -> float | None:

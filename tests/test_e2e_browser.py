@@ -1,0 +1,118 @@
+"""End to end in headless Chromium: the page loads, renders, shows the controls, and plays.
+
+Uses Debian's chromium (``/usr/bin/chromium``, installed by CI) through the PyPI playwright
+package; never ``playwright install``. WebGL renders on the CPU (SwiftShader), so waits are
+generous. Skipped, with the reason, only when the browser binary is missing.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.viewer_fixtures import wait_for
+
+CHROMIUM = Path("/usr/bin/chromium")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+pytestmark = [
+    pytest.mark.skipif(not CHROMIUM.exists(),
+                       reason="Debian chromium not installed at /usr/bin/chromium "
+                              "(apt-get install chromium; .ci/run installs it)"),
+    pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning"),
+]
+
+ITERATION = re.compile(r"Iteration\s+(\d+)\s*/")
+
+
+@pytest.fixture(scope="module")
+def browser_page():
+    sync_api = pytest.importorskip("playwright.sync_api")
+    from viewer.app import start_server
+
+    app = start_server("paper", port=0)
+    profile = tempfile.mkdtemp(prefix="antlink-chromium-")
+    pw = sync_api.sync_playwright().start()
+    ctx = None
+    try:
+        ctx = pw.chromium.launch_persistent_context(
+            profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
+            viewport={"width": 960, "height": 640})
+        page = ctx.new_page()
+        page.set_default_timeout(60_000)
+        page.goto(f"http://127.0.0.1:{app.port}")
+        page.wait_for_selector("canvas")
+        wait_for(lambda: app.sessions, timeout=60)
+        yield app, page
+    finally:
+        if ctx is not None:
+            ctx.close()
+        pw.stop()
+        app.stop()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+def _text(page) -> str:
+    """The page's visible text in one round trip (locator queries are slow under SwiftShader)."""
+    return page.evaluate("() => document.body.innerText")
+
+
+def _iteration_shown(page) -> int | None:
+    m = ITERATION.search(_text(page))
+    return int(m.group(1)) if m else None
+
+
+def test_page_loads_and_canvas_renders(browser_page):
+    app, page = browser_page
+    assert page.title() is not None
+    client = next(iter(app.server.get_clients().values()))
+    img = None
+    for _ in range(3):  # the first render can come before the scene has arrived
+        img = client.get_render(300, 480, transport_format="png", timeout=120)
+        rgb = np.asarray(img)[..., :3].reshape(-1, 3)
+        if len(np.unique(rgb // 16, axis=0)) > 20:
+            break
+        time.sleep(1)
+    rgb = np.asarray(img)[..., :3].reshape(-1, 3).astype(int)
+    assert rgb.std() > 10, "canvas looks blank"
+    assert len(np.unique(rgb // 16, axis=0)) > 20, "canvas shows too few colours"
+    # The obstacle colour (slate blue-grey, lit) is somewhere in the picture.
+    slate = (np.abs(rgb - (92, 104, 122)).max(axis=1) < 60) & (rgb[:, 2] > rgb[:, 0])
+    assert slate.sum() > 200
+
+
+def test_controls_are_present(browser_page):
+    _, page = browser_page
+    buttons = page.evaluate("() => [...document.querySelectorAll('button')].map(b => b.innerText)")
+    for name in ("Play", "Pause", "Step", "Reset"):
+        assert any(name == b.strip() for b in buttons), (name, buttons)
+    text = _text(page)
+    for word in ("Parameters", "Scene", "Convergence", "Stats", "speed (it/s)"):
+        assert word in text, word
+    assert _iteration_shown(page) == 0
+
+
+def test_play_advances_the_iteration_shown(browser_page):
+    app, page = browser_page
+    session = next(iter(app.sessions.values()))
+    # A click through the DOM: playwright's actionability wait can stall while SwiftShader
+    # keeps the main thread busy, the DOM click is what a user's click triggers anyway.
+    page.get_by_role("button", name="Play").evaluate("b => b.click()")
+    wait_for(lambda: session.playing, timeout=30)
+    deadline = time.monotonic() + 90
+    shown = 0
+    while time.monotonic() < deadline:
+        shown = _iteration_shown(page) or 0
+        if shown >= 3:
+            break
+        time.sleep(0.5)
+    assert shown >= 3, f"iteration shown stayed at {shown}"
+    page.get_by_role("button", name="Pause").evaluate("b => b.click()")
+    wait_for(lambda: not session.playing, timeout=30)
