@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import combinations
 
 import numpy as np
@@ -43,22 +43,13 @@ class FreeSpace:
     link_edges: tuple[tuple[int, int], ...]
     automatic: bool
 
+    cell_tree: shapely.STRtree = field(repr=False, compare=False)
+
     def cells_at(self, point: Sequence[float]) -> tuple[int, ...]:
         """Indices of the cells whose closure holds the point (several on a shared edge)."""
         tol = tolerance(self.scene.bounds)
-        hits = _cell_tree(self).query(Point(point), predicate="dwithin", distance=tol)
+        hits = self.cell_tree.query(Point(point), predicate="dwithin", distance=tol)
         return tuple(sorted(int(i) for i in hits))
-
-
-_TREES: dict[int, shapely.STRtree] = {}
-
-
-def _cell_tree(fs: FreeSpace) -> shapely.STRtree:
-    tree = _TREES.get(id(fs))
-    if tree is None or tree.geometries.size != len(fs.cells):
-        tree = shapely.STRtree(fs.cells)
-        _TREES[id(fs)] = tree
-    return tree
 
 
 def build_free_space(scene: Scene) -> FreeSpace:
@@ -107,7 +98,7 @@ def _assemble(scene: Scene, links: np.ndarray, cells: tuple[Polygon, ...],
     return FreeSpace(scene=scene, links=_frozen(links), midpoints=_frozen(mids),
                      cells=cells, cell_links=tuple(tuple(ks) for ks in per_cell),
                      link_cells=tuple(link_cells), link_edges=tuple(edges),
-                     automatic=automatic)
+                     automatic=automatic, cell_tree=tree)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
