@@ -19,7 +19,7 @@ import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
-from planner.geometry import path_length
+from planner.geometry import path_length, tolerance
 from planner.scene import Scene
 
 
@@ -166,7 +166,11 @@ class VisibilityGraph:
         self.blockers: tuple[Polygon, ...] = (
             tuple(shapely.get_parts(union)) if not union.is_empty else ())
         self.tree = shapely.STRtree(self.blockers)
-        corners, self.prev, self.next = _convex_corners(self.blockers, scene.field)
+        self.tol = tolerance(scene.bounds)
+        # Where an obstacle touches a wall at a single point the gap has zero width: no path
+        # may run through it (and no shortest path turns at a wall point).
+        self.pinches = _wall_pinches(scene)
+        corners, self.prev, self.next = _convex_corners(self.blockers, scene.field, self.tol)
         self.corners = _ro(corners)
         self._neighbours: dict[int, np.ndarray] = {}
         self._edges: np.ndarray | None = None
@@ -183,7 +187,7 @@ class VisibilityGraph:
                 _tangent(c, u, self.prev, self.next)
             cand[i] = False
             idx = np.flatnonzero(cand)
-            ok = _visible(np.stack([u[idx], c[idx]], axis=1), self.blockers, self.tree)
+            ok = self._clear(np.stack([u[idx], c[idx]], axis=1))
             hit = idx[ok]
             self._neighbours[i] = hit
         return hit
@@ -203,7 +207,14 @@ class VisibilityGraph:
         if m == 0:
             return np.zeros(0, dtype=bool)
         q = np.broadcast_to(p, (m, 2))
-        return _visible(np.stack([q, points], axis=1), self.blockers, self.tree)
+        return self._clear(np.stack([q, points], axis=1))
+
+    def _clear(self, segs: np.ndarray) -> np.ndarray:
+        """Segments that miss every blocker's interior and every wall pinch point."""
+        ok = _visible(segs, self.blockers, self.tree)
+        for p in self.pinches:
+            ok &= ~_passes_through(segs, p, self.tol)
+        return ok
 
 
 _VIS_CACHE: dict[int, tuple[Scene, VisibilityGraph]] = {}
@@ -244,7 +255,29 @@ def _wall_slabs(scene: Scene) -> list[Polygon]:
     return slabs
 
 
-def _convex_corners(blockers: Sequence[Polygon], field: Polygon
+def _wall_pinches(scene: Scene) -> list[np.ndarray]:
+    """Points where an obstacle touches a wall at an isolated point."""
+    out = []
+    for o in scene.obstacles:
+        contact = o.boundary.intersection(scene.field.exterior)
+        out += [np.array(g.coords[0]) for g in shapely.get_parts(contact)
+                if g.geom_type == "Point"]
+    return out
+
+
+def _passes_through(segs: np.ndarray, p: np.ndarray, tol: float) -> np.ndarray:
+    """Mask of segments whose interior (ends excluded) passes within tol of p."""
+    a, b = segs[:, 0], segs[:, 1]
+    d = b - a
+    ll = np.einsum("ij,ij->i", d, d)
+    t = np.einsum("ij,ij->i", p - a, d) / np.where(ll > 0, ll, 1.0)
+    foot = a + np.clip(t, 0.0, 1.0)[:, None] * d
+    near = np.hypot(*(foot - p).T) <= tol
+    at_end = (np.hypot(*(a - p).T) <= tol) | (np.hypot(*(b - p).T) <= tol)
+    return near & ~at_end
+
+
+def _convex_corners(blockers: Sequence[Polygon], field: Polygon, tol: float
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Corners that bulge into free space, with their ring neighbours (for tangency)."""
     pts, prevs, nxts = [], [], []
@@ -266,7 +299,9 @@ def _convex_corners(blockers: Sequence[Polygon], field: Polygon
         z = np.zeros((0, 2))
         return z, z, z
     c, p, q = np.concatenate(pts), np.concatenate(prevs), np.concatenate(nxts)
-    inside = shapely.covers(field, shapely.points(c))  # the frame's outer corners are not ours
+    # Slab corners outside the field, and corners on a wall, are never turning points.
+    inside = shapely.distance(field.exterior, shapely.points(c)) > tol
+    inside &= shapely.covers(field, shapely.points(c))
     return c[inside], p[inside], q[inside]
 
 

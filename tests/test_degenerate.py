@@ -77,6 +77,9 @@ def test_wall_to_wall_obstacle_means_no_path():
 def test_vertex_touching_a_wall():
     diamond = [[0, 5], [3, 2], [6, 5], [3, 8]]
     check(make_scene([diamond], start=(1, 1), target=(1, 9)))
+    # Along the wall, S and T see each other only through the zero-width pinch at (0, 5).
+    route = check(make_scene([diamond], start=(0, 2), target=(0, 8)))
+    assert route.global_opt.length == pytest.approx(6 + 6 * math.sqrt(2))
 
 
 @pytest.mark.parametrize("offset,scale", [(1e6, 1.0), (1e6, 1e3), (-5e5, 0.01)])
