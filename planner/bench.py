@@ -1,0 +1,255 @@
+"""``antlink bench``: variants x grids x seeds of the colony over scenes.
+
+Writes ``runs.csv`` (one row per run) and ``summary.csv`` into ``--out``, prints a summary table
+(best, median, worst length, median gap to the corridor and global optima, median iteration of
+the best, median colony time) and, if matplotlib is installed (optional extra ``plot``), a
+convergence plot ``convergence.png`` (median best-so-far per iteration, one panel per scene).
+A plain-text progress bar goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planner.aco import run_colony
+from planner.params import PARAMS_BY_NAME, add_colony_arguments, colony_params_from_args
+
+__all__ = ["add_bench_arguments", "run_bench", "parse_grid"]
+
+RUN_FIELDS = (
+    "scene", "variant", "grid", "refine", "seed", "length", "best_iteration", "iterations",
+    "elapsed_s", "dijkstra", "corridor", "global", "gap_corridor_pct", "gap_global_pct",
+)
+SUMMARY_FIELDS = (
+    "scene", "variant", "grid", "refine", "runs", "best", "median", "worst", "dijkstra",
+    "corridor", "global", "gap_corridor_pct", "gap_global_pct", "median_best_iteration",
+    "median_elapsed_ms",
+)
+
+
+def parse_grid(text: str) -> int | str:
+    """``"paper"`` or an int N in the declared grid range (argparse type)."""
+    decl = PARAMS_BY_NAME["grid"]
+    if text in decl.choices:
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer or paper") from None
+    if not decl.lo <= value <= decl.hi:
+        raise argparse.ArgumentTypeError(f"{text!r}: out of range [{decl.lo:g}, {decl.hi:g}]")
+    return value
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be at least 1")
+    return value
+
+
+def add_bench_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``antlink bench``; every colony flag sets the base parameters."""
+    parser.add_argument("scenes", nargs="*", metavar="SCENE",
+                        help="scene names or JSON paths (default: every shipped scene)")
+    parser.add_argument("--seeds", type=_positive, default=10,
+                        help="runs per configuration, seeds --seed .. --seed + N - 1 "
+                             "(default: 10)")
+    parser.add_argument("--variants", nargs="+", choices=("classic", "improved"),
+                        default=["classic", "improved"], help="variants to run (default: both)")
+    parser.add_argument("--grids", nargs="+", type=parse_grid, default=[11, "paper"],
+                        metavar="N|paper", help="lambda grids to run (default: 11 paper)")
+    parser.add_argument("--refines", nargs="+", choices=("off", "on"), default=None,
+                        help="refine settings to run (default: as --refine / --no-refine)")
+    parser.add_argument("--out", type=Path, default=Path("bench-out"),
+                        help="output directory for runs.csv, summary.csv, convergence.png")
+    parser.add_argument("--no-plot", action="store_true", help="skip the convergence PNG")
+    add_colony_arguments(parser)
+
+
+def _progress(done: int, total: int, label: str, t0: float) -> None:
+    width = 30
+    filled = int(width * done / total) if total else width
+    elapsed = time.perf_counter() - t0
+    eta = elapsed / done * (total - done) if done else 0.0
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} "
+                     f"{elapsed:5.1f}s eta {eta:5.1f}s  {label:<40.40s}")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def _load(names: Sequence[str]) -> list[tuple[str, Any, Any]]:
+    from planner.freespace import build_free_space
+    from planner.route import plan_route
+    from planner.scene import list_scenes, load_scene
+
+    if not names:
+        names = [str(p) for p in list_scenes()]
+    out = []
+    for name in names:
+        scene = load_scene(name)
+        route = plan_route(build_free_space(scene), scene.start, scene.target)
+        out.append((scene.name, scene, route))
+    return out
+
+
+def _fmt(x: float, digits: int = 4) -> str:
+    return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
+
+
+def run_bench(ns: argparse.Namespace) -> int:
+    """Run the benchmark described by ``ns`` (from :func:`add_bench_arguments`); exit status."""
+    try:
+        base = colony_params_from_args(ns)
+        scenes = _load(ns.scenes)
+    except (ValueError, OSError) as exc:  # SceneError is a ValueError
+        print(f"antlink bench: {exc}", file=sys.stderr)
+        return 2
+    refines = [base.refine] if ns.refines is None else [r == "on" for r in ns.refines]
+    configs = [(v, g, r) for v in ns.variants for g in ns.grids for r in refines]
+    total = len(scenes) * len(configs) * ns.seeds
+    ns.out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    histories: dict[tuple, list[list[float]]] = {}
+    t0 = time.perf_counter()
+    done = 0
+    for scene_name, scene, route in scenes:
+        if not route.dijkstra.reachable:
+            print(f"antlink bench: {scene_name}: target unreachable, skipped", file=sys.stderr)
+            done += len(configs) * ns.seeds
+            continue
+        corridor = route.corridor.length if route.corridor is not None else float("nan")
+        glob = route.global_opt.length if route.global_opt is not None else float("nan")
+        for variant, grid, refine in configs:
+            key = (scene_name, variant, grid, refine)
+            for k in range(ns.seeds):
+                params = base.replace(variant=variant, grid=grid, refine=refine,
+                                      seed=base.seed + k)
+                out = run_colony(scene.start, scene.target, route.portals, scene.obstacles,
+                                 params)
+                rows.append({
+                    "scene": scene_name, "variant": variant, "grid": grid, "refine": refine,
+                    "seed": params.seed, "length": out["length"],
+                    "best_iteration": out["best_iteration"], "iterations": out["iterations"],
+                    "elapsed_s": out["elapsed_s"], "dijkstra": route.dijkstra.length,
+                    "corridor": corridor, "global": glob,
+                    "gap_corridor_pct": 100.0 * (out["length"] / corridor - 1.0),
+                    "gap_global_pct": 100.0 * (out["length"] / glob - 1.0),
+                })
+                histories.setdefault(key, []).append(out["history"])
+                done += 1
+                _progress(done, total, f"{scene_name} {variant} grid={grid} "
+                                       f"refine={refine} seed={params.seed}", t0)
+    with open(ns.out / "runs.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=RUN_FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+    summary = _summarise(rows)
+    with open(ns.out / "summary.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=SUMMARY_FIELDS)
+        writer.writeheader()
+        writer.writerows(summary)
+    _print_summary(summary)
+    print(f"wrote {ns.out / 'runs.csv'} and {ns.out / 'summary.csv'}")
+    if not ns.no_plot:
+        _plot(histories, ns.out / "convergence.png")
+    return 0
+
+
+def _summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["scene"], r["variant"], r["grid"], r["refine"]), []).append(r)
+    out = []
+    for (scene, variant, grid, refine), rs in groups.items():
+        lengths = [r["length"] for r in rs]
+        med = statistics.median(lengths)
+        out.append({
+            "scene": scene, "variant": variant, "grid": grid, "refine": refine, "runs": len(rs),
+            "best": min(lengths), "median": med, "worst": max(lengths),
+            "dijkstra": rs[0]["dijkstra"], "corridor": rs[0]["corridor"],
+            "global": rs[0]["global"],
+            "gap_corridor_pct": 100.0 * (med / rs[0]["corridor"] - 1.0),
+            "gap_global_pct": 100.0 * (med / rs[0]["global"] - 1.0),
+            "median_best_iteration": statistics.median(r["best_iteration"] for r in rs),
+            "median_elapsed_ms": 1000.0 * statistics.median(r["elapsed_s"] for r in rs),
+        })
+    return out
+
+
+def _print_summary(summary: list[dict[str, Any]]) -> None:
+    head = ("scene", "variant", "grid", "refine", "runs", "best", "median", "worst",
+            "dijkstra", "corridor", "gap_c%", "gap_g%", "iter", "ms")
+    table = [head]
+    for s in summary:
+        table.append((
+            s["scene"], s["variant"], str(s["grid"]), "on" if s["refine"] else "off",
+            str(s["runs"]), _fmt(s["best"]), _fmt(s["median"]), _fmt(s["worst"]),
+            _fmt(s["dijkstra"]), _fmt(s["corridor"]), _fmt(s["gap_corridor_pct"], 3),
+            _fmt(s["gap_global_pct"], 3), f"{s['median_best_iteration']:g}",
+            f"{s['median_elapsed_ms']:.1f}",
+        ))
+    widths = [max(len(row[i]) for row in table) for i in range(len(head))]
+    for j, row in enumerate(table):
+        print("  ".join(c.ljust(w) if i < 4 else c.rjust(w)
+                        for i, (c, w) in enumerate(zip(row, widths))))
+        if j == 0:
+            print("  ".join("-" * w for w in widths))
+
+
+def _plot(histories: dict[tuple, list[list[float]]], path: Path) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib not installed (pip install 'antlink[plot]'): no convergence plot",
+              file=sys.stderr)
+        return
+    scenes = sorted({k[0] for k in histories})
+    cols = min(3, len(scenes)) or 1
+    rows = (len(scenes) + cols - 1) // cols or 1
+    fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 3.6 * rows), squeeze=False)
+    for ax, scene in zip(axes.ravel(), scenes):
+        for key, hs in histories.items():
+            if key[0] != scene:
+                continue
+            h = np.median(np.array(hs), axis=0)
+            label = f"{key[1]} grid={key[2]}" + (" refine" if key[3] else "")
+            ax.plot(np.arange(1, len(h) + 1), h, label=label)
+        ax.set_title(scene)
+        ax.set_xlabel("iteration")
+        ax.set_ylabel("median best length")
+        ax.set_xscale("log")
+        ax.legend(fontsize=7)
+    for ax in axes.ravel()[len(scenes):]:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print(f"wrote {path}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Stand-alone entry point (``python -m planner.bench``); the CLI calls run_bench."""
+    parser = argparse.ArgumentParser(prog="antlink bench", description=__doc__.splitlines()[0])
+    add_bench_arguments(parser)
+    return run_bench(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
