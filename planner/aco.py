@@ -63,6 +63,8 @@ REFINE_SHRINK = 0.7
 
 REFINE_MODE = "trust"
 
+REFINE_LOOKAHEAD = True
+
 REFINE_PATIENCE = 5
 """With refine: re-centre once the best has not improved for this many iterations."""
 
@@ -314,11 +316,21 @@ class Colony:
             self._H = (eta**p.beta).reshape(n * G, G)
             return
         # improved: A*-style eta (formula 9) with mu = 1 + (mu0 - 1) d_jT / d_ST
-        mu = np.maximum(1.0 + (p.mu0 - 1.0) * self._dT / self._d_st, 1.0)  # (n, G)
+        dT = self._dT
+        if self._refines and REFINE_LOOKAHEAD:
+            # refined windows: the distance to go is estimated along the incumbent, from j
+            # to the incumbent's next point and on to T (the straight d_jT cuts obstacles)
+            bp = self._best_path
+            seg = np.sqrt(((bp[1:] - bp[:-1]) ** 2).sum(axis=1))
+            rest = np.concatenate((np.cumsum(seg[::-1])[::-1], [0.0]))  # from layer l to T
+            nxt = bp[2:]  # (n, 2): next incumbent point after link k
+            pts = self._X[1:-1]
+            dT = np.sqrt(((pts - nxt[:, None, :]) ** 2).sum(axis=-1)) + rest[2:, None]
+        mu = np.maximum(1.0 + (p.mu0 - 1.0) * dT / self._d_st, 1.0)  # (n, G)
         n_next = np.full((n, 1), float(G))
         if n:
             n_next[-1] = 1.0  # from the last link the only next node is T
-        f = D + (mu * self._dT + 1.0 / n_next)[:, None, :]
+        f = D + (mu * dT + 1.0 / n_next)[:, None, :]
         gamma = 1.0 / (self._dob + OBSTACLE_REG * self._d_st)  # (n, G), formula 11
         gamma[np.isnan(gamma)] = 1.0
         # the obstacle factor is used "at the beginning of searching": on the full-link grid
