@@ -1,0 +1,121 @@
+"""Colony speed: iterations/s and ant-steps/s, vectorised colony vs the per-ant loop baseline.
+
+    python benchmarks/aco_speed.py [--repeats 7] [--baseline-iterations 20] [--out FILE]
+
+Routes: the paper route (scenes/paper.json, 6 link lines) at m = 10, 40, 200, and synthetic
+zig-zag corridors crossing 5, 20 and 50 link lines at m = 40. An ant-step is one ant choosing
+one point on one link line. Each configuration is timed ``--repeats`` times (the machine is
+shared, so both the best and the median are reported); the baseline runs fewer iterations and
+its rates are per iteration, so they compare directly. Colony time = ``Colony(...)`` set-up
+plus all iterations (what ``run_colony`` reports as ``elapsed_s``).
+
+Also reports the headline figure: the paper run (m 40, Nc 500, Table I) in ms of colony time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from aco_loop_baseline import run_loop_colony  # noqa: E402
+
+from planner.aco import run_colony  # noqa: E402
+from planner.params import ColonyParams  # noqa: E402
+
+
+def paper_route():
+    """S, T, portals, obstacles of the paper scene's Dijkstra route (the lead's API)."""
+    from planner.freespace import build_free_space
+    from planner.route import plan_route
+    from planner.scene import load_scene
+
+    scene = load_scene("paper")
+    route = plan_route(build_free_space(scene), scene.start, scene.target)
+    return (np.asarray(scene.start, float), np.asarray(scene.target, float),
+            np.asarray(route.portals, float), list(scene.obstacles))
+
+
+def zigzag_route(n: int):
+    """A synthetic corridor crossing ``n`` vertical link lines (no obstacles)."""
+    portals = np.array([[(10.0 * (k + 1), 0.0 if k % 2 else 10.0),
+                         (10.0 * (k + 1), 20.0 if k % 2 else 30.0)] for k in range(n)])
+    return np.array([0.0, 10.0]), np.array([10.0 * (n + 1), 15.0]), portals, []
+
+
+def time_runs(fn, repeats: int) -> list[float]:
+    return [fn()["elapsed_s"] for _ in range(repeats)]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--iterations", type=int, default=500)
+    ap.add_argument("--baseline-iterations", type=int, default=20)
+    ap.add_argument("--out", type=Path, default=None, help="also write the markdown here")
+    ns = ap.parse_args(argv)
+
+    lines = [
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"python {platform.python_version()}, numpy {np.__version__}; "
+        f"load average at start {os.getloadavg()[0]:.2f}",
+        "",
+        "| route | links n | ants m | vectorised it/s (best / median) | ant-steps/s (best) "
+        "| loop baseline it/s (best) | speed-up (best / median) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    paper = paper_route()
+    configs = [("paper", paper, m) for m in (10, 40, 200)]
+    configs += [(f"zigzag-{n}", zigzag_route(n), 40) for n in (5, 20, 50)]
+    for name, (s, t, portals, obstacles), m in configs:
+        n = len(portals)
+        p = ColonyParams(ants=m, iterations=ns.iterations)
+        pb = p.replace(iterations=ns.baseline_iterations)
+        vec = time_runs(lambda: run_colony(s, t, portals, obstacles, p), ns.repeats)  # noqa: B023
+        loop = time_runs(lambda: run_loop_colony(s, t, portals, obstacles, pb),  # noqa: B023
+                         max(1, ns.repeats // 3))
+        v_best = ns.iterations / min(vec)
+        v_med = ns.iterations / statistics.median(vec)
+        l_best = ns.baseline_iterations / min(loop)
+        l_med = ns.baseline_iterations / statistics.median(loop)
+        lines.append(
+            f"| {name} | {n} | {m} | {v_best:,.0f} / {v_med:,.0f} | {v_best * m * n:,.0f} "
+            f"| {l_best:,.1f} | {v_best / l_best:,.0f}x / {v_med / l_med:,.0f}x |"
+        )
+        print(lines[-1], flush=True)
+    # headline: the paper run, Table I, m 40, Nc 500, both grids
+    s, t, portals, obstacles = paper
+    lines.append("")
+    for grid in (11, "paper"):
+        p = ColonyParams(grid=grid, iterations=500)
+        runs = [run_colony(s, t, portals, obstacles, p.replace(seed=k))["elapsed_s"]
+                for k in range(max(ns.repeats, 10))]
+        lines.append(
+            f"paper run (m 40, Nc 500, grid {grid}): colony time best {1000 * min(runs):.1f} ms, "
+            f"median {1000 * statistics.median(runs):.1f} ms over {len(runs)} seeds"
+        )
+    # correctness cross-check: same seed, same history
+    p = ColonyParams(iterations=ns.baseline_iterations, seed=11)
+    same = (run_loop_colony(s, t, portals, obstacles, p)["history"]
+            == run_colony(s, t, portals, obstacles, p)["history"])
+    lines.append(f"loop baseline and vectorised colony give the same history on seed 11: {same}")
+    lines.append(f"load average at end {os.getloadavg()[0]:.2f}; "
+                 f"finished {time.strftime('%H:%M:%S')}")
+    text = "\n".join(lines)
+    print(text)
+    if ns.out:
+        ns.out.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
