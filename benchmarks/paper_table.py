@@ -1,0 +1,100 @@
+"""The paper's table on scenes/paper.json, Table I parameters, 30 seeds per configuration.
+
+    python benchmarks/paper_table.py [--seeds 30] [--out FILE]
+
+Prints a markdown table: Dijkstra length, and for each colony configuration (variant x grid x
+global-update handling, plus refine) the best / median / worst best length, the median
+iteration at which the best was first reached, how many runs reach the paper's 173.8837 m,
+the median gap to the corridor optimum and the median colony time. It also gives the exact
+best path each grid can hold (dynamic programming over the layers), so a grid's cap is
+visible. The paper reports Dijkstra 229.0611 m, improved ACO 173.8837 m at iteration 98.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from planner.aco import grid_lambdas, run_colony  # noqa: E402
+from planner.params import ColonyParams  # noqa: E402
+
+PAPER_LENGTH = 173.8837
+PAPER_ITERATION = 98
+
+
+def grid_optimum(start, target, portals, grid) -> float:
+    """Exact shortest path whose points all lie on the grid (DP over the layers)."""
+    pts = [np.asarray(start, float)[None]]
+    pts += [p[0] + (p[1] - p[0]) * np.asarray(grid)[:, None] for p in portals]
+    pts += [np.asarray(target, float)[None]]
+    cost = np.zeros(1)
+    for a, b in zip(pts[:-1], pts[1:]):
+        cost = (cost[:, None] + np.sqrt(((a[:, None] - b[None]) ** 2).sum(-1))).min(axis=0)
+    return float(cost[0])
+
+
+CONFIGS = [
+    # label, params changes
+    ("classic", {"variant": "classic"}),
+    ("improved, global_update=classic (default)", {}),
+    ("improved, global_update=paper", {"global_update": "paper"}),
+    ("improved, global_update=floor", {"global_update": "floor"}),
+]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=30)
+    ap.add_argument("--out", type=Path, default=None)
+    ns = ap.parse_args(argv)
+
+    from planner.freespace import build_free_space
+    from planner.route import plan_route
+    from planner.scene import load_scene
+
+    scene = load_scene("paper")
+    route = plan_route(build_free_space(scene), scene.start, scene.target)
+    s, t = np.asarray(scene.start, float), np.asarray(scene.target, float)
+    portals = np.asarray(route.portals, float)
+    corridor = route.corridor.length
+    lines = [
+        f"Dijkstra {route.dijkstra.length:.4f} m (paper 229.0611); corridor optimum "
+        f"{corridor:.4f} m; global optimum {route.global_opt.length:.4f} m; "
+        f"links {[k + 1 for k in route.link_ids]}",
+        "",
+        "| grid | colony | best | median | worst | median iteration of best "
+        f"| runs <= {PAPER_LENGTH} | median gap to corridor | median ms |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    print("\n".join(lines), flush=True)
+    for grid in ("paper", 11):
+        cap = grid_optimum(s, t, portals, grid_lambdas(grid))
+        configs = CONFIGS + ([("improved, refine", {"refine": True})] if grid == 11 else [])
+        for label, changes in configs:
+            runs = [run_colony(s, t, portals, scene.obstacles,
+                               ColonyParams(grid=grid, seed=k, **changes))
+                    for k in range(ns.seeds)]
+            L = [r["length"] for r in runs]
+            med = statistics.median(L)
+            row = (
+                f"| {grid} (best on grid {cap:.4f}) | {label} | {min(L):.4f} | {med:.4f} "
+                f"| {max(L):.4f} | {statistics.median(r['best_iteration'] for r in runs):g} "
+                f"| {sum(x <= PAPER_LENGTH for x in L)}/{len(L)} "
+                f"| {100 * (med / corridor - 1):.4f} % "
+                f"| {1000 * statistics.median(r['elapsed_s'] for r in runs):.0f} |"
+            )
+            lines.append(row)
+            print(row, flush=True)
+    if ns.out:
+        ns.out.write_text("\n".join(lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
