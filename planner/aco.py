@@ -58,23 +58,20 @@ OBSTACLE_REG = 0.01
 TAU_MIN_REL = 1e-9
 """Pheromone floor tau_min = TAU_MIN_REL * tau0: every grid path keeps a positive probability."""
 
-REFINE_SHRINK = 0.7
-"""With refine: a link's window half-width is multiplied by this when its best lambda is inside."""
+REFINE_SHRINK = 0.5
+"""With refine: a link's window half-width is multiplied by this when the best stalls."""
 
-REFINE_MODE = "trust"
-
-REFINE_LOOKAHEAD = True
-
-REFINE_PATIENCE = 5
+REFINE_PATIENCE = 3
 """With refine: re-centre once the best has not improved for this many iterations."""
 
-GAMMA_FIRST_STAGE_ONLY = True
-
-REFINE_BOOST = 5.0
+REFINE_BOOST = 1.0
 """With refine: after re-centring, the best-so-far tour's edges start at REFINE_BOOST * tau0."""
 
-REFINE_INTERVALS = 25
-"""With refine: the grids are re-centred every max(5, Nc // REFINE_INTERVALS) iterations."""
+REFINE_LOOKAHEAD = True
+"""With refine: after the first refine, estimate the distance to go along the incumbent."""
+
+GAMMA_FIRST_STAGE_ONLY = True
+"""With refine: the obstacle factor acts on the full-link grid only (the first stage)."""
 
 
 def grid_lambdas(grid: int | str) -> np.ndarray:
@@ -255,7 +252,6 @@ class Colony:
         self._last_refine = 0
         self._tau = np.full((n + 1, G, G), p.tau0)
         self._iteration = 0
-        self._refine_every = max(5, p.iterations // REFINE_INTERVALS)
         self._history = np.empty(p.iterations)
         self._iter_hist = np.empty(p.iterations)
         self._best_length = np.inf
@@ -271,9 +267,8 @@ class Colony:
         self._keep = self._counts
         nG = n * G
         self._table = np.empty((2 * nG, G))  # sampling rows, then greedy rows
-        self._gstep = np.empty((nG, G), dtype=bool)
+        self._steps = (np.arange(G)[None, :] >= np.arange(G)[:, None]).astype(float)
         self._rowid = np.arange(2 * nG, dtype=float)[:, None]
-        self._colid = np.arange(G)[None, :]
         self._layer_off = (np.arange(n) * G).astype(float)[:, None]
         flat_pos = np.arange(2 * nG * G, dtype=np.intp)
         self._jtab = flat_pos % G
@@ -371,9 +366,8 @@ class Colony:
             rows = nG
             if improved and q0 > 0.0:
                 rows = 2 * nG
-                np.greater_equal(self._colid, W.argmax(axis=1)[:, None], out=self._gstep)
-                table[nG:] = self._gstep
-                table[nG:] += self._rowid[nG:]
+                np.add(self._steps.take(W.argmax(axis=1), axis=0), self._rowid[nG:],
+                       out=table[nG:])
                 query += np.where(draws[1] <= q0, float(nG), 0.0)  # q <= q0: greedy rows
             flat_table = table[:rows].reshape(-1)
             jtab = self._jtab
@@ -429,14 +423,11 @@ class Colony:
         self._iter_hist[it - 1] = lg
         self._iteration = it
         self._last = (E, lengths, ib, iw, q0, self._grid, self._X)
-        if p.refine and n and it < p.iterations:
-            if REFINE_PATIENCE:
-                if (it - self._best_iteration >= REFINE_PATIENCE
-                        and it - self._last_refine >= REFINE_PATIENCE):
-                    self._last_refine = it
-                    self._refine()
-            elif it % self._refine_every == 0:
-                self._refine()
+        if (p.refine and n and it < p.iterations
+                and it - self._best_iteration >= REFINE_PATIENCE
+                and it - self._last_refine >= REFINE_PATIENCE):
+            self._last_refine = it
+            self._refine()
 
     def _tour_indices(self, E: np.ndarray) -> np.ndarray:
         """Layer indices ``(k, n + 2)`` of the tours whose edge ids are the columns of E."""
@@ -460,11 +451,8 @@ class Colony:
         edge = at_lo | at_hi
         stalled = not (self._best_length < self._refine_ref)
         self._refine_ref = self._best_length
-        if REFINE_MODE == "always":
-            self._half = np.where(edge, self._half, self._half * REFINE_SHRINK)
-        else:
-            grow = np.minimum(self._half / REFINE_SHRINK, 0.5)
-            self._half = np.where(edge, grow, self._half * REFINE_SHRINK if stalled else self._half)
+        grow = np.minimum(self._half / REFINE_SHRINK, 0.5)
+        self._half = np.where(edge, grow, self._half * REFINE_SHRINK if stalled else self._half)
         lo = np.maximum(best - self._half, 0.0)
         hi = np.minimum(best + self._half, 1.0)
         grid = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, G)[None, :]
