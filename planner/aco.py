@@ -58,6 +58,9 @@ OBSTACLE_REG = 0.01
 TAU_MIN_REL = 1e-9
 """Pheromone floor tau_min = TAU_MIN_REL * tau0: every grid path keeps a positive probability."""
 
+H_MIN = 1e-200
+"""Floor on eta^beta gamma^epsilon: with tau >= tau_min no weight underflows to 0 (alpha <= 10)."""
+
 REFINE_SHRINK = 0.5
 """With refine: a link's window half-width is multiplied by this when the best stalls."""
 
@@ -263,13 +266,13 @@ class Colony:
         self._last: tuple = ()
         self._zeros_m = np.zeros(p.ants, dtype=np.intp)
         self._counts = np.arange(p.ants * (n + 1) + 1, dtype=float)
-        self._keep_rate = -1.0
+        self._keep_key = (-1.0, -1.0)
         self._keep = self._counts
         nG = n * G
         self._table = np.empty((2 * nG, G))  # sampling rows, then greedy rows
         self._steps = (np.arange(G)[None, :] >= np.arange(G)[:, None]).astype(float)
         self._rowid = np.arange(2 * nG, dtype=float)[:, None]
-        self._layer_off = (np.arange(n) * G).astype(float)[:, None]
+        self._layer_off1 = (np.arange(n) * G + 1.0)[:, None]
         flat_pos = np.arange(2 * nG * G, dtype=np.intp)
         self._jtab = flat_pos % G
         self._etab = flat_pos % (nG * G) if nG else flat_pos
@@ -308,7 +311,7 @@ class Colony:
         D = self._D[:n]
         if p.variant == "classic":
             eta = 1.0 / np.maximum(D, DIST_REG * self._d_st)
-            self._H = (eta**p.beta).reshape(n * G, G)
+            self._H = np.maximum(eta**p.beta, H_MIN).reshape(n * G, G)
             return
         # improved: A*-style eta (formula 9) with mu = 1 + (mu0 - 1) d_jT / d_ST
         dT = self._dT
@@ -331,7 +334,8 @@ class Colony:
         # the obstacle factor is used "at the beginning of searching": on the full-link grid
         # only; once refine has narrowed the windows it is dropped (docs/algorithm.md)
         eps = 0.0 if (self._refines and GAMMA_FIRST_STAGE_ONLY) else p.epsilon
-        self._H = ((1.0 / f) ** p.beta * (gamma**eps)[:, None, :]).reshape(n * G, G)
+        H = (1.0 / f) ** p.beta * (gamma**eps)[:, None, :]
+        self._H = np.maximum(H, H_MIN).reshape(n * G, G)
 
     # ------------------------------------------------------------------ one iteration
 
@@ -349,7 +353,6 @@ class Colony:
             nG = n * G
             tau = self._tau[:n].reshape(nG, G)
             W = (tau if p.alpha == 1.0 else tau**p.alpha) * self._H  # weights of formulas 4/10
-            np.maximum(W, 1e-300, out=W)  # no all-zero row even if extreme exponents underflow
             # Row r = k*G + i of the table holds r + (cumulative probabilities of row i of
             # block k), ending exactly at r + 1; rows nG + r (improved) hold the greedy choice
             # (argmax, formula 12) as a step from r' to r' + 1 at the argmax column.
@@ -361,8 +364,8 @@ class Colony:
             cdf /= cdf[:, -1:]
             cdf += self._rowid[:nG]
             draws = self._rng.random((2 if improved else 1, n, m))
-            query = 1.0 - draws[0]  # u in (0, 1]
-            query += self._layer_off  # + k*G: row of the ant's current point, minus pos
+            # k*G + u with u = 1 - draw in (0, 1]; + pos (the ant's point) gives its row
+            query = np.subtract(self._layer_off1, draws[0])
             rows = nG
             if improved and q0 > 0.0:
                 rows = 2 * nG
@@ -394,13 +397,15 @@ class Colony:
         flat = self._tau.reshape(-1)
         if improved:
             # local update (formula 14) in lockstep: an edge crossed by c ants, c times
+            # fused with the evaporation of formula 15:
+            # tau <- (1 - rho) (tau0 + (tau - tau0) (1 - lambda)^c)
             cnt = np.bincount(E.ravel(), minlength=flat.size)
+            if self._keep_key != (p.local_rate, p.rho):
+                self._keep = (1.0 - p.rho) * (1.0 - p.local_rate) ** self._counts
+                self._keep_key = (p.local_rate, p.rho)
             flat -= p.tau0
-            if self._keep_rate != p.local_rate:
-                self._keep = (1.0 - p.local_rate) ** self._counts  # (1 - lambda)^c table
-                self._keep_rate = p.local_rate
             flat *= self._keep.take(cnt)
-            flat += p.tau0
+            flat += (1.0 - p.rho) * p.tau0
             # improved global update (formula 15) on the iteration-best tour
             factor = (lg - lG) / lG
             if p.global_update == "floor":
@@ -408,7 +413,6 @@ class Colony:
             deposit = (p.q / lg) * factor * (lg + lb) / 2.0
             if factor == 0.0 and p.global_update == "classic":
                 deposit = p.q / lg
-            flat *= 1.0 - p.rho
             flat[E[:, ib]] += p.rho * deposit
         else:
             # classic global update (formulas 6-7): every ant deposits Q / L_k on its tour
