@@ -1,6 +1,7 @@
 """The paper's table on scenes/paper.json, Table I parameters, 30 seeds per configuration.
 
     python benchmarks/paper_table.py [--seeds 30] [--out FILE]
+    python benchmarks/paper_table.py --sweep [--sweep-seeds 10] [--out FILE]
 
 Prints a markdown table: Dijkstra length, and for each colony configuration (variant x grid x
 global-update handling, plus refine) the best / median / worst best length, the median
@@ -8,6 +9,11 @@ iteration at which the best was first reached, how many runs reach the paper's 1
 the median gap to the corridor optimum and the median colony time. It also gives the exact
 best path each grid can hold (dynamic programming over the layers), so a grid's cap is
 visible. The paper reports Dijkstra 229.0611 m, improved ACO 173.8837 m at iteration 98.
+
+``--sweep`` is the evidence for the defaults the paper does not give (docs/parameters.md):
+one parameter at a time around the defaults, it reports the improved colony's median best and
+median iteration on the paper route (paper grid and 11-point grid), and the median gap of the
+refined colony on the two longest shipped routes (forest, maze) to their corridor optima.
 """
 
 from __future__ import annotations
@@ -48,11 +54,73 @@ CONFIGS = [
 ]
 
 
+SWEEP = {
+    "q": [1.0, 10.0, 100.0, 1000.0, 10000.0],
+    "delta": [0.5, 0.7, 0.9, 1.0],
+    "mu0": [1.0, 1.5, 2.0, 3.0],
+    "epsilon": [0.0, 0.25, 0.5, 1.0, 2.0],
+    "global_update": ["paper", "floor", "classic"],
+}
+
+
+def _route(name: str):
+    from planner.freespace import build_free_space
+    from planner.route import plan_route
+    from planner.scene import load_scene
+
+    scene = load_scene(name)
+    route = plan_route(build_free_space(scene), scene.start, scene.target)
+    # reference: the exact grid-DP optimum on a 2001-point grid (the corridor optimum up to
+    # the grid step; robust even where a funnel implementation may disagree)
+    ref = min(route.corridor.length,
+              grid_optimum(scene.start, scene.target, route.portals, np.linspace(0, 1, 2001)))
+    return scene, route, ref
+
+
+def sweep(seeds: int) -> list[str]:
+    paper = _route("paper")
+    long_routes = [_route(n) for n in ("forest", "maze")]
+    lines = [
+        "| parameter | value | paper grid: median best / median iteration | grid 11: median "
+        "best | refine, median gap: forest / maze |",
+        "|---|---|---|---|---|",
+    ]
+    print("\n".join(lines), flush=True)
+    for name, values in SWEEP.items():
+        for value in values:
+            base = ColonyParams().replace(**{name: value})
+            scene, route, _ = paper
+            args = (scene.start, scene.target, route.portals, scene.obstacles)
+            pg = [run_colony(*args, base.replace(grid="paper", seed=k)) for k in range(seeds)]
+            g11 = [run_colony(*args, base.replace(seed=k))["length"] for k in range(seeds)]
+            gaps = []
+            for sc, rt, ref in long_routes:
+                L = [run_colony(sc.start, sc.target, rt.portals, sc.obstacles,
+                                base.replace(refine=True, seed=k))["length"]
+                     for k in range(seeds)]
+                gaps.append(100 * (statistics.median(L) / ref - 1))
+            mark = " (default)" if value == getattr(ColonyParams(), name) else ""
+            row = (f"| {name} | {value}{mark} "
+                   f"| {statistics.median(r['length'] for r in pg):.4f} / "
+                   f"{statistics.median(r['best_iteration'] for r in pg):g} "
+                   f"| {statistics.median(g11):.4f} | {gaps[0]:.4f} % / {gaps[1]:.4f} % |")
+            lines.append(row)
+            print(row, flush=True)
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=30)
+    ap.add_argument("--sweep", action="store_true", help="the parameter sweep instead")
+    ap.add_argument("--sweep-seeds", type=int, default=10)
     ap.add_argument("--out", type=Path, default=None)
     ns = ap.parse_args(argv)
+    if ns.sweep:
+        lines = sweep(ns.sweep_seeds)
+        if ns.out:
+            ns.out.write_text("\n".join(lines) + "\n")
+        return 0
 
     from planner.freespace import build_free_space
     from planner.route import plan_route
