@@ -15,7 +15,7 @@ import pytest
 
 from planner.params import COLONY_PARAMS
 from tests.viewer_fixtures import connect, wait_for
-from viewer.app import start_server
+from viewer.app import host_warning, start_server
 from viewer.drawing import LAYERS, dash_segments, pheromone_points, polyline_segments
 from viewer.panels import control_value, grid_from_gui
 from viewer.session import camera_preset, stats_markdown
@@ -79,14 +79,15 @@ def test_scene_nodes_and_controls_exist(tab):
 def test_dijkstra_animation_steps_n_to_m(tab):
     browser, s, _ = tab
     assert s.phase == "dijkstra"
+    nodes = s.drawing.nodes["dijkstra/nodes"]
     browser.click(s.panels.step)
-    wait_for(lambda: s.dstep_i == 1 and s.draw_count > 0)
-    wait_for(lambda: len(s.drawing.nodes["dijkstra/nodes"].points) == len(s.route.graph.points))
-    cols1 = np.array(s.drawing.nodes["dijkstra/nodes"].colors).copy()
+    wait_for(lambda: s.dstep_i == 1 and s._drawn_dj[1:] == (1, False))  # step 1 drawn
+    assert len(nodes.points) == len(s.route.graph.points)
+    cols1 = np.array(nodes.colors).copy()
     browser.click(s.panels.step)
-    wait_for(lambda: s.dstep_i == 2)
-    wait_for(lambda: not np.array_equal(s.drawing.nodes["dijkstra/nodes"].colors, cols1))
-    assert len(s.drawing.nodes["dijkstra/tree"].points) >= 1
+    wait_for(lambda: s.dstep_i == 2 and s._drawn_dj[1:] == (2, False))
+    assert not np.array_equal(nodes.colors, cols1)  # one more node moved from N to M
+    assert len(s.drawing.nodes["dijkstra/tree"].points) == 1  # S -> the node just settled
 
 
 def test_stepping_changes_what_is_drawn(tab):
@@ -97,13 +98,18 @@ def test_stepping_changes_what_is_drawn(tab):
     ants = s.drawing.nodes["ants"]
     n = len(s.route.portals)
     wait_for(lambda: len(ants.points) == s.params.ants * (n + 1))
-    first = np.array(ants.points).copy()
     assert len(s.drawing.nodes["best"].points) == n + 1
     assert len(s.drawing.nodes["pheromone"].points) == n * s.snapshot.grid_values.shape[1]
+    pher1 = np.array(s.drawing.nodes["pheromone"].colors).copy()
     for _ in range(3):
         browser.click(s.panels.step)
-    wait_for(lambda: s.iteration == 4)
-    wait_for(lambda: not np.array_equal(np.array(ants.points), first))
+    wait_for(lambda: s.iteration == 4 and s._drawn_colony[1] == 4)
+    # What is drawn is iteration 4: its tours, as segments, at the ants' height.
+    tours = s.snapshot.tours
+    expected = np.stack([tours[:, :-1], tours[:, 1:]], axis=2).reshape(-1, 2, 2)
+    np.testing.assert_allclose(np.array(ants.points)[..., :2], expected, atol=1e-4)
+    _, values = pheromone_points(s.snapshot, s.route.portals)
+    assert len(np.array(s.drawing.nodes["pheromone"].colors)) == len(values) == len(pher1)
     wait_for(lambda: "**Iteration** 4" in s.panels.status.content)
     assert s.errors == 0
 
@@ -356,3 +362,42 @@ def test_control_values_and_presets():
     pos, look, fov, near, far = camera_preset((0, 0, 200, 200), "2D")
     assert fov == pytest.approx(np.radians(10)) and near < pos[2] < far
     assert stats_markdown(None, None) == ""
+
+
+def test_host_warning_only_off_loopback():
+    assert host_warning("127.0.0.1") is None and host_warning("localhost") is None
+    assert "every network interface" in host_warning("0.0.0.0")
+
+
+def test_run_server_prints_url_and_stops_on_ctrl_c(tmp_path):
+    """``run_server`` as ``antlink serve`` uses it: prints the URL, serves, exits 0 on SIGINT."""
+    import signal
+    import subprocess
+    import sys
+    import urllib.request
+
+    code = "from viewer.app import run_server; raise SystemExit(run_server('paper', port=0))"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        url = None
+        for _ in range(20):
+            line = proc.stdout.readline()
+            if "open http://127.0.0.1:" in line:
+                url = line.split("open ", 1)[1].split()[0]
+                break
+        assert url is not None
+        with urllib.request.urlopen(url, timeout=30) as resp:
+            assert resp.status == 200 and b"<html" in resp.read(2000).lower()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_run_server_bad_scene_exit_code(capsys):
+    from viewer.app import run_server
+
+    assert run_server("no-such-scene", port=0) == 2
+    assert "antlink serve:" in capsys.readouterr().err

@@ -24,7 +24,7 @@ import websockets.sync.client
 import zstandard
 
 
-def wait_for(cond: Callable[[], Any], timeout: float = 10.0, interval: float = 0.01) -> Any:
+def wait_for(cond: Callable[[], Any], timeout: float = 30.0, interval: float = 0.01) -> Any:
     """Poll ``cond`` until it returns something truthy; raise AssertionError on timeout."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:

@@ -121,6 +121,15 @@ class ViewerApp:
         self.server.stop()
 
 
+def host_warning(host: str) -> str | None:
+    """The warning to print for a non-loopback address (None for loopback)."""
+    if host in LOOPBACK:
+        return None
+    what = "every network interface" if host in ("0.0.0.0", "::", "") else host
+    return (f"WARNING: listening on {what}: anyone who can reach this machine can use the "
+            "viewer (no authentication). Use --host 127.0.0.1 to keep it local.")
+
+
 def _load(scene: Scene | str | Path) -> Scene:
     return scene if isinstance(scene, Scene) else load_scene(scene)
 
@@ -143,9 +152,9 @@ def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", por
     except SceneError as exc:
         print(f"antlink serve: {exc}", file=sys.stderr)
         return 2
-    if host not in LOOPBACK:
-        print(f"antlink serve: WARNING: listening on {host}: anyone who can reach this "
-              "machine can use the viewer (no authentication).", file=sys.stderr)
+    warning = host_warning(host)
+    if warning:
+        print(f"antlink serve: {warning}", file=sys.stderr)
     try:
         app = ViewerApp(loaded, host=host, port=port, shared=shared)
     except OSError as exc:

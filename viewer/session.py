@@ -472,6 +472,8 @@ class Session:
         if new == self.params:
             return
         self.params = new
+        if client is None:  # not from the control itself (scripts, tests): show it there
+            self.panels.show_params(new)
         if self.colony is not None:
             restarted = self.colony.set_params(**{p.name: v})
             if restarted:
@@ -479,28 +481,39 @@ class Session:
                 self.phase = "colony"
         self._dirty = self._stats_dirty = True
 
-    def _on_speed(self, value: Any, _client: Any) -> None:
+    def _on_speed(self, value: Any, client: Any) -> None:
         v = float(value)
         if not math.isfinite(v) or v <= 0:
             raise ValueError("speed must be positive")
-        self.speed = min(v, 1000.0)
+        slider = self.panels.speed
+        self.speed = min(max(v, float(slider.min)), float(slider.max))
+        # Write the control only for a clamped value or a request from elsewhere: writing it on
+        # every drag event would race the browser's newer values (viser keeps one value).
+        if client is None or self.speed != v:
+            _assign(slider, "value", int(round(self.speed)))
         self._next_step = time.monotonic()
 
-    def _on_unlimited(self, value: Any, _client: Any) -> None:
+    def _on_unlimited(self, value: Any, client: Any) -> None:
         self.unlimited = bool(value)
+        if client is None:
+            _assign(self.panels.unlimited, "value", self.unlimited)
         self._next_step = time.monotonic()
 
-    def _on_animate(self, value: Any, _client: Any) -> None:
+    def _on_animate(self, value: Any, client: Any) -> None:
         self.animate = bool(value)
+        if client is None:
+            _assign(self.panels.animate, "value", self.animate)
         if not self.animate and self.phase == "dijkstra":
             self.dstep_i = len(self.dsteps)
             self._start_colony()
             self._dirty = self._stats_dirty = True
 
-    def _on_layer(self, value: Any, _client: Any) -> None:
+    def _on_layer(self, value: Any, client: Any) -> None:
         key, visible = value
         if key in self.drawing.visible:
             self.drawing.set_layer(key, bool(visible))
+            if client is None:
+                _assign(self.panels.layers[key], "value", bool(visible))
 
     def _on_play(self, _value: Any, _client: Any) -> None:
         if self.phase in ("done", "nopath"):
