@@ -193,6 +193,12 @@ def test_layer_toggle_and_view_switch(tab):
     wait_for(lambda: not ants.visible)
     browser.set_value(s.panels.layers["cells"], True)
     wait_for(lambda: s.drawing.nodes["cells"].visible)
+    assert len(s.drawing.nodes["cells"].points) > 0
+    vis = s.drawing.nodes["visibility/edges"]
+    assert len(vis.points) == 0  # built lazily
+    browser.set_value(s.panels.layers["visibility"], True)
+    wait_for(lambda: vis.visible and len(vis.points) > 0)
+    assert len(s.drawing.nodes["visibility/path"].points) > 0  # global optimum
     n0 = len(browser.of_type("SetCameraFovMessage"))
     browser.send("GuiUpdateMessage", uuid=s.panels.view._impl.uuid, updates={"value": "2D"})
     wait_for(lambda: len(browser.of_type("SetCameraFovMessage")) > n0)

@@ -233,7 +233,11 @@ class Drawing:
                 f"{ROOT}/{key}/label", key, position=(0.0, 0.0, 6.0 * u), anchor="bottom-center")
 
     # ------------------------------------------------------------------ per route
-    def set_route(self, route: Any, visibility_edges: np.ndarray | None = None) -> None:
+    def set_visibility_edges(self, edges: np.ndarray) -> None:
+        """Draw the visibility graph's corner-to-corner edges (a per-scene layer)."""
+        self.set_segments("visibility/edges", edges, colors.VISIBILITY, 0.25 * self.unit)
+
+    def set_route(self, route: Any) -> None:
         """Draw what depends on S/T but not on the animation: graph, optima."""
         u = self.unit
         g = route.graph
@@ -245,8 +249,6 @@ class Drawing:
         self.set_segments("corridor", polyline_segments(corridor), colors.CORRIDOR_GHOST, 1.0 * u)
         glob = route.global_opt.path if route.global_opt is not None else None
         self.set_segments("visibility/path", polyline_segments(glob), colors.GLOBAL_OPT, 1.6 * u)
-        vis = np.zeros((0, 2, 2)) if visibility_edges is None else visibility_edges
-        self.set_segments("visibility/edges", vis, colors.VISIBILITY, 0.25 * u)
         self.clear_colony()
 
     def set_dijkstra(self, route: Any, step: Any | None, finished: bool) -> None:

@@ -89,6 +89,33 @@ DEFAULT_SPEED = 20
 _LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move"})
 
 
+_PROBLEMS: dict[Any, tuple[Scene, FreeSpace]] = {}
+_PROBLEMS_LOCK = threading.Lock()
+
+
+def problem_for(scene: Scene | str) -> tuple[Scene, FreeSpace]:
+    """The (shared) Scene object and FreeSpace for a scene or a scene name.
+
+    Building the free space of a big scene takes seconds (forest: ~3 s), and every tab of a
+    class opens the same scenes: sessions share one immutable Scene/FreeSpace per scene, which
+    also lets the planner's per-scene caches (visibility graph) serve every session.
+    """
+    key = scene if isinstance(scene, str) else (scene.source, scene.name, id(scene))
+    with _PROBLEMS_LOCK:
+        hit = _PROBLEMS.get(key)
+    if hit is not None:
+        return hit
+    loaded = load_scene(scene) if isinstance(scene, str) else scene
+    hit = (loaded, build_free_space(loaded))
+    with _PROBLEMS_LOCK:
+        if len(_PROBLEMS) > 32:
+            _PROBLEMS.clear()
+        hit = _PROBLEMS.setdefault(key, hit)
+        # Keep the Scene object alive so an id() key is never reused by another scene.
+        _PROBLEMS.setdefault(("alive", id(hit[0])), hit)
+    return hit
+
+
 def scene_names() -> list[str]:
     """Names of the shipped scenes (file stems), for the scene picker."""
     try:
@@ -331,17 +358,10 @@ class Session:
     # ------------------------------------------------------------------ model
     def _load(self, scene: Scene) -> None:
         """Adopt a scene: free space, drawing, route (used at start and by the scene picker)."""
-        fs = build_free_space(scene)
+        scene, fs = problem_for(scene)
         self.scene = scene
         self.free_space = fs
-        try:
-            vg = visibility_graph(scene)
-            c = np.asarray(vg.corners, dtype=np.float64).reshape(-1, 2)
-            e = np.asarray(vg.edges, dtype=np.int64).reshape(-1, 2)
-            self.visibility_edges = c[e] if len(e) else np.zeros((0, 2, 2))
-        except Exception:
-            log.exception("visibility graph failed")
-            self.visibility_edges = None
+        self.visibility_edges = None  # built when the layer is first shown (slow on big scenes)
         self.endpoints = {"S": tuple(map(float, scene.start)),
                           "T": tuple(map(float, scene.target))}
         self._snap_deadline.clear()
@@ -349,6 +369,24 @@ class Session:
         for key, gizmo in self.drawing.gizmos.items():
             gizmo.on_update(self._gizmo_cb(key))
         self._replan(animate=self.animate)
+        if self.drawing.visible["visibility"]:
+            self._show_visibility()
+
+    def _load_named(self, name: str) -> None:
+        self._load(problem_for(name)[0])
+
+    def _show_visibility(self) -> None:
+        """Draw the scene's visibility graph (computed once per scene, shared by sessions)."""
+        if self.visibility_edges is None:
+            try:
+                vg = visibility_graph(self.scene)
+                c = np.asarray(vg.corners, dtype=np.float64).reshape(-1, 2)
+                e = np.asarray(vg.edges, dtype=np.int64).reshape(-1, 2)
+                self.visibility_edges = c[e] if len(e) else np.zeros((0, 2, 2))
+            except Exception:
+                log.exception("visibility graph failed")
+                self.visibility_edges = np.zeros((0, 2, 2))
+        self.drawing.set_visibility_edges(self.visibility_edges)
 
     def _gizmo_cb(self, key: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
@@ -364,7 +402,7 @@ class Session:
         self.colony = None
         self.snapshot = None
         self.dsteps = list(dijkstra_steps(route.graph))
-        self.drawing.set_route(route, self.visibility_edges)
+        self.drawing.set_route(route)
         self._drawn_dj = self._drawn_colony = ()
         if not route.reachable:
             self.phase = "nopath"
@@ -412,13 +450,12 @@ class Session:
             raise SceneError(f"unknown scene {name!r}")
         if name == self.scene.name and self.free_space is not None:
             return
-        try:
-            scene = load_scene(name)
-        except SceneError:
-            self.panels.scene.value = self.scene.name
-            raise
         self.playing = False
-        self._load(scene)
+        try:
+            self._load_named(name)
+        except SceneError:
+            _assign(self.panels.scene, "value", self.scene.name)
+            raise
         if client is not None:
             self._on_view("3D", None)
 
@@ -511,6 +548,8 @@ class Session:
     def _on_layer(self, value: Any, client: Any) -> None:
         key, visible = value
         if key in self.drawing.visible:
+            if key == "visibility" and visible:
+                self._show_visibility()
             self.drawing.set_layer(key, bool(visible))
             if client is None:
                 _assign(self.panels.layers[key], "value", bool(visible))
