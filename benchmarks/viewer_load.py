@@ -151,6 +151,18 @@ def measure_idle(sessions: list, seconds: float) -> dict:
     }
 
 
+def cpu_share(seconds: float = 2.0) -> float:
+    """Share of one core a busy Python loop gets right now (1.0 on an idle machine).
+
+    The figures below are bounded by it: on a shared or oversubscribed VM (CPU steal) the
+    server cannot use more than this, so the report carries it next to the figures.
+    """
+    t, c = time.perf_counter(), time.process_time()
+    while time.perf_counter() - t < seconds:
+        pass
+    return round((time.process_time() - c) / (time.perf_counter() - t), 2)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clients", type=int, default=10)
@@ -168,7 +180,9 @@ def main(argv: list[str] | None = None) -> int:
 
     app = start_server("paper", port=0)
     results: dict[str, object] = {"cpus": os.cpu_count(),
-                                  "loadavg_before": [round(x, 2) for x in os.getloadavg()]}
+                                  "loadavg_before": [round(x, 2) for x in os.getloadavg()],
+                                  "cpu_share_of_one_core_available": cpu_share()}
+    print("cpu share of one core available:", results["cpu_share_of_one_core_available"])
     procs: list[Clients] = []
     try:
         procs.append(Clients(app.port, 1))

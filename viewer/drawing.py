@@ -37,6 +37,8 @@ LAYERS: dict[str, str] = {
     "corridor": "corridor optimum (ghost)",
 }
 DEFAULT_HIDDEN = frozenset({"cells", "visibility", "graph"})
+MAX_AUTO_LABELS = 80
+"""Scenes with more link lines start with their V labels hidden."""
 
 
 def lift(points2d: np.ndarray, z: float) -> np.ndarray:
@@ -112,6 +114,7 @@ class Drawing:
         self.bounds = (0.0, 0.0, 1.0, 1.0)
         self.gizmos: dict[str, Any] = {}
         self._const_colors: dict[str, colors.Rgb] = {}
+        self._labels_chosen = False  # the user toggled the labels layer: respect their choice
 
     # ------------------------------------------------------------------ helpers
     def _add(self, layer: str | None, key: str, handle: Any) -> Any:
@@ -186,6 +189,8 @@ class Drawing:
         self._add("links", "midpoints", api.add_point_cloud(
             f"{ROOT}/midpoints", lift(mids, 0.45 * u), colors.MIDPOINT,
             point_size=2.2 * u, point_shape="circle", precision="float32"))
+        if len(mids) > MAX_AUTO_LABELS and not self._labels_chosen:
+            self.visible["labels"] = False  # hundreds of labels hide the scene; opt in
         for k, m in enumerate(mids):
             self._add("labels", f"labels/V{k + 1}", api.add_label(
                 f"{ROOT}/labels/V{k + 1}", f"V{k + 1}", position=tuple(lift(m, 1.0 * u)),
@@ -322,6 +327,8 @@ class Drawing:
     def set_layer(self, layer: str, visible: bool) -> None:
         """Show or hide every node of a layer (remembered across scene rebuilds)."""
         self.visible[layer] = bool(visible)
+        if layer == "labels":
+            self._labels_chosen = True
         for h in self.layers.get(layer, []):
             h.visible = bool(visible)
 

@@ -366,6 +366,8 @@ class Session:
                           "T": tuple(map(float, scene.target))}
         self._snap_deadline.clear()
         self.drawing.build_scene(scene, fs)
+        for key, box in self.panels.layers.items():  # build_scene may change defaults
+            _assign(box, "value", self.drawing.visible[key])
         for key, gizmo in self.drawing.gizmos.items():
             gizmo.on_update(self._gizmo_cb(key))
         self._replan(animate=self.animate)
