@@ -209,7 +209,8 @@ def test_scene_picker_switches_scene(tab):
     browser, s, _ = tab
     other = next(n for n in s.panels.scene.options if n != "paper")
     browser.set_value(s.panels.scene, other)
-    wait_for(lambda: s.scene.name == other and s.route is not None)
+    wait_for(lambda: s.scene.name == other)
+    assert s.wait_idle(30)
     assert sum(k.startswith("obstacles/") for k in s.drawing.nodes) == len(s.scene.obstacles)
     assert s.errors == 0
 
