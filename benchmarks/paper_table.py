@@ -48,9 +48,9 @@ def grid_optimum(start, target, portals, grid) -> float:
 CONFIGS = [
     # label, params changes
     ("classic", {"variant": "classic"}),
-    ("improved, global_update=classic (default)", {}),
+    ("improved, global_update=classic", {"global_update": "classic"}),
     ("improved, global_update=paper", {"global_update": "paper"}),
-    ("improved, global_update=floor", {"global_update": "floor"}),
+    ("improved, global_update=floor (default)", {}),
 ]
 
 

@@ -96,7 +96,7 @@ COLONY_PARAMS: tuple[Param, ...] = (
     Param("epsilon", "--epsilon", 0.25, 0.0, 10.0, 0.1,
           "obstacle factor exponent epsilon on gamma = 1 / (d(j, b) + r)",
           "float", (), False, "ε"),
-    Param("global_update", "--global-update", "classic", None, None, None,
+    Param("global_update", "--global-update", "floor", None, None, None,
           "improved global update when L_g == L_G: paper (deposit 0), floor, classic (Q/L_g)",
           "choice", ("paper", "floor", "classic"), False, "global"),
     Param("global_floor", "--global-floor", 0.01, 0.0, 1.0, 0.005,
@@ -178,7 +178,7 @@ class ColonyParams:
     delta: float = 0.5
     mu0: float = 1.0
     epsilon: float = 0.25
-    global_update: str = "classic"
+    global_update: str = "floor"
     global_floor: float = 0.01
     grid: GridValue = 11
     refine: bool = False
