@@ -97,7 +97,8 @@ def test_stepping_changes_what_is_drawn(tab):
     wait_for(lambda: s.iteration == 1)
     ants = s.drawing.nodes["ants"]
     n = len(s.route.portals)
-    wait_for(lambda: len(ants.points) == s.params.ants * (n + 1))
+    wait_for(lambda: s._drawn_colony[1:] == (1,))  # iteration 1 fully drawn
+    assert len(ants.points) == s.params.ants * (n + 1)
     assert len(s.drawing.nodes["best"].points) == n + 1
     assert len(s.drawing.nodes["pheromone"].points) == n * s.snapshot.grid_values.shape[1]
     pher1 = np.array(s.drawing.nodes["pheromone"].colors).copy()

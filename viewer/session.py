@@ -657,9 +657,21 @@ class Session:
         if data[0].shape != self._plot_shape or it != self._plot_it:
             p.plot.data = data
             self._plot_shape, self._plot_it = data[0].shape, it
+            # uPlot's auto range starts at 0 here, squashing the curves: fit y to the data.
+            ys = np.concatenate([d[np.isfinite(d)] for d in data[1:]])
+            if len(ys):
+                lo, hi = float(ys.min()), float(ys.max())
+                pad = max(0.02 * (hi - lo), 0.005 * hi, 1e-6)
+                step = 10.0 ** math.floor(math.log10(max(hi - lo + 2 * pad, 1e-9)))
+                rng = (math.floor((lo - pad) / step) * step, math.ceil((hi + pad) / step) * step)
+                if rng != self._plot_range:
+                    p.plot.scales = {"x": {"time": False, "auto": True},
+                                     "y": {"auto": False, "range": rng}}
+                    self._plot_range = rng
 
     _plot_shape: tuple[int, ...] = ()
     _plot_it = -1
+    _plot_range: tuple[float, float] = (0.0, 0.0)
 
     def export(self) -> dict[str, Any]:
         """The scene, parameters and current result as plain JSON data."""
