@@ -297,7 +297,9 @@ class Colony:
         self._Dflat = self._D.reshape(-1)
         # target-side quantities of the n choice blocks (block p lands on layer p+1 = link p)
         self._dT = np.sqrt(((pts - self._target) ** 2).sum(axis=-1))  # (n, G)
-        if self._obstacle_union is not None and n:
+        if self._refines and GAMMA_FIRST_STAGE_ONLY:
+            self._dob = np.zeros((n, G))  # unused: the obstacle factor is off after refining
+        elif self._obstacle_union is not None and n:
             dob = shapely.distance(shapely.points(pts.reshape(-1, 2)), self._obstacle_union)
             self._dob = np.asarray(dob, dtype=float).reshape(n, G)
         else:
