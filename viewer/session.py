@@ -403,7 +403,13 @@ class Session:
         self.route = route
         self.colony = None
         self.snapshot = None
-        self.dsteps = list(dijkstra_steps(route.graph))
+        if animate:
+            self.dsteps = list(dijkstra_steps(route.graph))
+        else:  # only the final state is drawn: keep one step, not n (each holds n-tuples)
+            last = None
+            for last in dijkstra_steps(route.graph):  # noqa: B007
+                pass
+            self.dsteps = [] if last is None else [last]
         self.drawing.set_route(route)
         self._drawn_dj = self._drawn_colony = ()
         if not route.reachable:
@@ -650,7 +656,8 @@ class Session:
         _assign(p.status, "content",
                 f"**Iteration** {it} / {self.params.iterations} · {what} · {state}"
                 f" · {self.iterations_per_second():.0f} it/s")
-        _assign(p.stats, "content", stats_markdown(route, snap))
+        _assign(p.stats, "content", stats_markdown(route, snap, self.params.iterations,
+                                                   self.iterations_per_second()))
         _assign(p.legend, "content", colors.heat_legend_html(*self._legend))
         corridor = route.corridor.length if route is not None and route.corridor else math.nan
         data = plot_data(snap, corridor)
@@ -759,15 +766,17 @@ def _latest_moves(items: list[tuple[Any, Any]]) -> list[tuple[Any, Any]]:
     return list(latest.values())
 
 
-def stats_markdown(route: Route | None, snap: ColonySnapshot | None) -> str:
-    """The stats table: Dijkstra, best, improvement, both optima and the gap to the corridor."""
+def stats_markdown(route: Route | None, snap: ColonySnapshot | None,
+                   budget: int | None = None, rate: float | None = None) -> str:
+    """The stats table: Dijkstra, best, improvement, both optima, the gap to the corridor,
+    the iteration (of the budget ``budget``) and the iterations per second ``rate``."""
     if route is None:
         return ""
     dj = route.dijkstra.length if route.dijkstra.reachable else math.inf
-    rows = [("Dijkstra (initial)", _fmt(dj))]
+    rows = [("Dijkstra (initial), m", _fmt(dj))]
     if snap is not None:
         imp = 100.0 * (dj - snap.best_length) / dj if math.isfinite(dj) and dj > 0 else math.nan
-        rows.append((f"best (iteration {snap.best_iteration})",
+        rows.append((f"best (iteration {snap.best_iteration}), m",
                      f"{_fmt(snap.best_length)} ({_fmt(imp, 1)} % shorter)"))
     else:
         rows.append(("best", "–"))
@@ -775,12 +784,16 @@ def stats_markdown(route: Route | None, snap: ColonySnapshot | None) -> str:
         c = route.corridor.length
         gap = (f" · gap {_fmt(100.0 * (snap.best_length - c) / c, 2)} %"
                if snap is not None and c > 0 else "")
-        rows.append(("corridor optimum", f"{_fmt(c)}{gap}"))
+        rows.append(("corridor optimum, m", f"{_fmt(c)}{gap}"))
     if route.global_opt is not None:
-        rows.append(("global optimum", _fmt(route.global_opt.length)))
+        rows.append(("global optimum, m", _fmt(route.global_opt.length)))
     rows.append(("links crossed", " ".join(f"l{i + 1}" for i in route.link_ids) or "–"))
+    it = snap.iteration if snap is not None else 0
+    rows.append(("iteration", f"{it}" + (f" / {budget}" if budget else "")))
+    if rate is not None:
+        rows.append(("iterations/s", f"{rate:.0f}"))
     body = "\n".join(f"| {k} | {v} |" for k, v in rows)
-    return "| | length (m) |\n|---|---|\n" + body
+    return "| | value |\n|---|---|\n" + body
 
 
 def _fmt(v: float, digits: int = 4) -> str:
