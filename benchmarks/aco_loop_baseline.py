@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from planner.aco import DIST_REG, OBSTACLE_REG, TAU_MIN_REL, grid_lambdas
+from planner.aco import DIST_REG, H_MIN, OBSTACLE_REG, TAU_MIN_REL, grid_lambdas
 from planner.params import ColonyParams
 
 
@@ -58,7 +58,7 @@ def run_loop_colony(start: Sequence[float], target: Sequence[float], portals: np
                 d = dist[k][i][j]
                 q = layers[k + 1][j]
                 if p.variant == "classic":
-                    row.append((1.0 / max(d, DIST_REG * d_st)) ** p.beta)
+                    row.append(max((1.0 / max(d, DIST_REG * d_st)) ** p.beta, H_MIN))
                     continue
                 djt = math.dist(q, tuple(t))
                 mu = max(1.0 + (p.mu0 - 1.0) * djt / d_st, 1.0)
@@ -67,7 +67,7 @@ def run_loop_colony(start: Sequence[float], target: Sequence[float], portals: np
                 gamma = 1.0
                 if union is not None:
                     gamma = 1.0 / (union.distance(shapely.Point(q)) + OBSTACLE_REG * d_st)
-                row.append(eta**p.beta * gamma**p.epsilon)
+                row.append(max(eta**p.beta * gamma**p.epsilon, H_MIN))
             block.append(row)
         heur.append(block)
     tau = [[[p.tau0] * G for _ in range(G)] for _ in range(n + 1)]
@@ -97,6 +97,9 @@ def run_loop_colony(start: Sequence[float], target: Sequence[float], portals: np
                             j = jj
                             break
                 tours[a].append(j)
+        if it == 1:  # ant 0 of the first iteration walks the initial path (see aco.py)
+            mid = int(np.abs(lam - 0.5).argmin())
+            tours[0] = [0] + [mid] * n
         lengths = []
         for a in range(m):
             tours[a].append(0)

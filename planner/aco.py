@@ -61,6 +61,9 @@ TAU_MIN_REL = 1e-9
 H_MIN = 1e-200
 """Floor on eta^beta gamma^epsilon: with tau >= tau_min no weight underflows to 0 (alpha <= 10)."""
 
+INITIAL_PATH_ANT = True
+"""Ant 0 of iteration 1 walks the initial path (the midpoints): the best is never worse."""
+
 REFINE_SHRINK = 0.5
 """With refine: a link's window half-width is multiplied by this when the best stalls."""
 
@@ -280,6 +283,7 @@ class Colony:
         self._layer_idx = np.arange(n + 2)
         self._edge_base = (np.arange(n + 1) * G * G)[None, :]
         self._update_geometry()
+        self._mid_edges = self._initial_path_edges()
 
     def _update_geometry(self) -> None:
         """Points, distances, heuristic inputs for the current grids (once per grid)."""
@@ -305,6 +309,13 @@ class Colony:
         else:
             self._dob = np.full((n, G), np.nan)  # no obstacles: gamma = 1
         self._update_heuristic()
+
+    def _initial_path_edges(self) -> np.ndarray:
+        """Edge ids (n + 1,) of the tour through the grid points nearest lambda = 0.5."""
+        n, G = self._n, self._G
+        mid = np.zeros(n + 2, dtype=np.intp)
+        mid[1:-1] = np.abs(self._grid - 0.5).argmin(axis=1)
+        return np.arange(n + 1) * G * G + mid[:-1] * G + mid[1:]
 
     def _update_heuristic(self) -> None:
         """H = eta^beta * gamma^epsilon for the n choice blocks, shape (n, G, G)."""
@@ -382,6 +393,12 @@ class Colony:
                 pos = jtab.take(F)
             E[:n] = self._etab.take(E[:n])
         E[n] = self._last_base + pos * G  # the forced step to T (column 0 of block n)
+        if it == 1 and INITIAL_PATH_ANT:
+            # ant 0 of the first iteration walks the initial (Dijkstra) path: the grid points
+            # nearest lambda = 0.5 (exactly the midpoints when the grid holds 0.5). Ants do
+            # not interact within a walk (lockstep), so replacing its tour afterwards is the
+            # same as steering it; its random draws are consumed and ignored.
+            E[:, 0] = self._mid_edges
 
         lengths = self._Dflat.take(E).sum(axis=0)
         ib = int(lengths.argmin())

@@ -323,6 +323,23 @@ def _scene_names() -> list[str]:
 
 
 @pytest.mark.parametrize("name", _scene_names())
+def test_never_longer_than_dijkstra_on_every_shipped_scene(name: str) -> None:
+    """Without refine and with a short budget too: the grid holds 0.5, the bound holds."""
+    scene, route = _scene_route(name)
+    if not route.dijkstra.reachable:
+        pytest.skip("no route")
+    portals = np.asarray(route.portals, dtype=float)
+    mid = midpoint_length(np.asarray(scene.start, float), np.asarray(scene.target, float),
+                          portals)
+    assert mid == pytest.approx(route.dijkstra.length, rel=1e-9)
+    for variant in ("classic", "improved"):
+        for seed in range(3):
+            out = run_colony(scene.start, scene.target, portals, scene.obstacles,
+                             ColonyParams(variant=variant, seed=seed, iterations=20))
+            assert out["length"] <= mid
+
+
+@pytest.mark.parametrize("name", _scene_names())
 def test_refine_on_every_shipped_scene(name: str) -> None:
     """Improved colony with --refine: median of 10 seeds within 0.1 % of the corridor optimum."""
     scene, route = _scene_route(name)
