@@ -315,6 +315,11 @@ def test_shared_mode_one_session_for_all():
             b1.close()
             time.sleep(0.2)
             assert app.shared_session.alive
+            b2.click(s2.panels.play)
+            wait_for(lambda: s2.playing)
+            b2.close()
+            wait_for(lambda: not s2.playing)  # nobody left watching: paused, not burning CPU
+            assert app.shared_session.alive
         finally:
             b1.close()
             b2.close()

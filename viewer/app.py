@@ -97,8 +97,17 @@ class ViewerApp:
             with self._lock:
                 self.sessions[client.client_id] = session
             session.start()
-        except Exception:
+            if client.client_id not in self.server.get_clients():
+                # The tab closed while its session was being built: the disconnect callback
+                # found nothing to end, so end it here.
+                self._on_disconnect(client)
+        except Exception as exc:
             log.exception("setting up client %s failed", getattr(client, "client_id", "?"))
+            try:
+                client.add_notification("Viewer error", f"could not start a session: {exc}",
+                                        color="red")
+            except Exception:
+                pass
 
     def _on_disconnect(self, client: Any) -> None:
         with self._lock:
