@@ -2,6 +2,7 @@
 
     python benchmarks/paper_table.py [--seeds 30] [--out FILE]
     python benchmarks/paper_table.py --sweep [--sweep-seeds 10] [--out FILE]
+    python benchmarks/paper_table.py --convergence [--seeds 30] [--out FILE]
 
 Prints a markdown table: Dijkstra length, and for each colony configuration (variant x grid x
 global-update handling, plus refine) the best / median / worst best length, the median
@@ -109,15 +110,43 @@ def sweep(seeds: int) -> list[str]:
     return lines
 
 
+CHECKPOINTS = (1, 2, 3, 5, 10, 20, 50, 100, 200, 500)
+
+
+def convergence(seeds: int) -> list[str]:
+    """Median best-so-far at a few iterations (the paper's figure 4, as numbers)."""
+    scene, route, _ = _route("paper")
+    args = (scene.start, scene.target, route.portals, scene.obstacles)
+    lines = [
+        "| grid | colony | " + " | ".join(f"it {c}" for c in CHECKPOINTS) + " |",
+        "|---|---|" + "---|" * len(CHECKPOINTS),
+    ]
+    configs = [("classic", {"variant": "classic"}), ("improved (default)", {}),
+               ("improved, global_update=paper", {"global_update": "paper"}),
+               ("improved, refine", {"refine": True})]
+    for grid in ("paper", 11):
+        for label, changes in configs:
+            if grid == "paper" and "refine" in changes:
+                continue
+            hs = np.array([run_colony(*args, ColonyParams(grid=grid, seed=k, **changes))[
+                "history"] for k in range(seeds)])
+            med = np.median(hs, axis=0)
+            lines.append(f"| {grid} | {label} | "
+                         + " | ".join(f"{med[c - 1]:.4f}" for c in CHECKPOINTS) + " |")
+            print(lines[-1], flush=True)
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=30)
     ap.add_argument("--sweep", action="store_true", help="the parameter sweep instead")
     ap.add_argument("--sweep-seeds", type=int, default=10)
+    ap.add_argument("--convergence", action="store_true", help="median best per iteration")
     ap.add_argument("--out", type=Path, default=None)
     ns = ap.parse_args(argv)
-    if ns.sweep:
-        lines = sweep(ns.sweep_seeds)
+    if ns.sweep or ns.convergence:
+        lines = sweep(ns.sweep_seeds) if ns.sweep else convergence(ns.seeds)
         if ns.out:
             ns.out.write_text("\n".join(lines) + "\n")
         return 0
