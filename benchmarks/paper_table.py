@@ -3,6 +3,7 @@
     python benchmarks/paper_table.py [--seeds 30] [--out FILE]
     python benchmarks/paper_table.py --sweep [--sweep-seeds 10] [--out FILE]
     python benchmarks/paper_table.py --convergence [--seeds 30] [--out FILE]
+    python benchmarks/paper_table.py --ablate [--sweep-seeds 10] [--out FILE]
 
 Prints a markdown table: Dijkstra length, and for each colony configuration (variant x grid x
 global-update handling, plus refine) the best / median / worst best length, the median
@@ -137,16 +138,54 @@ def convergence(seeds: int) -> list[str]:
     return lines
 
 
+ABLATIONS = [
+    {}, {"REFINE_LOOKAHEAD": False}, {"GAMMA_FIRST_STAGE_ONLY": False},
+    {"REFINE_PATIENCE": 5}, {"REFINE_SHRINK": 0.7}, {"REFINE_BOOST": 5.0},
+    {"TAU_MIN_REL": 1e-2},
+]
+
+
+def ablate(seeds: int) -> list[str]:
+    """Refine's implementation constants, one change at a time (planner.aco module constants)."""
+    import planner.aco as aco
+
+    routes = {n: _route(n) for n in ("forest", "maze", "touching")}
+    lines = ["| change | " + " | ".join(routes) + " |", "|---|" + "---|" * len(routes)]
+    print("\n".join(lines), flush=True)
+    for change in ABLATIONS:
+        saved = {k: getattr(aco, k) for k in change}
+        for k, v in change.items():
+            setattr(aco, k, v)
+        cells = []
+        for sc, rt, ref in routes.values():
+            gaps = [100 * (run_colony(sc.start, sc.target, rt.portals, sc.obstacles,
+                                      ColonyParams(refine=True, seed=k))["length"] / ref - 1)
+                    for k in range(seeds)]
+            cells.append(f"{statistics.median(gaps):.4f} % / {max(gaps):.3f} %")
+        for k, v in saved.items():
+            setattr(aco, k, v)
+        label = ", ".join(f"{k}={v}" for k, v in change.items()) or "none (final)"
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        print(lines[-1], flush=True)
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=30)
     ap.add_argument("--sweep", action="store_true", help="the parameter sweep instead")
     ap.add_argument("--sweep-seeds", type=int, default=10)
     ap.add_argument("--convergence", action="store_true", help="median best per iteration")
+    ap.add_argument("--ablate", action="store_true", help="refine constants, one at a time")
     ap.add_argument("--out", type=Path, default=None)
     ns = ap.parse_args(argv)
-    if ns.sweep or ns.convergence:
-        lines = sweep(ns.sweep_seeds) if ns.sweep else convergence(ns.seeds)
+    if ns.sweep or ns.convergence or ns.ablate:
+        if ns.sweep:
+            lines = sweep(ns.sweep_seeds)
+        elif ns.ablate:
+            lines = ablate(ns.sweep_seeds)
+        else:
+            lines = convergence(ns.seeds)
         if ns.out:
             ns.out.write_text("\n".join(lines) + "\n")
         return 0
