@@ -44,7 +44,7 @@ def browser_page():
     try:
         ctx = pw.chromium.launch_persistent_context(
             profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
-            viewport={"width": 960, "height": 640})
+            viewport={"width": 800, "height": 560})
         page = ctx.new_page()
         page.set_default_timeout(60_000)
         page.goto(f"http://127.0.0.1:{app.port}")
@@ -69,6 +69,17 @@ def _iteration_shown(page) -> int | None:
     return int(m.group(1)) if m else None
 
 
+def test_controls_are_present(browser_page):
+    _, page = browser_page
+    buttons = page.evaluate("() => [...document.querySelectorAll('button')].map(b => b.innerText)")
+    for name in ("Play", "Pause", "Step", "Reset"):
+        assert any(name == b.strip() for b in buttons), (name, buttons)
+    text = _text(page)
+    for word in ("Parameters", "Scene", "Convergence", "Stats", "speed (it/s)"):
+        assert word in text, word
+    assert _iteration_shown(page) == 0
+
+
 def test_page_loads_and_canvas_renders(browser_page):
     app, page = browser_page
     assert page.title() is not None
@@ -86,17 +97,6 @@ def test_page_loads_and_canvas_renders(browser_page):
     # The obstacle colour (slate blue-grey, lit) is somewhere in the picture.
     slate = (np.abs(rgb - (92, 104, 122)).max(axis=1) < 60) & (rgb[:, 2] > rgb[:, 0])
     assert slate.sum() > 200
-
-
-def test_controls_are_present(browser_page):
-    _, page = browser_page
-    buttons = page.evaluate("() => [...document.querySelectorAll('button')].map(b => b.innerText)")
-    for name in ("Play", "Pause", "Step", "Reset"):
-        assert any(name == b.strip() for b in buttons), (name, buttons)
-    text = _text(page)
-    for word in ("Parameters", "Scene", "Convergence", "Stats", "speed (it/s)"):
-        assert word in text, word
-    assert _iteration_shown(page) == 0
 
 
 def test_play_advances_the_iteration_shown(browser_page):
