@@ -15,12 +15,13 @@ Array layout (documented contract, used by the viewer):
   ``p`` to point ``j`` of layer ``p + 1``. Only row 0 of block 0 (ants start at S) and column 0
   of block ``n`` (every ant ends at T) are ever used; the other entries of those two blocks are
   carried along untouched by choice and may be ignored.
-* Tours are index arrays ``(m, n + 2)`` into the layers (columns 0 and n + 1 are always 0).
+* Internally a tour is its ``n + 1`` flat edge ids ``k G^2 + i G + j`` (an ``(n + 1, m)``
+  array for the colony); lengths, local update and deposits all work on these ids.
 
 All ants of an iteration are computed together with numpy: there is no Python loop over ants.
-The only Python loop inside an iteration is over the ``n`` layers, and (for small problems)
-each step of it is a single gather, because every ant's choice from every possible row is
-computed in one vectorised comparison first.
+The only Python loop inside an iteration is over the ``n`` layers, four numpy calls each: the
+roulette wheel and the greedy rule of every ant are one ``searchsorted`` into a table of
+per-row cumulative weights (see ``docs/algorithm.md``, "The sampling kernel").
 
 See ``docs/algorithm.md`` for the formula-to-code map and every interpretation made.
 """
@@ -261,6 +262,7 @@ class Colony:
         self._history = np.empty(p.iterations)
         self._iter_hist = np.empty(p.iterations)
         self._best_length = np.inf
+        self._best_exact = np.inf
         self._best_idx = np.zeros(n + 2, dtype=np.intp)
         self._best_lambdas = np.full(n, np.nan)
         self._best_path = np.zeros((n + 2, 2))
@@ -409,7 +411,8 @@ class Colony:
             self._best_idx = self._tour_indices(E[:, ib : ib + 1])[0]
             self._best_path = self._X[self._layer_idx, self._best_idx]
             self._best_lambdas = self._grid[self._layer_idx[1:-1] - 1, self._best_idx[1:-1]]
-            self._best_length = lg
+            self._best_length = lg  # as summed from D: compared with other tours' sums
+            self._best_exact = path_length(self._best_path)  # what is reported
             self._best_iteration = it
         lG = self._best_length
 
@@ -442,7 +445,7 @@ class Colony:
             flat += p.rho * dep
         np.maximum(flat, TAU_MIN_REL * p.tau0, out=flat)
 
-        self._history[it - 1] = lG
+        self._history[it - 1] = self._best_exact
         self._iter_hist[it - 1] = lg
         self._iteration = it
         self._last = (E, lengths, ib, iw, q0, self._grid, self._X)
@@ -508,7 +511,7 @@ class Colony:
             lengths=_ro(lengths),
             iter_best=ib,
             iter_worst=iw,
-            best_length=path_length(self._best_path),
+            best_length=self._best_exact,
             best_lambdas=_ro(self._best_lambdas),
             best_path=_ro(self._best_path),
             best_iteration=self._best_iteration,

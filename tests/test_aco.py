@@ -355,6 +355,7 @@ def test_refine_on_every_shipped_scene(name: str) -> None:
         assert s.best_length <= route.dijkstra.length + 1e-9
         if route.global_opt is not None:
             assert s.best_length >= route.global_opt.length - 1e-6
+        assert s.history[-1] == s.best_length
         lengths.append(s.best_length)
     assert np.median(lengths) <= route.corridor.length * 1.001
 
