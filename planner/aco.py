@@ -281,7 +281,7 @@ class Colony:
         flat_pos = np.arange(2 * nG * G, dtype=np.intp)
         self._jtab = flat_pos % G
         self._etab = flat_pos % (nG * G) if nG else flat_pos
-        self._last_base = n * G * G
+        self._to_target = n * G * G + np.arange(G, dtype=np.intp) * G
         self._layer_idx = np.arange(n + 2)
         self._edge_base = (np.arange(n + 1) * G * G)[None, :]
         self._update_geometry()
@@ -389,12 +389,13 @@ class Colony:
                 query += np.where(draws[1] <= q0, float(nG), 0.0)  # q <= q0: greedy rows
             flat_table = table[:rows].reshape(-1)
             jtab = self._jtab
-            for k in range(n):
-                F = flat_table.searchsorted(pos + query[k])
+            for k, qk in enumerate(query):
+                F = flat_table.searchsorted(pos + qk)
                 E[k] = F
                 pos = jtab.take(F)
-            E[:n] = self._etab.take(E[:n])
-        E[n] = self._last_base + pos * G  # the forced step to T (column 0 of block n)
+            head = E[:n]
+            np.take(self._etab, head, out=head)  # table positions -> edge ids (buffered)
+        E[n] = self._to_target.take(pos)  # the forced step to T (column 0 of block n)
         if it == 1 and INITIAL_PATH_ANT:
             # ant 0 of the first iteration walks the initial (Dijkstra) path: the grid points
             # nearest lambda = 0.5 (exactly the midpoints when the grid holds 0.5). Ants do
