@@ -14,9 +14,12 @@ the run. Each load is measured at unlimited speed and at a capped speed (``--spe
 60 it/s, a slider setting). Sessions are driven through ``Session.request``, the same entry
 point the GUI callbacks use.
 
-Figures: colony iterations per second per session, frames drawn per session and frames that
-reached each client (``/antlink/ants`` point updates), KiB/s per client, and this server
-process's CPU as % of one core (``time.process_time``; the clients are elsewhere).
+Figures: colony iterations per second per session, frames drawn per session, what reached each
+client (websocket messages, ``/antlink/ants`` point updates, KiB/s), and this server process's
+CPU as % of one core (``time.process_time``; the clients are elsewhere). viser sends only
+changed values: once the colony has converged, every ant walks the same tour, a frame changes
+nothing in the ants node and none is sent, so the ant updates drop while the text and plot
+updates go on.
 """
 
 from __future__ import annotations
@@ -53,7 +56,11 @@ def client_process(port: int, n: int) -> int:
     for line in sys.stdin:
         cmd = line.strip()
         if cmd == "count":
-            print(json.dumps([[ant_frames(b), b.bytes_received] for b in browsers]), flush=True)
+            for b in browsers:
+                if b.error is not None and not isinstance(b.error, ConnectionError):
+                    print(f"client reader stopped: {b.error!r}", file=sys.stderr, flush=True)
+            print(json.dumps([[ant_frames(b), b.bytes_received, b.windows_received]
+                              for b in browsers]), flush=True)
         elif cmd == "quit":
             break
     for b in browsers:
@@ -118,6 +125,7 @@ def measure_playing(sessions: list, clients: list[Clients], seconds: float,
     c1 = [row for c in clients for row in c.count()]
     frames = [(b[0] - a[0]) / dt for a, b in zip(c0, c1)]
     kibs = [(b[1] - a[1]) / dt / 1024 for a, b in zip(c0, c1)]
+    windows = [(b[2] - a[2]) / dt for a, b in zip(c0, c1)]
     for s in sessions:
         s.request("pause")
     wait_for(lambda: not any(s.playing for s in sessions), timeout=30)
@@ -128,7 +136,8 @@ def measure_playing(sessions: list, clients: list[Clients], seconds: float,
         "iterations_per_s_median": round(statistics.median(its), 1),
         "iterations_per_s_total": round(sum(its), 1),
         "frames_drawn_per_s_median": round(statistics.median(draws), 1),
-        "frames_received_per_s_median": round(statistics.median(frames), 1),
+        "ant_updates_received_per_s_median": round(statistics.median(frames), 1),
+        "websocket_messages_received_per_s_median": round(statistics.median(windows), 1),
         "kib_per_s_per_client_median": round(statistics.median(kibs), 1),
         "server_cpu_percent_of_one_core": round(100.0 * cpu / dt, 1),
         "seconds": round(dt, 2),

@@ -47,6 +47,8 @@ class FakeBrowser:
         self._dctx = zstandard.ZstdDecompressor()
         self.closed = threading.Event()
         self.bytes_received = 0
+        self.windows_received = 0  # websocket messages (viser sends one per ~1/60 s window)
+        self.error: BaseException | None = None
         self.reader_tid: int | None = None  # native id, to tell its CPU time from the server's
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -62,14 +64,15 @@ class FakeBrowser:
                 if not isinstance(raw, bytes) or len(raw) < 16:
                     continue
                 self.bytes_received += len(raw)
+                self.windows_received += 1
                 size = int.from_bytes(raw[0:8], "little")
                 csize = int.from_bytes(raw[8:16], "little")
                 inner = self._dctx.decompress(raw[16:16 + csize], max_output_size=size)
                 window = msgspec.msgpack.decode(inner)
                 with self._lock:
                     self.messages.extend(window.get("messages", ()))
-        except Exception:
-            pass
+        except Exception as exc:  # a closed socket ends the reader; anything else is kept
+            self.error = exc
         finally:
             self.closed.set()
 
