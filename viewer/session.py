@@ -661,7 +661,10 @@ class Session:
         _assign(p.legend, "content", colors.heat_legend_html(*self._legend))
         corridor = route.corridor.length if route is not None and route.corridor else math.nan
         data = plot_data(snap, corridor)
-        if data[0].shape != self._plot_shape or it != self._plot_it:
+        now = time.monotonic()
+        due = now - self._last_plot >= 1.0 / PLOT_HZ or not self.playing
+        if due and (data[0].shape != self._plot_shape or it != self._plot_it):
+            self._last_plot = now
             p.plot.data = data
             self._plot_shape, self._plot_it = data[0].shape, it
             # uPlot's auto range starts at 0 here, squashing the curves: fit y to the data.
@@ -679,6 +682,7 @@ class Session:
     _plot_shape: tuple[int, ...] = ()
     _plot_it = -1
     _plot_range: tuple[float, float] = (0.0, 0.0)
+    _last_plot = 0.0
 
     def export(self) -> dict[str, Any]:
         """The scene, parameters and current result as plain JSON data."""
@@ -718,8 +722,10 @@ class Session:
         return out
 
 
-PLOT_POINTS = 400
+PLOT_POINTS = 300
 """The convergence plot is binned to at most this many points: it is re-sent whole."""
+PLOT_HZ = 3.0
+"""Convergence plot updates per second while playing (each re-sends the whole plot)."""
 
 
 def plot_data(snap: ColonySnapshot | None, corridor: float) -> tuple[np.ndarray, ...]:
