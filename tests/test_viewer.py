@@ -414,3 +414,39 @@ def test_run_server_bad_scene_exit_code(capsys):
 
     assert run_server("no-such-scene", port=0) == 2
     assert "antlink serve:" in capsys.readouterr().err
+
+
+def test_colony_runs_to_its_budget_then_replays(tab):
+    browser, s, _ = tab
+    _quick(browser, s)
+    browser.set_value(s.panels.params["iterations"], 5)
+    wait_for(lambda: s.colony is not None and s.colony.params.iterations == 5)
+    browser.set_value(s.panels.unlimited, True)
+    browser.click(s.panels.play)
+    wait_for(lambda: s.phase == "done" and not s.playing)
+    assert s.iteration == 5
+    wait_for(lambda: "(done)" in s.panels.status.content)
+    browser.click(s.panels.play)  # Play after the end starts a fresh colony
+    wait_for(lambda: s.phase == "done" and s.iterations_done >= 10)
+
+
+def test_plot_data_is_binned_and_heat_is_safe():
+    from viewer.colors import heat
+    from viewer.session import PLOT_POINTS, plot_data
+
+    class Snap:
+        iteration = 5000
+        history = np.linspace(300.0, 170.0, 5000)
+        iter_best_history = np.linspace(400.0, 170.0, 5000)
+
+    x, best, ib, corr = plot_data(Snap, 168.0)
+    assert len(x) == PLOT_POINTS and x[-1] == 5000
+    assert best[-1] == pytest.approx(170.0) and np.all(ib <= np.interp(x, np.arange(1, 5001),
+                                                                       Snap.iter_best_history)
+                                                        + 1e-3)
+    assert np.all(corr == 168.0)
+    x0 = plot_data(None, 168.0)[0]
+    assert len(x0) == 1
+    cols = heat(np.array([0.0, 0.5, 1.0, np.nan, np.inf, -3.0]))
+    assert cols.dtype == np.uint8 and cols.shape == (6, 3)
+    assert tuple(cols[3]) == tuple(cols[0]) == tuple(cols[5])
