@@ -227,6 +227,8 @@ class Session:
             if kind in _LIST_KINDS:
                 self._pending.setdefault(kind, []).append((value, client))
             else:
+                if kind in ("play", "pause"):  # the later of Play and Pause wins
+                    self._pending.pop("pause" if kind == "play" else "play", None)
                 self._pending[kind] = (value, client)
             self._cond.notify_all()
 
