@@ -402,6 +402,7 @@ class Session:
         """Plan S -> T again and restart the colony (raises SceneError for a bad S/T)."""
         assert self.free_space is not None
         route = plan_route(self.free_space, self.endpoints["S"], self.endpoints["T"])
+        was_reachable = self.route is None or self.route.reachable
         self.route = route
         self.colony = None
         self.snapshot = None
@@ -418,7 +419,8 @@ class Session:
             self.phase = "nopath"
             self.dstep_i = len(self.dsteps)
             self.playing = False
-            self._notify(None, "No path", "T cannot be reached from S in this scene.")
+            if was_reachable:  # once, not at every drag event
+                self._notify(None, "No path", "T cannot be reached from S from here.")
         elif animate:
             self.phase = "dijkstra"
             self.dstep_i = 0
