@@ -83,12 +83,24 @@ def corridor_optimum(start: Sequence[float], target: Sequence[float],
     apex, left, right = s, s, s
     apex_i = left_i = right_i = 0
     corners: list[tuple[int, np.ndarray]] = [(0, s)]
+
+    def nearer(p: np.ndarray, q: np.ndarray) -> bool:
+        """p lies on the ray apex -> q no farther than q (a zero-width funnel is not crossed)."""
+        return float(np.dot(p - apex, p - apex)) <= float(np.dot(q - apex, q - apex))
+
     i = 1
+    budget = 4 * (n + 2) ** 2  # each restart moves the apex forward; this is a safety net
     while i < len(lefts):
+        budget -= 1
+        if budget < 0:  # pragma: no cover - would be a bug, never hang a server on it
+            raise RuntimeError("funnel algorithm did not converge")
         lp, rp = lefts[i], rights[i]
-        # Tighten the right side of the funnel.
-        if _cross(apex, right, rp) >= -eps:
-            if np.array_equal(apex, right) or _cross(apex, left, rp) < -eps:
+        # Tighten the right side of the funnel (a repeated endpoint only moves its index).
+        if np.array_equal(rp, right):
+            right_i = i
+        elif _cross(apex, right, rp) >= -eps:
+            side = _cross(apex, left, rp)
+            if np.array_equal(apex, right) or side < -eps or (side <= eps and nearer(rp, left)):
                 right, right_i = rp, i
             else:
                 apex, apex_i = left, left_i
@@ -98,8 +110,11 @@ def corridor_optimum(start: Sequence[float], target: Sequence[float],
                 i = apex_i + 1
                 continue
         # Tighten the left side.
-        if _cross(apex, left, lp) <= eps:
-            if np.array_equal(apex, left) or _cross(apex, right, lp) > eps:
+        if np.array_equal(lp, left):
+            left_i = i
+        elif _cross(apex, left, lp) <= eps:
+            side = _cross(apex, right, lp)
+            if np.array_equal(apex, left) or side > eps or (side >= -eps and nearer(lp, right)):
                 left, left_i = lp, i
             else:
                 apex, apex_i = right, right_i

@@ -124,3 +124,14 @@ def test_free_space_with_no_obstacles():
     route = check(make_scene([], start=(1, 1), target=(9, 9)))
     assert route.dijkstra.names == ("S", "T")
     assert np.isclose(route.global_opt.length, math.dist((1, 1), (9, 9)))
+
+
+def test_funnel_with_collinear_portals_sharing_an_endpoint():
+    # In the maze the route crosses (40,158)-(0,158), then (40,162)-(40,200) and
+    # (40,162)-(118,166): a zero-width funnel along x = 40 that must not be crossed early.
+    from planner.scene import load_scene
+
+    scene = load_scene("maze")
+    route = check(scene)
+    assert route.corridor.length == pytest.approx(route.global_opt.length, rel=1e-12)
+    assert route.corridor.length == pytest.approx(680.8015688397, rel=1e-10)

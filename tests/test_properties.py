@@ -116,6 +116,28 @@ def test_links_cells_graph_and_paths(seed):
     eps = 1e-9 * route.dijkstra.length
     assert route.global_opt.length <= route.corridor.length + eps
     assert route.corridor.length <= route.dijkstra.length + eps
+    # The funnel is exact: no numerical optimiser of the same convex problem beats it.
+    assert route.corridor.length <= _numeric_corridor(route) * (1 + 1e-9)
+
+
+def _numeric_corridor(route) -> float:
+    """Shortest S -> Q_1..Q_n -> T by L-BFGS-B over the lambdas (a convex problem)."""
+    from scipy.optimize import minimize
+
+    portals = route.portals
+    if len(portals) == 0:
+        return route.corridor.length
+    s, t = np.asarray(route.start), np.asarray(route.target)
+    a, d = portals[:, 0], portals[:, 1] - portals[:, 0]
+
+    def length(lam):
+        pts = np.vstack([s, a + d * lam[:, None], t])
+        return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+
+    best = min(minimize(length, x0, bounds=[(0, 1)] * len(portals), method="L-BFGS-B").fun
+               for x0 in (np.full(len(portals), 0.5), np.zeros(len(portals)),
+                          np.ones(len(portals))))
+    return best
 
 
 @common
