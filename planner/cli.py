@@ -78,12 +78,9 @@ def _parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="run variants x grids x seeds and summarise",
                            description="Benchmark the colony variants on scenes.")
-    try:
-        from planner.bench import add_bench_arguments
-    except ImportError:  # pragma: no cover - during development only
-        add_bench_arguments = None
-    if add_bench_arguments is not None:
-        add_bench_arguments(bench)
+    from planner.bench import add_bench_arguments
+
+    add_bench_arguments(bench)
     bench.set_defaults(func=_bench, subparser=bench)
 
     serve = sub.add_parser("serve", help="start the interactive viewer in the browser",
