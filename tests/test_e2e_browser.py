@@ -116,3 +116,16 @@ def test_play_advances_the_iteration_shown(browser_page):
     assert shown >= 3, f"iteration shown stayed at {shown}"
     page.get_by_role("button", name="Pause").evaluate("b => b.click()")
     wait_for(lambda: not session.playing, timeout=30)
+
+
+def test_view_switch_moves_the_camera(browser_page):
+    app, page = browser_page
+    client = next(iter(app.server.get_clients().values()))
+    before = np.asarray(client.get_render(300, 480, transport_format="png", timeout=120))
+    page.get_by_role("tab", name="Scene").click(force=True, timeout=60_000)
+    page.get_by_role("button", name="2D").evaluate("b => b.click()")
+    # The browser reports its camera back: the plan view's 10 degree field of view.
+    wait_for(lambda: abs(client.camera.fov - np.radians(10.0)) < 1e-3, timeout=60)
+    after = np.asarray(client.get_render(300, 480, transport_format="png", timeout=120))
+    diff = np.abs(before[..., :3].astype(int) - after[..., :3].astype(int)).mean()
+    assert diff > 5, f"the picture hardly changed ({diff:.1f})"
