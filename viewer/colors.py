@@ -27,6 +27,7 @@ INVALID: Rgb = (255, 0, 200)
 # Dijkstra teaching colours: N (unsettled), M (settled), the node just moved from N to M.
 DIJKSTRA_N: Rgb = (150, 150, 150)
 DIJKSTRA_M: Rgb = (240, 150, 20)
+DIJKSTRA_M_DONE: Rgb = (245, 200, 140)
 DIJKSTRA_CURRENT: Rgb = (255, 230, 0)
 DIJKSTRA_TREE: Rgb = (240, 150, 20)
 DIJKSTRA_TREE_DONE: Rgb = (248, 210, 150)

@@ -111,6 +111,7 @@ class Drawing:
         self.layers: dict[str, list[Any]] = {k: [] for k in LAYERS}
         self.nodes: dict[str, Any] = {}
         self.unit = 1.0
+        self.marker = 1.0  # marker scale (<= 1) for dense scenes
         self.bounds = (0.0, 0.0, 1.0, 1.0)
         self.gizmos: dict[str, Any] = {}
         self._const_colors: dict[str, colors.Rgb] = {}
@@ -184,11 +185,19 @@ class Drawing:
         # Free link lines, dashed, with their midpoints and V labels.
         links = np.asarray(free_space.links, dtype=np.float64).reshape(-1, 2, 2)
         mids = np.asarray(free_space.midpoints, dtype=np.float64).reshape(-1, 2)
+        # Markers must stay smaller than the gaps between links: on a dense scene (forest)
+        # field-sized markers would bury it. Cap them by the median link length.
+        if len(links):
+            med = float(np.median(np.hypot(*(links[:, 1] - links[:, 0]).T)))
+            self.marker = min(1.0, max(med, 1e-9) / (20.0 * u))
+        else:
+            self.marker = 1.0
+        mk = self.marker * u
         self._segments("links", "links", dash_segments(links, 2.5 * u, 1.8 * u),
                        colors.LINK, 0.4 * u, 2.0)
         self._add("links", "midpoints", api.add_point_cloud(
             f"{ROOT}/midpoints", lift(mids, 0.45 * u), colors.MIDPOINT,
-            point_size=2.2 * u, point_shape="circle", precision="float32"))
+            point_size=2.2 * mk, point_shape="circle", precision="float32"))
         if len(mids) > MAX_AUTO_LABELS and not self._labels_chosen:
             self.visible["labels"] = False  # hundreds of labels hide the scene; opt in
         for k, m in enumerate(mids):
@@ -212,7 +221,7 @@ class Drawing:
                        colors.INITIAL_PATH, 1.1 * u, 4.0)
         self._add("dijkstra", "dijkstra/nodes", api.add_point_cloud(
             f"{ROOT}/dijkstra/nodes", np.zeros((0, 3), np.float32), colors.DIJKSTRA_N,
-            point_size=3.2 * u, point_shape="circle", precision="float32"))
+            point_size=3.2 * mk, point_shape="circle", precision="float32"))
         self._segments("corridor", "corridor", np.zeros((0, 2, 2)),
                        colors.CORRIDOR_GHOST, 1.0 * u, 9.0)
 
@@ -220,7 +229,7 @@ class Drawing:
         self._segments("ants", "ants", np.zeros((0, 2, 2)), colors.ANT_LONG, 0.9 * u, 1.0)
         self._add("pheromone", "pheromone", api.add_point_cloud(
             f"{ROOT}/pheromone", np.zeros((0, 3), np.float32), colors.ANT_SHORT,
-            point_size=1.6 * u, point_shape="circle", precision="float32"))
+            point_size=1.6 * mk, point_shape="circle", precision="float32"))
         self._segments("best", "best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u, 4.0)
 
         # Start and target: a gizmo held on the ground plane, with a ball and a label.
@@ -269,8 +278,9 @@ class Drawing:
         tree = np.zeros((0, 2, 2))
         if step is not None:
             order = [int(i) for i in step.order]
-            cols[order] = colors.DIJKSTRA_M
-            cols[int(step.settled)] = colors.DIJKSTRA_CURRENT
+            cols[order] = colors.DIJKSTRA_M_DONE if finished else colors.DIJKSTRA_M
+            if not finished:
+                cols[int(step.settled)] = colors.DIJKSTRA_CURRENT
             pred = list(step.pred)
             pairs = [(pred[i], i) for i in order if 0 <= int(pred[i]) < len(pts)]
             if pairs:

@@ -797,7 +797,9 @@ def stats_markdown(route: Route | None, snap: ColonySnapshot | None,
         rows.append(("corridor optimum, m", f"{_fmt(c)}{gap}"))
     if route.global_opt is not None:
         rows.append(("global optimum, m", _fmt(route.global_opt.length)))
-    rows.append(("links crossed", " ".join(f"l{i + 1}" for i in route.link_ids) or "–"))
+    ids = [f"l{i + 1}" for i in route.link_ids]
+    shown = " ".join(ids[:12]) + (f" … ({len(ids)} in all)" if len(ids) > 12 else "")
+    rows.append(("links crossed", shown or "–"))
     it = snap.iteration if snap is not None else 0
     rows.append(("iteration", f"{it}" + (f" / {budget}" if budget else "")))
     if rate is not None:
