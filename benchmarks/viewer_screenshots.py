@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scene", default="paper")
     ap.add_argument("--iteration", type=int, default=40, help="shoot at about this iteration")
     ap.add_argument("--width", type=int, default=1280)
-    ap.add_argument("--height", type=int, default=800)
+    ap.add_argument("--height", type=int, default=960)
     args = ap.parse_args(argv)
 
     from playwright.sync_api import sync_playwright

@@ -848,7 +848,7 @@ def camera_preset(bounds: tuple[float, float, float, float], mode: str, nudge: i
         return pos, (cx, cy, 0.0), fov, dist * 0.5, dist * 2.0
     fov = math.radians(50.0)
     look = (cx, cy + 0.05 * extent, 0.0)
-    pos = (cx - 0.0, look[1] - 1.2 * extent * stretch, 0.95 * extent * stretch)
+    pos = (cx, look[1] - 1.35 * extent * stretch, 1.05 * extent * stretch)
     return pos, look, fov, extent * 0.005, extent * 20.0
 
 
