@@ -62,6 +62,12 @@ TAU_MIN_REL = 1e-9
 H_MIN = 1e-200
 """Floor on eta^beta gamma^epsilon: with tau >= tau_min no weight underflows to 0 (alpha <= 10)."""
 
+DRAW_CHUNK = 32768
+"""Random numbers drawn per generator call: whole iterations' worth, the same stream."""
+
+MATMUL_CUMSUM_MAX_G = 32
+"""Per-row cumulative weights as one small matmul (W @ triu(1)) up to this G, else cumsum."""
+
 INITIAL_PATH_ANT = True
 """Ant 0 of iteration 1 walks the initial path (the midpoints): the best is never worse."""
 
@@ -269,21 +275,48 @@ class Colony:
         self._best_iteration = 0
         self._snap: ColonySnapshot | None = None
         self._last: tuple = ()
-        self._zeros_m = np.zeros(p.ants, dtype=np.intp)
-        self._counts = np.arange(p.ants * (n + 1) + 1, dtype=float)
+        m = p.ants
+        self._counts = np.arange(m * (n + 1) + 1, dtype=float)
         self._keep_key = (-1.0, -1.0)
         self._keep = self._counts
         nG = n * G
+        # --- buffers and lookup tables of the iteration kernel (see _iterate)
+        self._E = np.empty((n + 1, m), dtype=np.intp)  # this iteration's edge ids
+        self._E_flat = self._E.reshape(-1)
+        self._E_head = self._E[:n]
+        self._lengths = np.empty(m)
+        self._tau_choice = self._tau[:n].reshape(nG, G)  # a view: tau is updated in place
+        self._tau_flat = self._tau.reshape(-1)
+        self._W = np.empty((nG, G))
         self._table = np.empty((2 * nG, G))  # sampling rows, then greedy rows
+        self._cdf = self._table[:nG]
+        self._greedy = self._table[nG:]
+        rowid = np.repeat(np.arange(2 * nG, dtype=float)[:, None], G, axis=1)
+        self._rowid_s = rowid[:nG].copy()  # row r of the table is offset by r
+        self._rowid_g = rowid[nG:].copy()
+        self._greedy[...] = self._rowid_g + 1.0  # any monotone content: the table stays sorted
+        self._ss = self._table.reshape(-1).searchsorted
+        # per-row cumulative sums: W @ upper-triangular ones (same sums in the same order as
+        # cumsum on rows, much cheaper for short rows); cumsum for long rows
+        self._tri = np.triu(np.ones((G, G))) if G <= MATMUL_CUMSUM_MAX_G else None
+        self._last_col = (np.arange(nG * G, dtype=np.intp) // G * G + G - 1).reshape(nG, G)
         self._steps = (np.arange(G)[None, :] >= np.arange(G)[:, None]).astype(float)
-        self._rowid = np.arange(2 * nG, dtype=float)[:, None]
         self._layer_off1 = (np.arange(n) * G + 1.0)[:, None]
         flat_pos = np.arange(2 * nG * G, dtype=np.intp)
-        self._jtab = flat_pos % G
+        self._jf_take = (flat_pos % G).astype(float).take  # table position -> next point j
         self._etab = flat_pos % (nG * G) if nG else flat_pos
         self._to_target = n * G * G + np.arange(G, dtype=np.intp) * G
+        self._tmap = self._to_target[flat_pos % G]  # table position of link n -> edge to T
         self._layer_idx = np.arange(n + 2)
-        self._edge_base = (np.arange(n + 1) * G * G)[None, :]
+        # random numbers: drawn in chunks of whole iterations (the same stream as one draw per
+        # iteration); the per-iteration queries are derived from them per chunk
+        self._nd = 2 if p.variant == "improved" else 1
+        per_it = max(1, self._nd * n * m)
+        self._chunk = max(1, min(p.iterations, DRAW_CHUNK // per_it))
+        self._draws = np.empty((0, self._nd, n, m))
+        self._draw_start = 0
+        self._queries = np.empty((0, n, m))
+        self._query_delta = None
         self._update_geometry()
         self._mid_edges = self._initial_path_edges()
 
@@ -354,48 +387,76 @@ class Colony:
 
     # ------------------------------------------------------------------ one iteration
 
+    def _fill_queries(self, i0: int) -> None:
+        """Queries of iterations ``i0 + 1 ..`` (0-based ``i0``): the layer offset ``k G + 1``
+        minus the roulette draw, plus ``n G`` where the greedy draw is <= q0 (greedy rows)."""
+        p = self._params
+        n, G = self._n, self._G
+        if not (self._draw_start <= i0 < self._draw_start + len(self._draws)):
+            count = min(self._chunk, p.iterations - i0)
+            self._draws = self._rng.random((count, self._nd, n, p.ants))
+            self._draw_start = i0
+        draws = self._draws
+        query = np.subtract(self._layer_off1, draws[:, 0])  # (C, n, m)
+        if self._nd == 2:
+            its = np.arange(self._draw_start + 1, self._draw_start + len(draws) + 1)
+            q0 = p.delta * (p.iterations - its) / p.iterations
+            greedy = (draws[:, 1] <= q0[:, None, None]) & (q0 > 0.0)[:, None, None]
+            query += np.where(greedy, float(n * G), 0.0)
+        self._queries = query
+        self._query_delta = p.delta
+
     def _iterate(self) -> None:
         p = self._params
-        n, G, m = self._n, self._G, p.ants
+        n = self._n
         it = self._iteration + 1
         improved = p.variant == "improved"
         q0 = p.delta * (p.iterations - it) / p.iterations if improved else 0.0
 
         # E[k, a]: flat id (k*G*G + i*G + j) of the edge ant a takes from layer k to k + 1
-        E = np.empty((n + 1, m), dtype=np.intp)
-        pos = self._zeros_m  # every ant starts at S (index 0 of layer 0)
+        E = self._E
         if n:
-            nG = n * G
-            tau = self._tau[:n].reshape(nG, G)
-            W = (tau if p.alpha == 1.0 else tau**p.alpha) * self._H  # weights of formulas 4/10
+            k = it - 1 - self._draw_start
+            if k >= len(self._queries) or self._query_delta != p.delta:
+                self._fill_queries(it - 1)
+                k = it - 1 - self._draw_start
+            query = self._queries[k]  # (n, m): k G + 1 - u (+ n G for a greedy choice)
+            W = self._W  # weights of formulas 4/10, one row per (block k, point i)
+            if p.alpha == 1.0:
+                np.multiply(self._tau_choice, self._H, out=W)
+            else:
+                np.power(self._tau_choice, p.alpha, out=W)
+                np.multiply(W, self._H, out=W)
             # Row r = k*G + i of the table holds r + (cumulative probabilities of row i of
             # block k), ending exactly at r + 1; rows nG + r (improved) hold the greedy choice
             # (argmax, formula 12) as a step from r' to r' + 1 at the argmax column.
             # A query r + u, u in (0, 1], found with searchsorted, lands in row r at the
             # roulette-wheel choice: one vectorised lookup per layer for all ants.
-            table = self._table
-            cdf = table[:nG]
-            np.cumsum(W, axis=1, out=cdf)
-            cdf /= cdf[:, -1:]
-            cdf += self._rowid[:nG]
-            draws = self._rng.random((2 if improved else 1, n, m))
-            # k*G + u with u = 1 - draw in (0, 1]; + pos (the ant's point) gives its row
-            query = np.subtract(self._layer_off1, draws[0])
-            rows = nG
+            cdf = self._cdf
+            if self._tri is not None:
+                np.matmul(W, self._tri, out=cdf)
+            else:
+                np.cumsum(W, axis=1, out=cdf)
+            np.divide(cdf, self._table.reshape(-1).take(self._last_col), out=cdf)
+            np.add(cdf, self._rowid_s, out=cdf)
             if improved and q0 > 0.0:
-                rows = 2 * nG
-                np.add(self._steps.take(W.argmax(axis=1), axis=0), self._rowid[nG:],
-                       out=table[nG:])
-                query += np.where(draws[1] <= q0, float(nG), 0.0)  # q <= q0: greedy rows
-            flat_table = table[:rows].reshape(-1)
-            jtab = self._jtab
-            for k, qk in enumerate(query):
-                F = flat_table.searchsorted(pos + qk)
+                greedy = self._greedy
+                self._steps.take(W.argmax(axis=1), axis=0, out=greedy)
+                np.add(greedy, self._rowid_g, out=greedy)
+            # walk: the query of an ant at point j of layer k is j + query[k]; searchsorted
+            # returns the table position of its choice (row, column)
+            ss = self._ss
+            jf = self._jf_take
+            F = ss(query[0])  # every ant starts at S (point 0 of layer 0)
+            E[0] = F
+            for k in range(1, n):
+                F = ss(jf(F) + query[k])
                 E[k] = F
-                pos = jtab.take(F)
-            head = E[:n]
+            self._tmap.take(F, out=E[n])  # the forced step to T (column 0 of block n)
+            head = self._E_head
             np.take(self._etab, head, out=head)  # table positions -> edge ids (buffered)
-        E[n] = self._to_target.take(pos)  # the forced step to T (column 0 of block n)
+        else:
+            E[0] = 0  # S -> T
         if it == 1 and INITIAL_PATH_ANT:
             # ant 0 of the first iteration walks the initial (Dijkstra) path: the grid points
             # nearest lambda = 0.5 (exactly the midpoints when the grid holds 0.5). Ants do
@@ -403,7 +464,8 @@ class Colony:
             # same as steering it; its random draws are consumed and ignored.
             E[:, 0] = self._mid_edges
 
-        lengths = self._Dflat.take(E).sum(axis=0)
+        lengths = self._lengths
+        np.add.reduce(self._Dflat.take(E), axis=0, out=lengths)
         ib = int(lengths.argmin())
         iw = int(lengths.argmax())
         lg = float(lengths[ib])
@@ -417,12 +479,12 @@ class Colony:
             self._best_iteration = it
         lG = self._best_length
 
-        flat = self._tau.reshape(-1)
+        flat = self._tau_flat
         if improved:
             # local update (formula 14) in lockstep: an edge crossed by c ants, c times
             # fused with the evaporation of formula 15:
             # tau <- (1 - rho) (tau0 + (tau - tau0) (1 - lambda)^c)
-            cnt = np.bincount(E.ravel(), minlength=flat.size)
+            cnt = np.bincount(self._E_flat, minlength=flat.size)
             if self._keep_key != (p.local_rate, p.rho):
                 self._keep = (1.0 - p.rho) * (1.0 - p.local_rate) ** self._counts
                 self._keep_key = (p.local_rate, p.rho)
@@ -440,7 +502,7 @@ class Colony:
         else:
             # classic global update (formulas 6-7): every ant deposits Q / L_k on its tour
             dep = np.bincount(
-                E.ravel(), weights=np.tile(p.q / lengths, n + 1), minlength=flat.size
+                self._E_flat, weights=np.tile(p.q / lengths, n + 1), minlength=flat.size
             )
             flat *= 1.0 - p.rho
             flat += p.rho * dep
