@@ -62,7 +62,7 @@ TAU_MIN_REL = 1e-9
 H_MIN = 1e-200
 """Floor on eta^beta gamma^epsilon: with tau >= tau_min no weight underflows to 0 (alpha <= 10)."""
 
-DRAW_CHUNK = 32768
+DRAW_CHUNK = 8192
 """Random numbers drawn per generator call: whole iterations' worth, the same stream."""
 
 MATMUL_CUMSUM_MAX_G = 32
@@ -283,8 +283,8 @@ class Colony:
         # --- buffers and lookup tables of the iteration kernel (see _iterate)
         self._E = np.empty((n + 1, m), dtype=np.intp)  # this iteration's edge ids
         self._E_flat = self._E.reshape(-1)
-        self._E_head = self._E[:n]
-        self._lengths = np.empty(m)
+        self._ants = m
+        self._ant_of = np.tile(np.arange(m, dtype=np.intp), n + 1)  # ant of each entry of E
         self._tau_choice = self._tau[:n].reshape(nG, G)  # a view: tau is updated in place
         self._tau_flat = self._tau.reshape(-1)
         self._W = np.empty((nG, G))
@@ -295,7 +295,8 @@ class Colony:
         self._rowid_s = rowid[:nG].copy()  # row r of the table is offset by r
         self._rowid_g = rowid[nG:].copy()
         self._greedy[...] = self._rowid_g + 1.0  # any monotone content: the table stays sorted
-        self._ss = self._table.reshape(-1).searchsorted
+        self._table_flat = self._table.reshape(-1)
+        self._ss = self._table_flat.searchsorted
         # per-row cumulative sums: W @ upper-triangular ones (same sums in the same order as
         # cumsum on rows, much cheaper for short rows); cumsum for long rows
         self._tri = np.triu(np.ones((G, G))) if G <= MATMUL_CUMSUM_MAX_G else None
@@ -303,19 +304,22 @@ class Colony:
         self._steps = (np.arange(G)[None, :] >= np.arange(G)[:, None]).astype(float)
         self._layer_off1 = (np.arange(n) * G + 1.0)[:, None]
         flat_pos = np.arange(2 * nG * G, dtype=np.intp)
-        self._jf_take = (flat_pos % G).astype(float).take  # table position -> next point j
-        self._etab = flat_pos % (nG * G) if nG else flat_pos
-        self._to_target = n * G * G + np.arange(G, dtype=np.intp) * G
-        self._tmap = self._to_target[flat_pos % G]  # table position of link n -> edge to T
+        self._jtab_take = (flat_pos % G).take  # table position -> chosen point j
+        self._J = np.zeros((n + 2, m), dtype=np.intp)  # point index per layer (S, T: 0)
+        self._J_rows = list(self._J[1 : n + 1])
+        self._edge_base = (np.arange(n + 1, dtype=np.intp) * G * G)[:, None]
         self._layer_idx = np.arange(n + 2)
         # random numbers: drawn in chunks of whole iterations (the same stream as one draw per
         # iteration); the per-iteration queries are derived from them per chunk
         self._nd = 2 if p.variant == "improved" else 1
-        per_it = max(1, self._nd * n * m)
-        self._chunk = max(1, min(p.iterations, DRAW_CHUNK // per_it))
-        self._draws = np.empty((0, self._nd, n, m))
+        chunk = max(1, min(p.iterations, DRAW_CHUNK // max(1, self._nd * n * m)))
+        self._draw_buf = np.empty((chunk, self._nd, n, m))
+        self._query_buf = np.empty((chunk, n, m))
+        self._greedy_buf = np.empty((chunk, n, m), dtype=bool)
+        self._offset_buf = np.empty((chunk, n, m))
         self._draw_start = 0
-        self._queries = np.empty((0, n, m))
+        self._draw_count = 0
+        self._queries = self._query_buf[:0]
         self._query_delta = None
         self._update_geometry()
         self._mid_edges = self._initial_path_edges()
@@ -389,20 +393,30 @@ class Colony:
 
     def _fill_queries(self, i0: int) -> None:
         """Queries of iterations ``i0 + 1 ..`` (0-based ``i0``): the layer offset ``k G + 1``
-        minus the roulette draw, plus ``n G`` where the greedy draw is <= q0 (greedy rows)."""
+        minus the roulette draw, plus ``n G`` where the greedy draw is <= q0 (greedy rows).
+
+        The draws of a chunk of iterations come from one generator call into a preallocated
+        buffer (the same stream as one call per iteration); after a change of delta the
+        queries of the current chunk are recomputed from the same draws.
+        """
         p = self._params
-        n, G = self._n, self._G
-        if not (self._draw_start <= i0 < self._draw_start + len(self._draws)):
-            count = min(self._chunk, p.iterations - i0)
-            self._draws = self._rng.random((count, self._nd, n, p.ants))
+        if not (self._draw_start <= i0 < self._draw_start + self._draw_count):
+            self._draw_count = min(len(self._draw_buf), p.iterations - i0)
             self._draw_start = i0
-        draws = self._draws
-        query = np.subtract(self._layer_off1, draws[:, 0])  # (C, n, m)
+            self._rng.random(out=self._draw_buf[: self._draw_count])
+        c = self._draw_count
+        draws = self._draw_buf[:c]
+        query = self._query_buf[:c]
+        np.subtract(self._layer_off1, draws[:, 0], out=query)  # (c, n, m)
         if self._nd == 2:
-            its = np.arange(self._draw_start + 1, self._draw_start + len(draws) + 1)
+            its = np.arange(self._draw_start + 1, self._draw_start + c + 1)
             q0 = p.delta * (p.iterations - its) / p.iterations
-            greedy = (draws[:, 1] <= q0[:, None, None]) & (q0 > 0.0)[:, None, None]
-            query += np.where(greedy, float(n * G), 0.0)
+            q0[q0 <= 0.0] = -1.0  # q0 = 0: no greedy choice at all (draws may be 0.0)
+            greedy = self._greedy_buf[:c]
+            offset = self._offset_buf[:c]
+            np.less_equal(draws[:, 1], q0[:, None, None], out=greedy)
+            np.multiply(greedy, float(self._n * self._G), out=offset)  # n G or 0 (exactly)
+            np.add(query, offset, out=query)
         self._queries = query
         self._query_delta = p.delta
 
@@ -410,7 +424,7 @@ class Colony:
         p = self._params
         n = self._n
         it = self._iteration + 1
-        improved = p.variant == "improved"
+        improved = self._nd == 2
         q0 = p.delta * (p.iterations - it) / p.iterations if improved else 0.0
 
         # E[k, a]: flat id (k*G*G + i*G + j) of the edge ant a takes from layer k to k + 1
@@ -423,10 +437,10 @@ class Colony:
             query = self._queries[k]  # (n, m): k G + 1 - u (+ n G for a greedy choice)
             W = self._W  # weights of formulas 4/10, one row per (block k, point i)
             if p.alpha == 1.0:
-                np.multiply(self._tau_choice, self._H, out=W)
+                np.multiply(self._tau_choice, self._H, W)
             else:
-                np.power(self._tau_choice, p.alpha, out=W)
-                np.multiply(W, self._H, out=W)
+                np.power(self._tau_choice, p.alpha, W)
+                np.multiply(W, self._H, W)
             # Row r = k*G + i of the table holds r + (cumulative probabilities of row i of
             # block k), ending exactly at r + 1; rows nG + r (improved) hold the greedy choice
             # (argmax, formula 12) as a step from r' to r' + 1 at the argmax column.
@@ -434,27 +448,31 @@ class Colony:
             # roulette-wheel choice: one vectorised lookup per layer for all ants.
             cdf = self._cdf
             if self._tri is not None:
-                np.matmul(W, self._tri, out=cdf)
+                np.matmul(W, self._tri, cdf)
             else:
                 np.cumsum(W, axis=1, out=cdf)
-            np.divide(cdf, self._table.reshape(-1).take(self._last_col), out=cdf)
-            np.add(cdf, self._rowid_s, out=cdf)
+            np.divide(cdf, self._table_flat.take(self._last_col), cdf)  # row totals
+            np.add(cdf, self._rowid_s, cdf)
             if improved and q0 > 0.0:
                 greedy = self._greedy
-                self._steps.take(W.argmax(axis=1), axis=0, out=greedy)
-                np.add(greedy, self._rowid_g, out=greedy)
+                self._steps.take(W.argmax(axis=1), 0, greedy)
+                np.add(greedy, self._rowid_g, greedy)
             # walk: the query of an ant at point j of layer k is j + query[k]; searchsorted
-            # returns the table position of its choice (row, column)
+            # returns the table position of its choice (row, column); the chosen points j
+            # go straight into J (the points of every ant on every layer)
             ss = self._ss
-            jf = self._jf_take
-            F = ss(query[0])  # every ant starts at S (point 0 of layer 0)
-            E[0] = F
-            for k in range(1, n):
-                F = ss(jf(F) + query[k])
-                E[k] = F
-            self._tmap.take(F, out=E[n])  # the forced step to T (column 0 of block n)
-            head = self._E_head
-            np.take(self._etab, head, out=head)  # table positions -> edge ids (buffered)
+            jt = self._jtab_take
+            J = self._J_rows
+            q = query[0]  # every ant starts at S (point 0 of layer 0)
+            for k in range(n - 1):
+                jt(ss(q), None, J[k], "clip")
+                q = J[k] + query[k + 1]
+            jt(ss(q), None, J[n - 1], "clip")
+            # edge ids k G^2 + i G + j from consecutive points (the step to T lands on 0)
+            Jx = self._J
+            np.multiply(Jx[:-1], self._G, out=E)
+            np.add(E, Jx[1:], out=E)
+            np.add(E, self._edge_base, out=E)
         else:
             E[0] = 0  # S -> T
         if it == 1 and INITIAL_PATH_ANT:
@@ -464,8 +482,9 @@ class Colony:
             # same as steering it; its random draws are consumed and ignored.
             E[:, 0] = self._mid_edges
 
-        lengths = self._lengths
-        np.add.reduce(self._Dflat.take(E), axis=0, out=lengths)
+        # tour lengths: per ant, the sum over the layers in order (bincount adds in input order)
+        E_flat = self._E_flat
+        lengths = np.bincount(self._ant_of, self._Dflat.take(E_flat), self._ants)
         ib = int(lengths.argmin())
         iw = int(lengths.argmax())
         lg = float(lengths[ib])
@@ -480,32 +499,33 @@ class Colony:
         lG = self._best_length
 
         flat = self._tau_flat
+        rho = p.rho
         if improved:
             # local update (formula 14) in lockstep: an edge crossed by c ants, c times
             # fused with the evaporation of formula 15:
             # tau <- (1 - rho) (tau0 + (tau - tau0) (1 - lambda)^c)
-            cnt = np.bincount(self._E_flat, minlength=flat.size)
-            if self._keep_key != (p.local_rate, p.rho):
-                self._keep = (1.0 - p.rho) * (1.0 - p.local_rate) ** self._counts
-                self._keep_key = (p.local_rate, p.rho)
-            flat -= p.tau0
-            flat *= self._keep.take(cnt)
-            flat += (1.0 - p.rho) * p.tau0
+            cnt = np.bincount(E_flat, None, flat.size)
+            if self._keep_key != (p.local_rate, rho):
+                self._keep = (1.0 - rho) * (1.0 - p.local_rate) ** self._counts
+                self._keep_key = (p.local_rate, rho)
+            tau0 = p.tau0
+            np.subtract(flat, tau0, flat)
+            np.multiply(flat, self._keep.take(cnt), flat)
+            np.add(flat, (1.0 - rho) * tau0, flat)
             # improved global update (formula 15) on the iteration-best tour
             factor = (lg - lG) / lG
-            if p.global_update == "floor":
+            mode = p.global_update
+            if mode == "floor":
                 factor = max(factor, p.global_floor)
             deposit = (p.q / lg) * factor * (lg + lb) / 2.0
-            if factor == 0.0 and p.global_update == "classic":
+            if factor == 0.0 and mode == "classic":
                 deposit = p.q / lg
-            flat[E[:, ib]] += p.rho * deposit
+            np.add.at(flat, E[:, ib], rho * deposit)  # n + 1 distinct edges
         else:
             # classic global update (formulas 6-7): every ant deposits Q / L_k on its tour
-            dep = np.bincount(
-                self._E_flat, weights=np.tile(p.q / lengths, n + 1), minlength=flat.size
-            )
-            flat *= 1.0 - p.rho
-            flat += p.rho * dep
+            dep = np.bincount(E_flat, weights=np.tile(p.q / lengths, n + 1), minlength=flat.size)
+            flat *= 1.0 - rho
+            flat += rho * dep
         np.maximum(flat, TAU_MIN_REL * p.tau0, out=flat)
 
         self._history[it - 1] = self._best_exact
