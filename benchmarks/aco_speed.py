@@ -9,7 +9,9 @@ shared, so both the best and the median are reported); the baseline runs fewer i
 its rates are per iteration, so they compare directly. Colony time = ``Colony(...)`` set-up
 plus all iterations (what ``run_colony`` reports as ``elapsed_s``).
 
-Also reports the headline figure: the paper run (m 40, Nc 500, Table I) in ms of colony time.
+Also reports the headline figure: the paper run (m 40, Nc 500, Table I) in ms of colony time,
+both wall time (``elapsed_s``, perf_counter) and CPU time of this process (``time.process_time``
+around the same call, which other sessions' load on the shared machine distorts less).
 """
 
 from __future__ import annotations
@@ -97,11 +99,16 @@ def main(argv: list[str] | None = None) -> int:
     lines.append("")
     for grid in (11, "paper"):
         p = ColonyParams(grid=grid, iterations=500)
-        runs = [run_colony(s, t, portals, obstacles, p.replace(seed=k))["elapsed_s"]
-                for k in range(max(ns.repeats, 10))]
+        runs, cpu = [], []
+        for k in range(max(ns.repeats, 10)):
+            c0 = time.process_time()
+            runs.append(run_colony(s, t, portals, obstacles, p.replace(seed=k))["elapsed_s"])
+            cpu.append(time.process_time() - c0)
         lines.append(
-            f"paper run (m 40, Nc 500, grid {grid}): colony time best {1000 * min(runs):.1f} ms, "
-            f"median {1000 * statistics.median(runs):.1f} ms over {len(runs)} seeds"
+            f"paper run (m 40, Nc 500, grid {grid}), {len(runs)} seeds: wall best "
+            f"{1000 * min(runs):.1f} ms, median {1000 * statistics.median(runs):.1f} ms; "
+            f"process time best {1000 * min(cpu):.1f} ms, median "
+            f"{1000 * statistics.median(cpu):.1f} ms"
         )
     # correctness cross-check: same seed, same history
     p = ColonyParams(iterations=ns.baseline_iterations, seed=11)

@@ -455,7 +455,7 @@ class Colony:
             np.add(cdf, self._rowid_s, cdf)
             if improved and q0 > 0.0:
                 greedy = self._greedy
-                self._steps.take(W.argmax(axis=1), 0, greedy)
+                self._steps.take(W.argmax(axis=1), 0, greedy, "clip")
                 np.add(greedy, self._rowid_g, greedy)
             # walk: the query of an ant at point j of layer k is j + query[k]; searchsorted
             # returns the table position of its choice (row, column); the chosen points j
