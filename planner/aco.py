@@ -304,10 +304,10 @@ class Colony:
         self._steps = (np.arange(G)[None, :] >= np.arange(G)[:, None]).astype(float)
         self._layer_off1 = (np.arange(n) * G + 1.0)[:, None]
         flat_pos = np.arange(2 * nG * G, dtype=np.intp)
-        self._jtab_take = (flat_pos % G).take  # table position -> chosen point j
-        self._J = np.zeros((n + 2, m), dtype=np.intp)  # point index per layer (S, T: 0)
+        self._jtab_take = (flat_pos % G).astype(float).take  # table position -> point j
+        self._J = np.zeros((n + 2, m))  # point index per layer (S, T: 0), as floats: exact
         self._J_rows = list(self._J[1 : n + 1])
-        self._edge_base = (np.arange(n + 1, dtype=np.intp) * G * G)[:, None]
+        self._edge_base = (np.arange(n + 1) * float(G * G))[:, None]
         self._layer_idx = np.arange(n + 2)
         # random numbers: drawn in chunks of whole iterations (the same stream as one draw per
         # iteration); the per-iteration queries are derived from them per chunk
@@ -470,9 +470,9 @@ class Colony:
             jt(ss(q), None, J[n - 1], "clip")
             # edge ids k G^2 + i G + j from consecutive points (the step to T lands on 0)
             Jx = self._J
-            np.multiply(Jx[:-1], self._G, out=E)
-            np.add(E, Jx[1:], out=E)
-            np.add(E, self._edge_base, out=E)
+            Ef = np.multiply(Jx[:-1], float(self._G))
+            np.add(Ef, Jx[1:], out=Ef)
+            np.add(Ef, self._edge_base, out=E, casting="unsafe")  # exact small integers
         else:
             E[0] = 0  # S -> T
         if it == 1 and INITIAL_PATH_ANT:
