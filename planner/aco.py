@@ -19,9 +19,11 @@ Array layout (documented contract, used by the viewer):
   array for the colony); lengths, local update and deposits all work on these ids.
 
 All ants of an iteration are computed together with numpy: there is no Python loop over ants.
-The only Python loop inside an iteration is over the ``n`` layers, four numpy calls each: the
+The only Python loop inside an iteration is over the ``n`` layers, three numpy calls each: the
 roulette wheel and the greedy rule of every ant are one ``searchsorted`` into a table of
-per-row cumulative weights (see ``docs/algorithm.md``, "The sampling kernel").
+per-row cumulative weights (see ``docs/algorithm.md``, "The sampling kernel"). The random
+numbers of several iterations are drawn in one call (the same stream as one call per
+iteration).
 
 See ``docs/algorithm.md`` for the formula-to-code map and every interpretation made.
 """
