@@ -1,6 +1,11 @@
 """Colony speed: iterations/s and ant-steps/s, vectorised colony vs the per-ant loop baseline.
 
     python benchmarks/aco_speed.py [--repeats 7] [--baseline-iterations 20] [--out FILE]
+    python benchmarks/aco_speed.py --compare OLD_ACO.py [--repeats 15]
+
+``--compare`` times only the paper run (m 40, Nc 500, both grids), alternating run by run
+between ``planner/aco.py`` and another version of that file (e.g. ``git show REV:planner/aco.py
+> /tmp/old_aco.py``), so both see the same load; it reports process and wall time of each.
 
 Routes: the paper route (scenes/paper.json, 6 link lines) at m = 10, 40, 200, and synthetic
 zig-zag corridors crossing 5, 20 and 50 link lines at m = 40. An ant-step is one ant choosing
@@ -54,6 +59,37 @@ def zigzag_route(n: int):
     return np.array([0.0, 10.0]), np.array([10.0 * (n + 1), 15.0]), portals, []
 
 
+def compare(old_path: Path, repeats: int) -> list[str]:
+    """Interleaved paper runs: ``planner/aco.py`` against the module in ``old_path``."""
+    import importlib.util
+
+    import planner.aco as new
+
+    spec = importlib.util.spec_from_file_location("aco_compare_old", old_path)
+    old = importlib.util.module_from_spec(spec)
+    sys.modules["aco_compare_old"] = old  # dataclasses look the module up
+    spec.loader.exec_module(old)
+    s, t, portals, obstacles = paper_route()
+    lines = [f"load average at start {os.getloadavg()[0]:.2f}", "",
+             "| grid | version | process median / best (ms) | wall median / best (ms) |",
+             "|---|---|---|---|"]
+    for grid in (11, "paper"):
+        times: dict[str, tuple[list[float], list[float]]] = {"old": ([], []), "new": ([], [])}
+        for k in range(repeats):
+            for label, mod in (("old", old), ("new", new)):
+                p = ColonyParams(grid=grid, seed=k)
+                c0, w0 = time.process_time(), time.perf_counter()
+                mod.Colony(s, t, portals, obstacles, p).run()
+                times[label][0].append(time.process_time() - c0)
+                times[label][1].append(time.perf_counter() - w0)
+        for label, (cpu, wall) in times.items():
+            lines.append(f"| {grid} | {label} | {1000 * statistics.median(cpu):.1f} / "
+                         f"{1000 * min(cpu):.1f} | {1000 * statistics.median(wall):.1f} / "
+                         f"{1000 * min(wall):.1f} |")
+    lines.append(f"load average at end {os.getloadavg()[0]:.2f}; {repeats} seeds each")
+    return lines
+
+
 def time_runs(fn, repeats: int) -> list[float]:
     return [fn()["elapsed_s"] for _ in range(repeats)]
 
@@ -64,7 +100,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iterations", type=int, default=500)
     ap.add_argument("--baseline-iterations", type=int, default=20)
     ap.add_argument("--out", type=Path, default=None, help="also write the markdown here")
+    ap.add_argument("--compare", type=Path, default=None,
+                    help="another planner/aco.py: interleaved paper runs, old vs new")
     ns = ap.parse_args(argv)
+    if ns.compare:
+        text = "\n".join(compare(ns.compare, ns.repeats))
+        print(text)
+        if ns.out:
+            ns.out.write_text(text + "\n")
+        return 0
 
     lines = [
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
