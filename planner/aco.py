@@ -285,24 +285,29 @@ class Colony:
         # --- buffers and lookup tables of the iteration kernel (see _iterate)
         self._E = np.empty((n + 1, m), dtype=np.intp)  # this iteration's edge ids
         self._E_flat = self._E.reshape(-1)
-        self._ants = m
-        self._ant_of = np.tile(np.arange(m, dtype=np.intp), n + 1)  # ant of each entry of E
+        self._lengths = np.empty(m)
         self._tau_choice = self._tau[:n].reshape(nG, G)  # a view: tau is updated in place
         self._tau_flat = self._tau.reshape(-1)
         self._W = np.empty((nG, G))
         self._table = np.empty((2 * nG, G))  # sampling rows, then greedy rows
         self._cdf = self._table[:nG]
         self._greedy = self._table[nG:]
-        rowid = np.repeat(np.arange(2 * nG, dtype=float)[:, None], G, axis=1)
-        self._rowid_s = rowid[:nG].copy()  # row r of the table is offset by r
-        self._rowid_g = rowid[nG:].copy()
-        self._greedy[...] = self._rowid_g + 1.0  # any monotone content: the table stays sorted
         self._table_flat = self._table.reshape(-1)
         self._ss = self._table_flat.searchsorted
-        # per-row cumulative sums: W @ upper-triangular ones (same sums in the same order as
-        # cumsum on rows, much cheaper for short rows); cumsum for long rows
-        self._tri = np.triu(np.ones((G, G))) if G <= MATMUL_CUMSUM_MAX_G else None
-        self._last_col = (np.arange(nG * G, dtype=np.intp) // G * G + G - 1).reshape(nG, G)
+        # short rows (G <= MATMUL_CUMSUM_MAX_G): per-row cumulative sums as W @ upper-triangular
+        # ones (the same sums in the same order as cumsum on rows, much cheaper), and row
+        # totals and offsets as full (nG, G) arrays (numpy runs same-shape operations as one
+        # loop, column broadcasts as one loop per row); long rows: cumsum and broadcasts
+        rowid = np.arange(2 * nG, dtype=float)[:, None]
+        if G <= MATMUL_CUMSUM_MAX_G:
+            self._tri = np.triu(np.ones((G, G)))
+            self._last_col = (np.arange(nG * G, dtype=np.intp) // G * G + G - 1).reshape(nG, G)
+            rowid = np.repeat(rowid, G, axis=1)
+        else:
+            self._tri = None
+        self._rowid_s = rowid[:nG]  # row r of the table is offset by r
+        self._rowid_g = rowid[nG:]
+        self._greedy[...] = self._rowid_g + 1.0  # any monotone content: the table stays sorted
         self._steps = (np.arange(G)[None, :] >= np.arange(G)[:, None]).astype(float)
         self._layer_off1 = (np.arange(n) * G + 1.0)[:, None]
         flat_pos = np.arange(2 * nG * G, dtype=np.intp)
@@ -451,9 +456,10 @@ class Colony:
             cdf = self._cdf
             if self._tri is not None:
                 np.matmul(W, self._tri, cdf)
+                np.divide(cdf, self._table_flat.take(self._last_col), cdf)  # row totals
             else:
                 np.cumsum(W, axis=1, out=cdf)
-            np.divide(cdf, self._table_flat.take(self._last_col), cdf)  # row totals
+                np.divide(cdf, cdf[:, -1:], cdf)
             np.add(cdf, self._rowid_s, cdf)
             if improved and q0 > 0.0:
                 greedy = self._greedy
@@ -484,9 +490,9 @@ class Colony:
             # same as steering it; its random draws are consumed and ignored.
             E[:, 0] = self._mid_edges
 
-        # tour lengths: per ant, the sum over the layers in order (bincount adds in input order)
         E_flat = self._E_flat
-        lengths = np.bincount(self._ant_of, self._Dflat.take(E_flat), self._ants)
+        lengths = self._lengths
+        np.add.reduce(self._Dflat.take(E), axis=0, out=lengths)
         ib = int(lengths.argmin())
         iw = int(lengths.argmax())
         lg = float(lengths[ib])
