@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 import shapely
 
+from planner.geometry import path_length
 from planner.params import ColonyParams
 
 __all__ = [
@@ -94,14 +95,6 @@ def grid_lambdas(grid: int | str) -> np.ndarray:
     if grid == "paper":
         return PAPER_GRID.copy()
     return np.linspace(0.0, 1.0, int(grid))
-
-
-def path_length(points: np.ndarray) -> float:
-    """Length of a polyline given as ``(k, 2)`` points (the colony's reported lengths use this)."""
-    pts = np.asarray(points, dtype=float)
-    if len(pts) < 2:
-        return 0.0
-    return float(np.sqrt(((pts[1:] - pts[:-1]) ** 2).sum(axis=1)).sum())
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
