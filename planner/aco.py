@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from planner.geometry import path_length
+from planner.geometry import frozen, path_length
 from planner.params import ColonyParams
 
 __all__ = [
@@ -95,13 +95,6 @@ def grid_lambdas(grid: int | str) -> np.ndarray:
     if grid == "paper":
         return PAPER_GRID.copy()
     return np.linspace(0.0, 1.0, int(grid))
-
-
-def _ro(a: np.ndarray) -> np.ndarray:
-    """A read-only copy of ``a``."""
-    b = np.array(a, copy=True)
-    b.flags.writeable = False
-    return b
 
 
 @dataclass(frozen=True)
@@ -590,20 +583,20 @@ class Colony:
         it = self._iteration
         return ColonySnapshot(
             iteration=it,
-            lambdas=_ro(lambdas),
-            tours=_ro(tours),
-            lengths=_ro(lengths),
+            lambdas=frozen(lambdas),
+            tours=frozen(tours),
+            lengths=frozen(lengths),
             iter_best=ib,
             iter_worst=iw,
             best_length=self._best_exact,
-            best_lambdas=_ro(self._best_lambdas),
-            best_path=_ro(self._best_path),
+            best_lambdas=frozen(self._best_lambdas),
+            best_path=frozen(self._best_path),
             best_iteration=self._best_iteration,
-            pheromone=_ro(self._tau),
-            grid_values=_ro(grid),
+            pheromone=frozen(self._tau),
+            grid_values=frozen(grid),
             q0=float(q0),
-            history=_ro(self._history[:it]),
-            iter_best_history=_ro(self._iter_hist[:it]),
+            history=frozen(self._history[:it]),
+            iter_best_history=frozen(self._iter_hist[:it]),
             done=self.done,
         )
 

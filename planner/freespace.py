@@ -19,7 +19,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 
-from planner.geometry import CLEAR_OF, tolerance
+from planner.geometry import CLEAR_OF, frozen, tolerance
 from planner.scene import Scene, SceneError
 
 _ANGLE_EPS = 1e-9
@@ -95,16 +95,10 @@ def _assemble(scene: Scene, links: np.ndarray, cells: tuple[Polygon, ...],
         per_cell[a].append(k)
         per_cell[b].append(k)
     edges = sorted({(i, j) for ks in per_cell for i, j in combinations(sorted(ks), 2)})
-    return FreeSpace(scene=scene, links=_frozen(links), midpoints=_frozen(mids),
+    return FreeSpace(scene=scene, links=frozen(links, float), midpoints=frozen(mids, float),
                      cells=cells, cell_links=tuple(tuple(ks) for ks in per_cell),
                      link_cells=tuple(link_cells), link_edges=tuple(edges),
                      automatic=automatic, cell_tree=tree)
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 def decompose(scene: Scene, links: np.ndarray) -> tuple[Polygon, ...]:

@@ -31,3 +31,10 @@ def path_length(points: np.ndarray) -> float:
     if len(pts) < 2:
         return 0.0
     return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+
+
+def frozen(a: np.ndarray, dtype: type | None = None) -> np.ndarray:
+    """A read-only copy of ``a`` (optionally cast), for the immutable results we hand out."""
+    out = np.array(a, dtype=dtype, copy=True)
+    out.setflags(write=False)
+    return out

@@ -19,7 +19,7 @@ import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
-from planner.geometry import path_length, tolerance
+from planner.geometry import frozen, path_length, tolerance
 from planner.scene import Scene
 
 
@@ -71,7 +71,7 @@ def corridor_optimum(start: Sequence[float], target: Sequence[float],
     n = len(portals)
     if n == 0:
         path = np.array([s, t])
-        return Optimum(path_length(path), _ro(path), _ro(np.zeros(0)))
+        return Optimum(path_length(path), frozen(path, float), frozen(np.zeros(0), float))
     flip = orient_portals(s, t, portals)
     lefts = [s] + [p[1] if f else p[0] for p, f in zip(portals, flip)] + [t]
     rights = [s] + [p[0] if f else p[1] for p, f in zip(portals, flip)] + [t]
@@ -138,7 +138,7 @@ def corridor_optimum(start: Sequence[float], target: Sequence[float],
     lambdas += 0.0  # no -0.0 in the output
     pts = portals[:, 0] + (portals[:, 1] - portals[:, 0]) * lambdas[:, None]
     path = np.vstack([s, pts, t])
-    return Optimum(path_length(path), _ro(path), _ro(lambdas))
+    return Optimum(path_length(path), frozen(path, float), frozen(lambdas, float))
 
 
 def _param_on(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> float:
@@ -156,12 +156,6 @@ def _crossing(p: np.ndarray, q: np.ndarray, portal: np.ndarray) -> float:
         return _param_on(a, b, p)
     lam = ((a[0] - p[0]) * r[1] - (a[1] - p[1]) * r[0]) / den
     return float(np.clip(lam, 0.0, 1.0))
-
-
-def _ro(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 # --- global optimum: visibility graph -------------------------------------------------------
@@ -186,7 +180,7 @@ class VisibilityGraph:
         # may run through it (and no shortest path turns at a wall point).
         self.pinches = _wall_pinches(scene)
         corners, self.prev, self.next = _convex_corners(self.blockers, scene.field, self.tol)
-        self.corners = _ro(corners)
+        self.corners = frozen(corners, float)
         self._neighbours: dict[int, np.ndarray] = {}
         self._edges: np.ndarray | None = None
 
@@ -356,7 +350,7 @@ def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float]
     k = len(c)
     if vg.sees(t[None, :], s, False)[0]:
         path = np.array([s, t])
-        return Optimum(path_length(path), _ro(path), None)
+        return Optimum(path_length(path), frozen(path, float), None)
     pts = np.vstack([c.reshape(-1, 2), s, t])
     src, dst = k, k + 1
     # S joins the corners it sees along a tangent; T is reached from corners tangent to it.
@@ -401,4 +395,4 @@ def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float]
     while nodes[-1] != src:
         nodes.append(pred[nodes[-1]])
     path = pts[nodes[::-1]]
-    return Optimum(float(dist[dst]), _ro(path), None)
+    return Optimum(float(dist[dst]), frozen(path, float), None)
