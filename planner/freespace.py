@@ -384,16 +384,17 @@ class _Corners:
         at = _angles_at(links)
         bad = []
         for i, v in enumerate(self.verts.tolist()):
-            if not self.ok(tuple(v), at.get(tuple(v), [])):
+            if not self.ok(tuple(v), list(at.get(tuple(v), {}).values())):
                 bad.append(i)
         return bad
 
 
-def _angles_at(links: np.ndarray) -> dict[tuple[float, float], list[float]]:
-    at: dict[tuple[float, float], list[float]] = {}
-    for a, b in links.tolist():
-        at.setdefault(tuple(a), []).append(math.atan2(b[1] - a[1], b[0] - a[0]))
-        at.setdefault(tuple(b), []).append(math.atan2(a[1] - b[1], a[0] - b[0]))
+def _angles_at(links: np.ndarray) -> dict[tuple[float, float], dict[int, float]]:
+    """For every link end point: link index -> direction (radians) of that link leaving it."""
+    at: dict[tuple[float, float], dict[int, float]] = {}
+    for k, (a, b) in enumerate(links.tolist()):
+        at.setdefault(tuple(a), {})[k] = math.atan2(b[1] - a[1], b[0] - a[0])
+        at.setdefault(tuple(b), {})[k] = math.atan2(a[1] - b[1], a[0] - b[0])
     return at
 
 
@@ -404,10 +405,7 @@ def _prune(links: np.ndarray, corners: _Corners) -> np.ndarray:
     lengths = np.hypot(*(links[:, 1] - links[:, 0]).T)
     alive = np.ones(len(links), dtype=bool)
     ends = [(tuple(a), tuple(b)) for a, b in links.tolist()]
-    at: dict[tuple[float, float], dict[int, float]] = {}
-    for k, (a, b) in enumerate(ends):
-        at.setdefault(a, {})[k] = math.atan2(b[1] - a[1], b[0] - a[0])
-        at.setdefault(b, {})[k] = math.atan2(a[1] - b[1], a[0] - b[0])
+    at = _angles_at(links)
     for k in np.argsort(-lengths, kind="stable"):
         a, b = ends[k]
         rest_a = [ang for j, ang in at[a].items() if j != k]
