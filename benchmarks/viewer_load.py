@@ -194,26 +194,22 @@ def main(argv: list[str] | None = None) -> int:
     print("cpu share of one core available:", results["cpu_share_of_one_core_available"])
     procs: list[Clients] = []
     try:
-        procs.append(Clients(app.port, 1))
-        one = list(wait_for(lambda: len(app.sessions) == 1 and app.sessions, 60).values())
-        prepare(one)
-        for speed in (None, args.speed):
-            key = f"one_client_{'unlimited' if speed is None else speed}"
-            results[key] = measure_playing(one, procs, args.seconds, speed)
-            print(f"{key}:", results[key], flush=True)
-        results["idle_one_client"] = measure_idle(one, args.seconds)
-        print("idle_one_client:", results["idle_one_client"], flush=True)
+        def phase(total: int, label: str, idle_key: str, idle_label: str, timeout: float) -> None:
+            """Bring the client count to ``total``, then measure playing and idle."""
+            procs.append(Clients(app.port, total - len(app.sessions)))
+            sessions = list(wait_for(lambda: len(app.sessions) == total and app.sessions,
+                                     timeout).values())
+            prepare(sessions)
+            for speed in (None, args.speed):
+                key = f"{label}_{'unlimited' if speed is None else speed}"
+                results[key] = measure_playing(sessions, procs, args.seconds, speed)
+                print(f"{key}:", results[key], flush=True)
+            results[idle_key] = measure_idle(sessions, args.seconds)
+            print(f"{idle_label}:", results[idle_key], flush=True)
 
-        procs.append(Clients(app.port, args.clients - 1))
-        many = list(wait_for(lambda: len(app.sessions) == args.clients and app.sessions,
-                             120).values())
-        prepare(many)
-        for speed in (None, args.speed):
-            key = f"{args.clients}_clients_{'unlimited' if speed is None else speed}"
-            results[key] = measure_playing(many, procs, args.seconds, speed)
-            print(f"{key}:", results[key], flush=True)
-        results["idle_many_clients"] = measure_idle(many, args.seconds)
-        print(f"idle_{args.clients}_clients:", results["idle_many_clients"], flush=True)
+        phase(1, "one_client", "idle_one_client", "idle_one_client", 60)
+        phase(args.clients, f"{args.clients}_clients", "idle_many_clients",
+              f"idle_{args.clients}_clients", 120)
     finally:
         for p in procs:
             p.close()
