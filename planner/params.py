@@ -27,6 +27,7 @@ __all__ = [
     "STRUCTURAL",
     "ColonyParams",
     "validate_value",
+    "validate_viewer_value",
     "add_colony_arguments",
     "colony_params_from_args",
 ]
@@ -50,6 +51,8 @@ class Param:
         choices: allowed values for ``choice`` (for ``grid``: the allowed strings).
         structural: True if changing it restarts the colony (see ``Colony.set_params``).
         label: short UI label (``"α"``).
+        viewer_hi: upper bound in the browser viewer when tighter than ``hi`` (what one
+            browser tab may make the server spend; see :func:`validate_viewer_value`).
     """
 
     name: str
@@ -63,6 +66,7 @@ class Param:
     choices: tuple = ()
     structural: bool = False
     label: str = ""
+    viewer_hi: float | None = None
 
 
 COLONY_PARAMS: tuple[Param, ...] = (
@@ -70,9 +74,10 @@ COLONY_PARAMS: tuple[Param, ...] = (
           "colony variant: classic (formulas 4-7) or improved (section IV.B)",
           "choice", ("classic", "improved"), True, "variant"),
     Param("ants", "--ants", 40, 1, 2000, 1,
-          "number of ants m (Table I: 40)", "int", (), True, "m"),
+          "number of ants m (Table I: 40)", "int", (), True, "m", 500),
     Param("iterations", "--iterations", 500, 1, 100000, 1,
-          "iteration budget Nc (Table I: 500); also sets the q0 schedule", "int", (), True, "Nc"),
+          "iteration budget Nc (Table I: 500); also sets the q0 schedule", "int", (), True, "Nc",
+          20000),
     Param("alpha", "--alpha", 1.2, 0.0, 10.0, 0.1,
           "pheromone exponent alpha (Table I: 1.2)", "float", (), False, "α"),
     Param("beta", "--beta", 3.5, 0.0, 20.0, 0.1,
@@ -103,7 +108,7 @@ COLONY_PARAMS: tuple[Param, ...] = (
           "floor on (L_g - L_G) / L_G for --global-update floor", "float", (), False, "floor"),
     Param("grid", "--grid", 11, 2, 1001, 1,
           "lambda grid: N evenly spaced values in [0, 1], or 'paper' for {0.1, ..., 1.0}",
-          "grid", ("paper",), True, "grid"),
+          "grid", ("paper",), True, "grid", 101),
     Param("refine", "--refine", False, None, None, None,
           "shrink each link's grid around the best lambdas as the colony converges",
           "bool", (), True, "refine"),
@@ -157,6 +162,24 @@ def validate_value(param: Param, value: Any) -> Any:
             raise ValueError(f"{bad}: out of range [{param.lo:g}, {param.hi:g}]")
         return value
     raise ValueError(f"{param.name}: unknown kind {kind!r}")  # pragma: no cover
+
+
+def validate_viewer_value(param: Param, value: Any) -> Any:
+    """:func:`validate_value`, then the viewer's own (tighter) range ``param.viewer_hi``.
+
+    A browser tab must not be able to make the server spend gigabytes (the colony's
+    pheromone and lookup tables grow as links x grid^2, its tours as ants x links), so the
+    viewer accepts less than the command line does.
+
+    Raises:
+        ValueError: naming the parameter, the value and the viewer's range.
+    """
+    value = validate_value(param, value)
+    hi = param.viewer_hi
+    if hi is not None and not isinstance(value, str) and value > hi:
+        raise ValueError(f"{param.name}={value!r}: out of the viewer's range "
+                         f"[{param.lo:g}, {hi:g}] (the command line allows up to {param.hi:g})")
+    return value
 
 
 @dataclass(frozen=True)

@@ -66,11 +66,11 @@ def test_scene_nodes_and_controls_exist(tab):
     assert set(p.params) == {q.name for q in COLONY_PARAMS}
     assert set(p.layers) == set(LAYERS)
     assert "paper" in p.scene.options and len(p.scene.options) >= 2
-    # Every slider spans the declared range.
+    # Every slider spans the declared range (the viewer's own where it is tighter).
     for q in COLONY_PARAMS:
         h = p.params[q.name]
         if q.kind in ("int", "float") and hasattr(h, "min"):
-            assert h.min == q.lo and h.max == q.hi
+            assert h.min == q.lo and h.max == (q.hi if q.viewer_hi is None else q.viewer_hi)
     # The route of the paper scene is the published one.
     assert s.route.dijkstra.length == pytest.approx(229.0611, abs=1e-3)
     wait_for(lambda: "229.0611" in p.stats.content)

@@ -90,6 +90,26 @@ class FakeBrowser:
         return [str((m.get("props") or {}).get("title", ""))
                 for m in self.of_type("NotificationShowMessage")]
 
+    def gui_uuid(self, label: str, kind: str = "") -> str:
+        """The uuid of the GUI element created with this label (for a server in another
+        process, whose handles the test cannot reach); ``kind`` narrows by message type."""
+        with self._lock:
+            for m in self.messages:
+                t = str(m.get("type", ""))
+                if (t.startswith("Gui") and kind in t
+                        and (m.get("props") or {}).get("label") == label):
+                    return str(m["uuid"])
+        raise KeyError(f"no GUI element labelled {label!r}")
+
+    def has_node(self, name: str) -> bool:
+        """True once a scene node of this name was created."""
+        with self._lock:
+            return any(m.get("name") == name for m in self.messages)
+
+    def send_value(self, uuid: str, value: Any) -> None:
+        """Change a GUI input by uuid."""
+        self.send("GuiUpdateMessage", uuid=uuid, updates={"value": value})
+
     # GUI and gizmo interaction, as the web client does it.
     def set_value(self, handle: Any, value: Any) -> None:
         """Change a GUI input (slider, checkbox, dropdown, number)."""

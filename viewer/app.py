@@ -12,10 +12,14 @@ camera presets and notifications stay per browser.
 
 from __future__ import annotations
 
+import ctypes
+import gc
 import logging
+import socket
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +53,10 @@ class ViewerApp:
         self.sessions: dict[int, Session] = {}
         self.shared_session: Session | None = None
         self.closed_sessions = 0
+        problem = bind_error(host)
+        if problem:  # viser would hang on an address that is not this machine's
+            raise OSError(problem)
+        quiet_browser_errors()
         self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.port = int(self.server.get_port())
         self.server.gui.configure_theme(show_share_button=False, control_width="medium",
@@ -115,6 +123,7 @@ class ViewerApp:
         if session is not None:
             session.close()
             self.closed_sessions += 1
+            release_memory()
         elif self.shared_session is not None and not self.server.get_clients():
             self.shared_session.request("pause")  # nobody watching: stop burning CPU
 
@@ -139,6 +148,79 @@ def host_warning(host: str) -> str | None:
             "viewer (no authentication). Use --host 127.0.0.1 to keep it local.")
 
 
+class OneLine(logging.Filter):
+    """Log what a browser's malformed message makes viser's event loop raise in one line.
+
+    viser casts a GUI value to the control's type on its event loop (``int("many")``) and
+    drops a connection that sends bytes that are not msgpack; asyncio and websockets then log
+    the exception with a traceback. Nothing is broken (the server serves on), so it becomes a
+    one-line warning.
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        if exc is None and "exception" in getattr(record, "__dict__", {}):
+            exc = record.__dict__.get("exception")
+        context = getattr(record, "args", None)
+        if exc is None and isinstance(context, dict):
+            exc = context.get("exception")
+        if exc is not None:
+            first = record.getMessage().splitlines()[0] if record.msg else ""
+            record.msg = "viser: %s (%s: %s)"
+            record.args = (first[:80], type(exc).__name__, str(exc)[:200])
+            record.exc_info = None
+            record.exc_text = None
+            record.levelno, record.levelname = logging.WARNING, "WARNING"
+        return True
+
+
+def quiet_browser_errors() -> None:
+    """Install :class:`OneLine` on the loggers viser's loop reports through (idempotent)."""
+    for name in ("asyncio", "websockets.server", "websockets"):
+        logger = logging.getLogger(name)
+        if not any(isinstance(f, OneLine) for f in logger.filters):
+            logger.addFilter(OneLine())
+    # The last frame of a tab that just closed is queued on a closed connection: expected.
+    warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")
+
+
+def release_memory() -> None:
+    """Give a closed session's memory back to the operating system.
+
+    Dropping the last reference frees the arrays, but glibc keeps freed blocks of the worker
+    threads' arenas (and large blocks below its adaptive mmap threshold) for reuse, so the
+    process's resident size would stay at the closed tab's peak. ``malloc_trim`` returns them.
+    """
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc: nothing to trim
+        pass
+
+
+def bind_error(host: str) -> str | None:
+    """Why ``host`` cannot be listened on (None if it can).
+
+    viser retries the next port on *any* bind error and never returns when the address itself
+    is not one of this machine's (it tries 1000 ports, then waits forever), so the address is
+    tried here first with a throw-away socket on an OS-chosen port.
+    """
+    try:
+        infos = socket.getaddrinfo(host or None, 0, type=socket.SOCK_STREAM,
+                                   flags=socket.AI_PASSIVE)
+    except (socket.gaierror, UnicodeError, ValueError) as exc:
+        return f"cannot resolve host {host!r}: {exc}"
+    last = "no address"
+    for family, kind, proto, _, addr in infos:
+        try:
+            with socket.socket(family, kind, proto) as sock:
+                sock.bind(addr)
+            return None
+        except OSError as exc:
+            last = exc.strerror or str(exc)
+    return f"cannot listen on {host}: {last}"
+
+
 def _load(scene: Scene | str | Path) -> Scene:
     return scene if isinstance(scene, Scene) else load_scene(scene)
 
@@ -161,13 +243,17 @@ def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", por
     except SceneError as exc:
         print(f"antlink serve: {exc}", file=sys.stderr)
         return 2
+    problem = bind_error(host)
+    if problem:
+        print(f"antlink serve: {problem}", file=sys.stderr)
+        return 1
     warning = host_warning(host)
     if warning:
         print(f"antlink serve: {warning}", file=sys.stderr)
     try:
         app = ViewerApp(loaded, host=host, port=port, shared=shared)
     except OSError as exc:
-        print(f"antlink serve: cannot listen on {host}:{port}: {exc}", file=sys.stderr)
+        print(f"antlink serve: {exc}".replace("\n", " "), file=sys.stderr)
         return 1
     if app.port != port and port != 0:
         print(f"antlink serve: port {port} is busy, using {app.port}", file=sys.stderr)

@@ -44,6 +44,11 @@ def grid_from_gui(text: str) -> int | str:
     return text if text == "paper" else int(text)
 
 
+def param_label(p: Param) -> str:
+    """The label of a parameter's control."""
+    return p.label or p.name
+
+
 def param_control(gui: Any, p: Param, value: Any) -> Any:
     """Create the control for one declared parameter with its current ``value``.
 
@@ -51,7 +56,7 @@ def param_control(gui: Any, p: Param, value: Any) -> Any:
     iteration budget become number inputs: a slider over 0..2^32 is unusable), choice a
     dropdown, bool a checkbox, grid a dropdown of common grids plus the current one.
     """
-    label = p.label or p.name
+    label = param_label(p)
     hint = f"{p.name}: {p.help}"
     if p.kind == "choice":
         return gui.add_dropdown(label, tuple(str(c) for c in p.choices), initial_value=str(value),
@@ -64,12 +69,13 @@ def param_control(gui: Any, p: Param, value: Any) -> Any:
             options.append(grid_to_gui(value))
         return gui.add_dropdown(label, tuple(options), initial_value=grid_to_gui(value),
                                 hint=hint)
+    top = p.hi if p.viewer_hi is None else p.viewer_hi  # the viewer's own range
     if p.kind == "int":
-        lo, hi, step = int(p.lo), int(p.hi), int(p.step or 1)
+        lo, hi, step = int(p.lo), int(top), int(p.step or 1)
         if hi - lo > 2000:
             return gui.add_number(label, int(value), min=lo, max=hi, step=step, hint=hint)
         return gui.add_slider(label, lo, hi, step, int(value), hint=hint)
-    lo, hi, step = float(p.lo), float(p.hi), float(p.step or 0.01)
+    lo, hi, step = float(p.lo), float(top), float(p.step or 0.01)
     if (hi - lo) / step > 5000:
         return gui.add_number(label, float(value), min=lo, max=hi, step=step, hint=hint)
     return gui.add_slider(label, lo, hi, step, float(value), hint=hint)
@@ -81,7 +87,7 @@ def control_value(p: Param, raw: Any) -> Any:
         return grid_from_gui(str(raw))
     if p.kind == "int":
         f = float(raw)
-        if not np.isfinite(f):
+        if not np.isfinite(f) or abs(f) > 2.0**53:
             raise ValueError(f"{p.name}={raw!r}: expected an integer")
         return int(round(f))
     if p.kind == "float":

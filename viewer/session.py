@@ -33,7 +33,7 @@ from planner.aco import Colony, ColonySnapshot
 from planner.dijkstra import DijkstraStep, dijkstra_steps
 from planner.freespace import FreeSpace, build_free_space
 from planner.optimum import visibility_graph
-from planner.params import PARAMS_BY_NAME, ColonyParams
+from planner.params import PARAMS_BY_NAME, ColonyParams, validate_viewer_value
 from planner.route import Route, plan_route
 from planner.scene import Scene, SceneError, list_scenes, load_scene
 from viewer.drawing import Drawing, lift
@@ -257,6 +257,19 @@ class Session:
 
     # ------------------------------------------------------------------ worker
     def _run(self) -> None:
+        try:
+            self._loop()
+        finally:
+            self._release()
+
+    def _release(self) -> None:
+        """Drop what the run holds (a closed tab's colony can be tens of MB)."""
+        self.colony = None
+        self.snapshot = None
+        self.dsteps = []
+        self._pending = {}
+
+    def _loop(self) -> None:
         while True:
             with self._cond:
                 if self._stopping:
@@ -310,6 +323,10 @@ class Session:
                     getattr(self, f"_on_{kind}")(value, client)
                 except SceneError as exc:
                     self._notify(client, "Not possible", str(exc))
+                except (ValueError, TypeError, KeyError, IndexError) as exc:
+                    # A browser sent something we refuse: one line, no traceback.
+                    log.warning("%s: refused %s=%.80r: %.160s", self.name, kind, value, exc)
+                    self._notify(client, "Refused", f"{kind}: {str(exc)[:300]}")
                 except Exception as exc:
                     self.errors += 1
                     log.exception("%s: request %s=%r failed", self.name, kind, value)
@@ -512,11 +529,12 @@ class Session:
         if p is None:
             raise ValueError(f"unknown parameter {name!r}")
         try:
-            v = control_value(p, raw)
+            v = validate_viewer_value(p, control_value(p, raw))
             new = self.params.replace(**{p.name: v})
-        except (ValueError, TypeError) as exc:
+        except (ValueError, TypeError, OverflowError) as exc:
+            log.warning("%s: refused parameter %s=%.80r: %.160s", self.name, p.name, raw, exc)
             self.panels.show_params(self.params)  # put the control back
-            self._notify(client, "Invalid parameter", str(exc))
+            self._notify(client, "Invalid parameter", str(exc)[:300])
             return
         if new == self.params:
             return
