@@ -30,6 +30,7 @@ See ``docs/algorithm.md`` for the formula-to-code map and every interpretation m
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -48,6 +49,7 @@ __all__ = [
     "grid_lambdas",
     "path_length",
     "PAPER_GRID",
+    "tour_stagnation",
 ]
 
 PAPER_GRID: np.ndarray = np.round(np.arange(1, 11) / 10.0, 12)
@@ -86,8 +88,48 @@ REFINE_BOOST = 1.0
 REFINE_LOOKAHEAD = True
 """With refine: after the first refine, estimate the distance to go along the incumbent."""
 
+RESTART_STAGNATION = 0.9
+"""Stagnation response: the colony counts as stagnated at a stagnation measure >= this."""
+
+RESTART_PATIENCE = 25
+"""Stagnation response: re-initialise once stagnated and the best is this many iterations old."""
+
 GAMMA_FIRST_STAGE_ONLY = True
 """With refine: the obstacle factor acts on the full-link grid only (the first stage)."""
+
+
+def _max_entropy(m: int, g: int) -> float:
+    """The largest entropy m ants can have on g points (counts as equal as possible)."""
+    if m <= 1 or g <= 1:
+        return 0.0
+    q, r = divmod(m, g)
+    clogc = 0.0
+    for c, k in ((q + 1, r), (q, g - r)):
+        if c > 1:
+            clogc += k * c * math.log(c)
+    return math.log(m) - clogc / m
+
+
+def tour_stagnation(points: np.ndarray, grid_size: int) -> float:
+    """Stagnation of one iteration: ``1 - H / H_max`` from the ants' grid points.
+
+    ``points`` is ``(m, n)``, the grid index each ant chose on each link. ``H`` is the mean
+    over the links of the entropy of the ants' distribution over that link's points, and
+    ``H_max`` the largest mean entropy m ants can have on ``grid_size`` points. 0: the ants
+    are spread as evenly as they can be; 1: every ant walked the same tour (also for
+    m = 1 or no links). The colony computes the same value from its edge counts.
+    """
+    points = np.asarray(points)
+    m, n = points.shape
+    h_max = _max_entropy(m, grid_size)
+    if n == 0 or h_max <= 0.0:
+        return 1.0
+    h = 0.0
+    for k in range(n):
+        c = np.bincount(points[:, k], minlength=grid_size)
+        c = c[c > 0] / m
+        h -= float((c * np.log(c)).sum())
+    return min(1.0, max(0.0, 1.0 - h / n / h_max))
 
 
 def grid_lambdas(grid: int | str) -> np.ndarray:
@@ -119,6 +161,14 @@ class ColonySnapshot:
         history: ``(iteration,)`` best so far after each iteration.
         iter_best_history: ``(iteration,)`` iteration best length of each iteration.
         done: True once ``iteration == Nc``.
+        stagnation: this iteration's stagnation measure in [0, 1]: one minus the normalised
+            tour entropy of the ants' points (see :func:`tour_stagnation`); 0 = the ants'
+            points are spread as evenly as m ants can spread over the grid, 1 = every ant
+            walked the same tour.
+        restarted: True if the pheromone was re-initialised after this iteration (the
+            improved variant's stagnation response, ``--restart``).
+        stagnation_history: ``(iteration,)`` the stagnation measure of each iteration.
+        restarts: pheromone re-initialisations so far.
     """
 
     iteration: int
@@ -137,6 +187,10 @@ class ColonySnapshot:
     history: np.ndarray
     iter_best_history: np.ndarray
     done: bool
+    stagnation: float
+    restarted: bool
+    stagnation_history: np.ndarray
+    restarts: int
 
 
 class Colony:
@@ -255,6 +309,10 @@ class Colony:
         self._iteration = 0
         self._history = np.empty(p.iterations)
         self._iter_hist = np.empty(p.iterations)
+        self._stag_hist = np.empty(p.iterations)
+        self._restarts = 0
+        self._restarted = False
+        self._last_restart = 0
         self._best_length = np.inf
         self._best_exact = np.inf
         self._best_idx = np.zeros(n + 2, dtype=np.intp)
@@ -265,6 +323,10 @@ class Colony:
         self._last: tuple = ()
         m = p.ants
         self._counts = np.arange(m * (n + 1) + 1, dtype=float)
+        # tour entropy (tour_stagnation): c log c per possible count of ants on one point
+        self._clogc = np.zeros(m + 1)
+        self._clogc[2:] = self._counts[2 : m + 1] * np.log(self._counts[2 : m + 1])
+        self._h_max = _max_entropy(m, G)
         self._keep_key = (-1.0, -1.0)
         self._keep = self._counts
         nG = n * G
@@ -356,7 +418,9 @@ class Colony:
         D = self._D[:n]
         if p.variant == "classic":
             eta = 1.0 / np.maximum(D, DIST_REG * self._d_st)
-            self._H = np.maximum(eta**p.beta, H_MIN).reshape(n * G, G)
+            self._eta_beta = eta**p.beta
+            self._gamma_eps = np.ones((n, G))
+            self._H = np.maximum(self._eta_beta, H_MIN).reshape(n * G, G)
             return
         # improved: A*-style eta (formula 9) with mu = 1 + (mu0 - 1) d_jT / d_ST
         dT = self._dT
@@ -379,7 +443,9 @@ class Colony:
         # the obstacle factor is used "at the beginning of searching": on the full-link grid
         # only; once refine has narrowed the windows it is dropped (docs/algorithm.md)
         eps = 0.0 if (self._refines and GAMMA_FIRST_STAGE_ONLY) else p.epsilon
-        H = (1.0 / f) ** p.beta * (gamma**eps)[:, None, :]
+        self._eta_beta = (1.0 / f) ** p.beta
+        self._gamma_eps = gamma**eps
+        H = self._eta_beta * self._gamma_eps[:, None, :]
         self._H = np.maximum(H, H_MIN).reshape(n * G, G)
 
     # ------------------------------------------------------------------ one iteration
@@ -524,13 +590,71 @@ class Colony:
 
         self._history[it - 1] = self._best_exact
         self._iter_hist[it - 1] = lg
+        self._stag_hist[it - 1] = self._stagnation(E_flat)
         self._iteration = it
         self._last = (E, lengths, ib, iw, q0, self._grid, self._X)
+        self._restarted = False
+        if (improved and p.restart == "on" and it < p.iterations
+                and self._stag_hist[it - 1] >= RESTART_STAGNATION
+                and it - max(self._best_iteration, self._last_restart) >= RESTART_PATIENCE):
+            self._reinitialise()
         if (p.refine and n and it < p.iterations
                 and it - self._best_iteration >= REFINE_PATIENCE
                 and it - self._last_refine >= REFINE_PATIENCE):
             self._last_refine = it
             self._refine()
+
+    def _reinitialise(self) -> None:
+        """The stagnation response: pheromone back to tau0 (the best so far is kept)."""
+        self._tau.fill(self._params.tau0)
+        self._restarts += 1
+        self._restarted = True
+        self._last_restart = self._iteration
+
+    def _stagnation(self, E_flat: np.ndarray) -> float:
+        """One minus the normalised tour entropy of this iteration (see tour_stagnation)."""
+        n, G = self._n, self._G
+        if n == 0 or self._h_max <= 0.0:
+            return 1.0
+        # ants on point i of link k = edges leaving (layer k, point i), blocks 1..n
+        ids = E_flat[self._params.ants :]  # blocks 1..n (E is (n + 1, m), block-major)
+        counts = np.bincount(ids // G, None, (n + 1) * G)[G:]
+        m = self._params.ants
+        h = np.log(m) - float(self._clogc.take(counts).sum()) / (n * m)  # mean entropy per link
+        return min(1.0, max(0.0, 1.0 - h / self._h_max))
+
+    def transition_terms(self, layer: int, point: int) -> dict[str, Any]:
+        """The factors of the transition rule for one ant, as the next iteration will use them.
+
+        ``layer`` is the link the ant chooses a point on (0 = the first link, whose previous
+        layer is S), ``point`` the grid point it stands on in the previous layer (0 for S).
+        Returns ``tau_alpha``, ``eta_beta``, ``gamma_epsilon`` and ``probability`` (the
+        roulette-wheel probabilities, formula 4 or 10), one value per candidate point of link
+        ``layer``, and ``q0``, the probability of the greedy choice (formula 12) in the next
+        iteration. Classic variant: ``gamma_epsilon`` is all ones and ``q0`` is 0.
+
+        Raises:
+            ValueError: for a layer outside ``0 .. n - 1`` or a point outside the grid.
+        """
+        n, G = self._n, self._G
+        if not 0 <= layer < n:
+            raise ValueError(f"layer {layer}: the route has {n} link(s) (0 .. {n - 1})")
+        hi = 0 if layer == 0 else G - 1
+        if not 0 <= point <= hi:
+            raise ValueError(f"point {point}: out of range 0 .. {hi} for layer {layer}")
+        p = self._params
+        tau_alpha = self._tau[layer, point] ** p.alpha
+        eta_beta = self._eta_beta[layer, point].copy()
+        gamma_eps = self._gamma_eps[layer].copy()
+        w = np.maximum(tau_alpha * eta_beta * gamma_eps, 0.0)
+        total = w.sum()
+        prob = w / total if total > 0 else np.full(G, 1.0 / G)
+        it = self._iteration + 1
+        q0 = 0.0
+        if p.variant == "improved" and it <= p.iterations:
+            q0 = max(0.0, p.delta * (p.iterations - it) / p.iterations)
+        return {"tau_alpha": tau_alpha, "eta_beta": eta_beta, "gamma_epsilon": gamma_eps,
+                "probability": prob, "q0": float(q0)}
 
     def _tour_indices(self, E: np.ndarray) -> np.ndarray:
         """Layer indices ``(k, n + 2)`` of the tours whose edge ids are the columns of E."""
@@ -598,6 +722,10 @@ class Colony:
             history=frozen(self._history[:it]),
             iter_best_history=frozen(self._iter_hist[:it]),
             done=self.done,
+            stagnation=float(self._stag_hist[it - 1]),
+            restarted=self._restarted,
+            stagnation_history=frozen(self._stag_hist[:it]),
+            restarts=self._restarts,
         )
 
 

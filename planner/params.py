@@ -101,6 +101,9 @@ COLONY_PARAMS: tuple[Param, ...] = (
           "choice", ("paper", "floor", "classic"), False, "global"),
     Param("global_floor", "--global-floor", 0.01, 0.0, 1.0, 0.005,
           "floor on (L_g - L_G) / L_G for --global-update floor", "float", (), False, "floor"),
+    Param("restart", "--restart", "on", None, None, None,
+          "improved: re-initialise the pheromone when the colony stagnates (ours; off = the "
+          "paper's dynamics)", "choice", ("on", "off"), False, "restart"),
     Param("grid", "--grid", 11, 2, 1001, 1,
           "lambda grid: N evenly spaced values in [0, 1], or 'paper' for {0.1, ..., 1.0}",
           "grid", ("paper",), True, "grid"),
@@ -180,6 +183,7 @@ class ColonyParams:
     epsilon: float = 0.25
     global_update: str = "floor"
     global_floor: float = 0.01
+    restart: str = "on"
     grid: GridValue = 11
     refine: bool = False
     seed: int = 0
