@@ -110,12 +110,15 @@ def _solve(args: argparse.Namespace) -> int:
     fs = build_free_space(scene)
     route = plan_route(fs, start, target)
     result = solve_result(scene, fs, route)
-    if route.reachable and args.colony:
-        from planner.aco import run_colony
-
+    if route.reachable:
         params = colony_params_from_args(args)
-        result["aco"] = run_colony(route.start, route.target, route.portals, scene.obstacles,
-                                   params)
+        _add_grid_optimum(result, route, params)
+        if args.colony:
+            from planner.aco import run_colony
+
+            result["aco"] = run_colony(route.start, route.target, route.portals,
+                                       scene.obstacles, params)
+        result["gaps"] = _gaps(result)
     if args.json:
         print(json.dumps(result))
     else:
@@ -158,6 +161,25 @@ def solve_result(scene: Any, fs: Any, route: Any) -> dict[str, Any]:
     return out
 
 
+def _add_grid_optimum(result: dict[str, Any], route: Any, params: Any) -> None:
+    """``optimum.grid_*``: the best path the colony's (first) grid holds (planner/grid_optimum)."""
+    from planner.aco import grid_lambdas
+    from planner.grid_optimum import grid_optimum
+
+    g = grid_optimum(route.start, route.target, route.portals, grid_lambdas(params.grid))
+    result["optimum"].update(grid=params.grid, grid_length=g.length, grid_path=g.path.tolist(),
+                             grid_lambdas=g.lambdas.tolist())
+
+
+def _gaps(r: dict[str, Any]) -> dict[str, Any]:
+    from planner.grid_optimum import gap_decomposition
+
+    opt = r["optimum"]
+    colony = r["aco"]["length"] if "aco" in r else None
+    return gap_decomposition(r["dijkstra"]["length"], opt["grid_length"],
+                             opt["corridor_length"], opt["global_length"], colony)
+
+
 def _pt(p: Sequence[float]) -> str:
     return "(" + ", ".join(f"{v:g}" for v in p) + ")"
 
@@ -182,17 +204,25 @@ def _table(r: dict[str, Any], fs: Any) -> str:
         rows.append((f"ACO {a['variant']}", a["length"],
                      f"{gain:.2f} % shorter; best at iteration {a['best_iteration']} of "
                      f"{a['iterations']}, {a['elapsed_s'] * 1e3:.1f} ms"))
+    rows.append(("grid optimum", opt["grid_length"],
+                 f"exact, best path on the colony's grid ({opt['grid']})"))
     rows.append(("corridor optimum", opt["corridor_length"], "exact, same link lines"))
     rows.append(("global optimum", opt["global_length"], "exact, visibility graph"))
     lines.append(f"{'':18s}{'length':>12s}   ")
     for name, length, note in rows:
         lines.append(f"{name:18s}{length:12.4f}   {note}")
-    if "aco" in r:
-        a = r["aco"]
-        gap = 100 * (a["length"] / opt["corridor_length"] - 1) if opt["corridor_length"] else 0
-        lines.append("")
-        lines.append(f"colony gap to the corridor optimum: {gap:.4f} %")
+    g = r.get("gaps", {})
+    lines.append("")
+    lines.append("gaps: " + "  ".join(
+        f"{label} {_fmt_pct(g.get(key))}" for key, label in (
+            ("dijkstra_to_grid", "Dijkstra->grid"), ("grid_to_corridor", "grid->corridor"),
+            ("corridor_to_global", "corridor->global"), ("colony_to_grid", "colony->grid"))
+        if key in g))
     return "\n".join(lines)
+
+
+def _fmt_pct(x: float | None) -> str:
+    return "-" if x is None else f"{x:.4f} %"
 
 
 def _bench(args: argparse.Namespace) -> int:
