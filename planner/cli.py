@@ -92,6 +92,10 @@ def _parser() -> argparse.ArgumentParser:
     serve.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     serve.add_argument("--shared", action="store_true",
                        help="one session for every browser tab (a lecture)")
+    serve.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
+                       help="start point S (default: the scene's)")
+    serve.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"),
+                       help="target point T (default: the scene's)")
     serve.set_defaults(func=_serve, subparser=serve)
 
     scenes = sub.add_parser("scenes", help="list the shipped scenes")
@@ -237,7 +241,9 @@ def _serve(args: argparse.Namespace) -> int:
         return _fail(f"--port {args.port}: must be 0..65535")
     from viewer.app import run_server
 
-    return int(run_server(args.scene, host=args.host, port=args.port, shared=args.shared))
+    return int(run_server(args.scene, host=args.host, port=args.port, shared=args.shared,
+                          start=tuple(args.start) if args.start else None,
+                          target=tuple(args.target) if args.target else None))
 
 
 def _scenes(args: argparse.Namespace) -> int:

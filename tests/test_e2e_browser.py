@@ -75,9 +75,11 @@ def test_controls_are_present(browser_page):
     for name in ("Play", "Pause", "Step", "Reset"):
         assert any(name == b.strip() for b in buttons), (name, buttons)
     text = _text(page)
-    for word in ("Parameters", "Scene", "Convergence", "Stats", "speed (it/s)"):
+    for word in ("Parameters", "Scene", "Convergence", "Stats", "speed (iterations/s)",
+                 "Reveal optimum"):
         assert word in text, word
-    assert _iteration_shown(page) == 0
+    assert "Dijkstra step 0 /" in text  # the status line, above the tabs
+    assert "168.37" not in text  # the answer stays hidden before Play (issue 9 item 3)
 
 
 def test_page_loads_and_canvas_renders(browser_page):
@@ -116,6 +118,23 @@ def test_play_advances_the_iteration_shown(browser_page):
     assert shown >= 3, f"iteration shown stayed at {shown}"
     page.get_by_role("button", name="Pause").evaluate("b => b.click()")
     wait_for(lambda: not session.playing, timeout=30)
+    assert session.wait_idle(30)
+    # The browser's uPlot chart (viser's test point): x fixed to 0..Nc, the curve up to the
+    # iteration reached (issue 9 item 1: it showed one point and a negative x axis).
+    nc, it = session.params.iterations, session.iteration
+    js = ("() => Object.values(window.__viserTestpoints?.uplots ?? {}).map(p => "
+          "[p.chart.scales.x.min, p.chart.scales.x.max, p.chart.data[0].length, "
+          "p.chart.data[0][p.chart.data[0].length - 1]])")
+    charts = []
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        charts = page.evaluate(js)
+        if charts and charts[0][3] == it:
+            break
+        time.sleep(0.5)
+    assert charts, "no uPlot chart on the page"
+    xmin, xmax, n, last = charts[0]
+    assert (xmin, xmax) == (0, nc) and n == it and last == it, charts
 
 
 def test_view_switch_moves_the_camera(browser_page):

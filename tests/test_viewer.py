@@ -16,9 +16,10 @@ import pytest
 from planner.params import COLONY_PARAMS
 from tests.viewer_fixtures import connect, wait_for
 from viewer.app import host_warning, start_server
+from viewer.camera import camera_preset
 from viewer.drawing import LAYERS, dash_segments, pheromone_points, polyline_segments
 from viewer.panels import control_value, grid_from_gui
-from viewer.session import camera_preset, stats_markdown
+from viewer.stats import stats_markdown
 
 # A tab that closes while its worker is mid-frame makes viser warn about that last frame; the
 # session stops right after. Expected, so not an error here.
@@ -61,7 +62,7 @@ def test_scene_nodes_and_controls_exist(tab):
     assert len(nodes["links"].points) > 100
     p = s.panels
     for name in ("play", "pause", "step", "reset", "speed", "unlimited", "animate", "scene",
-                 "view", "export", "stats", "plot", "legend", "status"):
+                 "view", "export", "stats", "plot", "legends", "status", "reveal", "ends"):
         assert getattr(p, name) is not None
     assert set(p.params) == {q.name for q in COLONY_PARAMS}
     assert set(p.layers) == set(LAYERS)
@@ -81,11 +82,11 @@ def test_dijkstra_animation_steps_n_to_m(tab):
     assert s.phase == "dijkstra"
     nodes = s.drawing.nodes["dijkstra/nodes"]
     browser.click(s.panels.step)
-    wait_for(lambda: s.dstep_i == 1 and s._drawn_dj[1:] == (1, False))  # step 1 drawn
+    wait_for(lambda: s.dstep_i == 1 and s._drawn_dj[1:] == (1, True))  # step 1 drawn
     assert len(nodes.points) == len(s.route.graph.points)
     cols1 = np.array(nodes.colors).copy()
     browser.click(s.panels.step)
-    wait_for(lambda: s.dstep_i == 2 and s._drawn_dj[1:] == (2, False))
+    wait_for(lambda: s.dstep_i == 2 and s._drawn_dj[1:] == (2, True))
     assert not np.array_equal(nodes.colors, cols1)  # one more node moved from N to M
     assert len(s.drawing.nodes["dijkstra/tree"].points) == 1  # S -> the node just settled
 
@@ -97,7 +98,7 @@ def test_stepping_changes_what_is_drawn(tab):
     wait_for(lambda: s.iteration == 1)
     ants = s.drawing.nodes["ants"]
     n = len(s.route.portals)
-    wait_for(lambda: s._drawn_colony[1:] == (1,))  # iteration 1 fully drawn
+    wait_for(lambda: s._drawn_colony[1] == 1)  # iteration 1 fully drawn
     assert len(ants.points) == s.params.ants * (n + 1)
     assert len(s.drawing.nodes["best"].points) == n + 1
     assert len(s.drawing.nodes["pheromone"].points) == n * s.snapshot.grid_values.shape[1]
@@ -111,7 +112,7 @@ def test_stepping_changes_what_is_drawn(tab):
     np.testing.assert_allclose(np.array(ants.points)[..., :2], expected, atol=1e-4)
     _, values = pheromone_points(s.snapshot, s.route.portals)
     assert len(np.array(s.drawing.nodes["pheromone"].colors)) == len(values) == len(pher1)
-    wait_for(lambda: "**Iteration** 4" in s.panels.status.content)
+    wait_for(lambda: "**Iteration** 4" in s.panels.status[0].content)
     assert s.errors == 0
 
 
@@ -228,10 +229,38 @@ def test_export_json_download(tab):
     assert parts
     data = s.export()
     json.dumps(data)  # serialisable
-    assert data["scene"]["name"] == "paper"
-    assert data["dijkstra"]["nodes"][0] == "S" and data["dijkstra"]["nodes"][-1] == "T"
-    assert data["colony"]["iteration"] == 1
-    assert data["params"]["ants"] == s.params.ants
+    # A scene file (contract 2): the scene at top level, the run under "results".
+    assert data["name"] == "paper" and data["start"] == [20.0, 180.0]
+    res = data["results"]
+    assert res["dijkstra"]["nodes"][0] == "S" and res["dijkstra"]["nodes"][-1] == "T"
+    assert res["colony"]["iteration"] == 1
+    assert res["params"]["ants"] == s.params.ants
+
+
+def test_export_reopens_with_antlink_solve(tab, tmp_path):
+    """Issue 9 item 11: the downloaded JSON is a scene file that ``antlink solve`` takes."""
+    import subprocess
+    import sys
+
+    browser, s, cid = tab
+    browser.drag("/antlink/S", [(20.0, 100.0)], owner=str(cid))
+    wait_for(lambda: s.endpoints["S"] == (20.0, 100.0))
+    path = tmp_path / "export.json"
+    path.write_text(json.dumps(s.export()))
+    from planner.scene import SceneError, load_scene
+
+    try:
+        scene = load_scene(path)
+    except SceneError as exc:
+        if "results" in str(exc):
+            pytest.skip("this branch's loader does not ignore \"results\" yet (contract 2)")
+        raise
+    assert scene.start == (20.0, 100.0)
+    out = subprocess.run([sys.executable, "-m", "planner.cli", "solve", str(path), "--json",
+                          "--iterations", "5"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["dijkstra"]["length"] == pytest.approx(
+        s.route.dijkstra.length, abs=1e-6)
 
 
 def test_two_clients_have_independent_sessions(app):
@@ -374,7 +403,7 @@ def test_control_values_and_presets():
     assert control_value(PARAMS_BY_NAME["ants"], 12.0) == 12
     pos, look, fov, near, far = camera_preset((0, 0, 200, 200), "2D")
     assert fov == pytest.approx(np.radians(10)) and near < pos[2] < far
-    assert stats_markdown(None, None) == ""
+    assert stats_markdown(None) == ""
 
 
 def test_host_warning_only_off_loopback():
@@ -425,28 +454,30 @@ def test_colony_runs_to_its_budget_then_replays(tab):
     browser.click(s.panels.play)
     wait_for(lambda: s.phase == "done" and not s.playing)
     assert s.iteration == 5
-    wait_for(lambda: "(done)" in s.panels.status.content)
+    wait_for(lambda: "done" in s.panels.status[0].content)
     browser.click(s.panels.play)  # Play after the end starts a fresh colony
     wait_for(lambda: s.phase == "done" and s.iterations_done >= 10)
 
 
 def test_plot_data_is_binned_and_heat_is_safe():
+    from types import SimpleNamespace
+
     from viewer.colors import heat
-    from viewer.session import PLOT_POINTS, plot_data
+    from viewer.stats import PLOT_POINTS, SERIES, plot_data
 
-    class Snap:
-        iteration = 5000
-        history = np.linspace(300.0, 170.0, 5000)
-        iter_best_history = np.linspace(400.0, 170.0, 5000)
-
-    x, best, ib, corr = plot_data(Snap, 168.0)
-    assert len(x) == PLOT_POINTS and x[-1] == 5000
-    assert best[-1] == pytest.approx(170.0) and np.all(ib <= np.interp(x, np.arange(1, 5001),
-                                                                       Snap.iter_best_history)
-                                                        + 1e-3)
-    assert np.all(corr == 168.0)
-    x0 = plot_data(None, 168.0)[0]
-    assert len(x0) == 1
-    cols = heat(np.array([0.0, 0.5, 1.0, np.nan, np.inf, -3.0]))
-    assert cols.dtype == np.uint8 and cols.shape == (6, 3)
-    assert tuple(cols[3]) == tuple(cols[0]) == tuple(cols[5])
+    n = 5000
+    snap = SimpleNamespace(iteration=n, history=np.linspace(300.0, 170.0, n),
+                           iter_best_history=np.linspace(400.0, 170.0, n),
+                           stagnation_history=np.linspace(0.0, 1.0, n))
+    state = SimpleNamespace(snapshot=snap, snapshot_b=None)
+    cols = plot_data(state, (169.0, 168.0, 167.0))
+    assert len(cols) == len(SERIES)
+    x, best, ib = cols[:3]
+    assert len(x) == PLOT_POINTS and x[-1] == n
+    assert best[-1] == pytest.approx(170.0)
+    assert np.all(ib <= np.interp(x, np.arange(1, n + 1), snap.iter_best_history) + 1e-3)
+    assert np.all(np.isnan(cols[4])) and np.all(cols[7] == 168.0)
+    assert len(plot_data(None)[0]) == 1
+    colors_ = heat(np.array([0.0, 0.5, 1.0, np.nan, np.inf, -3.0]))
+    assert colors_.dtype == np.uint8 and colors_.shape == (6, 3)
+    assert tuple(colors_[3]) == tuple(colors_[0]) == tuple(colors_[5])

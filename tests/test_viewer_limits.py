@@ -86,7 +86,7 @@ def test_one_hostile_tab_is_bounded_and_freed(server):
     for name, value in (("ants", 2000), ("grid", "1001"), ("grid", 1001), ("iterations", 100000),
                         ("ants", 1e300), ("ants", "many"), ("grid", "-3"), ("ants", None)):
         b.send_value(b.gui_uuid(label[name]), value)
-    b.send_value(b.gui_uuid("speed (it/s)"), -5)
+    b.send_value(b.gui_uuid("speed (iterations/s)"), -5)
     # The biggest colony the viewer accepts, at unlimited speed.
     b.send_value(b.gui_uuid(label["ants"]), int(PARAMS_BY_NAME["ants"].viewer_hi))
     b.send_value(b.gui_uuid(label["grid"]), str(int(PARAMS_BY_NAME["grid"].viewer_hi)))

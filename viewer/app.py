@@ -26,7 +26,8 @@ from typing import Any
 import viser
 
 from planner.scene import Scene, SceneError, load_scene
-from viewer.session import Session, camera_preset, set_view
+from viewer.camera import camera_preset, set_view
+from viewer.session import Session
 
 log = logging.getLogger("antlink.viewer")
 
@@ -45,7 +46,12 @@ class ViewerApp:
     """
 
     def __init__(self, scene: Scene, host: str = "127.0.0.1", port: int = 0,
-                 shared: bool = False, verbose: bool = False) -> None:
+                 shared: bool = False, verbose: bool = False,
+                 start: tuple[float, float] | None = None,
+                 target: tuple[float, float] | None = None) -> None:
+        if start is not None or target is not None:  # checked here: SceneError, one line
+            scene = scene.with_endpoints(start if start is not None else scene.start,
+                                         target if target is not None else scene.target)
         self.scene = scene
         self.shared = shared
         self.host = host
@@ -226,20 +232,29 @@ def _load(scene: Scene | str | Path) -> Scene:
 
 
 def start_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", port: int = 0,
-                 shared: bool = False, verbose: bool = False) -> ViewerApp:
+                 shared: bool = False, verbose: bool = False,
+                 start: tuple[float, float] | None = None,
+                 target: tuple[float, float] | None = None) -> ViewerApp:
     """Start the viewer without blocking (tests, benchmarks). ``port=0`` picks a free port.
 
     Raises:
-        SceneError: if the scene cannot be loaded.
+        SceneError: if the scene cannot be loaded, or S/T is not in free space.
+        OSError: if ``host`` cannot be listened on.
     """
-    return ViewerApp(_load(scene), host=host, port=port, shared=shared, verbose=verbose)
+    return ViewerApp(_load(scene), host=host, port=port, shared=shared, verbose=verbose,
+                     start=start, target=target)
 
 
 def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", port: int = 8080,
-               shared: bool = False) -> int:
-    """Serve until Ctrl-C; prints the URL. Returns a process exit code (2: bad scene)."""
+               shared: bool = False, start: tuple[float, float] | None = None,
+               target: tuple[float, float] | None = None) -> int:
+    """Serve until Ctrl-C; prints the URL. Returns a process exit code (2: bad scene or S/T,
+    1: cannot listen)."""
     try:
         loaded = _load(scene)
+        if start is not None or target is not None:
+            loaded = loaded.with_endpoints(start if start is not None else loaded.start,
+                                           target if target is not None else loaded.target)
     except SceneError as exc:
         print(f"antlink serve: {exc}", file=sys.stderr)
         return 2

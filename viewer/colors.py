@@ -24,19 +24,27 @@ START: Rgb = (30, 160, 60)
 TARGET: Rgb = (200, 60, 30)
 INVALID: Rgb = (255, 0, 200)
 
-# Dijkstra teaching colours: N (unsettled), M (settled), the node just moved from N to M.
-DIJKSTRA_N: Rgb = (150, 150, 150)
-DIJKSTRA_M: Rgb = (240, 150, 20)
-DIJKSTRA_M_DONE: Rgb = (245, 200, 140)
-DIJKSTRA_CURRENT: Rgb = (255, 230, 0)
-DIJKSTRA_TREE: Rgb = (240, 150, 20)
-DIJKSTRA_TREE_DONE: Rgb = (248, 210, 150)
+# Dijkstra teaching colours: N (tentative) pale blue, M (settled) navy, the node just moved
+# gold; the predecessor tree light blue, the initial path strong blue. No colour of the colony
+# (oranges, green) is reused here, so the two stages never look alike.
+DIJKSTRA_N: Rgb = (165, 185, 215)
+DIJKSTRA_M: Rgb = (25, 60, 140)
+DIJKSTRA_M_DONE: Rgb = (120, 140, 185)
+DIJKSTRA_CURRENT: Rgb = (255, 200, 0)
+DIJKSTRA_TREE: Rgb = (90, 140, 220)
+DIJKSTRA_TREE_DONE: Rgb = (170, 195, 235)
 INITIAL_PATH: Rgb = (30, 90, 230)
 
-ANT_SHORT: Rgb = (255, 140, 0)
-ANT_LONG: Rgb = (150, 150, 150)
-BEST_PATH: Rgb = (20, 190, 60)
+# Ant tours from the iteration's shortest (dark orange) to its longest (pale peach): warm
+# colours only, nothing grey or blue that could be read as Dijkstra's.
+ANT_SHORT: Rgb = (230, 95, 0)
+ANT_LONG: Rgb = (250, 215, 170)
+ITER_BEST: Rgb = ANT_SHORT
+BEST_PATH: Rgb = (20, 170, 60)
 CORRIDOR_GHOST: Rgb = (185, 185, 215)
+GRID_OPT: Rgb = (170, 120, 20)
+RACE_B: Rgb = (0, 150, 200)
+RACE_B_ITER: Rgb = (120, 200, 230)
 
 # (position in [0, 1], colour) stops of the pheromone scale ("YlOrRd"-like): little pheromone
 # is pale and fades into the light ground, much is dark red, so the trail stands out.

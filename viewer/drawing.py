@@ -34,8 +34,10 @@ LAYERS: dict[str, str] = {
     "ants": "ant tours",
     "pheromone": "pheromone",
     "best": "best path",
-    "corridor": "corridor optimum (ghost)",
+    "corridor": "corridor optimum (ghost, once revealed)",
 }
+HIDDEN_UNTIL_REVEALED = frozenset({"corridor", "visibility/path"})
+"""Nodes that give the answer away: shown only after "Reveal optimum"."""
 DEFAULT_HIDDEN = frozenset({"cells", "visibility", "graph"})
 MAX_AUTO_LABELS = 80
 """Scenes with more link lines start with their V labels hidden."""
@@ -109,6 +111,7 @@ class Drawing:
         self.api = api
         self.visible: dict[str, bool] = {k: k not in DEFAULT_HIDDEN for k in LAYERS}
         self.layers: dict[str, list[Any]] = {k: [] for k in LAYERS}
+        self.layer_keys: dict[str, list[str]] = {k: [] for k in LAYERS}
         self.nodes: dict[str, Any] = {}
         self.unit = 1.0
         self.marker = 1.0  # marker scale (<= 1) for dense scenes
@@ -116,14 +119,27 @@ class Drawing:
         self.gizmos: dict[str, Any] = {}
         self._const_colors: dict[str, colors.Rgb] = {}
         self._labels_chosen = False  # the user toggled the labels layer: respect their choice
+        self.revealed = False
 
     # ------------------------------------------------------------------ helpers
     def _add(self, layer: str | None, key: str, handle: Any) -> Any:
         self.nodes[key] = handle
         if layer is not None:
             self.layers[layer].append(handle)
-            handle.visible = self.visible[layer]
+            self.layer_keys[layer].append(key)
+            handle.visible = self._shown(layer, key)
         return handle
+
+    def _shown(self, layer: str, key: str) -> bool:
+        return self.visible[layer] and (self.revealed or key not in HIDDEN_UNTIL_REVEALED)
+
+    def set_revealed(self, revealed: bool) -> None:
+        """Show or hide the optima's ghosts (their layers' checkboxes still apply)."""
+        self.revealed = bool(revealed)
+        for key in HIDDEN_UNTIL_REVEALED:
+            layer = "corridor" if key == "corridor" else "visibility"
+            if key in self.nodes:
+                self.nodes[key].visible = self._shown(layer, key)
 
     def _segments(self, layer: str | None, key: str, segs: np.ndarray, rgb: colors.Rgb,
                   z: float, px: float) -> Any:
@@ -155,6 +171,7 @@ class Drawing:
         if self.nodes:
             self.api.remove_by_name(ROOT)
         self.layers = {k: [] for k in LAYERS}
+        self.layer_keys = {k: [] for k in LAYERS}
         self.nodes = {}
         self.gizmos = {}
         self._const_colors = {}
@@ -198,8 +215,8 @@ class Drawing:
         self._add("links", "midpoints", api.add_point_cloud(
             f"{ROOT}/midpoints", lift(mids, 0.45 * u), colors.MIDPOINT,
             point_size=2.2 * mk, point_shape="circle", precision="float32"))
-        if len(mids) > MAX_AUTO_LABELS and not self._labels_chosen:
-            self.visible["labels"] = False  # hundreds of labels hide the scene; opt in
+        if not self._labels_chosen:  # hundreds of labels hide a scene: opt in there
+            self.visible["labels"] = len(mids) <= MAX_AUTO_LABELS
         for k, m in enumerate(mids):
             self._add("labels", f"labels/V{k + 1}", api.add_label(
                 f"{ROOT}/labels/V{k + 1}", f"V{k + 1}", position=tuple(lift(m, 1.0 * u)),
@@ -251,8 +268,10 @@ class Drawing:
         """Draw the visibility graph's corner-to-corner edges (a per-scene layer)."""
         self.set_segments("visibility/edges", edges, colors.VISIBILITY, 0.25 * self.unit)
 
-    def set_route(self, route: Any) -> None:
+    def set_route(self, route: Any, revealed: bool | None = None) -> None:
         """Draw what depends on S/T but not on the animation: graph, optima."""
+        if revealed is not None:
+            self.set_revealed(revealed)
         u = self.unit
         g = route.graph
         pts = np.asarray(g.points, dtype=np.float64).reshape(-1, 2)
@@ -268,8 +287,9 @@ class Drawing:
     def set_dijkstra(self, route: Any, step: Any | None, finished: bool) -> None:
         """Colour the midpoint-graph nodes by Dijkstra's sets after ``step``.
 
-        N (not yet settled) grey, M (settled) orange, the node just moved yellow; the
-        predecessor tree of M in orange; once ``finished`` the initial path in blue.
+        N (tentative) pale blue, M (settled) navy, the node just moved gold, the predecessor
+        tree of M; once ``finished`` only the initial path (the tree would look like ant
+        tours under the colony).
         """
         u = self.unit
         g = route.graph
@@ -286,12 +306,10 @@ class Drawing:
             if pairs:
                 idx = np.asarray(pairs, dtype=np.int64)
                 tree = pts[idx]
-        handle = self.nodes["dijkstra/nodes"]
-        handle.points = lift(pts, 0.8 * u)
-        handle.colors = cols
-        # Once the search is over the tree is context, not news: draw it faded.
-        self.set_segments("dijkstra/tree", tree,
-                          colors.DIJKSTRA_TREE_DONE if finished else colors.DIJKSTRA_TREE, 0.7 * u)
+        set_cloud(self.nodes["dijkstra/nodes"], lift(pts, 0.8 * u), cols)
+        if finished:
+            tree = np.zeros((0, 2, 2))
+        self.set_segments("dijkstra/tree", tree, colors.DIJKSTRA_TREE, 0.7 * u)
         path = route.dijkstra.path if finished and route.dijkstra.reachable else None
         self.set_segments("dijkstra/path", polyline_segments(path), colors.INITIAL_PATH, 1.1 * u)
 
@@ -301,10 +319,11 @@ class Drawing:
         u = self.unit
         self.set_segments("ants", np.zeros((0, 2, 2)), colors.ANT_LONG, 0.9 * u)
         self.set_segments("best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u)
-        self.nodes["pheromone"].points = np.zeros((0, 3), np.float32)
-        self.nodes["pheromone"].colors = np.zeros((0, 3), np.uint8)
+        set_cloud(self.nodes["pheromone"], np.zeros((0, 3), np.float32),
+                  np.zeros((0, 3), np.uint8))
 
-    def set_snapshot(self, snap: Any, portals: np.ndarray) -> tuple[float, float]:
+    def set_snapshot(self, snap: Any, portals: np.ndarray, snap_b: Any = None
+                     ) -> tuple[float, float]:
         """Draw one colony iteration; returns the pheromone (min, max) for the legend."""
         u = self.unit
         tours = np.asarray(snap.tours, dtype=np.float64)
@@ -328,9 +347,7 @@ class Drawing:
         else:
             vlo = vhi = 0.0
             norm = values
-        handle = self.nodes["pheromone"]
-        handle.points = lift(pts, 1.2 * u)
-        handle.colors = colors.heat(norm)
+        set_cloud(self.nodes["pheromone"], lift(pts, 1.2 * u), colors.heat(norm))
         return vlo, vhi
 
     # ------------------------------------------------------------------ misc
@@ -339,8 +356,8 @@ class Drawing:
         self.visible[layer] = bool(visible)
         if layer == "labels":
             self._labels_chosen = True
-        for h in self.layers.get(layer, []):
-            h.visible = bool(visible)
+        for key in self.layer_keys.get(layer, []):
+            self.nodes[key].visible = self._shown(layer, key)
 
     def set_endpoint(self, key: str, pos: Sequence[float], valid: bool = True) -> None:
         """Move the S/T gizmo (does not fire its callbacks) and colour its ball."""
@@ -351,6 +368,18 @@ class Drawing:
         """Colour the S/T ball: its own colour when valid, magenta while invalid."""
         rgb = (colors.START if key == "S" else colors.TARGET) if valid else colors.INVALID
         self.nodes[f"{key}/ball"].color = rgb
+
+
+def set_cloud(handle: Any, points: np.ndarray, cols: np.ndarray) -> None:
+    """Assign a point cloud's points and per-point colours.
+
+    An empty cloud gets one uniform colour instead of an empty colour buffer: viser's client
+    logs "Invalid color buffer length, got 0" for the latter.
+    """
+    if len(points) == 0:
+        cols = np.asarray(colors.GROUND, np.uint8)
+    handle.points = points
+    handle.colors = cols
 
 
 def pheromone_points(snap: Any, portals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

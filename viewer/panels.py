@@ -14,16 +14,27 @@ from typing import Any, Protocol
 
 import numpy as np
 import viser
-import viser.uplot
 
 from planner.params import COLONY_PARAMS, Param
-from viewer import colors
+from viewer import colors, stats
 from viewer.drawing import LAYERS
 
 GRID_OPTIONS: tuple[str, ...] = ("paper", "5", "11", "21", "41", "101")
 """Lambda grids offered in the dropdown ("paper" = {0.1, ..., 1.0}, N = N evenly spaced)."""
 
 SPEED_MAX = 240
+
+LABELS: dict[str, str] = {
+    "variant": "variant", "ants": "m: ants", "iterations": "Nc: iterations",
+    "alpha": "α: pheromone weight", "beta": "β: distance weight", "rho": "ρ: evaporation",
+    "q": "Q: deposit", "tau0": "τ0: initial pheromone", "local_rate": "λ: local evaporation",
+    "delta": "δ: greedy share q0", "mu0": "μ0: A* weight", "epsilon": "ε: obstacle weight",
+    "global_update": "global update rule", "global_floor": "global update floor",
+    "restart": "restart on stagnation", "grid": "points per link", "refine": "refine the grid",
+    "seed": "seed",
+}
+"""Control labels: the paper's symbol and what it does (the declaration's label is the bare
+symbol, which means nothing to a class)."""
 
 
 class Requester(Protocol):
@@ -46,13 +57,13 @@ def grid_from_gui(text: str) -> int | str:
 
 def param_label(p: Param) -> str:
     """The label of a parameter's control."""
-    return p.label or p.name
+    return LABELS.get(p.name) or p.label or p.name
 
 
 def param_control(gui: Any, p: Param, value: Any) -> Any:
     """Create the control for one declared parameter with its current ``value``.
 
-    int/float become sliders over the declared range (huge ranges such as the seed or the
+    int/float become sliders over the viewer's range (huge ranges such as the seed or the
     iteration budget become number inputs: a slider over 0..2^32 is unusable), choice a
     dropdown, bool a checkbox, grid a dropdown of common grids plus the current one.
     """
@@ -88,7 +99,7 @@ def control_value(p: Param, raw: Any) -> Any:
     if p.kind == "int":
         f = float(raw)
         if not np.isfinite(f) or abs(f) > 2.0**53:
-            raise ValueError(f"{p.name}={raw!r}: expected an integer")
+            raise ValueError(f"{p.name}={raw!r:.40}: expected an integer")
         return int(round(f))
     if p.kind == "float":
         return float(raw)
@@ -97,76 +108,116 @@ def control_value(p: Param, raw: Any) -> Any:
     return str(raw)
 
 
+def help_markdown() -> str:
+    """A table of every parameter's label and help (help readable without hovering)."""
+    rows = "\n".join(f"| {param_label(p)} | {p.help} |" for p in COLONY_PARAMS)
+    return "| control | meaning |\n|---|---|\n" + rows
+
+
+def layer_legend_html() -> str:
+    """What each colour of the scene means."""
+    return colors.swatch_legend_html([
+        ("free link line (V1, V2, … at midpoints)", colors.LINK),
+        ("Dijkstra N: tentative", colors.DIJKSTRA_N),
+        ("Dijkstra M: settled", colors.DIJKSTRA_M),
+        ("Dijkstra: current node", colors.DIJKSTRA_CURRENT),
+        ("Dijkstra: predecessor tree", colors.DIJKSTRA_TREE),
+        ("initial path (Dijkstra)", colors.INITIAL_PATH),
+        ("ant tours (short → long)", colors.ANT_SHORT),
+        ("", colors.ANT_LONG),
+        ("best so far", colors.BEST_PATH),
+        ("corridor optimum (revealed)", colors.CORRIDOR_GHOST),
+        ("global optimum (revealed)", colors.GLOBAL_OPT),
+    ])
+
+
 class Panels:
     """Handles of every control of one session's GUI (``server.gui`` or ``client.gui``)."""
 
     def __init__(self, gui: Any, session: Requester, *, scene_names: list[str], scene_name: str,
-                 params: Any, speed: int, visible_layers: dict[str, bool],
-                 shared: bool) -> None:
+                 params: Any, speed: int, visible_layers: dict[str, bool], shared: bool,
+                 bounds: tuple[float, float, float, float]) -> None:
         self.gui = gui
         self.session = session
         self.params: dict[str, Any] = {}
-
+        self.status = [gui.add_markdown("loading")]  # above the tabs: seen from every tab
+        self.legends: list[Any] = []
         tabs = gui.add_tab_group()
         with tabs.add_tab("Run", viser.Icon.PLAYER_PLAY):
-            self.status = gui.add_markdown("**Iteration** 0 · loading")
-            with gui.add_folder("Controls"):
-                self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, color="green")
-                self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
-                self.step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT)
-                self.reset = gui.add_button("Reset", icon=viser.Icon.REFRESH)
-                self.speed = gui.add_slider("speed (it/s)", 1, SPEED_MAX, 1, speed,
-                                            hint="colony iterations per second")
-                self.unlimited = gui.add_checkbox("unlimited speed", False,
-                                                  hint="step as fast as the machine allows")
-                self.animate = gui.add_checkbox("animate Dijkstra", True,
-                                                hint="one step per node moved from N to M")
-            with gui.add_folder("Stats"):
-                self.stats = gui.add_markdown("")
-            with gui.add_folder("Convergence"):
-                self.plot = gui.add_uplot(
-                    (np.zeros(1), np.full(1, np.nan), np.full(1, np.nan), np.full(1, np.nan)),
-                    (
-                        viser.uplot.Series(label="iteration"),
-                        viser.uplot.Series(label="best so far", stroke=colors.css(colors.BEST_PATH),
-                                           width=2),
-                        viser.uplot.Series(label="iteration best",
-                                           stroke=colors.css(colors.ANT_SHORT), width=1),
-                        viser.uplot.Series(label="corridor optimum", stroke="rgb(90,90,90)",
-                                           dash=(6, 4), width=1),
-                    ),
-                    scales={"x": viser.uplot.Scale(time=False, auto=True),
-                            "y": viser.uplot.Scale(auto=True)},
-                    aspect=1.4,
-                )
+            self._run_tab(speed, params)
         with tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS):
-            gui.add_markdown("Changes apply from the next iteration; *variant, m, Nc, grid, "
-                             "refine, seed* restart the colony.")
+            gui.add_markdown("Changes apply from the next iteration; *variant, m, Nc, points "
+                             "per link, refine, seed* restart the colony.")
             for p in COLONY_PARAMS:
                 handle = param_control(gui, p, getattr(params, p.name))
                 self.params[p.name] = handle
                 handle.on_update(self._param_cb(p))
+            with gui.add_folder("What the parameters mean", expand_by_default=False):
+                gui.add_markdown(help_markdown())
         with tabs.add_tab("Scene", viser.Icon.MAP):
-            self.scene = gui.add_dropdown("scene", tuple(scene_names), initial_value=scene_name)
-            self.view = gui.add_button_group("view", ("3D", "2D"))
-            self.layers: dict[str, Any] = {}
-            with gui.add_folder("Layers"):
-                for key, label in LAYERS.items():
-                    cb = gui.add_checkbox(label, visible_layers.get(key, True))
-                    self.layers[key] = cb
-                    cb.on_update(self._layer_cb(key))
-            self.legend = gui.add_html(colors.heat_legend_html(0.0, 0.0))
-            gui.add_html(colors.swatch_legend_html([
-                ("free link line", colors.LINK), ("Dijkstra: N", colors.DIJKSTRA_N),
-                ("Dijkstra: M", colors.DIJKSTRA_M), ("initial path", colors.INITIAL_PATH),
-                ("ant tour (short → long)", colors.ANT_SHORT), ("best so far", colors.BEST_PATH),
-                ("corridor optimum", (200, 200, 215)), ("global optimum", colors.GLOBAL_OPT),
-            ]))
-            self.export = gui.add_button("Export JSON", icon=viser.Icon.DOWNLOAD,
-                                         hint="download the scene, parameters and result")
-            gui.add_markdown("Drag **S** and **T** with their gizmos." +
-                             (" *Shared session: every tab sees and drives it.*" if shared else ""))
+            self._scene_tab(scene_names, scene_name, visible_layers, shared, bounds)
+        self._wire()
 
+    def _run_tab(self, speed: int, params: Any) -> None:
+        gui = self.gui
+        with gui.add_folder("Controls"):
+            self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, color="green")
+            self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+            self.step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT,
+                                       hint="one Dijkstra step or one colony iteration")
+            self.reset = gui.add_button("Reset", icon=viser.Icon.REFRESH,
+                                        hint="back to the start of the Dijkstra search")
+            self.speed = gui.add_slider("speed (iterations/s)", 1, SPEED_MAX, 1, speed,
+                                        hint="colony iterations per second")
+            self.unlimited = gui.add_checkbox("unlimited speed", False,
+                                              hint="step as fast as the machine allows")
+            self.animate = gui.add_checkbox("animate Dijkstra", True,
+                                            hint="one step per node moved from N to M")
+            self.reveal = gui.add_checkbox(
+                "Reveal optimum", False,
+                hint="show the exact grid, corridor and global optima (ghosts, plot lines, rows)")
+        with gui.add_folder("Stats"):
+            self.stats = gui.add_markdown("")
+        with gui.add_folder("Convergence"):
+            self.plot = stats.add_plot(gui, int(params.iterations))
+        with gui.add_folder("Legend", expand_by_default=False):
+            self.legends.append(gui.add_html(colors.heat_legend_html(float("nan"),
+                                                                     float("nan"))))
+            gui.add_html(layer_legend_html())
+
+    def _scene_tab(self, scene_names: list[str], scene_name: str,
+                   visible_layers: dict[str, bool], shared: bool,
+                   bounds: tuple[float, float, float, float]) -> None:
+        gui = self.gui
+        self.scene = gui.add_dropdown("scene", tuple(scene_names), initial_value=scene_name)
+        self.description = gui.add_markdown("")
+        self.view = gui.add_button_group("view", ("3D", "2D"))
+        xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+        step = 10.0 ** np.floor(np.log10(max(xmax - xmin, ymax - ymin) / 2000.0))
+        with gui.add_folder("Start and target"):
+            self.ends: dict[str, Any] = {}
+            for key in ("S", "T"):
+                self.ends[key] = gui.add_vector2(
+                    f"{key} (x, y)", (xmin, ymin), min=(xmin, ymin), max=(xmax, ymax),
+                    step=float(step), hint=f"type the position of {key}; or drag its gizmo")
+            gui.add_markdown("Drag **S** and **T** with their gizmos, or type them here.")
+        with gui.add_folder("Layers"):
+            self.layers: dict[str, Any] = {}
+            for key, label in LAYERS.items():
+                cb = gui.add_checkbox(label, visible_layers.get(key, True))
+                self.layers[key] = cb
+                cb.on_update(self._layer_cb(key))
+        with gui.add_folder("Legend"):
+            self.legends.append(gui.add_html(colors.heat_legend_html(float("nan"),
+                                                                     float("nan"))))
+            gui.add_html(layer_legend_html())
+        self.export = gui.add_button("Export JSON", icon=viser.Icon.DOWNLOAD,
+                                     hint="a scene file (antlink solve reopens it) with the "
+                                          "parameters and results under \"results\"")
+        if shared:
+            gui.add_markdown("*Shared session: every tab sees and drives it.*")
+
+    def _wire(self) -> None:
         self.play.on_click(self._simple("play"))
         self.pause.on_click(self._simple("pause"))
         self.step.on_click(self._simple("step"))
@@ -175,8 +226,11 @@ class Panels:
         self.speed.on_update(self._value_cb("speed"))
         self.unlimited.on_update(self._value_cb("unlimited"))
         self.animate.on_update(self._value_cb("animate"))
+        self.reveal.on_update(self._value_cb("reveal"))
         self.scene.on_update(self._value_cb("scene"))
         self.view.on_click(self._value_cb("view"))
+        for key, field in self.ends.items():
+            field.on_update(self._end_cb(key))
 
     # Callback factories: each returns a tiny function that records a request.
     def _simple(self, kind: str):
@@ -203,6 +257,14 @@ class Panels:
                 self.session.request("layer", (key, bool(event.target.value)), event.client)
         return cb
 
+    def _end_cb(self, key: str):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request("move", (key, tuple(event.target.value), True),
+                                     event.client)
+        return cb
+
+    # Writes from the worker.
     def show_params(self, params: Any) -> None:
         """Put every control back to ``params`` (after a refused or clamped change)."""
         for p in COLONY_PARAMS:
@@ -215,3 +277,23 @@ class Panels:
                 handle.options = tuple(handle.options) + (shown,)
             if handle.value != shown:
                 handle.value = shown
+
+    def show_endpoints(self, start: tuple[float, float], target: tuple[float, float]) -> None:
+        """Show S and T in their number fields."""
+        for key, xy in (("S", start), ("T", target)):
+            value = (float(xy[0]), float(xy[1]))
+            if tuple(self.ends[key].value) != value:
+                self.ends[key].value = value
+
+    def show_scene(self, scene: Any, visible: dict[str, bool]) -> None:
+        """A new scene: its description, the S/T fields' range, the layer boxes."""
+        if self.scene.value != scene.name:
+            self.scene.value = scene.name
+        self.description.content = f"*{scene.description}*" if scene.description else ""
+        xmin, ymin, xmax, ymax = (float(v) for v in scene.bounds)
+        for field in self.ends.values():
+            field.min = (xmin, ymin)
+            field.max = (xmax, ymax)
+        for key, box in self.layers.items():  # build_scene may change defaults
+            if box.value != visible[key]:
+                box.value = visible[key]

@@ -1,0 +1,78 @@
+"""Scenes and their free spaces, built once per process and shared.
+
+Building the free space of a big scene takes seconds (forest: about 1-3 s) and every tab of a
+class opens the same scenes, so the viewer's sessions share one immutable Scene/FreeSpace per
+scene. Keys are scene *names* (the viewer only offers the shipped scenes) or, for a Scene
+object, its content (its JSON form), never ``id()``: an edited scene must not reuse the
+entry of a freed one.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+from dataclasses import dataclass
+
+from planner.freespace import FreeSpace, build_free_space
+from planner.scene import Scene, list_scenes, load_scene
+
+log = logging.getLogger("antlink")
+
+MAX_CACHED = 16
+"""Problems kept; beyond it the cache starts afresh (the shipped scenes are 8)."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A scene and its MAKLINK free space (both immutable). ``scene.start``/``target`` are
+    those of the first scene that built it: a query brings its own S and T."""
+
+    scene: Scene
+    free_space: FreeSpace
+
+
+_CACHE: dict[str, Problem] = {}
+_LOCK = threading.Lock()
+
+
+def _key(scene: Scene | str) -> str:
+    if isinstance(scene, str):
+        return "name:" + scene
+    # S and T are a query, not the problem: the free space does not depend on them.
+    data = {k: v for k, v in scene.to_dict().items() if k not in ("start", "target")}
+    return "scene:" + json.dumps(data, sort_keys=True)
+
+
+def problem_for(scene: Scene | str) -> Problem:
+    """The shared Problem for a scene name (loaded from ``scenes/``) or a Scene.
+
+    Raises:
+        SceneError: for an unknown or invalid scene.
+    """
+    key = _key(scene)
+    with _LOCK:
+        hit = _CACHE.get(key)
+    if hit is not None:
+        return hit
+    loaded = load_scene(scene) if isinstance(scene, str) else scene
+    content = _key(loaded)
+    with _LOCK:
+        hit = _CACHE.get(content)  # the same scene reached by name and by object
+    if hit is None:
+        hit = Problem(loaded, build_free_space(loaded))
+    with _LOCK:
+        if len(_CACHE) >= 2 * MAX_CACHED:
+            _CACHE.clear()
+        hit = _CACHE.setdefault(content, hit)
+        _CACHE.setdefault(key, hit)
+        return hit
+
+
+def scene_names() -> list[str]:
+    """Names of the shipped scenes (file stems), for a scene picker."""
+    try:
+        return [p.stem for p in list_scenes()]
+    except Exception:  # a broken install must not stop a front end
+        log.exception("listing scenes failed")
+        return []

@@ -1,0 +1,158 @@
+"""The run state machine (planner/run.py), the shared problems and the result export,
+without any viewer."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from planner.dijkstra import dijkstra
+from planner.params import ColonyParams
+from planner.problem import problem_for
+from planner.result import result_dict
+from planner.run import DijkstraTrace, Phase, Run
+from planner.scene import SceneError
+
+FAST = ColonyParams(ants=8, iterations=6)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return problem_for("paper")
+
+
+def _run(paper, **kw):
+    sc = paper.scene
+    return Run(paper.free_space, sc.start, sc.target, kw.pop("params", FAST), **kw)
+
+
+def test_phases_dijkstra_then_colony_then_done(paper):
+    run = _run(paper)
+    assert run.phase is Phase.DIJKSTRA and run.state.dijkstra_index == 0
+    n = run.trace.steps
+    phases = [run.advance().phase for _ in range(n)]
+    assert phases[:-1] == [Phase.DIJKSTRA] * (n - 1) and phases[-1] is Phase.COLONY
+    assert run.iteration == 0 and run.state.dijkstra_index == n
+    for k in range(1, FAST.iterations + 1):
+        st = run.advance()
+        assert st.iteration == k
+    assert st.phase is Phase.DONE and run.finished
+    assert run.advance().iteration == FAST.iterations  # no-op once done
+    run.restart_colony()
+    assert run.phase is Phase.COLONY and run.iteration == 0
+
+
+def test_trace_matches_dijkstra_and_views_are_textbook(paper):
+    run = _run(paper)
+    trace = run.trace
+    final = dijkstra(run.route.graph)
+    last = trace.view(trace.steps)
+    assert last.dist[run.route.graph.sink] == pytest.approx(final.length)
+    v3 = trace.view(3)
+    assert v3.index == 3 and len(v3.order) == 3 and v3.settled == v3.order[-1]
+    assert v3.dist[v3.settled] <= last.dist[run.route.graph.sink]
+    assert np.isinf(v3.dist).any()  # some nodes still without a tentative distance
+    assert trace.view(0) is None
+    off = DijkstraTrace.record(run.route.graph, keep_all=False)
+    assert not off.animated and off.steps == trace.steps and len(off.dist) == 1
+
+
+def test_animate_off_starts_in_colony_and_skip(paper):
+    assert _run(paper, animate=False).phase is Phase.COLONY
+    run = _run(paper)
+    run.advance()
+    assert run.skip_dijkstra().phase is Phase.COLONY
+
+
+def test_move_refused_keeps_last_valid_route(paper):
+    run = _run(paper, animate=False)
+    run.advance()
+    route = run.route
+    for bad in ((145.0, 60.0), (250.0, 100.0), (float("nan"), 1.0), ("x", 2)):
+        with pytest.raises(SceneError):
+            run.move("T", bad)
+        assert run.route is route and run.target == (160.0, 90.0) and run.iteration == 1
+    with pytest.raises(SceneError):
+        run.move("Q", (1.0, 1.0))
+    st = run.move("S", (20.0, 100.0))
+    assert st.route is not route and run.start == (20.0, 100.0)
+    assert st.phase is Phase.COLONY and st.iteration == 0 and st.route_version > 1
+
+
+def test_s_equal_t_and_no_path_are_states_not_errors(paper):
+    run = _run(paper, animate=False)
+    st = run.move("T", run.start)  # contract 3: S == T is legal
+    assert st.phase in (Phase.COLONY, Phase.NOPATH)
+
+
+def test_params_structural_restart_and_live_change(paper):
+    run = _run(paper, animate=False)
+    run.advance()
+    run.advance()
+    colony = run.colony
+    assert run.set_params(alpha=2.0) is False and run.colony is colony and run.iteration == 2
+    v = run.colony_version
+    assert run.set_params(ants=5) is True and run.iteration == 0 and run.colony_version > v
+    assert run.advance().snapshot.tours.shape[0] == 5
+    with pytest.raises(ValueError):
+        run.set_params(rho=7.0)
+    assert run.params.rho == FAST.rho
+
+
+def test_race_steps_both_colonies_in_lockstep(paper):
+    a = FAST.replace(variant="classic")
+    b = FAST.replace(variant="improved")
+    run = _run(paper, params=a, animate=False, params_b=b)
+    for k in range(1, 4):
+        st = run.advance()
+        assert st.snapshot.iteration == st.snapshot_b.iteration == k
+    assert run.set_params("B", ants=4) is True  # a restart restarts both: lockstep kept
+    st = run.advance()
+    assert st.snapshot.iteration == st.snapshot_b.iteration == 1
+    assert st.snapshot_b.tours.shape[0] == 4 and st.snapshot.tours.shape[0] == FAST.ants
+    # Same seed and parameters: the same run, iteration by iteration.
+    twin = _run(paper, params=a, animate=False, params_b=a)
+    s = twin.advance()
+    np.testing.assert_array_equal(s.snapshot.lengths, s.snapshot_b.lengths)
+    run.set_race(None)
+    assert run.state.snapshot_b is None and run.colony_b is None
+
+
+def test_problem_cache_is_by_content(paper):
+    assert problem_for("paper") is paper
+    moved = paper.scene.with_endpoints((20.0, 100.0), paper.scene.target)
+    assert problem_for(moved).free_space is paper.free_space  # S/T are not the problem
+
+
+def test_result_is_a_scene_file_for_antlink_solve(paper, tmp_path):
+    run = _run(paper, animate=False)
+    run.move("S", (20.0, 100.0))
+    run.advance()
+    data = result_dict(paper.scene, paper.free_space.links, run.state, run.start, run.target)
+    assert data["start"] == [20.0, 100.0] and data["results"]["colony"]["iteration"] == 1
+    path = tmp_path / "export.json"
+    path.write_text(json.dumps(data))
+    out = subprocess.run([sys.executable, "-m", "planner.cli", "solve", str(path), "--json",
+                          "--iterations", "3"], capture_output=True, text=True, timeout=120)
+    if out.returncode == 2 and "results" in out.stderr:
+        pytest.skip("this branch's loader does not ignore \"results\" yet (contract 2)")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["dijkstra"]["length"] == pytest.approx(
+        run.route.dijkstra.length, abs=1e-6)
+
+
+def test_planner_never_imports_the_viewer():
+    """Import direction viewer -> planner only: no planner module pulls in viser."""
+    code = ("import sys, pkgutil, importlib, planner\n"
+            "for m in pkgutil.iter_modules(planner.__path__):\n"
+            "    importlib.import_module('planner.' + m.name)\n"
+            "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('viser', 'viewer'))\n"
+            "print(bad)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

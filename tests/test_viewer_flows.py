@@ -1,0 +1,219 @@
+"""The live plot and the lesson controls in every flow, against a real server (port 0).
+
+Issue 9 item 1: the plot was wrong with the Dijkstra animation on, after a run ended, in
+shared mode. Each flow here ends with :func:`check_plot`, which reads what the server last
+assigned to the plot and compares it with the run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.viewer_fixtures import connect, wait_for
+from viewer.app import start_server
+
+pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+
+
+@pytest.fixture(scope="module")
+def app():
+    a = start_server("paper", port=0)
+    yield a
+    a.stop()
+
+
+@pytest.fixture
+def tab(app):
+    browser, session, cid = connect(app)
+    yield browser, session, cid
+    browser.close()
+
+
+def settled(s) -> None:
+    """Wait until the worker has drawn and sent everything (nothing pending)."""
+    assert s.wait_idle(30)
+
+
+def check_plot(s) -> None:
+    """The plot shows exactly this run: x fixed to 0..Nc, one point per iteration so far
+    (binned beyond 300), best so far = the colony's history, optima hidden unless revealed."""
+    settled(s)
+    plot = s.panels.plot
+    data = [np.asarray(c, dtype=float) for c in plot.data]
+    nc = s.params.iterations
+    assert tuple(plot.scales["x"]["range"]) == (0.0, float(nc))
+    assert plot.scales["x"]["auto"] is False
+    assert len({len(c) for c in data}) == 1
+    x, best = data[0], data[1]
+    it = s.iteration
+    snap = s.snapshot
+    if snap is None:
+        assert len(x) == 1 and np.all(np.isnan(best))
+    else:
+        assert x[0] >= 1 and x[-1] == it and np.all(np.diff(x) > 0) and x[-1] <= nc
+        assert best[-1] == pytest.approx(snap.best_length, rel=1e-9)
+        assert np.all(np.diff(best) <= 1e-9)  # best so far never rises
+        assert np.all(data[2] >= best - 1e-9)  # an iteration's best is never below it
+        stag = data[3]
+        assert np.all((stag >= 0) & (stag <= 1))
+        if it <= 300:
+            np.testing.assert_allclose(best, snap.history[:it])
+    shown = [bool(ser.get("show", True)) for ser in plot.series]
+    assert shown[6:] == [s.revealed] * 3  # grid, corridor, global optimum lines
+    y = plot.scales["y"].get("range")
+    if y is not None and not s.revealed and s.route.corridor is not None:
+        # the y range must not give the optimum away either: it hugs the curves
+        if snap is not None:
+            assert y[0] <= float(np.nanmin(data[2]))
+    assert s.errors == 0
+
+
+def test_plot_default_flow_with_dijkstra_animation(tab):
+    browser, s, _ = tab
+    browser.set_value(s.panels.params["iterations"], 30)
+    wait_for(lambda: s.params.iterations == 30)
+    check_plot(s)  # before Play: empty, x axis 0..30 already
+    assert s.phase == "dijkstra"
+    browser.set_value(s.panels.speed, 240)
+    browser.click(s.panels.play)
+    wait_for(lambda: s.phase == "colony", 60)
+    wait_for(lambda: s.phase == "done", 60)
+    check_plot(s)
+    assert s.iteration == 30
+    # Play after the end: a fresh colony, the plot starts over.
+    browser.click(s.panels.play)
+    wait_for(lambda: s.iterations_done >= 31)
+    browser.click(s.panels.pause)
+    wait_for(lambda: not s.playing)
+    check_plot(s)
+
+
+def test_plot_animation_off_reset_and_scene_change(tab):
+    browser, s, _ = tab
+    browser.set_value(s.panels.animate, False)
+    wait_for(lambda: s.phase == "colony")
+    for _ in range(4):
+        browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 4)
+    check_plot(s)
+    browser.click(s.panels.reset)
+    wait_for(lambda: s.iteration == 0)
+    check_plot(s)
+    browser.set_value(s.panels.params["iterations"], 800)  # > 300 points: binned
+    browser.set_value(s.panels.unlimited, True)
+    browser.click(s.panels.play)
+    wait_for(lambda: s.phase == "done", 120)
+    check_plot(s)
+    assert len(s.panels.plot.data[0]) == 300
+    browser.set_value(s.panels.scene, "maze")
+    wait_for(lambda: s.scene.name == "maze", 60)
+    check_plot(s)
+    browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 1)
+    check_plot(s)
+
+
+def test_plot_shared_mode_after_the_run():
+    app = start_server("maze", port=0, shared=True)
+    try:
+        b1, s, _ = connect(app)
+        b2, _, _ = connect(app)
+        try:
+            b1.set_value(s.panels.params["iterations"], 40)
+            b1.set_value(s.panels.unlimited, True)
+            b2.set_value(s.panels.animate, False)
+            wait_for(lambda: s.params.iterations == 40 and not s.animate)
+            b2.click(s.panels.play)
+            wait_for(lambda: s.phase == "done", 60)
+            check_plot(s)  # the whole curve stays after the end (it collapsed to one point)
+            assert len(s.panels.plot.data[0]) == 40
+        finally:
+            b1.close()
+            b2.close()
+    finally:
+        app.stop()
+
+
+def test_answer_hidden_until_revealed(tab):
+    """Issue 9 item 3: no optimum ghost, line or number before "Reveal optimum"."""
+    browser, s, _ = tab
+    settled(s)
+    nodes = s.drawing.nodes
+    assert not nodes["corridor"].visible and not nodes["visibility/path"].visible
+    text = s.panels.stats.content
+    assert "168.37" not in text and "corridor optimum" not in text
+    browser.set_value(s.panels.reveal, True)
+    wait_for(lambda: s.revealed)
+    settled(s)
+    assert nodes["corridor"].visible
+    assert "168.3719" in s.panels.stats.content and "corridor optimum" in s.panels.stats.content
+    check_plot(s)
+    browser.set_value(s.panels.reveal, False)
+    wait_for(lambda: not s.revealed and not nodes["corridor"].visible)
+
+
+def test_status_rates_and_names(tab):
+    """Issue 9 items 4, 6, 13: one status line above the tabs, honest rates, V names."""
+    browser, s, _ = tab
+    settled(s)
+    status = s.panels.status[0].content
+    assert "Dijkstra" in status and "it/s" not in status  # no rate while searching
+    text = s.panels.stats.content
+    assert "V8 V7 V6 V12 V13 V11" in text and " l8" not in text
+    assert len(s.panels.legends) == 2  # the colour bar on the Run and the Scene tab
+    labels = {name: h.label for name, h in s.panels.params.items()}
+    assert labels["local_rate"].startswith("λ") and len(labels["local_rate"]) > 3
+    assert labels["global_floor"] != "floor"
+    browser.set_value(s.panels.animate, False)
+    browser.set_value(s.panels.params["iterations"], 5)
+    browser.set_value(s.panels.unlimited, True)
+    browser.click(s.panels.play)
+    wait_for(lambda: s.phase == "done", 60)
+    settled(s)
+    status = s.panels.status[0].content
+    assert "done" in status and "it/s" not in status and "paused" not in status
+    legend = s.panels.legends[0].content
+    assert "e-0" not in legend and "nan" not in legend.lower()
+
+
+def test_start_target_fields_and_serve_options(tab):
+    """Issue 9 item 9: number fields for S/T; moving S replays Dijkstra with animate on."""
+    browser, s, _ = tab
+    settled(s)
+    assert tuple(s.panels.ends["S"].value) == (20.0, 180.0)
+    browser.set_value(s.panels.ends["S"], (20.0, 100.0))
+    wait_for(lambda: s.endpoints["S"] == (20.0, 100.0))
+    settled(s)
+    assert s.phase == "dijkstra" and s.dstep_i == 0  # the search replays from its start
+    np.testing.assert_allclose(s.drawing.gizmos["S"].position, (20.0, 100.0, 0.0))
+    browser.set_value(s.panels.ends["T"], (145.0, 60.0))  # inside an obstacle
+    wait_for(lambda: "Invalid target T" in browser.notifications())
+    settled(s)
+    assert tuple(s.panels.ends["T"].value) == (160.0, 90.0)
+    assert s.endpoints["T"] == (160.0, 90.0)
+
+
+def test_serve_start_target():
+    app = start_server("paper", port=0, start=(20.0, 100.0), target=(170.0, 120.0))
+    try:
+        b, s, _ = connect(app)
+        try:
+            assert s.endpoints == {"S": (20.0, 100.0), "T": (170.0, 120.0)}
+            assert not math.isclose(s.route.dijkstra.length, 229.0611, abs_tol=1e-3)
+        finally:
+            b.close()
+    finally:
+        app.stop()
+
+
+def test_cli_serve_start_in_obstacle_exits_2():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "planner.cli", "serve", "--start", "145", "60",
+                          "--port", "0"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert len(out.stderr.strip().splitlines()) == 1 and "start" in out.stderr

@@ -1,0 +1,275 @@
+"""What each request does: one ``on_<kind>`` per request kind, run by the session's worker.
+
+A handler converts what the browser sent (never trusted: every value is checked against the
+viewer's ranges), changes the :class:`planner.run.Run` or the session's pacing, and marks what
+must be redrawn. Handlers do not draw the run themselves; the worker does, within the frame
+budget. :func:`serve` turns a refused value into a one-line warning and a notification for
+the browser that sent it.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from planner.optimum import visibility_graph
+from planner.params import PARAMS_BY_NAME, validate_viewer_value
+from planner.problem import problem_for, scene_names
+from planner.run import Phase
+from planner.scene import SceneError
+from viewer.camera import set_view
+from viewer.panels import control_value
+
+if TYPE_CHECKING:
+    from viewer.session import Session
+
+log = logging.getLogger("antlink.viewer")
+
+SNAP_BACK_S = 0.6
+"""An invalid S/T position without a drag end is reverted after this long."""
+
+
+def serve(s: Session, kind: str, value: Any, client: Any) -> None:
+    """Run the handler of one request; failures become notifications, never crashes."""
+    handler = HANDLERS.get(kind)
+    if handler is None:
+        log.warning("%s: unknown request %.40r", s.name, kind)
+        return
+    try:
+        handler(s, value, client)
+    except SceneError as exc:
+        log.warning("%s: refused %s: %.160s", s.name, kind, exc)
+        s.notify(client, "Not possible", str(exc))
+    except (ValueError, TypeError, KeyError, IndexError, OverflowError) as exc:
+        # A browser sent something we refuse: one line, no traceback.
+        log.warning("%s: refused %s=%.80r: %.160s", s.name, kind, value, exc)
+        s.notify(client, "Refused", f"{kind}: {exc}")
+    except Exception as exc:
+        s.errors += 1
+        log.exception("%s: request %s=%.80r failed", s.name, kind, value)
+        s.notify(client, "Request failed", f"{kind}: {exc}")
+
+
+def advance(s: Session) -> None:
+    """One unit of progress of the run; pauses at the end."""
+    run = s.run
+    if run is None:
+        return
+    before = run.phase
+    run.advance()
+    if before is Phase.COLONY:
+        s.stepped()
+    if run.finished:
+        s.playing = False
+    s.mark_dirty()
+
+
+def on_scene(s: Session, name: Any, client: Any) -> None:
+    name = str(name)
+    if name not in scene_names():
+        raise SceneError(f"unknown scene {name[:60]!r}")
+    if name == s.scene.name:
+        return
+    s.playing = False
+    try:
+        s.load(problem_for(name))
+    except SceneError:
+        s.panels.scene.value = s.scene.name
+        raise
+    if client is not None:
+        on_view(s, "3D", None)
+
+
+def on_reset(s: Session, _value: Any, _client: Any) -> None:
+    s.playing = False
+    assert s.run is not None
+    s.run.animate = s.animate
+    s.run.plan()
+    s.after_plan()
+
+
+def on_move(s: Session, value: Any, client: Any) -> None:
+    """Move S or T: from a gizmo drag (``final`` at its end) or the number fields."""
+    key, pos, final = value
+    key = str(key)
+    if key not in ("S", "T"):
+        raise ValueError(f"unknown end point {key[:10]!r}")
+    run = s.run
+    assert run is not None
+    run.animate = s.animate
+    try:
+        run.move(key, pos)
+    except SceneError as exc:
+        # Keep the last valid route; revert the gizmo now (drag end) or soon.
+        s.drawing.mark_endpoint(key, False)
+        if final:
+            refuse_endpoint(s, key, client, str(exc))
+        else:
+            s.snap_deadline[key] = (_now() + SNAP_BACK_S, client)
+        return
+    s.snap_deadline.pop(key, None)
+    was_playing = s.playing
+    s.after_plan()
+    if run.phase is Phase.NOPATH:
+        s.notify(client, "No path", "T cannot be reached from S from here.")
+    elif final and s.animate and was_playing:
+        s.playing = True  # the new search plays from its first step
+
+
+def refuse_endpoint(s: Session, key: str, client: Any, why: str = "") -> None:
+    """Tell the browser why, and put the gizmo back at the last valid place."""
+    s.snap_deadline.pop(key, None)
+    name = "start S" if key == "S" else "target T"
+    s.notify(client, f"Invalid {name}",
+             (why or f"{name} must lie in free space inside the field") + "; moved back.")
+    run = s.run
+    assert run is not None
+    s.drawing.set_endpoint(key, run.start if key == "S" else run.target, valid=True)
+    s.panels.show_endpoints(run.start, run.target)
+
+
+def on_param(s: Session, value: Any, client: Any) -> None:
+    name, raw = value
+    p = PARAMS_BY_NAME.get(str(name))
+    if p is None:
+        raise ValueError(f"unknown parameter {str(name)[:40]!r}")
+    run = s.run
+    assert run is not None
+    try:
+        v = validate_viewer_value(p, control_value(p, raw))
+        new = run.params.replace(**{p.name: v})
+    except (ValueError, TypeError, OverflowError) as exc:
+        log.warning("%s: refused parameter %s=%.80r: %.160s", s.name, p.name, raw, exc)
+        s.panels.show_params(run.params)  # put the control back
+        s.notify(client, "Invalid parameter", str(exc)[:300])
+        return
+    if new == run.params:
+        return
+    run.set_params(**{p.name: v})
+    if client is None:  # not from the control itself (scripts, tests): show it there
+        s.panels.show_params(run.params)
+    s.mark_dirty()
+
+
+def on_speed(s: Session, value: Any, client: Any) -> None:
+    v = float(value)
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(f"speed must be a positive number, got {v}")
+    slider = s.panels.speed
+    s.speed = min(max(v, float(slider.min)), float(slider.max))
+    # Write the control only for a clamped value or a request from elsewhere: writing it on
+    # every drag event would race the browser's newer values (viser keeps one value).
+    if client is None or s.speed != v:
+        slider.value = int(round(s.speed))
+    s.pacer.now()
+
+
+def on_unlimited(s: Session, value: Any, client: Any) -> None:
+    s.unlimited = bool(value)
+    if client is None:
+        s.panels.unlimited.value = s.unlimited
+    s.pacer.now()
+
+
+def on_animate(s: Session, value: Any, client: Any) -> None:
+    s.animate = bool(value)
+    if client is None:
+        s.panels.animate.value = s.animate
+    run = s.run
+    assert run is not None
+    run.animate = s.animate
+    if not s.animate and run.phase is Phase.DIJKSTRA:
+        run.skip_dijkstra()
+        s.mark_dirty()
+
+
+def on_layer(s: Session, value: Any, client: Any) -> None:
+    key, visible = value
+    if key not in s.drawing.visible:
+        raise ValueError(f"unknown layer {str(key)[:40]!r}")
+    if key == "visibility" and visible:
+        show_visibility(s)
+    s.drawing.set_layer(key, bool(visible))
+    if client is None:
+        s.panels.layers[key].value = bool(visible)
+
+
+def on_reveal(s: Session, value: Any, client: Any) -> None:
+    """Show (or hide again) the exact optima: ghosts, plot lines, table rows."""
+    s.revealed = bool(value)
+    if client is None:
+        s.panels.reveal.value = s.revealed
+    s.drawing.set_revealed(s.revealed)
+    s.mark_dirty(stats_only=True)
+
+
+def on_play(s: Session, _value: Any, _client: Any) -> None:
+    run = s.run
+    assert run is not None
+    if run.phase is Phase.NOPATH:
+        return
+    if run.phase is Phase.DONE:
+        run.restart_colony()  # play again from a fresh colony
+    s.playing = True
+    s.pacer.now()
+    s.mark_dirty()
+
+
+def on_pause(s: Session, _value: Any, _client: Any) -> None:
+    s.playing = False
+    s.mark_dirty(stats_only=True)
+
+
+def on_step(s: Session, _value: Any, _client: Any) -> None:
+    s.playing = False
+    run = s.run
+    if run is not None and not run.finished:
+        advance(s)
+
+
+def on_view(s: Session, value: Any, client: Any) -> None:
+    mode = str(value)
+    if mode not in ("3D", "2D"):
+        raise ValueError(f"unknown view {mode[:10]!r}")
+    targets = [client] if client is not None else s.clients()
+    for c in targets:
+        set_view(c, s.scene.bounds, mode, s.view_nudge)
+    s.view_nudge += 1
+
+
+def on_export(s: Session, _value: Any, client: Any) -> None:
+    data = json.dumps(s.export(), indent=1).encode()
+    targets = [client] if client is not None else s.clients()
+    for c in targets:
+        c.send_file_download(f"antlink-{s.scene.name}.json", data, save_immediately=True)
+
+
+def show_visibility(s: Session) -> None:
+    """Draw the scene's visibility graph (built once per scene, shared by sessions)."""
+    try:
+        vg = visibility_graph(s.scene)
+        c = np.asarray(vg.corners, dtype=np.float64).reshape(-1, 2)
+        e = np.asarray(vg.edges, dtype=np.int64).reshape(-1, 2)
+        edges = c[e] if len(e) else np.zeros((0, 2, 2))
+    except Exception:
+        log.exception("visibility graph failed")
+        edges = np.zeros((0, 2, 2))
+    s.drawing.set_visibility_edges(edges)
+
+
+def _now() -> float:
+    import time
+
+    return time.monotonic()
+
+
+HANDLERS = {
+    "scene": on_scene, "reset": on_reset, "move": on_move, "param": on_param,
+    "speed": on_speed, "unlimited": on_unlimited, "animate": on_animate, "layer": on_layer,
+    "reveal": on_reveal, "play": on_play, "pause": on_pause, "step": on_step,
+    "view": on_view, "export": on_export,
+}

@@ -1,0 +1,82 @@
+"""Requests from the browser, recorded by callbacks and served by a session's worker.
+
+viser runs plain callbacks on a 32-thread pool, concurrently and out of order (a slider drag
+fires dozens). So a callback only records a request here (a dict write under a lock) and wakes
+the worker. Value requests coalesce (the latest slider value wins); list kinds keep every item
+(each parameter, layer, move is its own); Play and Pause cancel each other (the later wins).
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "seek"})
+"""Kinds whose requests accumulate instead of the latest one winning."""
+
+ORDER = ("scene", "reset", "race", "move", "param", "speed", "unlimited", "animate", "layer",
+         "reveal", "inspect", "pause", "play", "step", "seek", "view", "export")
+"""The order a batch is served in: a scene change invalidates moves; parameters before a step."""
+
+
+class RequestQueue:
+    """Pending requests of one session, and the condition its worker sleeps on."""
+
+    def __init__(self) -> None:
+        self.cond = threading.Condition()
+        self._pending: dict[str, Any] = {}
+        self.closed = False
+
+    def put(self, kind: str, value: Any = None, client: Any = None) -> None:
+        """Record a request and wake the worker; never blocks for long."""
+        with self.cond:
+            if self.closed:
+                return
+            if kind in LIST_KINDS:
+                self._pending.setdefault(kind, []).append((value, client))
+            else:
+                if kind in ("play", "pause"):  # the later of Play and Pause wins
+                    self._pending.pop("pause" if kind == "play" else "play", None)
+                self._pending[kind] = (value, client)
+            self.cond.notify_all()
+
+    def has_pending(self) -> bool:
+        """True while requests wait (call with or without the condition held)."""
+        return bool(self._pending)
+
+    def take(self) -> list[tuple[str, Any, Any]]:
+        """Remove every pending request, in serving order: ``(kind, value, client)``.
+
+        Moves keep only the latest position of each end point (a drag end arrives last and
+        carries the final position, so the latest also keeps the end flag). Call with
+        ``cond`` held.
+        """
+        pending, self._pending = self._pending, {}
+        out: list[tuple[str, Any, Any]] = []
+        for kind in ORDER:
+            if kind not in pending:
+                continue
+            items = pending[kind] if kind in LIST_KINDS else [pending[kind]]
+            if kind == "move":
+                items = latest_moves(items)
+            out.extend((kind, v, c) for v, c in items)
+        return out
+
+    def close(self) -> None:
+        """Refuse further requests and wake the worker so it can stop."""
+        with self.cond:
+            self.closed = True
+            self._pending = {}
+            self.cond.notify_all()
+
+
+def latest_moves(items: list[tuple[Any, Any]]) -> list[tuple[Any, Any]]:
+    """Coalesce S/T moves: only the latest position of each end point is planned."""
+    latest: dict[str, tuple[Any, Any]] = {}
+    for value, client in items:
+        try:
+            key = str(value[0])
+        except (TypeError, IndexError, KeyError):
+            key = "?"
+        latest[key] = (value, client)
+    return list(latest.values())
