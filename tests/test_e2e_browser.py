@@ -46,6 +46,9 @@ def browser_page():
             profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
             viewport={"width": 800, "height": 560})
         page = ctx.new_page()
+        page.console_errors = []
+        page.on("console", lambda m: page.console_errors.append(m.text)
+                if m.type == "error" else None)
         page.set_default_timeout(60_000)
         page.goto(f"http://127.0.0.1:{app.port}")
         page.wait_for_selector("canvas")
@@ -148,3 +151,17 @@ def test_view_switch_moves_the_camera(browser_page):
     after = np.asarray(client.get_render(300, 480, transport_format="png", timeout=120))
     diff = np.abs(before[..., :3].astype(int) - after[..., :3].astype(int)).mean()
     assert diff > 5, f"the picture hardly changed ({diff:.1f})"
+
+
+def test_no_console_errors_from_the_scene(browser_page):
+    """Issue 9 item 10: no "Invalid color buffer length" (empty point clouds) on any load."""
+    app, page = browser_page
+    session = next(iter(app.sessions.values()))
+    session.request("scene", "maze")  # a scene load, then back
+    wait_for(lambda: session.scene.name == "maze", timeout=60)
+    session.request("scene", "paper")
+    wait_for(lambda: session.scene.name == "paper", timeout=60)
+    assert session.wait_idle(60)
+    time.sleep(2.0)  # let the browser apply what it was sent
+    bad = [e for e in page.console_errors if "color buffer" in e]
+    assert not bad, bad

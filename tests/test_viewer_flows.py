@@ -167,6 +167,7 @@ def test_status_rates_and_names(tab):
     labels = {name: h.label for name, h in s.panels.params.items()}
     assert labels["local_rate"].startswith("λ") and len(labels["local_rate"]) > 3
     assert labels["global_floor"] != "floor"
+    assert "no pheromone yet" in s.panels.legends[0].content  # item 7: not "0 … 0"
     browser.set_value(s.panels.animate, False)
     browser.set_value(s.panels.params["iterations"], 5)
     browser.set_value(s.panels.unlimited, True)
@@ -217,3 +218,45 @@ def test_cli_serve_start_in_obstacle_exits_2():
                           "--port", "0"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert len(out.stderr.strip().splitlines()) == 1 and "start" in out.stderr
+
+
+def test_click_to_place(tab):
+    """Issue 9 item 9: "Place S" then a click on the ground moves S there."""
+    browser, s, _ = tab
+    settled(s)
+    browser.click(s.panels.place["S"])
+    wait_for(lambda: s.placing == "S")
+
+    def click(target):
+        origin = np.array([100.0, -150.0, 250.0])
+        d = np.asarray(target, dtype=float) - origin
+        d = d / np.linalg.norm(d)
+        browser.send("ScenePointerMessage", event_type="click",
+                     ray_origin=tuple(map(float, origin)), ray_direction=tuple(map(float, d)),
+                     screen_pos=((0.5, 0.5),), modifier=None)
+
+    click((30.0, 110.0, 0.0))
+    wait_for(lambda: s.endpoints["S"] != (20.0, 180.0))
+    assert s.endpoints["S"] == pytest.approx((30.0, 110.0), abs=1e-6)
+    assert s.placing is None
+    click((60.0, 60.0, 0.0))  # not armed: nothing moves
+    settled(s)
+    assert s.endpoints["S"] == pytest.approx((30.0, 110.0), abs=1e-6)
+    browser.click(s.panels.place["T"])
+    wait_for(lambda: s.placing == "T")
+    click((145.0, 60.0, 0.0))  # inside an obstacle: refused, T stays
+    wait_for(lambda: "Invalid target T" in browser.notifications())
+    assert s.endpoints["T"] == (160.0, 90.0)
+
+
+def test_v_labels_come_back_after_forest(tab):
+    """Issue 9 item 13: forest hides its 464 labels; the next scene shows its own again."""
+    browser, s, _ = tab
+    browser.set_value(s.panels.scene, "forest")
+    wait_for(lambda: s.scene.name == "forest", 60)
+    settled(s)
+    assert not s.drawing.visible["labels"] and not s.drawing.nodes["labels/V1"].visible
+    browser.set_value(s.panels.scene, "paper")
+    wait_for(lambda: s.scene.name == "paper", 60)
+    settled(s)
+    assert s.drawing.nodes["labels/V8"].visible and s.panels.layers["labels"].value

@@ -7,6 +7,8 @@ the legend is drawn from the same stops, so what the legend shows is what the po
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 Rgb = tuple[int, int, int]
@@ -87,23 +89,41 @@ def css(rgb: Rgb) -> str:
     return f"rgb({rgb[0]},{rgb[1]},{rgb[2]})"
 
 
-def heat_legend_html(lo: float, hi: float, title: str = "pheromone on candidate points") -> str:
-    """HTML for the pheromone colour bar, labelled with the current min and max intensity."""
+def readable(v: float, top: float) -> str:
+    """A number for a scale label: plain digits, and "0" for what is 0 at the scale of ``top``
+    (pheromone evaporates towards 1e-9, which "1.5e-09" makes look like an error)."""
+    if not math.isfinite(v):
+        return "–"
+    if v == 0 or abs(v) < 1e-3 * max(abs(top), 1e-300):
+        return "0"
+    digits = max(0, 2 - int(math.floor(math.log10(abs(v)))))
+    return f"{v:,.{min(digits, 6)}f}"
+
+
+def heat_legend_html(lo: float, hi: float, title: str = "pheromone τ on the candidate points"
+                     ) -> str:
+    """HTML for the pheromone colour bar, labelled with the current min and max intensity
+    (and saying so when the colony has not run yet)."""
     stops = ", ".join(f"{css(c)} {int(p * 100)}%" for p, c in HEAT_STOPS)
+    if math.isfinite(lo) and math.isfinite(hi):
+        mid = readable((lo + hi) / 2.0, hi)
+        labels = (f"<span>{readable(lo, hi)} (pale)</span><span>{mid}</span>"
+                  f"<span>{readable(hi, hi)} (dark)</span>")
+    else:
+        labels = "<span>no pheromone yet: the colony has not run</span>"
     return (
         '<div style="font-size:0.8em;line-height:1.3">'
         f"<div>{title}</div>"
         f'<div style="height:10px;border-radius:3px;background:linear-gradient(90deg, {stops})">'
         "</div>"
-        '<div style="display:flex;justify-content:space-between">'
-        f"<span>{lo:.3g}</span><span>{hi:.3g}</span></div></div>"
+        f'<div style="display:flex;justify-content:space-between">{labels}</div></div>'
     )
 
 
 def swatch_legend_html(items: list[tuple[str, Rgb]]) -> str:
     """HTML for a list of coloured swatches with labels (the layer legend)."""
     rows = "".join(
-        f'<div><span style="display:inline-block;width:14px;height:4px;margin-right:6px;'
+        f'<div><span style="display:inline-block;width:14px;height:6px;margin-right:6px;'
         f'vertical-align:middle;background:{css(c)}"></span>{label}</div>'
         for label, c in items
     )

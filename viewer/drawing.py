@@ -39,6 +39,8 @@ LAYERS: dict[str, str] = {
 HIDDEN_UNTIL_REVEALED = frozenset({"corridor", "visibility/path"})
 """Nodes that give the answer away: shown only after "Reveal optimum"."""
 DEFAULT_HIDDEN = frozenset({"cells", "visibility", "graph"})
+WALL_HEIGHT = 0.03
+"""Obstacle height in field extents; labels float just above it so walls never hide them."""
 MAX_AUTO_LABELS = 80
 """Scenes with more link lines start with their V labels hidden."""
 
@@ -120,6 +122,7 @@ class Drawing:
         self._const_colors: dict[str, colors.Rgb] = {}
         self._labels_chosen = False  # the user toggled the labels layer: respect their choice
         self.revealed = False
+        self.wall = 0.0
 
     # ------------------------------------------------------------------ helpers
     def _add(self, layer: str | None, key: str, handle: Any) -> Any:
@@ -191,8 +194,10 @@ class Drawing:
         corners = np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax], [xmin, ymin]])
         self._segments(None, "border", polyline_segments(corners), colors.BORDER, 0.1 * u, 2.0)
 
-        # Obstacles extruded from their shapely polygons.
-        height = 0.06 * extent
+        # Obstacles extruded from their shapely polygons. Low: thin walls (maze, concave) of
+        # the 3D view's height would hide the links, labels and T behind them.
+        height = WALL_HEIGHT * extent
+        self.wall = height
         for i, poly in enumerate(scene.obstacles):
             mesh = trimesh.creation.extrude_polygon(poly, height)
             self._add("obstacles", f"obstacles/{i}", api.add_mesh_simple(
@@ -219,7 +224,7 @@ class Drawing:
             self.visible["labels"] = len(mids) <= MAX_AUTO_LABELS
         for k, m in enumerate(mids):
             self._add("labels", f"labels/V{k + 1}", api.add_label(
-                f"{ROOT}/labels/V{k + 1}", f"V{k + 1}", position=tuple(lift(m, 1.0 * u)),
+                f"{ROOT}/labels/V{k + 1}", f"V{k + 1}", position=tuple(lift(m, height + 0.5 * u)),
                 anchor="bottom-center", font_screen_scale=0.75))
 
         # Optional layers: convex cells (outlines) and the visibility graph (filled per route).
@@ -261,7 +266,8 @@ class Drawing:
             self.nodes[f"{key}/ball"] = api.add_icosphere(
                 f"{ROOT}/{key}/ball", radius=2.6 * u, color=rgb, position=(0.0, 0.0, 2.6 * u))
             self.nodes[f"{key}/label"] = api.add_label(
-                f"{ROOT}/{key}/label", key, position=(0.0, 0.0, 6.0 * u), anchor="bottom-center")
+                f"{ROOT}/{key}/label", key, position=(0.0, 0.0, height + 3.0 * u),
+                anchor="bottom-center")
 
     # ------------------------------------------------------------------ per route
     def set_visibility_edges(self, edges: np.ndarray) -> None:

@@ -207,6 +207,30 @@ def on_reveal(s: Session, value: Any, client: Any) -> None:
     s.mark_dirty(stats_only=True)
 
 
+def on_place(s: Session, value: Any, client: Any) -> None:
+    """Arm click-to-place: the next click on the ground moves S or T there."""
+    key = str(value)
+    if key not in ("S", "T"):
+        raise ValueError(f"unknown end point {key[:10]!r}")
+    s.placing = key
+    s.notify(client, f"Place {key}", f"Click the field where {key} should go.", color="blue")
+
+
+def on_click(s: Session, value: Any, client: Any) -> None:
+    """A click in the scene: where its ray meets the ground, if click-to-place is armed."""
+    if s.placing is None:
+        return
+    origin, direction = (np.asarray(v, dtype=np.float64).reshape(3) for v in value)
+    if not (np.all(np.isfinite(origin)) and np.all(np.isfinite(direction))):
+        raise ValueError("click ray is not finite")
+    if direction[2] >= -1e-12:
+        raise ValueError("the click did not hit the ground (look down at the field)")
+    t = -origin[2] / direction[2]
+    x, y = (origin + t * direction)[:2]
+    key, s.placing = s.placing, None
+    on_move(s, (key, (float(x), float(y)), True), client)
+
+
 def on_play(s: Session, _value: Any, _client: Any) -> None:
     run = s.run
     assert run is not None
@@ -270,6 +294,7 @@ def _now() -> float:
 HANDLERS = {
     "scene": on_scene, "reset": on_reset, "move": on_move, "param": on_param,
     "speed": on_speed, "unlimited": on_unlimited, "animate": on_animate, "layer": on_layer,
-    "reveal": on_reveal, "play": on_play, "pause": on_pause, "step": on_step,
+    "reveal": on_reveal, "place": on_place, "click": on_click, "play": on_play,
+    "pause": on_pause, "step": on_step,
     "view": on_view, "export": on_export,
 }

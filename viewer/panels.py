@@ -200,7 +200,11 @@ class Panels:
                 self.ends[key] = gui.add_vector2(
                     f"{key} (x, y)", (xmin, ymin), min=(xmin, ymin), max=(xmax, ymax),
                     step=float(step), hint=f"type the position of {key}; or drag its gizmo")
-            gui.add_markdown("Drag **S** and **T** with their gizmos, or type them here.")
+            self.place = {key: gui.add_button(f"Place {key} by clicking the ground",
+                                              icon=viser.Icon.POINTER,
+                                              hint=f"the next click on the field moves {key}")
+                          for key in ("S", "T")}
+            gui.add_markdown("Or drag **S** and **T** with their gizmos.")
         with gui.add_folder("Layers"):
             self.layers: dict[str, Any] = {}
             for key, label in LAYERS.items():
@@ -231,6 +235,8 @@ class Panels:
         self.view.on_click(self._value_cb("view"))
         for key, field in self.ends.items():
             field.on_update(self._end_cb(key))
+        for key, button in self.place.items():
+            button.on_click(self._place_cb(key))
 
     # Callback factories: each returns a tiny function that records a request.
     def _simple(self, kind: str):
@@ -262,6 +268,12 @@ class Panels:
             if not self.session.is_worker():
                 self.session.request("move", (key, tuple(event.target.value), True),
                                      event.client)
+        return cb
+
+    def _place_cb(self, key: str):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request("place", key, event.client)
         return cb
 
     # Writes from the worker.

@@ -74,6 +74,7 @@ class Session:
         self.unlimited = False
         self.animate = True
         self.revealed = False
+        self.placing: str | None = None  # "S"/"T" while click-to-place is armed
         self.draw_count = 0
         self.errors = 0
         self.view_nudge = 0
@@ -101,6 +102,7 @@ class Session:
                              scene_name=scene.name, params=params or ColonyParams(),
                              speed=DEFAULT_SPEED, visible_layers=self.drawing.visible,
                              shared=shared, bounds=scene.bounds)
+        scene_api.on_click()(self._click_cb)
         self.view = StatsView(self.panels.status, self.panels.stats, self.panels.legends,
                               self.panels.plot)
         self.params0 = params or ColonyParams()
@@ -217,12 +219,12 @@ class Session:
             self._dirty = True
         self._stats_dirty = True
 
-    def notify(self, client: Any, title: str, body: str) -> None:
+    def notify(self, client: Any, title: str, body: str, color: str = "red") -> None:
         """A notification to ``client`` (None: every client of the session)."""
         targets = [client] if client is not None else self.clients()
         for c in targets:
             try:
-                c.add_notification(title, body[:300], auto_close_seconds=5.0, color="red")
+                c.add_notification(title, body[:300], auto_close_seconds=5.0, color=color)
             except Exception:  # the client may just have gone
                 log.debug("notification to a closed client dropped", exc_info=True)
 
@@ -261,6 +263,10 @@ class Session:
 
     def stepped(self) -> None:
         self._rate.append(time.monotonic())
+
+    def _click_cb(self, event: Any) -> None:
+        if self.placing is not None:  # clicks only matter while click-to-place is armed
+            self.request("click", (event.ray_origin, event.ray_direction), event.client)
 
     def _gizmo_cb(self, key: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
