@@ -4,6 +4,7 @@ Run from the repository root::
 
     python benchmarks/viewer_load.py            # all figures, about a minute
     python benchmarks/viewer_load.py --clients 10 --seconds 8 --json bench-out/viewer.json
+    python benchmarks/viewer_load.py --race     # every session races two colonies
 
 A real server on a free loopback port in this process; the clients run in a separate process
 (as browsers would), each a websocket client speaking viser's protocol
@@ -95,12 +96,19 @@ class Clients:
 
 
 # ---------------------------------------------------------------- measurements
-def prepare(sessions: list) -> None:
+BUDGET = 20000
+"""The viewer's largest iteration budget (its own range): never reached while measuring."""
+
+
+def prepare(sessions: list, race: bool = False) -> None:
     for s in sessions:
         s.request("animate", False)
-        s.request("param", ("iterations", 100000))
-    wait_for(lambda: all(s.phase == "colony" and s.params.iterations == 100000
-                         for s in sessions), timeout=60)
+        s.request("param", ("iterations", BUDGET))
+        if race:
+            s.request("race", True)
+    wait_for(lambda: all(s.phase == "colony" and s.params.iterations == BUDGET
+                         and (s.run.params_b is not None) == race for s in sessions),
+             timeout=60)
 
 
 def measure_playing(sessions: list, clients: list[Clients], seconds: float,
@@ -178,6 +186,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--speed", type=int, default=60,
                     help="the capped speed setting measured besides unlimited (it/s)")
+    ap.add_argument("--race", action="store_true",
+                    help="every session races two colonies (A classic, B improved); an "
+                         "iteration is then one step of both")
     ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
     ap.add_argument("--client-process", nargs=2, type=int, metavar=("PORT", "N"),
                     help=argparse.SUPPRESS)
@@ -188,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     from viewer.app import start_server
 
     app = start_server("paper", port=0)
-    results: dict[str, object] = {"cpus": os.cpu_count(),
+    results: dict[str, object] = {"cpus": os.cpu_count(), "race": args.race,
                                   "loadavg_before": [round(x, 2) for x in os.getloadavg()],
                                   "cpu_share_of_one_core_available": cpu_share()}
     print("cpu share of one core available:", results["cpu_share_of_one_core_available"])
@@ -199,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
             procs.append(Clients(app.port, total - len(app.sessions)))
             sessions = list(wait_for(lambda: len(app.sessions) == total and app.sessions,
                                      timeout).values())
-            prepare(sessions)
+            prepare(sessions, args.race)
             for speed in (None, args.speed):
                 key = f"{label}_{'unlimited' if speed is None else speed}"
                 results[key] = measure_playing(sessions, procs, args.seconds, speed)

@@ -156,3 +156,16 @@ def test_planner_never_imports_the_viewer():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_race_summary_decomposes_the_gap():
+    from planner.race import race_summary
+
+    r = race_summary(175.0, 40, 170.0, 90, corridor=168.0, grid_a=173.0, grid_b=169.0)
+    assert r.winner == "B" and r.margin == pytest.approx(5.0)
+    assert r.margin_pct == pytest.approx(100 * 5 / 175)
+    assert r.a.grid_gap == pytest.approx(5.0) and r.a.search_gap == pytest.approx(2.0)
+    assert r.a.gap == pytest.approx(7.0) and r.b.gap == pytest.approx(2.0)
+    assert race_summary(1.0, 1, 1.0, 1, corridor=1.0, grid_a=1.0, grid_b=1.0).winner == "tie"
+    nan = race_summary(2.0, 1, 1.0, 1, corridor=float("nan"), grid_a=1.0, grid_b=1.0)
+    assert nan.winner == "B" and np.isnan(nan.a.grid_gap)

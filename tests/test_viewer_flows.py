@@ -260,3 +260,40 @@ def test_v_labels_come_back_after_forest(tab):
     wait_for(lambda: s.scene.name == "paper", 60)
     settled(s)
     assert s.drawing.nodes["labels/V8"].visible and s.panels.layers["labels"].value
+
+
+def test_race_two_colonies_one_plot(tab):
+    """Issue 9 (race): A classic and B improved, same scene and seed, in lockstep; both
+    curves on the plot, the winner in the stats, B's parameters editable on their own."""
+    browser, s, _ = tab
+    browser.set_value(s.panels.animate, False)
+    browser.set_value(s.panels.race, True)
+    wait_for(lambda: s.run.params_b is not None and s.phase == "colony")
+    assert s.run.params.variant == "classic" and s.run.params_b.variant == "improved"
+    assert s.run.params.seed == s.run.params_b.seed
+    assert s.panels.lane.visible
+    for _ in range(5):
+        browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 5)
+    settled(s)
+    st = s.state
+    assert st.snapshot_b.iteration == 5
+    check_plot(s)
+    data = s.panels.plot.data
+    np.testing.assert_allclose(data[4], st.snapshot_b.history[:5])  # B's best so far
+    shown = [ser.get("show", True) for ser in s.panels.plot.series]
+    assert shown[4] and shown[5]
+    assert "leads by" in s.panels.stats.content or "tie" in s.panels.stats.content
+    assert len(s.drawing.nodes["ants_b"].points) == st.params_b.ants * (len(s.route.portals) + 1)
+    # Edit colony B only.
+    browser.set_value(s.panels.lane, "B")
+    wait_for(lambda: s.lane == "B")
+    browser.set_value(s.panels.params["beta"], 6.0)
+    wait_for(lambda: s.run.params_b.beta == 6.0)
+    assert s.run.params.beta != 6.0
+    browser.set_value(s.panels.reveal, True)
+    wait_for(lambda: "grid" in s.panels.stats.content and "search" in s.panels.stats.content)
+    browser.set_value(s.panels.race, False)
+    wait_for(lambda: s.run.params_b is None)
+    settled(s)
+    assert len(s.drawing.nodes["ants_b"].points) == 0 and not s.panels.lane.visible

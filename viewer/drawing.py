@@ -253,6 +253,9 @@ class Drawing:
             f"{ROOT}/pheromone", np.zeros((0, 3), np.float32), colors.ANT_SHORT,
             point_size=1.6 * mk, point_shape="circle", precision="float32"))
         self._segments("best", "best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u, 4.0)
+        # Colony B of a race: its tours and best path in cool colours, beside A's warm ones.
+        self._segments("ants", "ants_b", np.zeros((0, 2, 2)), colors.RACE_B_ITER, 0.95 * u, 1.0)
+        self._segments("best", "best_b", np.zeros((0, 2, 2)), colors.RACE_B, 1.45 * u, 4.0)
 
         # Start and target: a gizmo held on the ground plane, with a ball and a label.
         limits = ((xmin, xmax), (ymin, ymax), (0.0, 0.0))
@@ -325,27 +328,27 @@ class Drawing:
         u = self.unit
         self.set_segments("ants", np.zeros((0, 2, 2)), colors.ANT_LONG, 0.9 * u)
         self.set_segments("best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u)
+        self.set_segments("ants_b", np.zeros((0, 2, 2)), colors.RACE_B_ITER, 0.95 * u)
+        self.set_segments("best_b", np.zeros((0, 2, 2)), colors.RACE_B, 1.45 * u)
         set_cloud(self.nodes["pheromone"], np.zeros((0, 3), np.float32),
                   np.zeros((0, 3), np.uint8))
 
     def set_snapshot(self, snap: Any, portals: np.ndarray, snap_b: Any = None
                      ) -> tuple[float, float]:
-        """Draw one colony iteration; returns the pheromone (min, max) for the legend."""
+        """Draw one colony iteration (and colony B's in a race); returns the pheromone
+        (min, max) of colony A for the colour bar."""
         u = self.unit
-        tours = np.asarray(snap.tours, dtype=np.float64)
-        if tours.ndim == 3 and tours.shape[1] >= 2:
-            segs = np.stack([tours[:, :-1], tours[:, 1:]], axis=2).reshape(-1, 2, 2)
-            lengths = np.asarray(snap.lengths, dtype=np.float64).ravel()
-            lo, hi = float(np.min(lengths)), float(np.max(lengths))
-            t = (lengths - lo) / (hi - lo) if hi > lo else np.zeros_like(lengths)
-            ant_cols = colors.blend(colors.ANT_SHORT, colors.ANT_LONG, t)
-            seg_cols = np.repeat(ant_cols, tours.shape[1] - 1, axis=0)
-            seg_cols = np.repeat(seg_cols[:, None, :], 2, axis=1)
-        else:
-            segs = np.zeros((0, 2, 2))
-            seg_cols = np.zeros((0, 2, 3), np.uint8)
+        segs, seg_cols = tour_segments(snap, colors.ANT_SHORT, colors.ANT_LONG)
         self.set_segments("ants", segs, seg_cols, 0.9 * u)
         self.set_segments("best", polyline_segments(snap.best_path), colors.BEST_PATH, 1.4 * u)
+        if snap_b is not None:
+            segs, seg_cols = tour_segments(snap_b, colors.RACE_B, colors.RACE_B_ITER)
+            self.set_segments("ants_b", segs, seg_cols, 0.95 * u)
+            self.set_segments("best_b", polyline_segments(snap_b.best_path), colors.RACE_B,
+                              1.45 * u)
+        else:
+            self.set_segments("ants_b", np.zeros((0, 2, 2)), colors.RACE_B_ITER, 0.95 * u)
+            self.set_segments("best_b", np.zeros((0, 2, 2)), colors.RACE_B, 1.45 * u)
         pts, values = pheromone_points(snap, portals)
         if len(values):
             vlo, vhi = float(values.min()), float(values.max())
@@ -374,6 +377,22 @@ class Drawing:
         """Colour the S/T ball: its own colour when valid, magenta while invalid."""
         rgb = (colors.START if key == "S" else colors.TARGET) if valid else colors.INVALID
         self.nodes[f"{key}/ball"].color = rgb
+
+
+def tour_segments(snap: Any, short: colors.Rgb, long: colors.Rgb
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Every ant's tour as segments, coloured from ``short`` (the iteration's shortest) to
+    ``long``: (S, 2, 2) points and (S, 2, 3) colours."""
+    tours = np.asarray(snap.tours, dtype=np.float64)
+    if tours.ndim != 3 or tours.shape[1] < 2:
+        return np.zeros((0, 2, 2)), np.zeros((0, 2, 3), np.uint8)
+    segs = np.stack([tours[:, :-1], tours[:, 1:]], axis=2).reshape(-1, 2, 2)
+    lengths = np.asarray(snap.lengths, dtype=np.float64).ravel()
+    lo, hi = float(np.min(lengths)), float(np.max(lengths))
+    t = (lengths - lo) / (hi - lo) if hi > lo else np.zeros_like(lengths)
+    ant_cols = colors.blend(short, long, t)
+    seg_cols = np.repeat(ant_cols, tours.shape[1] - 1, axis=0)
+    return segs, np.repeat(seg_cols[:, None, :], 2, axis=1)
 
 
 def set_cloud(handle: Any, points: np.ndarray, cols: np.ndarray) -> None:

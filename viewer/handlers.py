@@ -139,20 +139,56 @@ def on_param(s: Session, value: Any, client: Any) -> None:
         raise ValueError(f"unknown parameter {str(name)[:40]!r}")
     run = s.run
     assert run is not None
+    lane = s.lane if run.params_b is not None else "A"
+    current = run.params_b if lane == "B" and run.params_b is not None else run.params
     try:
         v = validate_viewer_value(p, control_value(p, raw))
-        new = run.params.replace(**{p.name: v})
+        new = current.replace(**{p.name: v})
     except (ValueError, TypeError, OverflowError) as exc:
         log.warning("%s: refused parameter %s=%.80r: %.160s", s.name, p.name, raw, exc)
-        s.panels.show_params(run.params)  # put the control back
+        s.panels.show_params(current)  # put the control back
         s.notify(client, "Invalid parameter", str(exc)[:300])
         return
-    if new == run.params:
+    if new == current:
         return
-    run.set_params(**{p.name: v})
+    run.set_params(lane, **{p.name: v})
     if client is None:  # not from the control itself (scripts, tests): show it there
-        s.panels.show_params(run.params)
+        s.panels.show_params(new)
     s.mark_dirty()
+
+
+def on_race(s: Session, value: Any, client: Any) -> None:
+    """Start a race (A classic, B improved, both from the current parameters) or end it."""
+    run = s.run
+    assert run is not None
+    on = bool(value)
+    if on == (run.params_b is not None):
+        return
+    if on:
+        run.params = run.params.replace(variant="classic")
+        run.set_race(run.params.replace(variant="improved"))
+    else:
+        run.set_race(None)
+        s.lane = "A"
+    if client is None:
+        s.panels.race.value = on
+    s.panels.lane.visible = on
+    s.panels.lane.value = s.lane
+    s.panels.show_params(run.params if s.lane == "A" else run.params_b)
+    s.mark_dirty()
+
+
+def on_lane(s: Session, value: Any, client: Any) -> None:
+    """Which colony the parameter controls edit in a race."""
+    lane = str(value)
+    if lane not in ("A", "B"):
+        raise ValueError(f"unknown colony {lane[:10]!r}")
+    run = s.run
+    assert run is not None
+    s.lane = lane if run.params_b is not None else "A"
+    if client is None:
+        s.panels.lane.value = s.lane
+    s.panels.show_params(run.params_b if s.lane == "B" else run.params)
 
 
 def on_speed(s: Session, value: Any, client: Any) -> None:
@@ -294,7 +330,7 @@ def _now() -> float:
 HANDLERS = {
     "scene": on_scene, "reset": on_reset, "move": on_move, "param": on_param,
     "speed": on_speed, "unlimited": on_unlimited, "animate": on_animate, "layer": on_layer,
-    "reveal": on_reveal, "place": on_place, "click": on_click, "play": on_play,
-    "pause": on_pause, "step": on_step,
+    "race": on_race, "lane": on_lane, "reveal": on_reveal, "place": on_place,
+    "click": on_click, "play": on_play, "pause": on_pause, "step": on_step,
     "view": on_view, "export": on_export,
 }

@@ -148,6 +148,9 @@ class Panels:
         with tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS):
             gui.add_markdown("Changes apply from the next iteration; *variant, m, Nc, points "
                              "per link, refine, seed* restart the colony.")
+            self.lane = gui.add_dropdown("colony being edited", ("A", "B"), initial_value="A",
+                                         hint="in a race: whose parameters these controls show",
+                                         visible=False)
             for p in COLONY_PARAMS:
                 handle = param_control(gui, p, getattr(params, p.name))
                 self.params[p.name] = handle
@@ -173,6 +176,10 @@ class Panels:
                                               hint="step as fast as the machine allows")
             self.animate = gui.add_checkbox("animate Dijkstra", True,
                                             hint="one step per node moved from N to M")
+            self.race = gui.add_checkbox(
+                "Race: A classic vs B improved", False,
+                hint="two colonies, same scene and seed, stepping together; set each one's "
+                     "parameters on the Parameters tab")
             self.reveal = gui.add_checkbox(
                 "Reveal optimum", False,
                 hint="show the exact grid, corridor and global optima (ghosts, plot lines, rows)")
@@ -231,6 +238,8 @@ class Panels:
         self.unlimited.on_update(self._value_cb("unlimited"))
         self.animate.on_update(self._value_cb("animate"))
         self.reveal.on_update(self._value_cb("reveal"))
+        self.race.on_update(self._value_cb("race"))
+        self.lane.on_update(self._value_cb("lane"))
         self.scene.on_update(self._value_cb("scene"))
         self.view.on_click(self._value_cb("view"))
         for key, field in self.ends.items():

@@ -14,7 +14,7 @@ from typing import Any
 LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "seek", "click"})
 """Kinds whose requests accumulate instead of the latest one winning."""
 
-ORDER = ("scene", "reset", "race", "place", "click", "move", "param", "speed", "unlimited",
+ORDER = ("scene", "reset", "race", "lane", "place", "click", "move", "param", "speed", "unlimited",
          "animate", "layer", "reveal", "inspect", "pause", "play", "step", "seek", "view", "export")
 """The order a batch is served in: a scene change invalidates moves; parameters before a step."""
 

@@ -23,6 +23,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from planner.aco import Colony, ColonySnapshot
 from planner.grid_optimum import grid_optimum
 from planner.params import ColonyParams
@@ -74,6 +76,7 @@ class Session:
         self.unlimited = False
         self.animate = True
         self.revealed = False
+        self.lane = "A"  # the colony the parameter controls edit (B only in a race)
         self.placing: str | None = None  # "S"/"T" while click-to-place is armed
         self.draw_count = 0
         self.errors = 0
@@ -87,8 +90,7 @@ class Session:
         self._drawn_dj: tuple[Any, ...] = ()
         self._drawn_colony: tuple[Any, ...] = ()
         self._heat = (math.nan, math.nan)
-        self._refs: tuple[float, float, float] = (math.nan,) * 3
-        self._refs_key: tuple[Any, ...] = ()
+        self._grid_cache: dict[tuple[Any, ...], float] = {}
         self._closed_endpoints: dict[str, tuple[float, float]] = {}
         self._thread = threading.Thread(target=self._run_worker, name=f"antlink-{name}",
                                         daemon=True)
@@ -379,37 +381,44 @@ class Session:
         self._dirty = False
         self.draw_count += 1
 
-    def reference_lengths(self, state: RunState) -> tuple[float, float, float]:
-        """(grid, corridor, global) optimum lengths of this route and colony A's grid."""
+    def grid_length(self, state: RunState, snap: ColonySnapshot | None) -> float:
+        """The grid optimum of this route on ``snap``'s grid (cached; NaN before a colony)."""
         route = state.route
-        snap = state.snapshot
-        if route is None or not route.reachable:
-            return (math.nan,) * 3
-        key = (state.route_version, state.params.grid, state.params.refine,
-               None if snap is None else id(snap.grid_values) if state.params.refine else 0)
-        if key != self._refs_key:
-            grid = math.nan
+        if route is None or not route.reachable or snap is None:
+            return math.nan
+        if not len(route.portals):
+            return float(route.dijkstra.length)
+        grid = np.asarray(snap.grid_values)
+        key = (state.route_version, grid.shape, hash(grid.tobytes()))
+        hit = self._grid_cache.get(key)
+        if hit is None:
             try:
-                if len(route.portals) and snap is not None:
-                    grid = grid_optimum(route.start, route.target, route.portals,
-                                        snap.grid_values).length
-                elif not len(route.portals):
-                    grid = route.dijkstra.length
+                hit = float(grid_optimum(route.start, route.target, route.portals, grid).length)
             except ValueError:
                 log.warning("%s: grid optimum unavailable", self.name)
-            corr = route.corridor.length if route.corridor is not None else math.nan
-            glob = route.global_opt.length if route.global_opt is not None else math.nan
-            self._refs = (grid, corr, glob)
-            self._refs_key = key
-        return self._refs
+                hit = math.nan
+            if len(self._grid_cache) > 8:
+                self._grid_cache.clear()
+            self._grid_cache[key] = hit
+        return hit
+
+    def reference_lengths(self, state: RunState) -> tuple[float, float, float]:
+        """(grid, corridor, global) optimum lengths: the grid one on colony A's grid."""
+        route = state.route
+        if route is None or not route.reachable:
+            return (math.nan,) * 3
+        corr = route.corridor.length if route.corridor is not None else math.nan
+        glob = route.global_opt.length if route.global_opt is not None else math.nan
+        return (self.grid_length(state, state.snapshot), corr, glob)
 
     def _draw_stats(self, now: float) -> None:
         self._stats_dirty = False
         state = self.state
         refs = self.reference_lengths(state) if state is not None else (math.nan,) * 3
+        grid_b = self.grid_length(state, state.snapshot_b) if state is not None else math.nan
         self.view.show(state, playing=self.playing, rate=self.iterations_per_second(),
                        revealed=self.revealed, heat=self._heat, refs=refs, now=now,
-                       plot_hz=PLOT_HZ)
+                       plot_hz=PLOT_HZ, grid_b=grid_b)
         if self.playing:  # the plot is rate-limited: come back for it
             self._stats_dirty = True
 

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import viser.uplot
 
+from planner.race import race_summary
 from planner.run import Phase, RunState
 from viewer import colors
 
@@ -62,8 +63,33 @@ def link_names(state: RunState) -> list[str]:
     return [f"V{i + 1}" for i in route.link_ids]
 
 
+def race_markdown(state: RunState, revealed: bool, grid_a: float, grid_b: float) -> list[
+        tuple[str, str]]:
+    """Rows for a race: the winner and margin; once revealed, each gap's two parts."""
+    a, b, route = state.snapshot, state.snapshot_b, state.route
+    if a is None or b is None or route is None:
+        return []
+    corridor = route.corridor.length if route.corridor is not None else math.nan
+    r = race_summary(a.best_length, a.best_iteration, b.best_length, b.best_iteration,
+                     corridor=corridor, grid_a=grid_a, grid_b=grid_b)
+    if r.winner == "tie":
+        rows = [("race", f"tie at iteration {a.iteration}")]
+    else:
+        who = f"{r.winner} ({_variant(state, r.winner)})"
+        rows = [("race", f"**{who}** leads by {_fmt(r.margin, 3)} m ({_fmt(r.margin_pct, 2)} %)"
+                 f" at iteration {a.iteration}")]
+    if revealed:
+        for lane, res in (("A", r.a), ("B", r.b)):
+            rows.append((f"{lane}: gap to corridor optimum",
+                         f"{_fmt(res.gap, 3)} m = grid {_fmt(res.grid_gap, 3)} + search "
+                         f"{_fmt(res.search_gap, 3)}"))
+    else:
+        rows.append(("gap decomposition", "after *Reveal optimum*"))
+    return rows
+
+
 def stats_markdown(state: RunState | None, revealed: bool = False,
-                   grid_optimum: float = math.nan) -> str:
+                   grid_optimum: float = math.nan, grid_b: float = math.nan) -> str:
     """The stats table. The optima rows appear only once ``revealed``."""
     if state is None or state.route is None:
         return ""
@@ -79,6 +105,7 @@ def stats_markdown(state: RunState | None, revealed: bool = False,
         who = "" if state.snapshot_b is None else f"{lane} ({_variant(state, lane)}) "
         rows.append((f"{who}best (iteration {snap.best_iteration}), m",
                      f"{_fmt(snap.best_length)} ({_fmt(imp, 1)} % shorter than Dijkstra)"))
+    rows.extend(race_markdown(state, revealed, grid_optimum, grid_b))
     if revealed:
         best = state.snapshot.best_length if state.snapshot is not None else math.nan
         for label, value in (("grid optimum", grid_optimum),
@@ -229,14 +256,14 @@ class StatsView:
 
     def show(self, state: RunState | None, *, playing: bool, rate: float, revealed: bool,
              heat: tuple[float, float], refs: tuple[float, float, float], now: float,
-             plot_hz: float) -> None:
+             plot_hz: float, grid_b: float = math.nan) -> None:
         sent = self._sent
         text = status_text(state, playing, rate)
         if text != sent.status:
             for h in self.status:
                 h.content = text
             sent.status = text
-        table = stats_markdown(state, revealed, refs[0])
+        table = stats_markdown(state, revealed, refs[0], grid_b)
         if table != sent.stats:
             self.stats.content = table
             sent.stats = table
