@@ -297,3 +297,27 @@ def test_race_two_colonies_one_plot(tab):
     wait_for(lambda: s.run.params_b is None)
     settled(s)
     assert len(s.drawing.nodes["ants_b"].points) == 0 and not s.panels.lane.visible
+
+
+def test_pheromone_bars_in_3d(tab):
+    """Issue 9 (pheromone you can read): a bar per candidate point, height ~ pheromone."""
+    from viewer.drawing import pheromone_points
+
+    browser, s, _ = tab
+    browser.set_value(s.panels.animate, False)
+    wait_for(lambda: s.phase == "colony")
+    for _ in range(3):
+        browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 3)
+    settled(s)
+    bars = np.asarray(s.drawing.nodes["pheromone/bars"].points)
+    pts, values = pheromone_points(s.snapshot, s.route.portals)
+    assert bars.shape == (len(values), 2, 3)
+    np.testing.assert_allclose(bars[:, 0, :2], pts, atol=1e-3)
+    heights = bars[:, 1, 2] - bars[:, 0, 2]
+    assert np.all(heights >= 0)
+    # Taller bar = more pheromone (ranks agree), the tallest where the pheromone is largest.
+    assert np.argmax(heights) == np.argmax(values)
+    order = np.argsort(values)
+    assert np.all(np.diff(heights[order]) >= -1e-4)
+    assert heights.max() > 5 * s.drawing.unit

@@ -41,6 +41,8 @@ HIDDEN_UNTIL_REVEALED = frozenset({"corridor", "visibility/path"})
 DEFAULT_HIDDEN = frozenset({"cells", "visibility", "graph"})
 WALL_HEIGHT = 0.03
 """Obstacle height in field extents; labels float just above it so walls never hide them."""
+BAR_HEIGHT = 0.12
+"""Tallest pheromone bar, in field extents."""
 MAX_AUTO_LABELS = 80
 """Scenes with more link lines start with their V labels hidden."""
 
@@ -252,6 +254,11 @@ class Drawing:
         self._add("pheromone", "pheromone", api.add_point_cloud(
             f"{ROOT}/pheromone", np.zeros((0, 3), np.float32), colors.ANT_SHORT,
             point_size=1.6 * mk, point_shape="circle", precision="float32"))
+        # Pheromone bars: one vertical segment per candidate point, as tall as its pheromone
+        # (the third dimension put to use; from above, the 2D view, they are the dots' colours).
+        self._add("pheromone", "pheromone/bars", api.add_line_segments(
+            f"{ROOT}/pheromone_bars", np.zeros((0, 2, 3), np.float32),
+            np.zeros((0, 2, 3), np.uint8), thickness=4.0, thickness_units="screen"))
         self._segments("best", "best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u, 4.0)
         # Colony B of a race: its tours and best path in cool colours, beside A's warm ones.
         self._segments("ants", "ants_b", np.zeros((0, 2, 2)), colors.RACE_B_ITER, 0.95 * u, 1.0)
@@ -332,6 +339,9 @@ class Drawing:
         self.set_segments("best_b", np.zeros((0, 2, 2)), colors.RACE_B, 1.45 * u)
         set_cloud(self.nodes["pheromone"], np.zeros((0, 3), np.float32),
                   np.zeros((0, 3), np.uint8))
+        bars = self.nodes["pheromone/bars"]
+        bars.points = np.zeros((0, 2, 3), np.float32)
+        bars.colors = np.zeros((0, 2, 3), np.uint8)
 
     def set_snapshot(self, snap: Any, portals: np.ndarray, snap_b: Any = None
                      ) -> tuple[float, float]:
@@ -356,7 +366,11 @@ class Drawing:
         else:
             vlo = vhi = 0.0
             norm = values
-        set_cloud(self.nodes["pheromone"], lift(pts, 1.2 * u), colors.heat(norm))
+        heat = colors.heat(norm)
+        set_cloud(self.nodes["pheromone"], lift(pts, 1.2 * u), heat)
+        bars = self.nodes["pheromone/bars"]
+        bars.points = pheromone_bars(pts, norm, 1.2 * u, BAR_HEIGHT * 200.0 * u)
+        bars.colors = np.repeat(heat[:, None, :], 2, axis=1)
         return vlo, vhi
 
     # ------------------------------------------------------------------ misc
@@ -393,6 +407,19 @@ def tour_segments(snap: Any, short: colors.Rgb, long: colors.Rgb
     ant_cols = colors.blend(short, long, t)
     seg_cols = np.repeat(ant_cols, tours.shape[1] - 1, axis=0)
     return segs, np.repeat(seg_cols[:, None, :], 2, axis=1)
+
+
+def pheromone_bars(points: np.ndarray, norm: np.ndarray, z0: float, height: float
+                   ) -> np.ndarray:
+    """Vertical bars (N, 2, 3) at ``points`` from ``z0`` up by ``norm * height`` (norm in
+    [0, 1]: the pheromone relative to the current minimum and maximum)."""
+    p = np.asarray(points, dtype=np.float32).reshape(-1, 2)
+    h = np.clip(np.nan_to_num(np.asarray(norm, dtype=np.float32).ravel()), 0.0, 1.0)
+    out = np.empty((len(p), 2, 3), np.float32)
+    out[:, :, :2] = p[:, None, :]
+    out[:, 0, 2] = z0
+    out[:, 1, 2] = z0 + h * height
+    return out
 
 
 def set_cloud(handle: Any, points: np.ndarray, cols: np.ndarray) -> None:
