@@ -32,7 +32,8 @@ from planner.params import ColonyParams
 from planner.route import Route, plan_route
 from planner.scene import SceneError
 
-__all__ = ["Phase", "DijkstraTrace", "DijkstraView", "RunState", "Run", "MAX_TRACE_CELLS"]
+__all__ = ["Phase", "DijkstraTrace", "DijkstraView", "Inspection", "RunState", "Run",
+           "MAX_TRACE_CELLS"]
 
 MAX_TRACE_CELLS = 2_000_000
 """Largest steps x nodes table recorded for the Dijkstra animation (16 MB of distances); a
@@ -147,6 +148,22 @@ class RunState:
     def searching(self) -> bool:
         """True while the Dijkstra animation is under way."""
         return self.phase is Phase.DIJKSTRA
+
+
+@dataclass(frozen=True)
+class Inspection:
+    """Why the next ant picks each candidate point of link ``layer`` (formulas 4/10).
+
+    The ant stands on ``point`` of the previous layer (the best-so-far path's point there; S
+    for the first link); ``lambdas`` are the candidates' positions on the link, ``terms`` the
+    colony's :meth:`~planner.aco.Colony.transition_terms` (tau^alpha, eta^beta,
+    gamma^epsilon, probability, q0).
+    """
+
+    layer: int
+    point: int
+    lambdas: np.ndarray
+    terms: dict[str, object]
 
 
 @dataclass
@@ -310,6 +327,25 @@ class Run:
         if self.phase in (Phase.COLONY, Phase.DONE):
             self._start_colonies()
         return self.state
+
+    def inspect(self, layer: int, lane: str = "A") -> Inspection | None:
+        """The transition terms of link ``layer`` for colony ``lane`` (None before it runs).
+
+        Raises:
+            ValueError: for a layer outside the route's links.
+        """
+        colony = self.colony_b if lane == "B" else self.colony
+        snap = self.snapshot_b if lane == "B" else self.snapshot
+        if colony is None or snap is None:
+            return None
+        grid = np.asarray(snap.grid_values)
+        if not 0 <= layer < len(grid):
+            raise ValueError(f"link {layer}: the route crosses {len(grid)} link(s)")
+        point = 0
+        if layer > 0:
+            best = float(np.asarray(snap.best_lambdas)[layer - 1])
+            point = int(np.argmin(np.abs(grid[layer - 1] - best)))
+        return Inspection(layer, point, grid[layer].copy(), colony.transition_terms(layer, point))
 
     # ------------------------------------------------------------------ internals
     def _drop_colonies(self) -> None:

@@ -321,3 +321,35 @@ def test_pheromone_bars_in_3d(tab):
     order = np.argsort(values)
     assert np.all(np.diff(heights[order]) >= -1e-4)
     assert heights.max() > 5 * s.drawing.unit
+
+
+def test_probability_inspector(tab):
+    """Issue 9 (inspector): pick a link, see each point's tau^alpha, eta^beta, gamma^epsilon
+    and probability live; a slider change shows its effect."""
+    browser, s, _ = tab
+    browser.set_value(s.panels.animate, False)
+    wait_for(lambda: s.phase == "colony")
+    settled(s)
+    assert s.panels.inspect.options == ("off", "V8", "V7", "V6", "V12", "V13", "V11")
+    browser.set_value(s.panels.inspect, "V6")
+    wait_for(lambda: s.inspecting == "V6")
+    settled(s)
+    assert "has not run yet" in s.panels.inspector.content
+    browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 1)
+    settled(s)
+    text = s.panels.inspector.content
+    terms = s.run.inspect(2).terms
+    p = np.asarray(terms["probability"])
+    assert p.sum() == pytest.approx(1.0) and text.count("\n| 0.") + text.count("\n| 1.") == 11
+    assert f"{100 * p.max():.1f} %" in text
+    assert len(s.drawing.nodes["inspect"].points) == 1
+    browser.set_value(s.panels.params["beta"], 0.0)  # no distance weight: eta^beta = 1
+    wait_for(lambda: s.params.beta == 0.0)
+    settled(s)
+    wait_for(lambda: np.allclose(s.run.inspect(2).terms["eta_beta"], 1.0))
+    assert s.panels.inspector.content != text
+    browser.set_value(s.panels.inspect, "off")
+    wait_for(lambda: s.inspecting is None)
+    settled(s)
+    assert len(s.drawing.nodes["inspect"].points) == 0

@@ -260,6 +260,8 @@ class Drawing:
             f"{ROOT}/pheromone_bars", np.zeros((0, 2, 3), np.float32),
             np.zeros((0, 2, 3), np.uint8), thickness=4.0, thickness_units="screen"))
         self._segments("best", "best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u, 4.0)
+        self._segments(None, "inspect", np.zeros((0, 2, 2)), colors.DIJKSTRA_CURRENT, 1.5 * u,
+                       7.0)
         # Colony B of a race: its tours and best path in cool colours, beside A's warm ones.
         self._segments("ants", "ants_b", np.zeros((0, 2, 2)), colors.RACE_B_ITER, 0.95 * u, 1.0)
         self._segments("best", "best_b", np.zeros((0, 2, 2)), colors.RACE_B, 1.45 * u, 4.0)
@@ -372,6 +374,12 @@ class Drawing:
         bars.points = pheromone_bars(pts, norm, 1.2 * u, BAR_HEIGHT * 200.0 * u)
         bars.colors = np.repeat(heat[:, None, :], 2, axis=1)
         return vlo, vhi
+
+    def set_inspected(self, link: np.ndarray | None) -> None:
+        """Highlight the link of the probability inspector (None: none)."""
+        segs = np.zeros((0, 2, 2)) if link is None else np.asarray(link).reshape(1, 2, 2)
+        if len(self.nodes["inspect"].points) or len(segs):
+            self.set_segments("inspect", segs, colors.DIJKSTRA_CURRENT, 1.5 * self.unit)
 
     # ------------------------------------------------------------------ misc
     def set_layer(self, layer: str, visible: bool) -> None:

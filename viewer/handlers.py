@@ -243,6 +243,18 @@ def on_reveal(s: Session, value: Any, client: Any) -> None:
     s.mark_dirty(stats_only=True)
 
 
+def on_inspect(s: Session, value: Any, client: Any) -> None:
+    """Choose the link of the probability inspector ("off" or a V name of the route)."""
+    name = str(value)
+    names = s.link_names()
+    if name != "off" and name not in names:
+        raise ValueError(f"{name[:20]!r} is not a link of the route")
+    s.inspecting = None if name == "off" else name
+    if client is None:
+        s.panels.inspect.value = name
+    s.mark_dirty(stats_only=True)
+
+
 def on_place(s: Session, value: Any, client: Any) -> None:
     """Arm click-to-place: the next click on the ground moves S or T there."""
     key = str(value)
@@ -330,7 +342,7 @@ def _now() -> float:
 HANDLERS = {
     "scene": on_scene, "reset": on_reset, "move": on_move, "param": on_param,
     "speed": on_speed, "unlimited": on_unlimited, "animate": on_animate, "layer": on_layer,
-    "race": on_race, "lane": on_lane, "reveal": on_reveal, "place": on_place,
+    "race": on_race, "lane": on_lane, "inspect": on_inspect, "reveal": on_reveal, "place": on_place,
     "click": on_click, "play": on_play, "pause": on_pause, "step": on_step,
     "view": on_view, "export": on_export,
 }

@@ -187,6 +187,11 @@ class Panels:
             self.stats = gui.add_markdown("")
         with gui.add_folder("Convergence"):
             self.plot = stats.add_plot(gui, int(params.iterations))
+        with gui.add_folder("Probability inspector", expand_by_default=False):
+            self.inspect = gui.add_dropdown(
+                "link", ("off",), initial_value="off",
+                hint="a link the route crosses: the chances of each of its points, live")
+            self.inspector = gui.add_markdown("Pick a link to see how the next ant chooses.")
         with gui.add_folder("Legend", expand_by_default=False):
             self.legends.append(gui.add_html(colors.heat_legend_html(float("nan"),
                                                                      float("nan"))))
@@ -239,6 +244,7 @@ class Panels:
         self.animate.on_update(self._value_cb("animate"))
         self.reveal.on_update(self._value_cb("reveal"))
         self.race.on_update(self._value_cb("race"))
+        self.inspect.on_update(self._value_cb("inspect"))
         self.lane.on_update(self._value_cb("lane"))
         self.scene.on_update(self._value_cb("scene"))
         self.view.on_click(self._value_cb("view"))
@@ -298,6 +304,14 @@ class Panels:
                 handle.options = tuple(handle.options) + (shown,)
             if handle.value != shown:
                 handle.value = shown
+
+    def show_links(self, names: list[str]) -> None:
+        """The inspector's choices: the links of the current route (off when it has gone)."""
+        options = ("off", *names)
+        if tuple(self.inspect.options) != options:
+            keep = self.inspect.value if self.inspect.value in options else "off"
+            self.inspect.options = options
+            self.inspect.value = keep
 
     def show_endpoints(self, start: tuple[float, float], target: tuple[float, float]) -> None:
         """Show S and T in their number fields."""

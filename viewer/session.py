@@ -37,7 +37,7 @@ from viewer.drawing import Drawing
 from viewer.pacing import PLAYING, PLOT_HZ, Pacer, frame_rates, step_interval
 from viewer.panels import Panels
 from viewer.requests import RequestQueue
-from viewer.stats import StatsView
+from viewer.stats import StatsView, inspector_markdown
 
 log = logging.getLogger("antlink.viewer")
 
@@ -77,6 +77,7 @@ class Session:
         self.animate = True
         self.revealed = False
         self.lane = "A"  # the colony the parameter controls edit (B only in a race)
+        self.inspecting: str | None = None  # V name of the inspected link
         self.placing: str | None = None  # "S"/"T" while click-to-place is armed
         self.draw_count = 0
         self.errors = 0
@@ -256,12 +257,36 @@ class Session:
         self._drawn_dj = self._drawn_colony = ()
         self.view.reset()
         self.panels.show_endpoints(run.start, run.target)
+        names = self.link_names()
+        if self.inspecting not in names:
+            self.inspecting = None
+        self.panels.show_links(names)
         for key, xy in (("S", run.start), ("T", run.target)):
             self.drawing.set_endpoint(key, xy, valid=True)
         if run.phase is Phase.NOPATH:
             self.playing = False
         self.mark_dirty()
         self.pacer.now()
+
+    def link_names(self) -> list[str]:
+        """V names of the links the current route crosses, in order."""
+        route = self.route
+        return [] if route is None else [f"V{i + 1}" for i in route.link_ids]
+
+    def _show_inspector(self) -> None:
+        run = self.run
+        name = self.inspecting
+        if run is None or name is None:
+            text = "Pick a link to see how the next ant chooses."
+            self.drawing.set_inspected(None)
+        else:
+            layer = self.link_names().index(name)
+            lane = self.lane if run.colony_b is not None else "A"
+            text = inspector_markdown(run.inspect(layer, lane), name)
+            assert run.route is not None
+            self.drawing.set_inspected(run.route.portals[layer])
+        if self.panels.inspector.content != text:
+            self.panels.inspector.content = text
 
     def stepped(self) -> None:
         self._rate.append(time.monotonic())
@@ -419,6 +444,7 @@ class Session:
         self.view.show(state, playing=self.playing, rate=self.iterations_per_second(),
                        revealed=self.revealed, heat=self._heat, refs=refs, now=now,
                        plot_hz=PLOT_HZ, grid_b=grid_b)
+        self._show_inspector()
         if self.playing:  # the plot is rate-limited: come back for it
             self._stats_dirty = True
 

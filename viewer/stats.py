@@ -125,6 +125,27 @@ def stats_markdown(state: RunState | None, revealed: bool = False,
     return "| | value |\n|---|---|\n" + body
 
 
+def inspector_markdown(insp: Any, name: str) -> str:
+    """The probability inspector's table: each candidate point of one link, the three factors
+    of formula 4/10 and the resulting probability for the next ant (the likeliest in bold)."""
+    if insp is None:
+        return f"{name}: the colony has not run yet: press Step."
+    t = insp.terms
+    cols = [np.asarray(t[k], dtype=float) for k in ("tau_alpha", "eta_beta", "gamma_epsilon",
+                                                     "probability")]
+    top = int(np.argmax(cols[3]))
+    where = "S" if insp.layer == 0 else f"point {insp.point} of the previous link (best path)"
+    rows = []
+    for j, lam in enumerate(insp.lambdas):
+        cells = [f"{v:.3g}" for v in (c[j] for c in cols[:3])] + [f"{100 * cols[3][j]:.1f} %"]
+        if j == top:
+            cells = [f"**{c}**" for c in cells]
+        rows.append(f"| {lam:.2f} | " + " | ".join(cells) + " |")
+    return (f"**{name}**: an ant at {where} picks point λ with P ∝ τ^α · η^β · γ^ε; "
+            f"greedy with q0 = {float(t['q0']):.2f}\n\n"
+            "| λ | τ^α | η^β | γ^ε | P |\n|---|---|---|---|---|\n" + "\n".join(rows))
+
+
 def _variant(state: RunState, lane: str) -> str:
     p = state.params if lane == "A" else state.params_b
     return "?" if p is None else p.variant
