@@ -11,8 +11,10 @@ Phases::
     DIJKSTRA --(last step)--> COLONY --(Nc iterations)--> DONE
        any --(S/T with no path)--> NOPATH
 
-With ``animate`` off a run starts (and restarts) in COLONY. An optional second colony B
-(``params_b``) steps in lockstep with A on the same route: the race of two parameter sets.
+With ``animate`` off a run starts (and restarts) in COLONY. :attr:`Run.history` keeps slim
+frames of colony A's iterations (bounded, see :mod:`planner.history`) for a replay. An
+optional second colony B (``params_b``) steps in lockstep with A on the same route: the race
+of two parameter sets.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from planner.aco import Colony, ColonySnapshot
 from planner.dijkstra import dijkstra_steps
 from planner.freespace import FreeSpace
 from planner.graph import MidpointGraph
+from planner.history import History
 from planner.params import ColonyParams
 from planner.route import Route, plan_route
 from planner.scene import SceneError
@@ -201,6 +204,7 @@ class Run:
         self.route_version = 0
         self.colony_version = 0
         self.iterations_done = 0
+        self.history = History()
         self.plan()
 
     # ------------------------------------------------------------------ state
@@ -279,6 +283,7 @@ class Run:
                 self._start_colonies()
         elif self.phase is Phase.COLONY and self.colony is not None:
             self.snapshot = self.colony.step()
+            self.history.record(self.snapshot)
             if self.colony_b is not None:
                 self.snapshot_b = self.colony_b.step()
             self.iterations_done += 1
@@ -351,6 +356,7 @@ class Run:
     def _drop_colonies(self) -> None:
         self.colony = self.colony_b = None
         self.snapshot = self.snapshot_b = None
+        self.history.clear()
         self.colony_version += 1
 
     def _new_colony(self, params: ColonyParams) -> Colony:
@@ -372,6 +378,7 @@ class Run:
             self._start_colonies()
             return
         self.snapshot = None
+        self.history.clear()
         self.colony_version += 1
         if self.phase is Phase.DONE:
             self.phase = Phase.COLONY

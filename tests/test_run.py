@@ -169,3 +169,36 @@ def test_race_summary_decomposes_the_gap():
     assert race_summary(1.0, 1, 1.0, 1, corridor=1.0, grid_a=1.0, grid_b=1.0).winner == "tie"
     nan = race_summary(2.0, 1, 1.0, 1, corridor=float("nan"), grid_a=1.0, grid_b=1.0)
     assert nan.winner == "B" and np.isnan(nan.a.grid_gap)
+
+
+def test_history_stays_under_budget_and_replays(paper):
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from planner.history import Frame, History, incoming_pheromone
+
+    run = _run(paper, params=FAST.replace(iterations=200), animate=False)
+    snaps = [run.advance().snapshot for _ in range(200)]
+    frame_bytes = Frame.of(snaps[0]).nbytes
+    np.testing.assert_allclose(incoming_pheromone(snaps[5].pheromone, 6, 11)[1],
+                               np.asarray(snaps[5].pheromone)[1].max(axis=0))
+    assert run.history.span() == (1, 200)
+    f = run.history.frame(57)
+    assert f.iteration == 57 and f.best_length == pytest.approx(snaps[56].best_length)
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.integers(4, 60))
+    def bounded(budget_frames):
+        h = History(max_bytes=budget_frames * frame_bytes)
+        for s in snaps:
+            h.record(s)
+            assert h.nbytes <= h.max_bytes or len(h) <= 3
+        first, last = h.span()
+        assert first == 1 and last == 200  # the whole run stays reachable
+        for k in (1, 50, 150, 200):
+            assert h.frame(k).iteration <= k
+        assert h.frame(200).iteration == 200
+
+    bounded()
+    run.set_params(ants=3)  # a restart clears it
+    assert len(run.history) == 0

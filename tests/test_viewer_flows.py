@@ -353,3 +353,31 @@ def test_probability_inspector(tab):
     wait_for(lambda: s.inspecting is None)
     settled(s)
     assert len(s.drawing.nodes["inspect"].points) == 0
+
+
+def test_replay_timeline(tab):
+    """Issue 9 (replay): go back to a past iteration, step through it, resume live."""
+    browser, s, _ = tab
+    browser.set_value(s.panels.animate, False)
+    wait_for(lambda: s.phase == "colony")
+    for _ in range(8):
+        browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == 8)
+    settled(s)
+    browser.set_value(s.panels.timeline, 3)
+    wait_for(lambda: s.cursor == 3)
+    settled(s)
+    frame = s.run.history.frame(3)
+    ants = np.asarray(s.drawing.nodes["ants"].points)[..., :2]
+    tours = frame.tours
+    expected = np.stack([tours[:, :-1], tours[:, 1:]], axis=2).reshape(-1, 2, 2)
+    np.testing.assert_allclose(ants, expected, atol=1e-3)  # iteration 3's tours are shown
+    assert "Replay" in s.panels.status[0].content and s.iteration == 8
+    check_plot(s)  # the curve is still the whole run
+    browser.click(s.panels.step)
+    wait_for(lambda: s.cursor == 4)
+    browser.click(s.panels.play)  # resume live
+    wait_for(lambda: s.cursor is None and s.iteration > 8)
+    browser.click(s.panels.pause)
+    wait_for(lambda: not s.playing)
+    check_plot(s)

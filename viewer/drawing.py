@@ -460,6 +460,9 @@ def pheromone_points(snap: Any, portals: np.ndarray) -> tuple[np.ndarray, np.nda
     a = portals[:, 0][:, None, :]
     b = portals[:, 1][:, None, :]
     pts = a + (b - a) * grid[:, :, None]  # (n, G, 2)
+    heat = getattr(snap, "heat_values", None)  # a replay frame carries them
+    if heat is not None:
+        return pts.reshape(-1, 2), np.asarray(heat, dtype=np.float64).ravel()
     values = np.zeros(grid.shape, dtype=np.float64)
     pher = snap.pheromone
     for i in range(n):

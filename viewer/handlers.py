@@ -60,6 +60,7 @@ def advance(s: Session) -> None:
     if run is None:
         return
     before = run.phase
+    s.cursor = None
     run.advance()
     if before is Phase.COLONY:
         s.stepped()
@@ -243,6 +244,21 @@ def on_reveal(s: Session, value: Any, client: Any) -> None:
     s.mark_dirty(stats_only=True)
 
 
+def on_seek(s: Session, value: Any, client: Any) -> None:
+    """Show a past iteration of this run (0: back to live). Pauses; Play resumes live."""
+    k = int(round(float(value)))
+    run = s.run
+    assert run is not None
+    if k <= 0 or run.snapshot is None or k >= run.iteration:
+        s.cursor = None
+    else:
+        s.playing = False
+        s.cursor = k
+    if client is None or (s.cursor is None and k != 0):
+        s.panels.timeline.value = 0 if s.cursor is None else k
+    s.mark_dirty()
+
+
 def on_inspect(s: Session, value: Any, client: Any) -> None:
     """Choose the link of the probability inspector ("off" or a V name of the route)."""
     name = str(value)
@@ -284,7 +300,10 @@ def on_play(s: Session, _value: Any, _client: Any) -> None:
     assert run is not None
     if run.phase is Phase.NOPATH:
         return
-    if run.phase is Phase.DONE:
+    if s.cursor is not None:  # leave the replay: back to the live run
+        s.cursor = None
+        s.panels.timeline.value = 0
+    elif run.phase is Phase.DONE:
         run.restart_colony()  # play again from a fresh colony
     s.playing = True
     s.pacer.now()
@@ -298,6 +317,9 @@ def on_pause(s: Session, _value: Any, _client: Any) -> None:
 
 def on_step(s: Session, _value: Any, _client: Any) -> None:
     s.playing = False
+    if s.cursor is not None:  # in a replay, Step moves on one iteration of it
+        on_seek(s, s.cursor + 1, None)
+        return
     run = s.run
     if run is not None and not run.finished:
         advance(s)
@@ -342,7 +364,8 @@ def _now() -> float:
 HANDLERS = {
     "scene": on_scene, "reset": on_reset, "move": on_move, "param": on_param,
     "speed": on_speed, "unlimited": on_unlimited, "animate": on_animate, "layer": on_layer,
-    "race": on_race, "lane": on_lane, "inspect": on_inspect, "reveal": on_reveal, "place": on_place,
+    "race": on_race, "lane": on_lane, "inspect": on_inspect, "seek": on_seek,
+    "reveal": on_reveal, "place": on_place,
     "click": on_click, "play": on_play, "pause": on_pause, "step": on_step,
     "view": on_view, "export": on_export,
 }

@@ -176,6 +176,9 @@ class Panels:
                                               hint="step as fast as the machine allows")
             self.animate = gui.add_checkbox("animate Dijkstra", True,
                                             hint="one step per node moved from N to M")
+            self.timeline = gui.add_slider(
+                "replay iteration (0 = live)", 0, max(1, int(params.iterations)), 1, 0,
+                hint="go back to any past iteration of this run (pauses); Play resumes live")
             self.race = gui.add_checkbox(
                 "Race: A classic vs B improved", False,
                 hint="two colonies, same scene and seed, stepping together; set each one's "
@@ -244,6 +247,7 @@ class Panels:
         self.animate.on_update(self._value_cb("animate"))
         self.reveal.on_update(self._value_cb("reveal"))
         self.race.on_update(self._value_cb("race"))
+        self.timeline.on_update(self._value_cb("seek"))
         self.inspect.on_update(self._value_cb("inspect"))
         self.lane.on_update(self._value_cb("lane"))
         self.scene.on_update(self._value_cb("scene"))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import threading
 from typing import Any
 
-LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "seek", "click"})
+LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "click"})
 """Kinds whose requests accumulate instead of the latest one winning."""
 
 ORDER = ("scene", "reset", "race", "lane", "place", "click", "move", "param", "speed", "unlimited",

@@ -77,6 +77,7 @@ class Session:
         self.animate = True
         self.revealed = False
         self.lane = "A"  # the colony the parameter controls edit (B only in a race)
+        self.cursor: int | None = None  # the replayed iteration (None: live)
         self.inspecting: str | None = None  # V name of the inspected link
         self.placing: str | None = None  # "S"/"T" while click-to-place is armed
         self.draw_count = 0
@@ -255,6 +256,7 @@ class Session:
         assert run is not None
         self.drawing.set_route(run.route, self.revealed)
         self._drawn_dj = self._drawn_colony = ()
+        self.cursor = None
         self.view.reset()
         self.panels.show_endpoints(run.start, run.target)
         names = self.link_names()
@@ -390,13 +392,19 @@ class Session:
             return
         searching = state.phase is Phase.DIJKSTRA
         dj_key = (state.route_version, state.dijkstra_index, searching)
-        colony_key = (state.colony_version, state.iteration, state.snapshot_b is not None)
+        colony_key = (state.colony_version, state.iteration, state.snapshot_b is not None,
+                      self.cursor)
         with self.atomic():
             if dj_key != self._drawn_dj:
                 self.drawing.set_dijkstra(state.route, state.dijkstra, finished=not searching)
                 self._drawn_dj = dj_key
             if colony_key != self._drawn_colony:
-                if state.snapshot is not None:
+                frame = None
+                if self.cursor is not None and self.run is not None:
+                    frame = self.run.history.frame(self.cursor)
+                if frame is not None:
+                    self._heat = self.drawing.set_snapshot(frame, state.route.portals)
+                elif state.snapshot is not None:
                     self._heat = self.drawing.set_snapshot(state.snapshot, state.route.portals,
                                                            state.snapshot_b)
                 else:
@@ -441,9 +449,19 @@ class Session:
         state = self.state
         refs = self.reference_lengths(state) if state is not None else (math.nan,) * 3
         grid_b = self.grid_length(state, state.snapshot_b) if state is not None else math.nan
+        replay = None
+        if self.cursor is not None and self.run is not None:
+            frame = self.run.history.frame(self.cursor)
+            if frame is not None:
+                first, last = self.run.history.span()
+                replay = (frame.iteration, frame.best_length, len(self.run.history), first, last)
         self.view.show(state, playing=self.playing, rate=self.iterations_per_second(),
                        revealed=self.revealed, heat=self._heat, refs=refs, now=now,
-                       plot_hz=PLOT_HZ, grid_b=grid_b)
+                       plot_hz=PLOT_HZ, grid_b=grid_b, replay=replay)
+        if state is not None:
+            nc = max(1, state.params.iterations)
+            if self.panels.timeline.max != nc:
+                self.panels.timeline.max = nc
         self._show_inspector()
         if self.playing:  # the plot is rate-limited: come back for it
             self._stats_dirty = True

@@ -277,9 +277,13 @@ class StatsView:
 
     def show(self, state: RunState | None, *, playing: bool, rate: float, revealed: bool,
              heat: tuple[float, float], refs: tuple[float, float, float], now: float,
-             plot_hz: float, grid_b: float = math.nan) -> None:
+             plot_hz: float, grid_b: float = math.nan, replay: tuple | None = None) -> None:
         sent = self._sent
         text = status_text(state, playing, rate)
+        if replay is not None:
+            k, best, kept, first, last = replay
+            text = (f"**Replay** iteration {k} of {last} · best then {_fmt(best)} m · "
+                    f"{kept} iterations kept ({first}..{last}) · Play resumes live")
         if text != sent.status:
             for h in self.status:
                 h.content = text
