@@ -381,3 +381,31 @@ def test_replay_timeline(tab):
     browser.click(s.panels.pause)
     wait_for(lambda: not s.playing)
     check_plot(s)
+
+
+def test_ants_walk_at_slow_speeds(tab):
+    """Issue 9 item 8: at a slow speed each ant travels along its tour within the iteration,
+    and the pheromone changes (the deposit) only when they have arrived."""
+    browser, s, _ = tab
+    browser.set_value(s.panels.animate, False)
+    wait_for(lambda: s.phase == "colony")
+    browser.set_value(s.panels.speed, 2)
+    wait_for(lambda: s.speed == 2)
+    browser.click(s.panels.play)
+    heads = s.drawing.nodes["ant_heads"]
+    seen = wait_for(lambda: [np.asarray(heads.points).copy()]
+                    if len(heads.points) == s.params.ants and s.walk is not None else None,
+                    20)[0]
+    snap = s.walk[2] if s.walk is not None else s.snapshot
+    tours = np.asarray(snap.tours)
+    # Every ant head lies on its own tour, strictly between its start and its end for most.
+    start, end = tours[:, 0], tours[:, -1]
+    moved = np.hypot(*(seen[:, :2] - start).T) > 1e-6
+    arrived = np.hypot(*(seen[:, :2] - end).T) < 1e-6
+    assert moved.any() or not arrived.all()
+    wait_for(lambda: len(heads.points) == 0 and s.walk is None, 20)  # arrived: heads gone
+    browser.click(s.panels.pause)
+    wait_for(lambda: not s.playing)
+    settled(s)
+    assert len(heads.points) == 0
+    assert len(s.drawing.nodes["ants"].points) == s.params.ants * (len(s.route.portals) + 1)

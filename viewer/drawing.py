@@ -254,6 +254,9 @@ class Drawing:
         self._add("pheromone", "pheromone", api.add_point_cloud(
             f"{ROOT}/pheromone", np.zeros((0, 3), np.float32), colors.ANT_SHORT,
             point_size=1.6 * mk, point_shape="circle", precision="float32"))
+        self._add("ants", "ant_heads", api.add_point_cloud(
+            f"{ROOT}/ant_heads", np.zeros((0, 3), np.float32), colors.ANT_SHORT,
+            point_size=2.4 * mk, point_shape="circle", precision="float32"))
         # Pheromone bars: one vertical segment per candidate point, as tall as its pheromone
         # (the third dimension put to use; from above, the 2D view, they are the dots' colours).
         self._add("pheromone", "pheromone/bars", api.add_line_segments(
@@ -375,6 +378,23 @@ class Drawing:
         bars.colors = np.repeat(heat[:, None, :], 2, axis=1)
         return vlo, vhi
 
+    def set_walk(self, snap: Any, fraction: float) -> None:
+        """Ants part-way along this iteration's tours (slow speeds): each ant has walked
+        ``fraction`` of its own tour; the pheromone is not touched until they arrive."""
+        u = self.unit
+        segs, heads = walked_segments(np.asarray(snap.tours, dtype=np.float64), fraction)
+        _, cols = tour_segments(snap, colors.ANT_SHORT, colors.ANT_LONG)
+        self.set_segments("ants", segs, cols if len(cols) == len(segs) else colors.ANT_SHORT,
+                          0.9 * u)
+        head_cols = np.broadcast_to(np.asarray(colors.ANT_SHORT, np.uint8), (len(heads), 3))
+        set_cloud(self.nodes["ant_heads"], lift(heads, 1.0 * u), head_cols.copy())
+
+    def clear_walk(self) -> None:
+        """No ant heads (the ants have arrived)."""
+        if len(self.nodes["ant_heads"].points):
+            set_cloud(self.nodes["ant_heads"], np.zeros((0, 3), np.float32),
+                      np.zeros((0, 3), np.uint8))
+
     def set_inspected(self, link: np.ndarray | None) -> None:
         """Highlight the link of the probability inspector (None: none)."""
         segs = np.zeros((0, 2, 2)) if link is None else np.asarray(link).reshape(1, 2, 2)
@@ -415,6 +435,29 @@ def tour_segments(snap: Any, short: colors.Rgb, long: colors.Rgb
     ant_cols = colors.blend(short, long, t)
     seg_cols = np.repeat(ant_cols, tours.shape[1] - 1, axis=0)
     return segs, np.repeat(seg_cols[:, None, :], 2, axis=1)
+
+
+def walked_segments(tours: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each ant's tour cut at ``fraction`` of its length: the (m * (n + 1), 2, 2) segments
+    (those not reached yet have zero length) and the (m, 2) positions of the ants."""
+    tours = np.asarray(tours, dtype=np.float64)
+    if tours.ndim != 3 or tours.shape[1] < 2:
+        return np.zeros((0, 2, 2)), np.zeros((0, 2))
+    a, b = tours[:, :-1], tours[:, 1:]
+    seg_len = np.hypot(*(b - a).transpose(2, 0, 1))  # (m, k)
+    end = np.cumsum(seg_len, axis=1)
+    start = end - seg_len
+    walked = np.clip(fraction, 0.0, 1.0) * end[:, -1:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(seg_len > 0, (walked - start) / seg_len, 1.0)
+    t = np.clip(t, 0.0, 1.0)[..., None]
+    tip = a + (b - a) * t
+    segs = np.stack([a, tip], axis=2)  # (m, k, 2, 2)
+    k = np.minimum((t[..., 0] > 0).sum(axis=1), tours.shape[1] - 1)  # segments begun
+    idx = np.maximum(k - 1, 0)
+    heads = tip[np.arange(len(tours)), idx]
+    heads = np.where((k == 0)[:, None], tours[:, 0], heads)
+    return segs.reshape(-1, 2, 2), heads
 
 
 def pheromone_bars(points: np.ndarray, norm: np.ndarray, z0: float, height: float

@@ -312,7 +312,8 @@ def on_play(s: Session, _value: Any, _client: Any) -> None:
 
 def on_pause(s: Session, _value: Any, _client: Any) -> None:
     s.playing = False
-    s.mark_dirty(stats_only=True)
+    s.walk = None
+    s.mark_dirty()
 
 
 def on_step(s: Session, _value: Any, _client: Any) -> None:

@@ -41,9 +41,11 @@ from viewer.stats import StatsView, inspector_markdown
 
 log = logging.getLogger("antlink.viewer")
 
-SNAP_BACK_S = 0.6
-"""An invalid S/T position without a drag end is reverted after this long."""
 DEFAULT_SPEED = 20
+WALK_MAX_SPEED = 4.0
+"""At this speed (iterations/s) or slower the ants walk their tours within each iteration."""
+WALK_SHARE = 0.75
+"""Share of an iteration's interval the walk takes; the rest shows the arrival and deposit."""
 
 
 class Session:
@@ -77,6 +79,7 @@ class Session:
         self.animate = True
         self.revealed = False
         self.lane = "A"  # the colony the parameter controls edit (B only in a race)
+        self.walk: tuple[float, float, Any] | None = None  # (start, duration, snapshot)
         self.cursor: int | None = None  # the replayed iteration (None: live)
         self.inspecting: str | None = None  # V name of the inspected link
         self.placing: str | None = None  # "S"/"T" while click-to-place is armed
@@ -372,6 +375,7 @@ class Session:
         """Advance while steps are due, up to one frame period (then draw)."""
         run = self.run
         while self.playing and run is not None and self.pacer.due():
+            before = run.iteration
             try:
                 handlers.advance(self)
             except Exception as exc:  # a failing planner pauses this session only
@@ -380,8 +384,11 @@ class Session:
                 log.exception("%s: stepping failed", self.name)
                 self.notify(None, "Planner error", f"paused: {type(exc).__name__}: {exc}")
                 return
-            self.pacer.stepped(step_interval(run.phase is Phase.DIJKSTRA, self.speed,
-                                             self.unlimited))
+            interval = step_interval(run.phase is Phase.DIJKSTRA, self.speed, self.unlimited)
+            self.pacer.stepped(interval)
+            if (run.iteration > before and not self.unlimited and self.speed <= WALK_MAX_SPEED
+                    and run.snapshot is not None):
+                self.walk = (time.monotonic(), WALK_SHARE * interval, run.snapshot)
             if time.monotonic() >= batch_end or self.queue.has_pending():
                 return  # draw now; serve requests promptly even at unlimited speed
 
@@ -398,7 +405,8 @@ class Session:
             if dj_key != self._drawn_dj:
                 self.drawing.set_dijkstra(state.route, state.dijkstra, finished=not searching)
                 self._drawn_dj = dj_key
-            if colony_key != self._drawn_colony:
+            walking = self._draw_walk()
+            if colony_key != self._drawn_colony and not walking:
                 frame = None
                 if self.cursor is not None and self.run is not None:
                     frame = self.run.history.frame(self.cursor)
@@ -411,7 +419,7 @@ class Session:
                     self.drawing.clear_colony()
                     self._heat = (math.nan, math.nan)
                 self._drawn_colony = colony_key
-        self._dirty = False
+        self._dirty = self.walk is not None
         self.draw_count += 1
 
     def grid_length(self, state: RunState, snap: ColonySnapshot | None) -> float:
@@ -434,6 +442,20 @@ class Session:
                 self._grid_cache.clear()
             self._grid_cache[key] = hit
         return hit
+
+    def _draw_walk(self) -> bool:
+        """Draw the ants part-way along their tours; True while they are still walking."""
+        if self.walk is None:
+            return False
+        start, duration, snap = self.walk
+        f = (time.monotonic() - start) / max(duration, 1e-6)
+        if f >= 1.0 or not self.playing or self.cursor is not None:
+            self.walk = None
+            self.drawing.clear_walk()
+            return False
+        self.drawing.set_walk(snap, f)
+        self._dirty = True  # the next frame moves them on
+        return True
 
     def reference_lengths(self, state: RunState) -> tuple[float, float, float]:
         """(grid, corridor, global) optimum lengths: the grid one on colony A's grid."""
