@@ -409,3 +409,35 @@ def test_ants_walk_at_slow_speeds(tab):
     settled(s)
     assert len(heads.points) == 0
     assert len(s.drawing.nodes["ants"].points) == s.params.ants * (len(s.route.portals) + 1)
+
+
+def test_dijkstra_as_in_a_textbook(tab):
+    """Issue 9 item 10: tentative distances on the nodes, M and N listed, the current node
+    highlighted."""
+    from viewer import colors
+
+    browser, s, _ = tab
+    settled(s)
+    for _ in range(3):
+        browser.click(s.panels.step)
+    wait_for(lambda: s.dstep_i == 3)
+    settled(s)
+    view = s.state.dijkstra
+    names = s.route.graph.names
+    sets = s.panels.sets.content
+    assert f"**{names[view.settled]}** moved from N to M" in sets
+    m_part, n_part = sets.split("**N**")
+    for i in view.order:
+        assert names[int(i)] in m_part
+    labels = s.drawing.dist_labels
+    assert len(labels) == len(names)
+    assert labels[view.settled].text.startswith("▶ ")
+    assert labels[names.index("S")].text == "✓ 0.0"
+    unreached = [i for i in range(len(names)) if not np.isfinite(view.dist[i])]
+    assert unreached and all(labels[i].text == "∞" for i in unreached)
+    cols = np.asarray(s.drawing.nodes["dijkstra/nodes"].colors)
+    assert tuple(cols[view.settled]) == colors.DIJKSTRA_CURRENT
+    browser.set_value(s.panels.animate, False)  # the search ends: labels go, sets say so
+    wait_for(lambda: s.phase == "colony")
+    settled(s)
+    assert not any(h.visible for h in labels) and "search finished" in s.panels.sets.content

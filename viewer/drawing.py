@@ -12,6 +12,7 @@ never z-fight with the ground or with each other.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -125,6 +126,8 @@ class Drawing:
         self._labels_chosen = False  # the user toggled the labels layer: respect their choice
         self.revealed = False
         self.wall = 0.0
+        self.dist_labels: list[Any] = []
+        self._settled: set[int] = set()
 
     # ------------------------------------------------------------------ helpers
     def _add(self, layer: str | None, key: str, handle: Any) -> Any:
@@ -303,7 +306,25 @@ class Drawing:
         self.set_segments("corridor", polyline_segments(corridor), colors.CORRIDOR_GHOST, 1.0 * u)
         glob = route.global_opt.path if route.global_opt is not None else None
         self.set_segments("visibility/path", polyline_segments(glob), colors.GLOBAL_OPT, 1.6 * u)
+        self._distance_labels(g, pts)
         self.clear_colony()
+
+    def _distance_labels(self, graph: Any, pts: np.ndarray) -> None:
+        """One label per graph node for Dijkstra's tentative distance (small graphs only:
+        hundreds of labels would bury a scene like forest)."""
+        for key in [k for k in self.nodes if k.startswith("dist/")]:
+            self.nodes.pop(key).remove()
+        self.layer_keys["dijkstra"] = [k for k in self.layer_keys["dijkstra"]
+                                       if not k.startswith("dist/")]
+        self.dist_labels = []
+        if len(pts) > MAX_AUTO_LABELS:
+            return
+        z = self.wall + 0.5 * self.unit
+        for i, p in enumerate(pts):
+            h = self.api.add_label(f"{ROOT}/dist/{i}", "", position=tuple(lift(p, z)),
+                                   anchor="top-center", font_screen_scale=0.7)
+            self._add("dijkstra", f"dist/{i}", h)
+            self.dist_labels.append(h)
 
     def set_dijkstra(self, route: Any, step: Any | None, finished: bool) -> None:
         """Colour the midpoint-graph nodes by Dijkstra's sets after ``step``.
@@ -317,6 +338,7 @@ class Drawing:
         pts = np.asarray(g.points, dtype=np.float64).reshape(-1, 2)
         cols = np.broadcast_to(np.asarray(colors.DIJKSTRA_N, np.uint8), (len(pts), 3)).copy()
         tree = np.zeros((0, 2, 2))
+        self._settled = set() if step is None else {int(i) for i in step.order}
         if step is not None:
             order = [int(i) for i in step.order]
             cols[order] = colors.DIJKSTRA_M_DONE if finished else colors.DIJKSTRA_M
@@ -331,8 +353,26 @@ class Drawing:
         if finished:
             tree = np.zeros((0, 2, 2))
         self.set_segments("dijkstra/tree", tree, colors.DIJKSTRA_TREE, 0.7 * u)
+        self._show_distances(step, finished)
         path = route.dijkstra.path if finished and route.dijkstra.reachable else None
         self.set_segments("dijkstra/path", polyline_segments(path), colors.INITIAL_PATH, 1.1 * u)
+
+    def _show_distances(self, step: Any | None, finished: bool) -> None:
+        """Tentative distances on the nodes: "∞" unreached, "✓ d" settled, "▶ d" current."""
+        labels = getattr(self, "dist_labels", [])
+        show = not finished and step is not None and self.visible["dijkstra"]
+        for i, h in enumerate(labels):
+            if not show:
+                if h.visible:
+                    h.visible = False
+                continue
+            d = float(step.dist[i])
+            mark = "▶ " if i == step.settled else ("✓ " if i in self._settled else "")
+            text = f"{mark}{d:.1f}" if math.isfinite(d) else "∞"
+            if h.text != text:
+                h.text = text
+            if not h.visible:
+                h.visible = True
 
     # ------------------------------------------------------------------ per iteration
     def clear_colony(self) -> None:

@@ -188,6 +188,8 @@ class Panels:
                 hint="show the exact grid, corridor and global optima (ghosts, plot lines, rows)")
         with gui.add_folder("Stats"):
             self.stats = gui.add_markdown("")
+        with gui.add_folder("Dijkstra: the sets M and N"):
+            self.sets = gui.add_markdown("")
         with gui.add_folder("Convergence"):
             self.plot = stats.add_plot(gui, int(params.iterations))
         with gui.add_folder("Probability inspector", expand_by_default=False):

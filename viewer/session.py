@@ -111,7 +111,7 @@ class Session:
                              shared=shared, bounds=scene.bounds)
         scene_api.on_click()(self._click_cb)
         self.view = StatsView(self.panels.status, self.panels.stats, self.panels.legends,
-                              self.panels.plot)
+                              self.panels.plot, self.panels.sets)
         self.params0 = params or ColonyParams()
         # Build the first scene synchronously so a fresh client sees it at once.
         self.load(self.problem, start=start if start is not None else scene.start,

@@ -125,6 +125,36 @@ def stats_markdown(state: RunState | None, revealed: bool = False,
     return "| | value |\n|---|---|\n" + body
 
 
+def dijkstra_markdown(state: RunState | None, limit: int = 14) -> str:
+    """Dijkstra's two sets as in a textbook: M (settled, in order, with distances) and N
+    (tentative distances, nearest first; unreached ones counted)."""
+    if state is None or state.route is None or state.dijkstra is None:
+        return ""
+    names = state.route.graph.names
+    v = state.dijkstra
+    settled = [int(i) for i in v.order]
+    dist = np.asarray(v.dist)
+
+    def item(i: int) -> str:
+        return f"{names[i]} {dist[i]:.1f}"
+
+    m = ", ".join(item(i) for i in settled[-limit:])
+    if len(settled) > limit:
+        m = f"… ({len(settled) - limit} more), " + m
+    done = set(settled)
+    tentative = sorted((i for i in range(len(names)) if i not in done and np.isfinite(dist[i])),
+                       key=lambda i: dist[i])
+    unreached = sum(1 for i in range(len(names)) if i not in done and not np.isfinite(dist[i]))
+    n = ", ".join(item(i) for i in tentative[:limit])
+    if len(tentative) > limit:
+        n += f", … ({len(tentative) - limit} more)"
+    head = ("search finished" if state.phase is not Phase.DIJKSTRA
+            else f"step {state.dijkstra_index}: **{names[v.settled]}** moved from N to M")
+    return (f"{head}\n\n**M** (settled, in order): {m or '–'}\n\n"
+            f"**N** (tentative, nearest first): {n or '–'}"
+            + (f"; {unreached} not reached yet" if unreached else ""))
+
+
 def inspector_markdown(insp: Any, name: str) -> str:
     """The probability inspector's table: each candidate point of one link, the three factors
     of formula 4/10 and the resulting probability for the next ant (the likeliest in bold)."""
@@ -251,6 +281,7 @@ class _Sent:
     status: str = ""
     stats: str = ""
     legend: str = ""
+    sets: str = ""
     plot_key: tuple = ()
     series_key: tuple = ()
     scales_key: tuple = ()
@@ -264,7 +295,9 @@ class StatsView:
     showing the same line.
     """
 
-    def __init__(self, status: list[Any], stats: Any, legends: list[Any], plot: Any) -> None:
+    def __init__(self, status: list[Any], stats: Any, legends: list[Any], plot: Any,
+                 sets: Any = None) -> None:
+        self.sets = sets
         self.status = status
         self.stats = stats
         self.legends = legends
@@ -292,6 +325,11 @@ class StatsView:
         if table != sent.stats:
             self.stats.content = table
             sent.stats = table
+        if self.sets is not None:
+            sets = dijkstra_markdown(state)
+            if sets != sent.sets:
+                self.sets.content = sets
+                sent.sets = sets
         legend = colors.heat_legend_html(*heat)
         if legend != sent.legend:
             for h in self.legends:
