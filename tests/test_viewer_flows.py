@@ -441,3 +441,33 @@ def test_dijkstra_as_in_a_textbook(tab):
     wait_for(lambda: s.phase == "colony")
     settled(s)
     assert not any(h.visible for h in labels) and "search finished" in s.panels.sets.content
+
+
+def test_lesson_walks_the_papers_figures(tab):
+    """Issue 9 (lesson): Fig. 1 environment, Fig. 2 Dijkstra, Fig. 3 refined, Fig. 4 plot."""
+    browser, s, _ = tab
+    browser.set_value(s.panels.lesson, "paper")
+    wait_for(lambda: s.lesson is not None)
+    settled(s)
+    assert "Fig. 1" in s.panels.caption.content
+    vis = s.drawing.visible
+    assert vis["links"] and vis["labels"] and not vis["ants"] and not vis["dijkstra"]
+    assert not s.playing and not s.revealed
+    browser.click(s.panels.lesson_next)
+    wait_for(lambda: "Fig. 2" in s.panels.caption.content)
+    assert vis["dijkstra"] and s.playing and s.phase == "dijkstra"
+    browser.click(s.panels.lesson_next)
+    wait_for(lambda: "Fig. 3" in s.panels.caption.content)
+    wait_for(lambda: s.iteration >= 2)
+    assert vis["best"] and vis["ants"] and s.animate is False
+    browser.click(s.panels.lesson_next)
+    wait_for(lambda: "Fig. 4" in s.panels.caption.content)
+    browser.click(s.panels.lesson_next)  # the last figure stays
+    browser.set_value(s.panels.reveal, True)
+    wait_for(lambda: s.revealed)
+    browser.click(s.panels.pause)
+    wait_for(lambda: not s.playing)
+    assert "Fig. 4" in s.panels.caption.content
+    check_plot(s)
+    browser.click(s.panels.lesson_prev)
+    wait_for(lambda: "Fig. 3" in s.panels.caption.content)

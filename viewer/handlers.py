@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from planner.lessons import load_lesson
 from planner.optimum import visibility_graph
 from planner.params import PARAMS_BY_NAME, validate_viewer_value
 from planner.problem import problem_for, scene_names
@@ -244,6 +245,60 @@ def on_reveal(s: Session, value: Any, client: Any) -> None:
     s.mark_dirty(stats_only=True)
 
 
+def on_lesson(s: Session, value: Any, client: Any) -> None:
+    """Start a lesson (its scene and parameters, then its first figure), or end it."""
+    name = str(value)
+    if name == "off":
+        s.lesson = None
+        s.panels.caption.content = ""
+        return
+    lesson = load_lesson(name)
+    if client is None:
+        s.panels.lesson.value = name
+    on_scene(s, lesson.scene, None)
+    for key, v in lesson.params.items():
+        on_param(s, (key, v), None)
+    s.lesson = (lesson, 0)
+    _lesson_step(s)
+
+
+def on_lesson_prev(s: Session, _value: Any, _client: Any) -> None:
+    _lesson_move(s, -1)
+
+
+def on_lesson_next(s: Session, _value: Any, _client: Any) -> None:
+    _lesson_move(s, +1)
+
+
+def _lesson_move(s: Session, delta: int) -> None:
+    if s.lesson is None:
+        on_lesson(s, "paper", None)
+        return
+    lesson, k = s.lesson
+    s.lesson = (lesson, min(max(k + delta, 0), len(lesson.steps) - 1))
+    _lesson_step(s)
+
+
+def _lesson_step(s: Session) -> None:
+    """Apply one figure: its layers, its run (still, the search, or the colony), its caption."""
+    assert s.lesson is not None
+    lesson, k = s.lesson
+    step = lesson.steps[k]
+    for key in s.drawing.visible:
+        on_layer(s, (key, key in step.layers), None)
+    on_reveal(s, False, None)
+    on_pause(s, None, None)
+    on_speed(s, step.speed, None)
+    on_unlimited(s, False, None)
+    animate = step.run != "colony"
+    on_animate(s, animate, None)
+    on_reset(s, None, None)
+    if step.run != "still":
+        on_play(s, None, None)
+    s.panels.caption.content = (f"**{step.title}** ({k + 1} of {len(lesson.steps)})\n\n"
+                                f"{step.caption}")
+
+
 def on_seek(s: Session, value: Any, client: Any) -> None:
     """Show a past iteration of this run (0: back to live). Pauses; Play resumes live."""
     k = int(round(float(value)))
@@ -366,6 +421,7 @@ HANDLERS = {
     "scene": on_scene, "reset": on_reset, "move": on_move, "param": on_param,
     "speed": on_speed, "unlimited": on_unlimited, "animate": on_animate, "layer": on_layer,
     "race": on_race, "lane": on_lane, "inspect": on_inspect, "seek": on_seek,
+    "lesson": on_lesson, "lesson_prev": on_lesson_prev, "lesson_next": on_lesson_next,
     "reveal": on_reveal, "place": on_place,
     "click": on_click, "play": on_play, "pause": on_pause, "step": on_step,
     "view": on_view, "export": on_export,

@@ -15,6 +15,7 @@ from typing import Any, Protocol
 import numpy as np
 import viser
 
+from planner.lessons import LESSONS
 from planner.params import COLONY_PARAMS, Param
 from viewer import colors, stats
 from viewer.drawing import LAYERS
@@ -163,6 +164,12 @@ class Panels:
 
     def _run_tab(self, speed: int, params: Any) -> None:
         gui = self.gui
+        with gui.add_folder("Lesson: the paper's figures"):
+            self.lesson = gui.add_dropdown("lesson", ("off", *LESSONS), initial_value="off",
+                                           hint="walk through the paper's Fig. 1-4")
+            self.lesson_prev = gui.add_button("Previous figure", icon=viser.Icon.ARROW_LEFT)
+            self.lesson_next = gui.add_button("Next figure", icon=viser.Icon.ARROW_RIGHT)
+            self.caption = gui.add_markdown("")
         with gui.add_folder("Controls"):
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, color="green")
             self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
@@ -249,6 +256,9 @@ class Panels:
         self.animate.on_update(self._value_cb("animate"))
         self.reveal.on_update(self._value_cb("reveal"))
         self.race.on_update(self._value_cb("race"))
+        self.lesson.on_update(self._value_cb("lesson"))
+        self.lesson_prev.on_click(self._simple("lesson_prev"))
+        self.lesson_next.on_click(self._simple("lesson_next"))
         self.timeline.on_update(self._value_cb("seek"))
         self.inspect.on_update(self._value_cb("inspect"))
         self.lane.on_update(self._value_cb("lane"))

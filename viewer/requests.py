@@ -11,11 +11,13 @@ from __future__ import annotations
 import threading
 from typing import Any
 
-LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "click"})
+LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "click",
+                        "lesson_prev", "lesson_next"})
 """Kinds whose requests accumulate instead of the latest one winning."""
 
-ORDER = ("scene", "reset", "race", "lane", "place", "click", "move", "param", "speed", "unlimited",
-         "animate", "layer", "reveal", "inspect", "pause", "play", "step", "seek", "view", "export")
+ORDER = ("lesson", "lesson_prev", "lesson_next", "scene", "reset", "race", "lane", "place",
+         "click", "move", "param", "speed", "unlimited", "animate", "layer", "reveal", "inspect",
+         "pause", "play", "step", "seek", "view", "export")
 """The order a batch is served in: a scene change invalidates moves; parameters before a step."""
 
 

@@ -81,6 +81,7 @@ class Session:
         self.lane = "A"  # the colony the parameter controls edit (B only in a race)
         self.walk: tuple[float, float, Any] | None = None  # (start, duration, snapshot)
         self.cursor: int | None = None  # the replayed iteration (None: live)
+        self.lesson: tuple[Any, int] | None = None  # (Lesson, figure index) while one runs
         self.inspecting: str | None = None  # V name of the inspected link
         self.placing: str | None = None  # "S"/"T" while click-to-place is armed
         self.draw_count = 0
