@@ -63,6 +63,8 @@ def check_plot(s) -> None:
             np.testing.assert_allclose(best, snap.history[:it])
     shown = [bool(ser.get("show", True)) for ser in plot.series]
     assert shown[6:] == [s.revealed] * 3  # grid, corridor, global optimum lines
+    if not s.revealed:  # and no data behind them a legend click could show
+        assert all(np.all(np.isnan(c)) for c in data[6:])
     y = plot.scales["y"].get("range")
     if y is not None and not s.revealed and s.route.corridor is not None:
         # the y range must not give the optimum away either: it hugs the curves

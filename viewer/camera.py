@@ -24,9 +24,10 @@ def camera_preset(bounds: tuple[float, float, float, float], mode: str, nudge: i
         pos = (cx, cy - dist * 1e-3, dist)
         return pos, (cx, cy, 0.0), fov, dist * 0.5, dist * 2.0
     fov = math.radians(50.0)
-    # Look at the field's upper part from lower down: the field fills the view, no empty sky.
-    look = (cx, cy + 0.12 * extent, 0.0)
-    pos = (cx, look[1] - 1.25 * extent * stretch, 1.15 * extent * stretch)
+    # Look at a point a little in front of the centre from closer and higher up: the field
+    # fills the view (the upper third used to be empty sky).
+    look = (cx, cy - 0.06 * extent, 0.0)
+    pos = (cx, look[1] - 0.95 * extent * stretch, 1.0 * extent * stretch)
     return pos, look, fov, extent * 0.005, extent * 20.0
 
 

@@ -223,7 +223,7 @@ class Drawing:
         self._segments("links", "links", dash_segments(links, 2.5 * u, 1.8 * u),
                        colors.LINK, 0.4 * u, 2.0)
         self._add("links", "midpoints", api.add_point_cloud(
-            f"{ROOT}/midpoints", lift(mids, 0.45 * u), colors.MIDPOINT,
+            f"{ROOT}/midpoints", lift(mids, 1.2 * mk + 0.1 * u), colors.MIDPOINT,
             point_size=2.2 * mk, point_shape="circle", precision="float32"))
         if not self._labels_chosen:  # hundreds of labels hide a scene: opt in there
             self.visible["labels"] = len(mids) <= MAX_AUTO_LABELS
@@ -248,7 +248,7 @@ class Drawing:
                        colors.INITIAL_PATH, 1.1 * u, 4.0)
         self._add("dijkstra", "dijkstra/nodes", api.add_point_cloud(
             f"{ROOT}/dijkstra/nodes", np.zeros((0, 3), np.float32), colors.DIJKSTRA_N,
-            point_size=3.2 * mk, point_shape="circle", precision="float32"))
+            point_size=2.4 * mk, point_shape="circle", precision="float32"))
         self._segments("corridor", "corridor", np.zeros((0, 2, 2)),
                        colors.CORRIDOR_GHOST, 1.0 * u, 9.0)
 
@@ -349,7 +349,8 @@ class Drawing:
             if pairs:
                 idx = np.asarray(pairs, dtype=np.int64)
                 tree = pts[idx]
-        set_cloud(self.nodes["dijkstra/nodes"], lift(pts, 0.8 * u), cols)
+        # Raised by their radius: camera-facing discs half under the ground read as domes.
+        set_cloud(self.nodes["dijkstra/nodes"], lift(pts, 1.3 * self.marker * u), cols)
         if finished:
             tree = np.zeros((0, 2, 2))
         self.set_segments("dijkstra/tree", tree, colors.DIJKSTRA_TREE, 0.7 * u)

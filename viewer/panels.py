@@ -164,7 +164,7 @@ class Panels:
 
     def _run_tab(self, speed: int, params: Any) -> None:
         gui = self.gui
-        with gui.add_folder("Lesson: the paper's figures"):
+        with gui.add_folder("Lesson: the paper's figures", expand_by_default=False):
             self.lesson = gui.add_dropdown("lesson", ("off", *LESSONS), initial_value="off",
                                            hint="walk through the paper's Fig. 1-4")
             self.lesson_prev = gui.add_button("Previous figure", icon=viser.Icon.ARROW_LEFT)
@@ -193,12 +193,12 @@ class Panels:
             self.reveal = gui.add_checkbox(
                 "Reveal optimum", False,
                 hint="show the exact grid, corridor and global optima (ghosts, plot lines, rows)")
+        with gui.add_folder("Convergence"):
+            self.plot = stats.add_plot(gui, int(params.iterations))
         with gui.add_folder("Stats"):
             self.stats = gui.add_markdown("")
         with gui.add_folder("Dijkstra: the sets M and N"):
             self.sets = gui.add_markdown("")
-        with gui.add_folder("Convergence"):
-            self.plot = stats.add_plot(gui, int(params.iterations))
         with gui.add_folder("Probability inspector", expand_by_default=False):
             self.inspect = gui.add_dropdown(
                 "link", ("off",), initial_value="off",

@@ -352,7 +352,8 @@ class StatsView:
             return
         if playing and now - sent.last_plot < 1.0 / plot_hz:
             return  # while playing the plot is re-sent a few times a second only
-        data = plot_data(state, refs)
+        # Hidden lines carry no data: clicking their legend entry must not reveal the answer.
+        data = plot_data(state, refs if revealed else (math.nan,) * 3)
         y = plot_range(data, revealed)
         scales_key = (nc, y)
         with_scales = scales_key != sent.scales_key
