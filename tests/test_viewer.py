@@ -82,11 +82,11 @@ def test_dijkstra_animation_steps_n_to_m(tab):
     assert s.phase == "dijkstra"
     nodes = s.drawing.nodes["dijkstra/nodes"]
     browser.click(s.panels.step)
-    wait_for(lambda: s.dstep_i == 1 and s._drawn_dj[1:] == (1, True))  # step 1 drawn
+    wait_for(lambda: s.dstep_i == 1 and s.drawn_dj[1:] == (1, True))  # step 1 drawn
     assert len(nodes.points) == len(s.route.graph.points)
     cols1 = np.array(nodes.colors).copy()
     browser.click(s.panels.step)
-    wait_for(lambda: s.dstep_i == 2 and s._drawn_dj[1:] == (2, True))
+    wait_for(lambda: s.dstep_i == 2 and s.drawn_dj[1:] == (2, True))
     assert not np.array_equal(nodes.colors, cols1)  # one more node moved from N to M
     assert len(s.drawing.nodes["dijkstra/tree"].points) == 1  # S -> the node just settled
 
@@ -98,14 +98,14 @@ def test_stepping_changes_what_is_drawn(tab):
     wait_for(lambda: s.iteration == 1)
     ants = s.drawing.nodes["ants"]
     n = len(s.route.portals)
-    wait_for(lambda: s._drawn_colony[1] == 1)  # iteration 1 fully drawn
+    wait_for(lambda: s.drawn_colony[1] == 1)  # iteration 1 fully drawn
     assert len(ants.points) == s.params.ants * (n + 1)
     assert len(s.drawing.nodes["best"].points) == n + 1
     assert len(s.drawing.nodes["pheromone"].points) == n * s.snapshot.grid_values.shape[1]
     pher1 = np.array(s.drawing.nodes["pheromone"].colors).copy()
     for _ in range(3):
         browser.click(s.panels.step)
-    wait_for(lambda: s.iteration == 4 and s._drawn_colony[1] == 4)
+    wait_for(lambda: s.iteration == 4 and s.drawn_colony[1] == 4)
     # What is drawn is iteration 4: its tours, as segments, at the ants' height.
     tours = s.snapshot.tours
     expected = np.stack([tours[:, :-1], tours[:, 1:]], axis=2).reshape(-1, 2, 2)
@@ -481,3 +481,13 @@ def test_plot_data_is_binned_and_heat_is_safe():
     colors_ = heat(np.array([0.0, 0.5, 1.0, np.nan, np.inf, -3.0]))
     assert colors_.dtype == np.uint8 and colors_.shape == (6, 3)
     assert tuple(colors_[3]) == tuple(colors_[0]) == tuple(colors_[5])
+
+
+def test_viewer_modules_stay_small():
+    """Architecture guardrail (issue 9): each viewer file holds one job, ~400 lines at most."""
+    from pathlib import Path
+
+    import viewer
+
+    for path in Path(viewer.__file__).parent.glob("*.py"):
+        assert len(path.read_text().splitlines()) <= 450, path.name

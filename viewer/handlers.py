@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from planner.lessons import load_lesson
 from planner.optimum import visibility_graph
 from planner.params import PARAMS_BY_NAME, validate_viewer_value
 from planner.problem import problem_for, scene_names
@@ -36,7 +35,9 @@ SNAP_BACK_S = 0.6
 
 def serve(s: Session, kind: str, value: Any, client: Any) -> None:
     """Run the handler of one request; failures become notifications, never crashes."""
-    handler = HANDLERS.get(kind)
+    from viewer.teaching import TEACHING
+
+    handler = HANDLERS.get(kind) or TEACHING.get(kind)
     if handler is None:
         log.warning("%s: unknown request %.40r", s.name, kind)
         return
@@ -159,40 +160,6 @@ def on_param(s: Session, value: Any, client: Any) -> None:
     s.mark_dirty()
 
 
-def on_race(s: Session, value: Any, client: Any) -> None:
-    """Start a race (A classic, B improved, both from the current parameters) or end it."""
-    run = s.run
-    assert run is not None
-    on = bool(value)
-    if on == (run.params_b is not None):
-        return
-    if on:
-        run.params = run.params.replace(variant="classic")
-        run.set_race(run.params.replace(variant="improved"))
-    else:
-        run.set_race(None)
-        s.lane = "A"
-    if client is None:
-        s.panels.race.value = on
-    s.panels.lane.visible = on
-    s.panels.lane.value = s.lane
-    s.panels.show_params(run.params if s.lane == "A" else run.params_b)
-    s.mark_dirty()
-
-
-def on_lane(s: Session, value: Any, client: Any) -> None:
-    """Which colony the parameter controls edit in a race."""
-    lane = str(value)
-    if lane not in ("A", "B"):
-        raise ValueError(f"unknown colony {lane[:10]!r}")
-    run = s.run
-    assert run is not None
-    s.lane = lane if run.params_b is not None else "A"
-    if client is None:
-        s.panels.lane.value = s.lane
-    s.panels.show_params(run.params_b if s.lane == "B" else run.params)
-
-
 def on_speed(s: Session, value: Any, client: Any) -> None:
     v = float(value)
     if not math.isfinite(v) or v <= 0:
@@ -234,96 +201,6 @@ def on_layer(s: Session, value: Any, client: Any) -> None:
     s.drawing.set_layer(key, bool(visible))
     if client is None:
         s.panels.layers[key].value = bool(visible)
-
-
-def on_reveal(s: Session, value: Any, client: Any) -> None:
-    """Show (or hide again) the exact optima: ghosts, plot lines, table rows."""
-    s.revealed = bool(value)
-    if client is None:
-        s.panels.reveal.value = s.revealed
-    s.drawing.set_revealed(s.revealed)
-    s.mark_dirty(stats_only=True)
-
-
-def on_lesson(s: Session, value: Any, client: Any) -> None:
-    """Start a lesson (its scene and parameters, then its first figure), or end it."""
-    name = str(value)
-    if name == "off":
-        s.lesson = None
-        s.panels.caption.content = ""
-        return
-    lesson = load_lesson(name)
-    if client is None:
-        s.panels.lesson.value = name
-    on_scene(s, lesson.scene, None)
-    for key, v in lesson.params.items():
-        on_param(s, (key, v), None)
-    s.lesson = (lesson, 0)
-    _lesson_step(s)
-
-
-def on_lesson_prev(s: Session, _value: Any, _client: Any) -> None:
-    _lesson_move(s, -1)
-
-
-def on_lesson_next(s: Session, _value: Any, _client: Any) -> None:
-    _lesson_move(s, +1)
-
-
-def _lesson_move(s: Session, delta: int) -> None:
-    if s.lesson is None:
-        on_lesson(s, "paper", None)
-        return
-    lesson, k = s.lesson
-    s.lesson = (lesson, min(max(k + delta, 0), len(lesson.steps) - 1))
-    _lesson_step(s)
-
-
-def _lesson_step(s: Session) -> None:
-    """Apply one figure: its layers, its run (still, the search, or the colony), its caption."""
-    assert s.lesson is not None
-    lesson, k = s.lesson
-    step = lesson.steps[k]
-    for key in s.drawing.visible:
-        on_layer(s, (key, key in step.layers), None)
-    on_reveal(s, False, None)
-    on_pause(s, None, None)
-    on_speed(s, step.speed, None)
-    on_unlimited(s, False, None)
-    animate = step.run != "colony"
-    on_animate(s, animate, None)
-    on_reset(s, None, None)
-    if step.run != "still":
-        on_play(s, None, None)
-    s.panels.caption.content = (f"**{step.title}** ({k + 1} of {len(lesson.steps)})\n\n"
-                                f"{step.caption}")
-
-
-def on_seek(s: Session, value: Any, client: Any) -> None:
-    """Show a past iteration of this run (0: back to live). Pauses; Play resumes live."""
-    k = int(round(float(value)))
-    run = s.run
-    assert run is not None
-    if k <= 0 or run.snapshot is None or k >= run.iteration:
-        s.cursor = None
-    else:
-        s.playing = False
-        s.cursor = k
-    if client is None or (s.cursor is None and k != 0):
-        s.panels.timeline.value = 0 if s.cursor is None else k
-    s.mark_dirty()
-
-
-def on_inspect(s: Session, value: Any, client: Any) -> None:
-    """Choose the link of the probability inspector ("off" or a V name of the route)."""
-    name = str(value)
-    names = s.link_names()
-    if name != "off" and name not in names:
-        raise ValueError(f"{name[:20]!r} is not a link of the route")
-    s.inspecting = None if name == "off" else name
-    if client is None:
-        s.panels.inspect.value = name
-    s.mark_dirty(stats_only=True)
 
 
 def on_place(s: Session, value: Any, client: Any) -> None:
@@ -374,6 +251,8 @@ def on_pause(s: Session, _value: Any, _client: Any) -> None:
 def on_step(s: Session, _value: Any, _client: Any) -> None:
     s.playing = False
     if s.cursor is not None:  # in a replay, Step moves on one iteration of it
+        from viewer.teaching import on_seek
+
         on_seek(s, s.cursor + 1, None)
         return
     run = s.run
@@ -420,9 +299,6 @@ def _now() -> float:
 HANDLERS = {
     "scene": on_scene, "reset": on_reset, "move": on_move, "param": on_param,
     "speed": on_speed, "unlimited": on_unlimited, "animate": on_animate, "layer": on_layer,
-    "race": on_race, "lane": on_lane, "inspect": on_inspect, "seek": on_seek,
-    "lesson": on_lesson, "lesson_prev": on_lesson_prev, "lesson_next": on_lesson_next,
-    "reveal": on_reveal, "place": on_place,
-    "click": on_click, "play": on_play, "pause": on_pause, "step": on_step,
+    "place": on_place, "click": on_click, "play": on_play, "pause": on_pause, "step": on_step,
     "view": on_view, "export": on_export,
 }

@@ -23,21 +23,18 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from planner.aco import Colony, ColonySnapshot
-from planner.grid_optimum import grid_optimum
 from planner.params import ColonyParams
 from planner.problem import Problem, problem_for, scene_names
 from planner.route import Route
 from planner.run import Phase, Run, RunState
 from planner.scene import Scene
-from viewer import handlers
+from viewer import handlers, render
 from viewer.drawing import Drawing
-from viewer.pacing import PLAYING, PLOT_HZ, Pacer, frame_rates, step_interval
+from viewer.pacing import PLAYING, Pacer, frame_rates, step_interval
 from viewer.panels import Panels
 from viewer.requests import RequestQueue
-from viewer.stats import StatsView, inspector_markdown
+from viewer.stats import StatsView
 
 log = logging.getLogger("antlink.viewer")
 
@@ -91,12 +88,12 @@ class Session:
         self._playing = False
         self._rate: collections.deque[float] = collections.deque(maxlen=400)
         self._busy = False
-        self._dirty = self._stats_dirty = True
+        self.dirty = self.stats_dirty = True
         self._last_draw = self._last_stats = 0.0
-        self._drawn_dj: tuple[Any, ...] = ()
-        self._drawn_colony: tuple[Any, ...] = ()
-        self._heat = (math.nan, math.nan)
-        self._grid_cache: dict[tuple[Any, ...], float] = {}
+        self.drawn_dj: tuple[Any, ...] = ()
+        self.drawn_colony: tuple[Any, ...] = ()
+        self.heat = (math.nan, math.nan)
+        self.grid_cache: dict[tuple[Any, ...], float] = {}
         self._closed_endpoints: dict[str, tuple[float, float]] = {}
         self._thread = threading.Thread(target=self._run_worker, name=f"antlink-{name}",
                                         daemon=True)
@@ -210,8 +207,8 @@ class Session:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             with self.queue.cond:
-                if not (self.queue.has_pending() or self._busy or self._dirty
-                        or self._stats_dirty):
+                if not (self.queue.has_pending() or self._busy or self.dirty
+                        or self.stats_dirty):
                     return True
             time.sleep(0.005)
         return False
@@ -224,8 +221,8 @@ class Session:
     # ------------------------------------------------------------------ used by handlers
     def mark_dirty(self, stats_only: bool = False) -> None:
         if not stats_only:
-            self._dirty = True
-        self._stats_dirty = True
+            self.dirty = True
+        self.stats_dirty = True
 
     def notify(self, client: Any, title: str, body: str, color: str = "red") -> None:
         """A notification to ``client`` (None: every client of the session)."""
@@ -259,7 +256,7 @@ class Session:
         run = self.run
         assert run is not None
         self.drawing.set_route(run.route, self.revealed)
-        self._drawn_dj = self._drawn_colony = ()
+        self.drawn_dj = self.drawn_colony = ()
         self.cursor = None
         self.view.reset()
         self.panels.show_endpoints(run.start, run.target)
@@ -278,21 +275,6 @@ class Session:
         """V names of the links the current route crosses, in order."""
         route = self.route
         return [] if route is None else [f"V{i + 1}" for i in route.link_ids]
-
-    def _show_inspector(self) -> None:
-        run = self.run
-        name = self.inspecting
-        if run is None or name is None:
-            text = "Pick a link to see how the next ant chooses."
-            self.drawing.set_inspected(None)
-        else:
-            layer = self.link_names().index(name)
-            lane = self.lane if run.colony_b is not None else "A"
-            text = inspector_markdown(run.inspect(layer, lane), name)
-            assert run.route is not None
-            self.drawing.set_inspected(run.route.portals[layer])
-        if self.panels.inspector.content != text:
-            self.panels.inspector.content = text
 
     def stepped(self) -> None:
         self._rate.append(time.monotonic())
@@ -346,9 +328,9 @@ class Session:
         if self.playing:
             waits.append(self.pacer.wait())
         draw_hz, stats_hz = frame_rates()
-        if self._dirty:
+        if self.dirty:
             waits.append(self._last_draw + 1.0 / draw_hz - now)
-        if self._stats_dirty:
+        if self.stats_dirty:
             waits.append(self._last_stats + 1.0 / stats_hz - now)
         for deadline, _ in self.snap_deadline.values():
             waits.append(deadline - now)
@@ -365,11 +347,11 @@ class Session:
         if self.playing:
             self._play(now + 1.0 / draw_hz)
         now = time.monotonic()
-        if self._dirty and now - self._last_draw >= 1.0 / draw_hz:
-            self._draw()
+        if self.dirty and now - self._last_draw >= 1.0 / draw_hz:
+            render.draw_frame(self)
             self._last_draw = now
-        if self._stats_dirty and now - self._last_stats >= 1.0 / stats_hz:
-            self._draw_stats(now)
+        if self.stats_dirty and now - self._last_stats >= 1.0 / stats_hz:
+            render.draw_stats(self, now)
             self._last_stats = now
 
     def _play(self, batch_end: float) -> None:
@@ -392,102 +374,6 @@ class Session:
                 self.walk = (time.monotonic(), WALK_SHARE * interval, run.snapshot)
             if time.monotonic() >= batch_end or self.queue.has_pending():
                 return  # draw now; serve requests promptly even at unlimited speed
-
-    def _draw(self) -> None:
-        """Push the current state to the scene nodes (one atomic frame)."""
-        state = self.state
-        if state is None or state.route is None or self.queue.closed:
-            return
-        searching = state.phase is Phase.DIJKSTRA
-        dj_key = (state.route_version, state.dijkstra_index, searching)
-        colony_key = (state.colony_version, state.iteration, state.snapshot_b is not None,
-                      self.cursor)
-        with self.atomic():
-            if dj_key != self._drawn_dj:
-                self.drawing.set_dijkstra(state.route, state.dijkstra, finished=not searching)
-                self._drawn_dj = dj_key
-            walking = self._draw_walk()
-            if colony_key != self._drawn_colony and not walking:
-                frame = None
-                if self.cursor is not None and self.run is not None:
-                    frame = self.run.history.frame(self.cursor)
-                if frame is not None:
-                    self._heat = self.drawing.set_snapshot(frame, state.route.portals)
-                elif state.snapshot is not None:
-                    self._heat = self.drawing.set_snapshot(state.snapshot, state.route.portals,
-                                                           state.snapshot_b)
-                else:
-                    self.drawing.clear_colony()
-                    self._heat = (math.nan, math.nan)
-                self._drawn_colony = colony_key
-        self._dirty = self.walk is not None
-        self.draw_count += 1
-
-    def grid_length(self, state: RunState, snap: ColonySnapshot | None) -> float:
-        """The grid optimum of this route on ``snap``'s grid (cached; NaN before a colony)."""
-        route = state.route
-        if route is None or not route.reachable or snap is None:
-            return math.nan
-        if not len(route.portals):
-            return float(route.dijkstra.length)
-        grid = np.asarray(snap.grid_values)
-        key = (state.route_version, grid.shape, hash(grid.tobytes()))
-        hit = self._grid_cache.get(key)
-        if hit is None:
-            try:
-                hit = float(grid_optimum(route.start, route.target, route.portals, grid).length)
-            except ValueError:
-                log.warning("%s: grid optimum unavailable", self.name)
-                hit = math.nan
-            if len(self._grid_cache) > 8:
-                self._grid_cache.clear()
-            self._grid_cache[key] = hit
-        return hit
-
-    def _draw_walk(self) -> bool:
-        """Draw the ants part-way along their tours; True while they are still walking."""
-        if self.walk is None:
-            return False
-        start, duration, snap = self.walk
-        f = (time.monotonic() - start) / max(duration, 1e-6)
-        if f >= 1.0 or not self.playing or self.cursor is not None:
-            self.walk = None
-            self.drawing.clear_walk()
-            return False
-        self.drawing.set_walk(snap, f)
-        self._dirty = True  # the next frame moves them on
-        return True
-
-    def reference_lengths(self, state: RunState) -> tuple[float, float, float]:
-        """(grid, corridor, global) optimum lengths: the grid one on colony A's grid."""
-        route = state.route
-        if route is None or not route.reachable:
-            return (math.nan,) * 3
-        corr = route.corridor.length if route.corridor is not None else math.nan
-        glob = route.global_opt.length if route.global_opt is not None else math.nan
-        return (self.grid_length(state, state.snapshot), corr, glob)
-
-    def _draw_stats(self, now: float) -> None:
-        self._stats_dirty = False
-        state = self.state
-        refs = self.reference_lengths(state) if state is not None else (math.nan,) * 3
-        grid_b = self.grid_length(state, state.snapshot_b) if state is not None else math.nan
-        replay = None
-        if self.cursor is not None and self.run is not None:
-            frame = self.run.history.frame(self.cursor)
-            if frame is not None:
-                first, last = self.run.history.span()
-                replay = (frame.iteration, frame.best_length, len(self.run.history), first, last)
-        self.view.show(state, playing=self.playing, rate=self.iterations_per_second(),
-                       revealed=self.revealed, heat=self._heat, refs=refs, now=now,
-                       plot_hz=PLOT_HZ, grid_b=grid_b, replay=replay)
-        if state is not None:
-            nc = max(1, state.params.iterations)
-            if self.panels.timeline.max != nc:
-                self.panels.timeline.max = nc
-        self._show_inspector()
-        if self.playing:  # the plot is rate-limited: come back for it
-            self._stats_dirty = True
 
     def export(self) -> dict[str, Any]:
         """The scene (with this S/T) as a scene file, the run's results under "results"."""
