@@ -165,3 +165,85 @@ def test_no_console_errors_from_the_scene(browser_page):
     time.sleep(2.0)  # let the browser apply what it was sent
     bad = [e for e in page.console_errors if "color buffer" in e]
     assert not bad, bad
+
+
+def _click_text(page, text: str) -> None:
+    """Click the innermost element showing exactly ``text`` (folder titles, options)."""
+    page.evaluate("""t => {
+        const all = [...document.querySelectorAll('body *')].filter(
+            e => e.textContent.trim() === t);
+        if (!all.length) throw new Error('no element with text ' + t);
+        all.sort((a, b) => a.querySelectorAll('*').length - b.querySelectorAll('*').length);
+        all[0].click();
+    }""", text)
+
+
+def _wait_text(page, text: str, timeout: float = 60) -> None:
+    wait_for(lambda: text in _text(page), timeout=timeout)
+
+
+def test_lesson_race_inspector_in_the_browser(browser_page):
+    """Issue 9 end to end: the lesson's captions, the race's stats, the inspector's table."""
+    app, page = browser_page
+    session = next(iter(app.sessions.values()))
+    page.get_by_role("tab", name="Run").click(force=True, timeout=60_000)
+    # Lesson: "Next figure" starts it at Fig. 1, the caption appears on the page.
+    _click_text(page, "Lesson: the paper's figures")
+    page.get_by_role("button", name="Next figure").evaluate("b => b.click()")
+    _wait_text(page, "Fig. 1: the environment")
+    page.get_by_role("button", name="Next figure").evaluate("b => b.click()")
+    _wait_text(page, "Fig. 2: the Dijkstra route")
+    wait_for(lambda: session.playing, timeout=30)
+    page.get_by_role("button", name="Pause").evaluate("b => b.click()")
+    wait_for(lambda: not session.playing, timeout=30)
+    # Race: the checkbox, then Steps; the stats name the leader.
+    page.get_by_label("Race: A classic vs B improved").evaluate("b => b.click()")
+    wait_for(lambda: session.run.params_b is not None, timeout=30)
+    page.get_by_label("animate Dijkstra").evaluate("b => b.click()")  # straight to the colony
+    wait_for(lambda: session.phase == "colony", timeout=30)
+    for _ in range(3):
+        page.get_by_role("button", name="Step").evaluate("b => b.click()")
+    wait_for(lambda: session.run.snapshot_b is not None, timeout=60)
+    wait_for(lambda: "leads by" in _text(page) or "tie at iteration" in _text(page), 60)
+    assert "B (improved) best" in _text(page)
+    # Inspector: pick V6 in its dropdown; the table of the factors appears.
+    _click_text(page, "Probability inspector")
+    box = page.locator("input[value='off']").first
+    box.evaluate("b => b.click()")
+    _click_text(page, "V6")
+    wait_for(lambda: session.inspecting == "V6", timeout=30)
+    _wait_text(page, "τ^α")
+    assert "P ∝ τ^α · η^β · γ^ε" in _text(page)
+
+
+def _inputs_of(page, label: str):
+    """The number inputs in the row of the control labelled ``label``."""
+    return page.locator(f"text={label}").first.locator("xpath=ancestor::div[.//input][1]//input")
+
+
+def test_start_field_and_replay_in_the_browser(browser_page):
+    """Issue 9 end to end: typing S's x moves S; the replay box shows a past iteration."""
+    app, page = browser_page
+    session = next(iter(app.sessions.values()))
+    session.request("race", False)
+    session.request("animate", False)
+    wait_for(lambda: session.phase == "colony" and session.run.params_b is None, timeout=30)
+    for _ in range(4):
+        session.request("step")
+    wait_for(lambda: session.iteration >= 4, timeout=60)
+    assert session.wait_idle(60)
+    page.get_by_role("tab", name="Run").click(force=True, timeout=60_000)
+    replay = _inputs_of(page, "replay iteration (0 = live)").last
+    replay.fill("2")
+    replay.press("Enter")
+    wait_for(lambda: session.cursor == 2, timeout=60)
+    _wait_text(page, "Replay iteration 2")
+    page.get_by_role("button", name="Play").evaluate("b => b.click()")
+    wait_for(lambda: session.cursor is None, timeout=30)
+    page.get_by_role("button", name="Pause").evaluate("b => b.click()")
+    page.get_by_role("tab", name="Scene").click(force=True, timeout=60_000)
+    x = _inputs_of(page, "S (x, y)").first
+    x.fill("30")
+    x.press("Tab")
+    wait_for(lambda: session.endpoints["S"][0] == 30.0, timeout=60)
+    assert session.endpoints["S"][1] == 180.0 and session.route.start == (30.0, 180.0)
