@@ -3,28 +3,62 @@
 A scene is immutable. Every validation failure raises :class:`SceneError` with one line that
 names the file, the field, obstacle or vertex, and the problem, so the CLI can print it as is.
 Obstacle and vertex numbers in messages are 1-based, as a user counts them in the file.
+
+The loader scales: every check is linear or uses an STRtree (no pair loops over vertices or
+obstacles), and the sizes it accepts are bounded by the ``MAX_*`` limits below, so a file
+cannot make it run for minutes or exhaust memory. Coordinates are accepted in the range of
+``docs/scene-format.md``; sizes (areas, widths) are measured in the field's normalised frame
+(lower-left corner at 0, longest side 1), so nothing overflows inside that range.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
+import unicodedata
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon, box
-from shapely.geometry.polygon import orient
-from shapely.validation import explain_validity
+from shapely.geometry import Point, Polygon, box
 
 from planner.geometry import CLEAR_OF, ENDS_ONLY, tolerance
+from planner.jsonfile import HugeNumber, JSONFileError, number_text, quote, read_json_file
 
 XY = tuple[float, float]
 Link = tuple[XY, XY]
 
 _SCENE_DIR = Path(__file__).resolve().parent.parent / "scenes"
+
+# Limits (docs/scene-format.md, "Limits"). Each one is far above what a drawn scene needs and
+# low enough that loading stays within seconds and a few hundred MB.
+MAX_FILE_BYTES = 16 * 1024 * 1024
+"""Largest scene file read (a 10 000-obstacle forest is about 1.5 MB)."""
+MAX_DEPTH = 32
+"""Deepest JSON nesting (a scene needs 4 levels; ``results`` may use the rest)."""
+MAX_OBSTACLES = 10_000
+MAX_VERTICES = 10_000
+"""Vertices of one obstacle."""
+MAX_TOTAL_VERTICES = 100_000
+"""Vertices of all obstacles together."""
+MAX_LINKS = 20_000
+MAX_NAME = 200
+MAX_DESCRIPTION = 10_000
+
+MAX_COORD = 1e100
+"""Largest accepted |coordinate|."""
+MIN_SIZE = 1e-100
+"""Smallest accepted width and height of the field."""
+MAX_OFFSET = 1e9
+"""A field may lie at most this many times its size (longest side) from the origin."""
+
+_KEYS = {"name", "description", "bounds", "obstacles", "start", "target", "links"}
+_IGNORED = {"results"}  # the viewer's export stores its run here; the loader ignores it
+_NUMBER = (int, float)
 
 
 class SceneError(ValueError):
@@ -82,63 +116,73 @@ def list_scenes() -> list[Path]:
 def scene_path(name: str) -> Path:
     """Resolve a scene given as a file path or as the name of a shipped scene (``paper``)."""
     p = Path(name)
-    if p.suffix == ".json" and p.exists():
-        return p
-    shipped = _scene_dir() / f"{p.stem if p.suffix == '.json' else name}.json"
-    if shipped.exists():
-        return shipped
-    if p.exists():
-        return p
+    try:
+        if p.suffix == ".json" and p.exists():
+            return p
+        shipped = _scene_dir() / f"{p.stem if p.suffix == '.json' else name}.json"
+        if "/" not in name and "\\" not in name and shipped.exists():
+            return shipped
+        if p.exists() or p.is_symlink():
+            return p
+    except (OSError, ValueError) as exc:  # a name too long, a NUL byte
+        raise SceneError(f"{quote(name, 60)}: not a usable file name "
+                         f"({getattr(exc, 'strerror', None) or exc})") from None
     names = ", ".join(q.stem for q in list_scenes())
-    raise SceneError(f"{name}: no such scene file or shipped scene (shipped: {names})")
+    raise SceneError(f"{quote(name, 60) if _odd(name) else name}: no such scene file or "
+                     f"shipped scene (shipped: {names})")
+
+
+def _odd(text: str) -> bool:
+    return len(text) > 60 or not text.isprintable()
 
 
 def load_scene(name_or_path: str | Path) -> Scene:
-    """Load and validate a scene from a file path or a shipped scene's name."""
+    """Load and validate a scene from a file path or a shipped scene's name.
+
+    The file is read with the limits of :mod:`planner.jsonfile` (regular files only, at most
+    ``MAX_FILE_BYTES``, UTF-8, nesting at most ``MAX_DEPTH``, no duplicate keys).
+    """
     path = scene_path(str(name_or_path))
-    src = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"{src}: cannot read file: {exc}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise SceneError(f"{src}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}")\
-            from None
-    return scene_from_dict(data, source=src)
+        data = read_json_file(path, max_bytes=MAX_FILE_BYTES, max_depth=MAX_DEPTH)
+    except JSONFileError as exc:
+        raise SceneError(str(exc)) from None
+    return scene_from_dict(data, source=str(path))
 
 
 def scene_from_dict(data: Any, source: str = "<memory>") -> Scene:
     """Validate a decoded JSON scene and build a :class:`Scene`."""
     if not isinstance(data, dict):
         raise SceneError(f"{source}: the scene must be a JSON object, got {_kind(data)}")
-    unknown = sorted(set(data) - {"name", "description", "bounds", "obstacles", "start",
-                                  "target", "links"})
+    unknown = sorted(str(k) for k in set(data) - _KEYS - _IGNORED)
     if unknown:
-        raise SceneError(f"{source}: unknown field(s) {', '.join(map(repr, unknown))}")
+        shown = ", ".join(quote(k) for k in unknown[:5]) + (", ..." if len(unknown) > 5 else "")
+        raise SceneError(f"{source}: unknown field(s) {shown}")
     for key in ("name", "bounds", "obstacles", "start", "target"):
         if key not in data:
             raise SceneError(f"{source}: missing field '{key}'")
-    name = data["name"]
-    if not isinstance(name, str) or not name.strip():
+    name = _text(source, "name", data["name"], MAX_NAME, multiline=False)
+    if not name.strip():
         raise SceneError(f"{source}: field 'name' must be a non-empty string")
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise SceneError(f"{source}: field 'description' must be a string")
+    description = _text(source, "description", data.get("description", ""), MAX_DESCRIPTION,
+                        multiline=True)
 
-    bounds = tuple(_numbers(source, "bounds", data["bounds"], 4))
-    xmin, ymin, xmax, ymax = bounds
-    if not (xmin < xmax and ymin < ymax):
-        raise SceneError(f"{source}: field 'bounds' must be [xmin, ymin, xmax, ymax] with "
-                         f"xmin < xmax and ymin < ymax, got {list(bounds)}")
+    bounds = _bounds(source, data["bounds"])
 
     raw = data["obstacles"]
     if not isinstance(raw, list):
         raise SceneError(f"{source}: field 'obstacles' must be a list of polygons, "
                          f"got {_kind(raw)}")
-    obstacles = tuple(_obstacle(source, i, o, bounds) for i, o in enumerate(raw, 1))
-    _check_disjoint(source, obstacles, bounds)
+    if len(raw) > MAX_OBSTACLES:
+        raise SceneError(f"{source}: {len(raw)} obstacles, more than the limit of "
+                         f"{MAX_OBSTACLES}")
+    total = sum(len(o) if isinstance(o, list) else 0 for o in raw)
+    if total > MAX_TOTAL_VERTICES:
+        raise SceneError(f"{source}: {total} obstacle vertices in all, more than the limit of "
+                         f"{MAX_TOTAL_VERTICES}")
+    frame = _Frame(bounds)
+    obstacles = _obstacles(source, raw, frame)
+    _check_disjoint(source, obstacles)
 
     start = _check_point(source, "start", data["start"], bounds, obstacles)
     target = _check_point(source, "target", data["target"], bounds, obstacles)
@@ -161,14 +205,39 @@ def _kind(value: Any) -> str:
             type(None): "null"}.get(type(value), f"a {type(value).__name__}")
 
 
+def _text(source: str, key: str, value: Any, limit: int, multiline: bool) -> str:
+    """A printable string field: no control characters (``multiline`` allows newline and
+    tab), no unpaired surrogates, at most ``limit`` characters."""
+    if not isinstance(value, str):
+        what = "a non-empty string" if key == "name" else "a string"
+        raise SceneError(f"{source}: field '{key}' must be {what}, got {_kind(value)}")
+    if len(value) > limit:
+        raise SceneError(f"{source}: field '{key}' has {len(value)} characters, more than the "
+                         f"limit of {limit}")
+    allowed = "\n\t" if multiline else ""
+    for pos, ch in enumerate(value):
+        if ch in allowed or (ch.isascii() and ch.isprintable()):
+            continue
+        cat = unicodedata.category(ch)
+        if cat in ("Cc", "Cs"):
+            what = "an unpaired surrogate" if cat == "Cs" else "a control character"
+            raise SceneError(f"{source}: field '{key}' holds {what} "
+                             f"{ascii(ch)[1:-1]} at character {pos + 1} (only printable text)")
+    return value
+
+
 def _numbers(source: str, what: str, value: Any, count: int) -> list[float]:
-    if not isinstance(value, list) or len(value) != count:
+    if not isinstance(value, (list, tuple)) or len(value) != count:
         raise SceneError(f"{source}: {what} must be a list of {count} numbers, got "
                          f"{json.dumps(value) if _short(value) else _kind(value)}")
     out = []
     for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise SceneError(f"{source}: {what} must hold numbers, got {json.dumps(v)}")
+        if isinstance(v, bool) or not isinstance(v, _NUMBER):
+            raise SceneError(f"{source}: {what} must hold numbers, got "
+                             f"{json.dumps(v) if _short(v) else _kind(v)}")
+        if isinstance(v, HugeNumber) or (math.isfinite(v) and abs(v) > MAX_COORD):
+            raise SceneError(f"{source}: {what} holds {number_text(v)}, outside the accepted "
+                             f"coordinate range |c| <= {MAX_COORD:g}")
         if not math.isfinite(v):
             raise SceneError(f"{source}: {what} holds a non-finite number ({v})")
         out.append(float(v))
@@ -176,80 +245,201 @@ def _numbers(source: str, what: str, value: Any, count: int) -> list[float]:
 
 
 def _short(value: Any) -> bool:
+    if isinstance(value, (list, dict)) and len(value) > 8:
+        return False
     try:
         return len(json.dumps(value)) < 60
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, RecursionError):
         return False
 
 
-def _obstacle(source: str, i: int, raw: Any, bounds: tuple[float, ...]) -> Polygon:
-    where = f"obstacle {i}"
+def _bounds(source: str, raw: Any) -> tuple[float, float, float, float]:
+    bounds = tuple(_numbers(source, "bounds", raw, 4))
+    xmin, ymin, xmax, ymax = bounds
+    shown = "[" + ", ".join(f"{v:g}" for v in bounds) + "]"
+    if not (xmin < xmax and ymin < ymax):
+        raise SceneError(f"{source}: field 'bounds' must be [xmin, ymin, xmax, ymax] with "
+                         f"xmin < xmax and ymin < ymax, got {shown}")
+    width, height = xmax - xmin, ymax - ymin
+    if min(width, height) < MIN_SIZE:
+        side = "width" if width < MIN_SIZE else "height"
+        raise SceneError(f"{source}: field 'bounds' {shown}: {side} "
+                         f"{min(width, height):g} is below the smallest accepted size "
+                         f"{MIN_SIZE:g}")
+    size = max(width, height)
+    far = max(abs(v) for v in bounds)
+    if far > MAX_OFFSET * size:
+        raise SceneError(f"{source}: field 'bounds' {shown}: the field is {size:g} across but "
+                         f"reaches {far:g} from the origin, more than {MAX_OFFSET:g} times its "
+                         f"size (too few digits left for its geometry); shift the scene "
+                         f"toward the origin")
+    return bounds  # type: ignore[return-value]
+
+
+class _Frame:
+    """The field's normalised frame: (p - lower-left corner) / longest side."""
+
+    def __init__(self, bounds: tuple[float, float, float, float]) -> None:
+        self.bounds = bounds
+        self.origin = np.array(bounds[:2])
+        self.size = max(bounds[2] - bounds[0], bounds[3] - bounds[1])
+        self.tol = tolerance(bounds)
+        self.tol_n = self.tol / self.size
+
+    def norm(self, pts: np.ndarray) -> np.ndarray:
+        return (pts - self.origin) / self.size
+
+
+def _vertex_list(source: str, where: str, raw: Any) -> list:
+    """The obstacle's vertex list after the structural checks (count, types)."""
     if not isinstance(raw, list):
         raise SceneError(f"{source}: {where} must be a list of [x, y] vertices, got {_kind(raw)}")
     if len(raw) < 3:
         raise SceneError(f"{source}: {where} has {len(raw)} vertices, a polygon needs at least 3")
-    pts = [tuple(_numbers(source, f"{where}, vertex {j}", v, 2)) for j, v in enumerate(raw, 1)]
+    if len(raw) > MAX_VERTICES:
+        raise SceneError(f"{source}: {where} has {len(raw)} vertices, more than the limit of "
+                         f"{MAX_VERTICES}")
+    if not all(type(v) is list and len(v) == 2 and type(v[0]) in _NUMBER
+               and type(v[1]) in _NUMBER for v in raw):
+        for j, v in enumerate(raw, 1):  # slow path: name the bad vertex
+            _numbers(source, f"{where}, vertex {j}", v, 2)
+    return raw
+
+
+def _obstacles(source: str, raw: list, frame: _Frame) -> tuple[Polygon, ...]:
+    """Validate every obstacle, rule by rule over all of them at once (numpy and shapely's
+    vectorised functions), and report the first obstacle that breaks the first rule broken."""
+    if not raw:
+        return ()
+    rings = [_vertex_list(source, f"obstacle {i}", o) for i, o in enumerate(raw, 1)]
+    counts = np.array([len(r) for r in rings])
+    offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    owner = np.repeat(np.arange(len(rings)), counts)
+    pts = np.array([v for r in rings for v in r], dtype=float)
+
+    def where(j: int) -> str:
+        i = int(owner[j])
+        return f"obstacle {i + 1}, vertex {j - offsets[i] + 1}"
+
+    bad = ~(np.isfinite(pts).all(axis=1) & (np.abs(pts) <= MAX_COORD).all(axis=1))
+    if bad.any():
+        j = int(np.argmax(bad))
+        i = int(owner[j])
+        _numbers(source, where(j), raw[i][j - offsets[i]], 2)
+    xmin, ymin, xmax, ymax = frame.bounds
+    outside = ((pts[:, 0] < xmin) | (pts[:, 0] > xmax) | (pts[:, 1] < ymin)
+               | (pts[:, 1] > ymax))
+    if outside.any():
+        j = int(np.argmax(outside))
+        raise SceneError(f"{source}: {where(j)} {_fmt(pts[j])} lies outside the bounds "
+                         f"{_fmt_list(frame.bounds)}")
+    _check_repeats(source, pts, owner)
+
+    norm_rings = shapely.linearrings(frame.norm(pts), indices=owner)
+    hull = shapely.convex_hull(norm_rings)
+    flat = 2.0 * shapely.area(hull) <= frame.tol_n * shapely.length(hull)
+    if flat.any():
+        raise SceneError(f"{source}: obstacle {int(np.argmax(flat)) + 1} has zero area "
+                         f"(its vertices are collinear)")
+    polys = shapely.polygons(shapely.linearrings(pts, indices=owner))
+    valid = shapely.is_valid(polys)
+    if not valid.all():
+        i = int(np.argmin(valid))
+        ring = pts[offsets[i]:offsets[i] + counts[i]]
+        raise SceneError(f"{source}: obstacle {i + 1} is not a simple polygon: "
+                         f"{_explain(shapely.is_valid_reason(polys[i]), ring, frame)}")
+    norm_polys = shapely.polygons(norm_rings)
+    # mean width 2 A / P below the tolerance: a sliver the geometry would treat as a line
+    sliver = 2.0 * shapely.area(norm_polys) < frame.tol_n * shapely.length(norm_polys)
+    if sliver.any():
+        raise SceneError(f"{source}: obstacle {int(np.argmax(sliver)) + 1} has zero area (a "
+                         f"sliver thinner than the scene's tolerance {frame.tol:g})")
+    # Counter-clockwise, keeping the first vertex first (as shapely's orient does).
+    order = np.arange(len(pts))
+    for i in np.flatnonzero(~shapely.is_ccw(norm_rings)).tolist():
+        a, n = int(offsets[i]), int(counts[i])
+        order[a + 1:a + n] = order[a + 1:a + n][::-1]
+    return tuple(shapely.polygons(shapely.linearrings(pts[order], indices=owner)).tolist())
+
+
+def _check_repeats(source: str, pts: np.ndarray, owner: np.ndarray) -> None:
+    """No vertex may appear twice in one obstacle (exact repeats; -0.0 equals 0.0)."""
+    order = np.lexsort((pts[:, 1], pts[:, 0], owner))
+    same = ((owner[order][1:] == owner[order][:-1])
+            & (pts[order][1:] == pts[order][:-1]).all(axis=1))
+    if not same.any():
+        return
+    i = int(owner[order][1:][same].min())
     seen: dict[tuple[float, float], int] = {}
-    for j, p in enumerate(pts, 1):
-        if p in seen:
-            first = seen[p]
-            hint = " (do not repeat the first vertex at the end)" if j == len(pts) and first == 1 \
-                else ""
-            raise SceneError(f"{source}: {where}, vertex {j} {_fmt(p)} repeats vertex {first}"
-                             f"{hint}")
-        seen[p] = j
-    poly = Polygon(pts)
-    crossing = _self_intersection(pts, adjacent=False)
-    if crossing:
-        raise SceneError(f"{source}: {where} is not a simple polygon: {crossing}")
-    if poly.area <= 1e-12 * (bounds[2] - bounds[0]) * (bounds[3] - bounds[1]):
-        raise SceneError(f"{source}: {where} has zero area (its vertices are collinear)")
-    if not poly.is_valid:
-        raise SceneError(f"{source}: {where} is not a simple polygon: "
-                         f"{_self_intersection(pts, adjacent=True) or explain_validity(poly)}")
-    field = box(*bounds)
-    if not field.covers(poly):
-        for j, p in enumerate(pts, 1):
-            if not field.covers(Point(p)):
-                raise SceneError(f"{source}: {where}, vertex {j} {_fmt(p)} lies outside the "
-                                 f"bounds {list(bounds)}")
-    return orient(poly, sign=1.0)
+    ring = pts[owner == i]
+    for j, p in enumerate(map(tuple, ring.tolist()), 1):
+        first = seen.setdefault(p, j)
+        if first != j:
+            hint = " (do not repeat the first vertex at the end)" \
+                if j == len(ring) and first == 1 else ""
+            raise SceneError(f"{source}: obstacle {i + 1}, vertex {j} {_fmt(p)} repeats vertex "
+                             f"{first}{hint}")
 
 
-def _self_intersection(pts: list[tuple[float, float]], adjacent: bool) -> str:
-    """Name the first pair of edges that cross (or, with ``adjacent``, that fold back)."""
+_AT = re.compile(r"\[\s*([-+0-9.eE]+|nan|inf)\s+([-+0-9.eE]+|nan|inf)\s*\]")
+
+
+def _explain(reason: str, pts: np.ndarray, frame: _Frame) -> str:
+    """Turn GEOS's ``Self-intersection[x y]`` into the edges (and vertex) that meet there."""
+    m = _AT.search(reason)
+    if m is None:
+        return reason
+    at = np.array([float(m.group(1)), float(m.group(2))])
     n = len(pts)
-    edges = [LineString([pts[k], pts[(k + 1) % n]]) for k in range(n)]
+    a, b = frame.norm(pts), frame.norm(np.roll(pts, -1, axis=0))
+    q = frame.norm(at)
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", q - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+    dist = np.hypot(*(a + t[:, None] * ab - q).T)
+    near = [int(k) for k in np.argsort(dist, kind="stable") if dist[k] <= 10 * frame.tol_n]
 
-    def name(k: int) -> str:
+    def edge(k: int) -> str:
         return f"{k + 1}-{(k + 1) % n + 1}"
 
-    for a in range(n):
-        for b in range(a + 1, n):
-            neighbours = b == a + 1 or (a == 0 and b == n - 1)
-            if neighbours and adjacent:
-                if edges[a].intersection(edges[b]).geom_type != "Point":
-                    return f"edges {name(a)} and {name(b)} overlap"
-            elif not neighbours and edges[a].intersects(edges[b]):
-                return f"edge {name(a)} crosses edge {name(b)}"
-    return ""
+    vdist = np.hypot(*(a - q).T)
+    vertex = int(np.argmin(vdist))
+    if vdist[vertex] <= 10 * frame.tol_n:
+        # a vertex on the ring elsewhere: name it and an edge not incident to it
+        incident = {vertex, (vertex - 1) % n}
+        others = [k for k in near if k not in incident]
+        if others:
+            return f"vertex {vertex + 1} {_fmt(pts[vertex])} touches edge {edge(others[0])}"
+        return (f"edges {edge((vertex - 1) % n)} and {edge(vertex)} overlap "
+                f"(the boundary folds back at vertex {vertex + 1})")
+    for x in near:
+        for y in near:
+            if x < y and (y - x) % n not in (1, n - 1):
+                return f"edge {edge(x)} crosses edge {edge(y)} at {_fmt(at)}"
+    if len(near) >= 2:
+        x, y = sorted(near[:2])
+        return f"edges {edge(x)} and {edge(y)} overlap near {_fmt(at)}"
+    return reason  # pragma: no cover - GEOS names a point on two edges
 
 
-def _check_disjoint(source: str, obstacles: tuple[Polygon, ...], bounds: tuple[float, ...]) -> None:
+def _check_disjoint(source: str, obstacles: tuple[Polygon, ...]) -> None:
     if len(obstacles) < 2:
         return
-    tree = shapely.STRtree(obstacles)
-    left, right = tree.query(obstacles, predicate="intersects")
-    for a, b in zip(left.tolist(), right.tolist()):
-        if a >= b:
-            continue
-        pa, pb = obstacles[a], obstacles[b]
-        if pa.relate_pattern(pb, "T********"):
+    geoms = np.array(obstacles, dtype=object)
+    left, right = shapely.STRtree(geoms).query(geoms, predicate="intersects")
+    keep = left < right
+    left, right = left[keep], right[keep]
+    if not left.size:
+        return
+    order = np.lexsort((right, left))
+    left, right = left[order], right[order]
+    overlap = shapely.relate_pattern(geoms[left], geoms[right], "T********")
+    for a, b, over in zip(left.tolist(), right.tolist(), overlap.tolist()):
+        if over:
             raise SceneError(f"{source}: obstacles {a + 1} and {b + 1} overlap")
-        touch = pa.intersection(pb)
-        parts = getattr(touch, "geoms", [touch])
-        if any(g.geom_type == "Point" for g in parts):
-            pt = next(g for g in parts if g.geom_type == "Point")
+        touch = obstacles[a].intersection(obstacles[b])
+        points = [g for g in shapely.get_parts(touch) if g.geom_type == "Point"]
+        if points:
+            pt = points[0]
             raise SceneError(f"{source}: obstacles {a + 1} and {b + 1} touch at the single point "
                              f"{_fmt((pt.x, pt.y))}, a zero-width gap: separate them or let "
                              f"them share an edge")
@@ -259,16 +449,19 @@ def _check_point(source: str, what: str, value: Any, bounds: tuple[float, ...],
                  obstacles: Sequence[Polygon]) -> XY:
     if hasattr(value, "tolist"):
         value = value.tolist()
-    if isinstance(value, tuple):
-        value = list(value)
     x, y = _numbers(source, what, value, 2)
     xmin, ymin, xmax, ymax = bounds
     if not (xmin <= x <= xmax and ymin <= y <= ymax):
         raise SceneError(f"{source}: {what} {_fmt((x, y))} lies outside the bounds "
-                         f"{list(bounds)}")
+                         f"{_fmt_list(bounds)}")
+    if not obstacles:
+        return (x, y)
     pt = Point(x, y)
     tol = tolerance(bounds)
-    for i, o in enumerate(obstacles, 1):
+    # Only obstacles within tol of the point matter (inside or near the boundary).
+    near = np.flatnonzero(shapely.dwithin(np.array(obstacles, dtype=object), pt, tol))
+    for i in near.tolist():
+        o = obstacles[i]
         if o.exterior.distance(pt) <= tol:
             # Within rounding of a vertex: snap onto it, so that paths leaving along the
             # obstacle's edges are exactly on them rather than 1e-12 inside.
@@ -276,7 +469,7 @@ def _check_point(source: str, what: str, value: Any, bounds: tuple[float, ...],
                 if math.dist((vx, vy), (x, y)) <= tol:
                     return (float(vx), float(vy))
         elif o.contains(pt):
-            raise SceneError(f"{source}: {what} {_fmt((x, y))} lies inside obstacle {i}")
+            raise SceneError(f"{source}: {what} {_fmt((x, y))} lies inside obstacle {i + 1}")
     return (x, y)
 
 
@@ -285,10 +478,11 @@ def _links(source: str, raw: Any, bounds: tuple[float, ...],
     if not isinstance(raw, list):
         raise SceneError(f"{source}: field 'links' must be a list of [[x, y], [x, y]], "
                          f"got {_kind(raw)}")
+    if len(raw) > MAX_LINKS:
+        raise SceneError(f"{source}: {len(raw)} links, more than the limit of {MAX_LINKS}")
     field = box(*bounds)
     tol = tolerance(bounds)
     out: list[Link] = []
-    segs: list[LineString] = []
     for k, item in enumerate(raw, 1):
         where = f"link {k}"
         if not isinstance(item, list) or len(item) != 2:
@@ -297,31 +491,73 @@ def _links(source: str, raw: Any, bounds: tuple[float, ...],
         b = tuple(_numbers(source, f"{where}, end B", item[1], 2))
         if math.dist(a, b) <= tol:
             raise SceneError(f"{source}: {where} has zero length")
-        for end, p in (("A", a), ("B", b)):
-            q = Point(p)
-            if not field.covers(q):
-                raise SceneError(f"{source}: {where}, end {end} {_fmt(p)} lies outside the bounds")
-            on_wall = field.exterior.distance(q) <= tol
-            on_obstacle = any(o.exterior.distance(q) <= tol for o in obstacles)
-            if not (on_wall or on_obstacle):
-                raise SceneError(f"{source}: {where}, end {end} {_fmt(p)} is neither on an "
-                                 f"obstacle nor on a wall")
-        seg = LineString([a, b])
-        for i, o in enumerate(obstacles, 1):
-            if not seg.relate_pattern(o, CLEAR_OF):
-                raise SceneError(f"{source}: {where} {_fmt(a)}-{_fmt(b)} crosses obstacle {i}")
-        if not seg.relate_pattern(field, "T********"):
-            raise SceneError(f"{source}: {where} runs along a wall")
-        for j, other in enumerate(segs, 1):
-            if not seg.relate_pattern(other, ENDS_ONLY):
-                raise SceneError(f"{source}: {where} crosses link {j}")
-        segs.append(seg)
         out.append((a, b))  # type: ignore[arg-type]
+    if not out:
+        return ()
+    ends = np.array(out, dtype=float)  # (L, 2, 2)
+    flat = ends.reshape(-1, 2)
+    xmin, ymin, xmax, ymax = bounds
+    outside = ((flat[:, 0] < xmin) | (flat[:, 0] > xmax) | (flat[:, 1] < ymin)
+               | (flat[:, 1] > ymax))
+    points = shapely.points(flat)
+    on_wall = shapely.distance(field.exterior, points) <= tol
+    on_obstacle = np.zeros(len(flat), dtype=bool)
+    if obstacles:
+        tree = shapely.STRtree(np.array([o.exterior for o in obstacles], dtype=object))
+        hit, _ = tree.query(points, predicate="dwithin", distance=tol)
+        on_obstacle[hit] = True
+    bad_end = outside | ~(on_wall | on_obstacle)
+    segs = shapely.linestrings(ends)
+    crosses = _first_pairs(segs, np.array(obstacles, dtype=object), CLEAR_OF)
+    along_wall = ~shapely.relate_pattern(segs, field, "T********")
+    crossing_links = _first_pairs(segs, segs, ENDS_ONLY, lower=True)
+    # Report the first problem in file order, as a sequential check would.
+    for k in range(len(out)):
+        for e in (0, 1):
+            j = 2 * k + e
+            if bad_end[j]:
+                p = flat[j]
+                end = "AB"[e]
+                if outside[j]:
+                    raise SceneError(f"{source}: link {k + 1}, end {end} {_fmt(p)} lies outside "
+                                     f"the bounds")
+                raise SceneError(f"{source}: link {k + 1}, end {end} {_fmt(p)} is neither on an "
+                                 f"obstacle nor on a wall")
+        if k in crosses:
+            a, b = out[k]
+            raise SceneError(f"{source}: link {k + 1} {_fmt(a)}-{_fmt(b)} crosses obstacle "
+                             f"{crosses[k] + 1}")
+        if along_wall[k]:
+            raise SceneError(f"{source}: link {k + 1} runs along a wall")
+        if k in crossing_links:
+            raise SceneError(f"{source}: link {k + 1} crosses link {crossing_links[k] + 1}")
     return tuple(out)
+
+
+def _first_pairs(segs: np.ndarray, others: np.ndarray, pattern: str,
+                 lower: bool = False) -> dict[int, int]:
+    """For each segment, the first of ``others`` (by index) it meets without matching the
+    DE-9IM ``pattern``; with ``lower`` only others of a smaller index count."""
+    if not len(others):
+        return {}
+    left, right = shapely.STRtree(others).query(segs, predicate="intersects")
+    if lower:
+        keep = right < left
+        left, right = left[keep], right[keep]
+    bad = ~shapely.relate_pattern(segs[left], others[right], pattern)
+    out: dict[int, int] = {}
+    for k, j in zip(left[bad].tolist(), right[bad].tolist()):
+        if k not in out or j < out[k]:
+            out[k] = j
+    return out
 
 
 def _fmt(p: Sequence[float]) -> str:
     return "(" + ", ".join(f"{v:g}" for v in p) + ")"
+
+
+def _fmt_list(values: Sequence[float]) -> str:
+    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
 
 
 def _scene_dir() -> Path:
