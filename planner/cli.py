@@ -1,50 +1,128 @@
 """The ``antlink`` command: ``solve`` a scene, ``bench`` the colonies, ``serve`` the viewer.
 
-Exit codes: 0 ok, 2 invalid input (a one-line message on stderr), 3 no path from S to T.
+Exit codes: 0 ok, 1 internal error (a bug; one line, ``--debug`` for the traceback), 2 invalid
+input (flags, scene file, config: one line on stderr), 3 no path from S to T.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from planner.scene import SceneError, list_scenes, load_scene
 
 EXIT_OK = 0
+EXIT_BUG = 1
 EXIT_INVALID = 2
 EXIT_NO_PATH = 3
 
+CONFIG_MAX_BYTES = 1024 * 1024
+CONFIG_MAX_DEPTH = 4
+
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit code."""
-    parser = _parser()
-    args = parser.parse_args(argv)
-    if getattr(args, "config", None):
-        # Config values become defaults; flags given on the command line still win.
-        from planner.params import ColonyParams
+    """Entry point of the console script; returns the exit code.
 
-        try:
-            with open(args.config, encoding="utf-8") as fh:
-                parser_defaults = ColonyParams.from_dict(json.load(fh)).to_dict()
-        except (OSError, ValueError) as exc:
-            return _fail(f"{args.config}: invalid colony config: {_one_line(exc)}")
-        args.subparser.set_defaults(**parser_defaults)
-        args = parser.parse_args(argv)
+    Bad input of any kind (flags, scene, config) is one line on stderr and exit 2; an
+    unexpected exception is a bug: one line asking for a report and exit 1 (``--debug``
+    shows the traceback instead).
+    """
+    _escape_unprintable_output()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = None
     try:
+        parser = _parser()
+        args = _parse(parser, argv)
+        if getattr(args, "config", None):
+            # Config values become defaults; flags given on the command line still win.
+            args.subparser.set_defaults(**_read_config(args.config))
+            args = _parse(parser, argv)
         return int(args.func(args))
+    except _UsageError as exc:
+        return _fail(str(exc), prefix="")
     except SceneError as exc:
         return _fail(str(exc))
+    except SystemExit as exc:  # --help
+        return exc.code if isinstance(exc.code, int) else _fail(str(exc.code))
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
+        _silence_stdout()
         return EXIT_OK
+    except Exception as exc:  # noqa: BLE001 - the last line of defence, see the docstring
+        if getattr(args, "debug", False) or (args is None and "--debug" in argv):
+            raise
+        what = "out of memory" if isinstance(exc, MemoryError) else \
+            f"{type(exc).__name__}: {_one_line(exc)}"
+        print(f"antlink: internal error: {_clip(what)} (this is a bug: please report it with "
+              f"the command line and the scene file; rerun with --debug for the traceback)",
+              file=sys.stderr)
+        return EXIT_BUG
 
 
-def _fail(message: str) -> int:
-    print(f"antlink: error: {_one_line(message)}", file=sys.stderr)
+class _UsageError(Exception):
+    """A command-line mistake; the message is the one line to print."""
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (flag, problem, allowed values, --help hint)
+    instead of the usage block, and it is raised rather than exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        raise _UsageError(f"{self.prog}: error: {_with_allowed(self, message)}; "
+                          f"see '{self.prog} --help'")
+
+
+def _with_allowed(parser: argparse.ArgumentParser, message: str) -> str:
+    """Add the allowed range or form of the flag a message names, if it does not say it."""
+    m = re.match(r"argument ([^:\s]+)", message)
+    if m is None:
+        return message
+    names = m.group(1).split("/")
+    action = next((a for a in parser._actions if set(names) & set(a.option_strings)), None)
+    if action is None:
+        return message
+    from planner.params import PARAMS_BY_NAME
+
+    param = PARAMS_BY_NAME.get(action.dest)
+    if param is not None and param.kind in ("int", "float", "grid") and "[" not in message:
+        extra = f" or {' or '.join(param.choices)}" if param.kind == "grid" else ""
+        return f"{message} (allowed: {param.lo:g}..{param.hi:g}{extra})"
+    if isinstance(action.nargs, int) and action.nargs > 1 and isinstance(action.metavar, tuple):
+        return f"{message} (usage: {names[0]} {' '.join(action.metavar)})"
+    return message
+
+
+def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        sub = getattr(args, "subparser", parser)
+        sub.error(f"unrecognized argument(s): {_clip(' '.join(extra))}")
+    return args
+
+
+def _read_config(path: str) -> dict[str, Any]:
+    """The colony parameters of a ``--config`` file, range-checked (raises _UsageError)."""
+    from planner.jsonfile import JSONFileError, read_json_file
+    from planner.params import ColonyParams
+
+    try:
+        data = read_json_file(path, max_bytes=CONFIG_MAX_BYTES, max_depth=CONFIG_MAX_DEPTH)
+        return ColonyParams.from_dict(data).to_dict()
+    except JSONFileError as exc:
+        raise _UsageError(f"antlink: error: --config {exc}") from None
+    except ValueError as exc:
+        raise _UsageError(f"antlink: error: --config {path}: invalid colony config: "
+                          f"{_one_line(exc)}") from None
+
+
+def _fail(message: str, prefix: str = "antlink: error: ") -> int:
+    print(f"{prefix}{_clip(_one_line(message), 2000)}", file=sys.stderr)
     return EXIT_INVALID
 
 
@@ -52,13 +130,38 @@ def _one_line(obj: object) -> str:
     return " ".join(str(obj).split())
 
 
+def _clip(text: str, width: int = 300) -> str:
+    return text if len(text) <= width else text[:width] + "..."
+
+
+def _escape_unprintable_output() -> None:
+    """Text the terminal's encoding cannot show (a name in another script under LANG=C, a
+    file name with undecodable bytes) is printed as escapes instead of raising."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")  # type: ignore[union-attr]
+        except (AttributeError, ValueError, OSError):
+            pass
+
+
+def _silence_stdout() -> None:
+    """After a closed pipe (``antlink solve paper | head -1``): no second error at exit."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
 def _parser() -> argparse.ArgumentParser:
     from planner.params import add_colony_arguments
 
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog="antlink",
         description="MAKLINK free space + Dijkstra + ant colony path planning.")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an internal error")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     solve = sub.add_parser("solve", help="plan on a scene and print the result",
                            description="Plan a path on a scene: Dijkstra over the link "
@@ -96,6 +199,9 @@ def _parser() -> argparse.ArgumentParser:
 
     scenes = sub.add_parser("scenes", help="list the shipped scenes")
     scenes.set_defaults(func=_scenes, subparser=scenes)
+    for command in sub.choices.values():  # --debug also after the command's name
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                             help="show the traceback of an internal error")
     return parser
 
 

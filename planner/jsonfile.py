@@ -64,6 +64,9 @@ class HugeNumber(float):
         obj.text = text
         return obj
 
+    def __repr__(self) -> str:
+        return number_text(self)
+
 
 def number_text(value: float, width: int = 24) -> str:
     """How a number is shown in messages: the file's literal for a :class:`HugeNumber`."""

@@ -211,11 +211,21 @@ class ColonyParams:
         """Build from a (possibly partial) dict; missing keys take their defaults.
 
         Raises:
-            ValueError: naming unknown keys, or a value out of range.
+            ValueError: for a non-dict, naming unknown keys, a nested value, or a value out of
+                range (one line each).
         """
-        unknown = sorted(set(data) - set(PARAMS_BY_NAME))
+        if not isinstance(data, dict):
+            kind = {list: "a list", str: "a string", bool: "a boolean", type(None): "null"}.get(
+                type(data), f"a {type(data).__name__}")
+            raise ValueError(f"colony parameters must be an object of name: value, got {kind}")
+        unknown = sorted(ascii(k)[:40] if not isinstance(k, str) or not k.isidentifier()
+                         else k for k in set(data) - set(PARAMS_BY_NAME))
         if unknown:
-            raise ValueError(f"unknown colony parameter(s): {', '.join(unknown)}")
+            raise ValueError(f"unknown colony parameter(s): {', '.join(unknown[:5])}")
+        for name, value in data.items():
+            if isinstance(value, (list, dict, tuple, set)):  # never echo a nested value
+                raise ValueError(f"{name}: expected a single value, got a "
+                                 f"{'list' if isinstance(value, (list, tuple)) else 'mapping'}")
         return cls(**data)
 
     def changed_structural(self, other: ColonyParams) -> bool:

@@ -201,8 +201,10 @@ def scene_from_dict(data: Any, source: str = "<memory>") -> Scene:
 
 
 def _kind(value: Any) -> str:
-    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
-            type(None): "null"}.get(type(value), f"a {type(value).__name__}")
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return "a number"
+    return {dict: "an object", list: "a list", tuple: "a list", str: "a string",
+            bool: "a boolean", type(None): "null"}.get(type(value), f"a {type(value).__name__}")
 
 
 def _text(source: str, key: str, value: Any, limit: int, multiline: bool) -> str:
@@ -340,7 +342,8 @@ def _obstacles(source: str, raw: list, frame: _Frame) -> tuple[Polygon, ...]:
     flat = 2.0 * shapely.area(hull) <= frame.tol_n * shapely.length(hull)
     if flat.any():
         raise SceneError(f"{source}: obstacle {int(np.argmax(flat)) + 1} has zero area "
-                         f"(its vertices are collinear)")
+                         f"(its vertices are collinear, within the scene's tolerance "
+                         f"{frame.tol:g})")
     polys = shapely.polygons(shapely.linearrings(pts, indices=owner))
     valid = shapely.is_valid(polys)
     if not valid.all():

@@ -84,10 +84,64 @@ def test_human_table(capsys):
 
 
 def test_bad_flag_value_is_exit_2(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["solve", "paper", "--alpha", "-3"])
-    assert exc.value.code == 2
-    assert "alpha" in capsys.readouterr().err
+    assert main(["solve", "paper", "--alpha", "-3"]) == 2
+    err = capsys.readouterr().err
+    assert err == ("antlink solve: error: argument --alpha: '-3': out of range [0, 10]; "
+                   "see 'antlink solve --help'\n")
+
+
+def _flag_cases():
+    """Every colony flag of every command that has them: below, above, not a number."""
+    from planner.params import COLONY_PARAMS
+
+    for command in ("solve", "bench"):
+        for p in COLONY_PARAMS:
+            if p.kind in ("int", "float", "grid"):
+                lo, hi = f"{p.lo:g}", f"{p.hi:g}"
+                yield command, p.flag, [str(p.lo - 1)], ("out of range", lo, hi)
+                yield command, p.flag, [str(p.hi * 10 + 1)], ("out of range", lo, hi)
+                yield command, p.flag, ["x1"], ("expected", lo, hi)
+                yield command, p.flag, [], ("expected one argument",)
+            elif p.kind == "choice":
+                yield command, p.flag, ["nope"], ("invalid choice: 'nope'", *p.choices)
+            elif p.kind == "bool":
+                yield command, f"{p.flag}=maybe", [], ("ignored explicit argument 'maybe'",)
+
+
+@pytest.mark.parametrize("command, flag, values, expected", list(_flag_cases()),
+                         ids=lambda v: v if isinstance(v, str) else None)
+def test_every_colony_flag_error_is_one_line(command, flag, values, expected, capsys):
+    argv = [command, "paper", flag, *values] if command == "solve" else [command, flag, *values]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith(f"antlink {command}: error: argument {flag.split('=')[0]}")
+    assert err.rstrip().endswith(f"see 'antlink {command} --help'")
+    for part in expected:
+        assert part in err, (part, err)
+
+
+def test_help_still_exits_0(capsys):
+    assert main(["solve", "--help"]) == 0
+    assert "--ants" in capsys.readouterr().out
+
+
+def test_internal_error_is_one_line_exit_1(monkeypatch, capsys):
+    """A genuine bug is not "invalid input": exit 1, one line, a pointer to --debug."""
+    import planner.cli as cli
+
+    def broken(args):
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(cli, "_scenes", broken)
+    assert main(["scenes"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("antlink: internal error: ZeroDivisionError: float division by zero")
+    assert "this is a bug" in err and "--debug" in err and len(err.splitlines()) == 1
+    with pytest.raises(ZeroDivisionError):
+        main(["--debug", "scenes"])
+    with pytest.raises(ZeroDivisionError):
+        main(["scenes", "--debug"])
 
 
 def test_config_file_sets_colony_defaults(tmp_path, capsys):
