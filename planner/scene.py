@@ -258,7 +258,7 @@ def _short(value: Any) -> bool:
 def _bounds(source: str, raw: Any) -> tuple[float, float, float, float]:
     bounds = tuple(_numbers(source, "bounds", raw, 4))
     xmin, ymin, xmax, ymax = bounds
-    shown = "[" + ", ".join(f"{v:g}" for v in bounds) + "]"
+    shown = _fmt_list(bounds)
     if not (xmin < xmax and ymin < ymax):
         raise SceneError(f"{source}: field 'bounds' must be [xmin, ymin, xmax, ymax] with "
                          f"xmin < xmax and ymin < ymax, got {shown}")
@@ -555,12 +555,18 @@ def _first_pairs(segs: np.ndarray, others: np.ndarray, pattern: str,
     return out
 
 
+def _num(v: float) -> str:
+    """Short (``%g``) where that is exact, else every digit (so 1e15 + 200 is not 1e+15)."""
+    short = f"{v:g}"
+    return short if float(short) == v else repr(float(v))
+
+
 def _fmt(p: Sequence[float]) -> str:
-    return "(" + ", ".join(f"{v:g}" for v in p) + ")"
+    return "(" + ", ".join(map(_num, p)) + ")"
 
 
 def _fmt_list(values: Sequence[float]) -> str:
-    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
+    return "[" + ", ".join(map(_num, values)) + "]"
 
 
 def _scene_dir() -> Path:
