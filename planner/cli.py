@@ -42,13 +42,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             # Config values become defaults; flags given on the command line still win.
             args.subparser.set_defaults(**_read_config(args.config))
             args = _parse(parser, argv)
-        return int(args.func(args))
+        code = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe shows here, inside the handlers below
+        return code
     except _UsageError as exc:
         return _fail(str(exc), prefix="")
     except SceneError as exc:
         return _fail(str(exc))
     except SystemExit as exc:  # --help
-        return exc.code if isinstance(exc.code, int) else _fail(str(exc.code))
+        if exc.code is None or isinstance(exc.code, int):
+            return exc.code or 0
+        return _fail(str(exc.code))
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
@@ -57,6 +61,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - the last line of defence, see the docstring
         if getattr(args, "debug", False) or (args is None and "--debug" in argv):
             raise
+        if isinstance(exc, OSError) and exc.filename is not None:
+            # a path the user gave (bench --out on a file, a full disk): their input
+            return _fail(f"{exc.filename}: {exc.strerror or exc}")
         what = "out of memory" if isinstance(exc, MemoryError) else \
             f"{type(exc).__name__}: {_one_line(exc)}"
         print(f"antlink: internal error: {_clip(what)} (this is a bug: please report it with "

@@ -420,3 +420,27 @@ def test_config_path_not_a_file(where, tmp_path):
 
 def test_config_fifo_does_not_block(tmp_path):
     assert_refused(antlink("solve", "paper", "--config", str(_fifo(tmp_path))), "is a FIFO")
+
+
+# ---------------------------------------------------------------------------------- output
+def test_closed_stdout_pipe_is_not_an_error():
+    """``antlink solve paper | head -0``: the reader left; no traceback, no second error."""
+    proc = subprocess.Popen([sys.executable, "-m", "planner.cli", "solve", "paper",
+                             "--no-colony"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            cwd=ROOT)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=LIMIT_S) == 0 and err == ""
+
+
+def test_unwritable_bench_output_is_exit_2(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    proc = antlink("bench", "paper", "--seeds", "1", "--iterations", "2", "--no-plot",
+                   "--out", str(blocker / "out"))
+    assert_refused(proc, f"{blocker / 'out'}: Not a directory")
+
+
+def test_help_is_exit_0_without_error():
+    proc = antlink("solve", "--help")
+    assert proc.returncode == 0 and proc.stderr == "" and "--config" in proc.stdout
