@@ -17,9 +17,11 @@ from itertools import combinations
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon, box
+from scipy.spatial import cKDTree
+from shapely.geometry import Point, Polygon, box
 
-from planner.geometry import CLEAR_OF, frozen, tolerance
+from planner.frame import LocalScene, local_scene
+from planner.geometry import CLEAR_OF, frozen
 from planner.scene import Scene, SceneError
 
 _ANGLE_EPS = 1e-9
@@ -31,7 +33,8 @@ class FreeSpace:
     """The free space of a scene cut into convex cells by link lines.
 
     ``links[k]`` is link line k+1 (end A = lambda 0, end B = lambda 1); ``cell_links[c]`` the
-    0-based links on cell c's boundary; ``link_edges`` the link pairs that share a cell.
+    0-based links on cell c's boundary; ``link_edges`` the link pairs that share a cell. All in
+    world coordinates; ``local`` holds the scene in the normalised frame it was built in.
     """
 
     scene: Scene
@@ -44,32 +47,39 @@ class FreeSpace:
     automatic: bool
 
     cell_tree: shapely.STRtree = field(repr=False, compare=False)
+    local: LocalScene = field(repr=False, compare=False)
 
     def cells_at(self, point: Sequence[float]) -> tuple[int, ...]:
         """Indices of the cells whose closure holds the point (several on a shared edge)."""
-        tol = tolerance(self.scene.bounds)
-        hits = self.cell_tree.query(Point(point), predicate="dwithin", distance=tol)
+        q = self.local.frame.local(point)
+        hits = self.cell_tree.query(Point(q), predicate="dwithin", distance=self.local.tol)
         return tuple(sorted(int(i) for i in hits))
 
 
 def build_free_space(scene: Scene) -> FreeSpace:
-    """Build link lines (or take the scene's), the convex cells and the link adjacency."""
-    if scene.links is not None:
-        links = np.array(scene.links, dtype=float).reshape(-1, 2, 2)
+    """Build link lines (or take the scene's), the convex cells and the link adjacency.
+
+    The work happens in the scene's normalised frame (``planner.frame``), where too-narrow
+    gaps are closed; the results are mapped back to world coordinates.
+    """
+    loc = local_scene(scene)
+    ls = loc.scene
+    if ls.links is not None:
+        links = np.array(ls.links, dtype=float).reshape(-1, 2, 2)
         automatic = False
     else:
-        links = automatic_links(scene)
+        links = automatic_links(ls, loc.tol)
         automatic = True
-    cells = decompose(scene, links)
-    bad = _first_non_convex(cells, tolerance(scene.bounds))
+    cells = decompose(ls, links)
+    bad = _first_non_convex(cells, loc.tol)
     if bad is not None:
-        c = cells[bad].representative_point()
+        x, y = loc.frame.world(cells[bad].representative_point().coords[0])
         if automatic:  # a bug, not the user's fault: say so plainly
             raise RuntimeError(f"{scene.source}: automatic link lines left a non-convex cell "
-                               f"near ({c.x:g}, {c.y:g})")
+                               f"near ({x:g}, {y:g})")
         raise SceneError(f"{scene.source}: the link lines leave a non-convex free cell near "
-                         f"({c.x:g}, {c.y:g}); add a link line there")
-    return _assemble(scene, links, cells, automatic)
+                         f"({x:g}, {y:g}); add a link line there")
+    return _assemble(scene, loc, links, cells, automatic)
 
 
 def check_convex_cells(scene: Scene) -> None:
@@ -77,42 +87,77 @@ def check_convex_cells(scene: Scene) -> None:
     build_free_space(scene)
 
 
-def _assemble(scene: Scene, links: np.ndarray, cells: tuple[Polygon, ...],
+def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray:
+    """Local link lines in world coordinates, ends exactly on the file's vertices and walls."""
+    if scene.links is not None:
+        return np.array(scene.links, dtype=float).reshape(-1, 2, 2)
+    out = loc.frame.world(links)
+    exact: dict[tuple[float, float], tuple[float, float]] = {}
+    for o in scene.obstacles:
+        world = np.asarray(o.exterior.coords[:-1])
+        for w, q in zip(world.tolist(), loc.frame.local(world).tolist()):
+            exact[tuple(q)] = tuple(w)
+    flat = out.reshape(-1, 2)
+    for i, q in enumerate(links.reshape(-1, 2).tolist()):
+        hit = exact.get(tuple(q))
+        if hit is not None:
+            flat[i] = hit
+    xmin, ymin, xmax, ymax = scene.bounds
+    lx, ly = links.reshape(-1, 2).T
+    lb = loc.scene.bounds
+    flat[lx == lb[0], 0], flat[lx == lb[2], 0] = xmin, xmax
+    flat[ly == lb[1], 1], flat[ly == lb[3], 1] = ymin, ymax
+    return flat.reshape(-1, 2, 2)
+
+
+def _assemble(scene: Scene, loc: LocalScene, links: np.ndarray, cells: tuple[Polygon, ...],
               automatic: bool) -> FreeSpace:
-    tol = tolerance(scene.bounds)
+    tol = loc.tol
     mids = links.mean(axis=1) if len(links) else np.zeros((0, 2))
     tree = shapely.STRtree(cells)
+    mi, ci = tree.query(shapely.points(mids), predicate="dwithin", distance=tol) \
+        if len(mids) else (np.zeros(0, int), np.zeros(0, int))
+    found: list[list[int]] = [[] for _ in range(len(links))]
+    for m, c in sorted(zip(mi.tolist(), ci.tolist())):
+        found[m].append(c)
     link_cells: list[tuple[int, ...]] = []
-    for k, m in enumerate(mids):
-        hits = tuple(sorted(int(c) for c in tree.query(Point(m), predicate="dwithin",
-                                                           distance=tol)))
+    for k, hits in enumerate(found):
         if len(hits) != 2:
             raise SceneError(f"{scene.source}: link {k + 1} does not separate two free cells "
                              f"(it borders {len(hits)})")
-        link_cells.append(hits)
+        link_cells.append(tuple(hits))
     per_cell: list[list[int]] = [[] for _ in cells]
     for k, (a, b) in enumerate(link_cells):
         per_cell[a].append(k)
         per_cell[b].append(k)
     edges = sorted({(i, j) for ks in per_cell for i, j in combinations(sorted(ks), 2)})
-    return FreeSpace(scene=scene, links=frozen(links, float), midpoints=frozen(mids, float),
-                     cells=cells, cell_links=tuple(tuple(ks) for ks in per_cell),
+    world = _world_links(scene, loc, links)
+    wmids = world.mean(axis=1) if len(world) else np.zeros((0, 2))
+    wcells = tuple(loc.frame.world_geom(np.array(cells, dtype=object)).tolist()) \
+        if cells else ()
+    return FreeSpace(scene=scene, links=frozen(world, float), midpoints=frozen(wmids, float),
+                     cells=wcells, cell_links=tuple(tuple(ks) for ks in per_cell),
                      link_cells=tuple(link_cells), link_edges=tuple(edges),
-                     automatic=automatic, cell_tree=tree)
+                     automatic=automatic, cell_tree=tree, local=loc)
+
+
+def _rings(poly: Polygon) -> list:
+    """The exterior and interior rings (a bridged group of obstacles may enclose a hole)."""
+    return [poly.exterior, *poly.interiors]
 
 
 def decompose(scene: Scene, links: np.ndarray) -> tuple[Polygon, ...]:
     """The free cells cut by obstacle edges, walls and link lines (shapely polygonize)."""
-    lines = [scene.field.exterior] + [o.exterior for o in scene.obstacles]
-    lines += [LineString(seg) for seg in links]
+    lines = [scene.field.exterior] + [r for o in scene.obstacles for r in _rings(o)]
+    lines += list(shapely.linestrings(links)) if len(links) else []
     noded = shapely.unary_union(lines)
     faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
-    obstacles = shapely.unary_union(scene.obstacles) if scene.obstacles else None
-    cells = []
-    for f in faces:
-        if obstacles is not None and obstacles.covers(f.representative_point()):
-            continue
-        cells.append(shapely.normalize(f))
+    keep = np.ones(len(faces), dtype=bool)
+    if scene.obstacles and len(faces):
+        reps = shapely.point_on_surface(faces)
+        inside, _ = shapely.STRtree(scene.obstacles).query(reps, predicate="covered_by")
+        keep[inside] = False
+    cells = [shapely.normalize(f) for f in faces[keep]]
     cells.sort(key=lambda c: (round(c.centroid.y, 9), round(c.centroid.x, 9)))
     return tuple(cells)
 
@@ -126,51 +171,64 @@ def _first_non_convex(cells: Sequence[Polygon], tol: float) -> int | None:
 
 # --- automatic link lines -------------------------------------------------------------------
 
-def automatic_links(scene: Scene) -> np.ndarray:
-    """Free link lines for any valid scene, in a deterministic order (shortest first)."""
-    tol = tolerance(scene.bounds)
+def automatic_links(scene: Scene, tol: float) -> np.ndarray:
+    """Free link lines for a (local-frame) scene, in a deterministic order (shortest first)."""
     verts = _vertices(scene)
     if len(verts) == 0:
         return np.zeros((0, 2, 2))
     corners = _Corners(scene, verts, tol)
-    cands = _candidates(scene, verts, _NEAREST, tol)
+    tree = cKDTree(verts)
+    cands = _candidates(scene, verts, tree, _NEAREST, tol)
     maximal = _greedy(cands, tol)
     kept = _prune(maximal, corners)
     missing = corners.violations(kept)
-    if missing:
+    nearest = _NEAREST
+    while missing and nearest < len(verts):
         # The nearest-neighbour shortlist missed a needed line: widen it for those vertices
         # and carry on from the same maximal set (it stays free of crossings).
-        extra = _candidates(scene, verts, len(verts), tol, only=missing)
-        kept = _prune(_greedy(extra, tol, kept=maximal), corners)
+        nearest = min(nearest * 4, len(verts))
+        extra = _candidates(scene, verts, tree, nearest, tol, only=missing)
+        maximal = _greedy(extra, tol, kept=maximal)
+        kept = _prune(maximal, corners)
+        missing = corners.violations(kept)
     order = np.lexsort((kept[:, 0, 1], kept[:, 0, 0], np.hypot(*(kept[:, 1] - kept[:, 0]).T)))
     return kept[order]
 
 
 def _vertices(scene: Scene) -> np.ndarray:
-    pts = [np.asarray(o.exterior.coords[:-1]) for o in scene.obstacles]
+    pts = [np.asarray(r.coords[:-1]) for o in scene.obstacles for r in _rings(o)]
     return np.unique(np.concatenate(pts), axis=0) if pts else np.zeros((0, 2))
 
 
-def _candidates(scene: Scene, verts: np.ndarray, nearest: int, tol: float,
+def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, tol: float,
                 only: Sequence[int] | None = None) -> np.ndarray:
-    """Free candidate segments, sorted by length: vertex-vertex pairs and vertex-wall feet."""
+    """Free candidate segments, sorted by length: vertex-vertex pairs and vertex-wall feet.
+
+    Pairs are each vertex with its ``nearest`` neighbours (a k-d tree query, so memory is
+    linear in the vertices, never n x n).
+    """
     n = len(verts)
-    src = np.arange(n) if only is None else np.asarray(sorted(only))
-    d = np.hypot(*(verts[src, None, :] - verts[None, :, :]).transpose(2, 0, 1))
+    src = np.arange(n) if only is None else np.asarray(sorted(only), dtype=int)
     k = min(nearest + 1, n)
-    near = np.argpartition(d, k - 1, axis=1)[:, :k]
-    pairs = {(min(int(a), int(b)), max(int(a), int(b)))
-             for a, row in zip(src, near) for b in row if a != b}
-    segs = [(verts[a], verts[b]) for a, b in sorted(pairs)]
+    _, near = tree.query(verts[src], k=k)
+    near = np.asarray(near).reshape(len(src), -1)
+    a = np.repeat(src, near.shape[1])
+    b = near.ravel()
+    keep = a != b
+    pairs = np.unique(np.sort(np.stack([a[keep], b[keep]], axis=1), axis=1), axis=0)
+    segs = [np.stack([verts[pairs[:, 0]], verts[pairs[:, 1]]], axis=1)]
     xmin, ymin, xmax, ymax = scene.bounds
-    for i in src:
-        x, y = verts[i]
-        for foot in ((xmin, y), (xmax, y), (x, ymin), (x, ymax)):
-            if math.dist((x, y), foot) > tol:
-                segs.append((verts[i], np.array(foot)))
-    if not segs:
+    x, y = verts[src].T
+    feet = np.stack([np.stack([np.full_like(x, xmin), y], axis=1),
+                     np.stack([np.full_like(x, xmax), y], axis=1),
+                     np.stack([x, np.full_like(y, ymin)], axis=1),
+                     np.stack([x, np.full_like(y, ymax)], axis=1)], axis=1)  # (m, 4, 2)
+    base = np.broadcast_to(verts[src][:, None, :], feet.shape)
+    far = np.hypot(*(feet - base).transpose(2, 0, 1)) > tol
+    segs.append(np.stack([base[far], feet[far]], axis=1))
+    arr = np.concatenate(segs).reshape(-1, 2, 2)
+    if not len(arr):
         return np.zeros((0, 2, 2))
-    arr = np.array(segs, dtype=float)
     arr = arr[_free(scene, arr, tol)]
     lengths = np.hypot(*(arr[:, 1] - arr[:, 0]).T)
     return arr[np.argsort(lengths, kind="stable")]
@@ -295,8 +353,15 @@ class _Corners:
         self.verts = verts
         self.index = {tuple(v): i for i, v in enumerate(verts.tolist())}
         self._sectors: dict[tuple[float, float], list[tuple[float, float]]] = {}
-        self._obstacles = shapely.STRtree(scene.obstacles) if scene.obstacles else None
+        # Every obstacle edge once, in a tree: the rays at a point are the edges within tol.
+        edges = [np.stack([c[:-1], c[1:]], axis=1) for o in scene.obstacles for r in _rings(o)
+                 for c in [np.asarray(r.coords)]]
+        self._edges = np.concatenate(edges) if edges else np.zeros((0, 2, 2))
+        self._edge_tree = shapely.STRtree(shapely.linestrings(self._edges)) \
+            if len(self._edges) else None
         self._union = shapely.unary_union(scene.obstacles) if scene.obstacles else None
+        if self._union is not None:
+            shapely.prepare(self._union)
         self._field = box(*scene.bounds)
 
     def sectors(self, p: tuple[float, float]) -> list[tuple[float, float]]:
@@ -327,18 +392,13 @@ class _Corners:
         rays: list[float] = []
         xmin, ymin, xmax, ymax = self.scene.bounds
         reach = max(xmax - xmin, ymax - ymin)
-        pt = Point(p)
-        if self._obstacles is not None:
-            for oi in self._obstacles.query(pt, predicate="dwithin", distance=tol):
-                coords = np.asarray(self.scene.obstacles[int(oi)].exterior.coords)
-                for a, b in zip(coords[:-1], coords[1:]):
-                    seg_d = LineString([a, b]).distance(pt)
-                    if seg_d > tol:
-                        continue
-                    for end in (a, b):
-                        if math.dist(end, p) > tol:
-                            rays.append(math.atan2(end[1] - p[1], end[0] - p[0]))
-                            reach = min(reach, math.dist(end, p))
+        if self._edge_tree is not None:
+            near = self._edge_tree.query(Point(p), predicate="dwithin", distance=tol)
+            for a, b in self._edges[near].tolist():
+                for end in (a, b):
+                    if math.dist(end, p) > tol:
+                        rays.append(math.atan2(end[1] - p[1], end[0] - p[0]))
+                        reach = min(reach, math.dist(end, p))
         x, y = p
         if abs(x - xmin) <= tol or abs(x - xmax) <= tol:
             if y < ymax - tol:
@@ -359,9 +419,18 @@ class _Corners:
         return uniq, reach
 
     def _is_free(self, p: tuple[float, float], angle: float, reach: float) -> bool:
-        # Probe just off p along the sector's bisector, well short of the nearest feature.
+        # Probe just off p along the sector's bisector, well short of the nearest feature:
+        # the edges leaving p, and any other obstacle (a passable gap may be 1e-9 wide).
         xmin, ymin, xmax, ymax = self.scene.bounds
         r = min(1e-4 * max(xmax - xmin, ymax - ymin), 0.1 * reach)
+        if self._edge_tree is not None:
+            pt = Point(p)
+            near = self._edge_tree.query(pt, predicate="dwithin", distance=r)
+            if len(near):
+                d = shapely.distance(shapely.linestrings(self._edges[near]), pt)
+                d = d[d > self.tol]
+                if len(d):
+                    r = min(r, 0.5 * float(d.min()))
         q = Point(p[0] + r * math.cos(angle), p[1] + r * math.sin(angle))
         if not self._field.contains(q):
             return False

@@ -19,7 +19,8 @@ import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
-from planner.geometry import frozen, path_length, tolerance
+from planner.frame import Frame, local_scene
+from planner.geometry import frozen, path_length
 from planner.scene import Scene
 
 
@@ -59,19 +60,24 @@ def orient_portals(start: Sequence[float], target: Sequence[float],
 
 
 def corridor_optimum(start: Sequence[float], target: Sequence[float],
-                     portals: np.ndarray) -> Optimum:
+                     portals: np.ndarray, frame: Frame | None = None) -> Optimum:
     """Shortest S -> T path crossing ``portals`` (n, 2, 2) in order: the funnel algorithm.
 
     Returns the path as S, Q_1 .. Q_n, T (one point per portal) so it is directly comparable
-    with a colony's path, with the lambda of each crossing.
+    with a colony's path, with the lambda of each crossing. The funnel runs in ``frame`` (the
+    scene's normalised frame; by default one around the points), so its cross products
+    neither under- nor overflow at any scale.
     """
-    s = np.asarray(start, dtype=float)
-    t = np.asarray(target, dtype=float)
-    portals = np.asarray(portals, dtype=float).reshape(-1, 2, 2)
-    n = len(portals)
+    s0 = np.asarray(start, dtype=float)
+    t0 = np.asarray(target, dtype=float)
+    world = np.asarray(portals, dtype=float).reshape(-1, 2, 2)
+    n = len(world)
     if n == 0:
-        path = np.array([s, t])
+        path = np.array([s0, t0])
         return Optimum(path_length(path), frozen(path, float), frozen(np.zeros(0), float))
+    if frame is None:
+        frame = Frame.around(np.vstack([world.reshape(-1, 2), s0, t0]))
+    s, t, portals = frame.local(s0), frame.local(t0), frame.local(world)
     flip = orient_portals(s, t, portals)
     lefts = [s] + [p[1] if f else p[0] for p, f in zip(portals, flip)] + [t]
     rights = [s] + [p[0] if f else p[1] for p, f in zip(portals, flip)] + [t]
@@ -137,8 +143,10 @@ def corridor_optimum(start: Sequence[float], target: Sequence[float],
             lambdas[j - 1] = _param_on(a, b, pj)
     lambdas += 0.0  # no -0.0 in the output
     pts = portals[:, 0] + (portals[:, 1] - portals[:, 0]) * lambdas[:, None]
-    path = np.vstack([s, pts, t])
-    return Optimum(path_length(path), frozen(path, float), frozen(lambdas, float))
+    length = path_length(np.vstack([s, pts, t])) * frame.scale
+    wpts = world[:, 0] + (world[:, 1] - world[:, 0]) * lambdas[:, None]
+    path = np.vstack([s0, wpts, t0])
+    return Optimum(length, frozen(path, float), frozen(lambdas, float))
 
 
 def _param_on(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> float:
@@ -163,43 +171,64 @@ def _crossing(p: np.ndarray, q: np.ndarray, portal: np.ndarray) -> float:
 class VisibilityGraph:
     """Convex obstacle corners of a scene and, on demand, the tangent free segments between.
 
-    ``blockers`` are the obstacles merged with slabs outside the field wherever an obstacle's
-    edge lies on a wall, so that a segment running along the wall there counts as blocked.
-    A corner's neighbours are computed the first time a search reaches it and kept, so big
-    scenes pay only for the corners their queries explore; ``edges`` builds the whole graph
-    (for drawing it).
+    Built in the scene's normalised frame (``planner.frame``: too-narrow gaps closed) and
+    answered in world coordinates (``corners``, ``edges``). ``blockers`` are the obstacles
+    merged with slabs outside the field wherever an obstacle's edge lies on a wall, so that a
+    segment running along the wall there counts as blocked. Which corners a corner sees is
+    worked out when a search first needs it, only for the candidates that search can use,
+    and remembered (sparse: sorted index arrays per corner, never an n x n matrix).
     """
 
     def __init__(self, scene: Scene) -> None:
-        union = shapely.unary_union([*scene.obstacles, *_wall_slabs(scene)])
+        loc = local_scene(scene)
+        self.frame = loc.frame
+        self.tol = loc.tol
+        ls = loc.scene
+        union = shapely.unary_union([*ls.obstacles, *_wall_slabs(ls)])
         self.blockers: tuple[Polygon, ...] = (
             tuple(shapely.get_parts(union)) if not union.is_empty else ())
         self.tree = shapely.STRtree(self.blockers)
-        self.tol = tolerance(scene.bounds)
         # Where an obstacle touches a wall at a single point the gap has zero width: no path
         # may run through it (and no shortest path turns at a wall point).
-        self.pinches = _wall_pinches(scene)
-        corners, self.prev, self.next = _convex_corners(self.blockers, scene.field, self.tol)
-        self.corners = frozen(corners, float)
-        self._neighbours: dict[int, np.ndarray] = {}
+        self.pinches = _wall_pinches(ls)
+        corners, self.prev, self.next = _convex_corners(self.blockers, ls.field, self.tol)
+        self.local_corners = frozen(corners, float)
+        self.corners = frozen(self.frame.world(corners).reshape(-1, 2), float)
+        self._checked: dict[int, np.ndarray] = {}
+        self._visible: dict[int, np.ndarray] = {}
         self._edges: np.ndarray | None = None
 
-    def neighbours(self, i: int) -> np.ndarray:
-        """Corners visible from corner i along lines tangent at both ends (cached)."""
-        hit = self._neighbours.get(i)
-        if hit is None:
-            c = self.corners
-            n = len(c)
-            u = np.broadcast_to(c[i], (n, 2))
-            cand = _tangent(u, c, np.broadcast_to(self.prev[i], (n, 2)),
-                            np.broadcast_to(self.next[i], (n, 2))) & \
-                _tangent(c, u, self.prev, self.next)
-            cand[i] = False
-            idx = np.flatnonzero(cand)
-            ok = self._clear(np.stack([u[idx], c[idx]], axis=1))
-            hit = idx[ok]
-            self._neighbours[i] = hit
-        return hit
+    def candidates(self, i: int) -> np.ndarray:
+        """Corners j such that the line i - j is tangent at both ends (a shortest path may use
+        it); the visibility test is still to be done."""
+        c = self.local_corners
+        n = len(c)
+        u = np.broadcast_to(c[i], (n, 2))
+        cand = _tangent(u, c, np.broadcast_to(self.prev[i], (n, 2)),
+                        np.broadcast_to(self.next[i], (n, 2))) & \
+            _tangent(c, u, self.prev, self.next)
+        cand[i] = False
+        return cand
+
+    def neighbours(self, i: int, among: np.ndarray | None = None) -> np.ndarray:
+        """Corners visible from corner i along lines tangent at both ends.
+
+        ``among`` (a mask over the corners) limits the work to the corners a search can still
+        use; the answer then holds at least the visible ones among them.
+        """
+        cand = self.candidates(i)
+        if among is not None:
+            cand &= among
+        idx = np.flatnonzero(cand)
+        done = self._checked.get(i)
+        todo = idx if done is None else np.setdiff1d(idx, done, assume_unique=True)
+        if len(todo):
+            c = self.local_corners
+            ok = self._clear(np.stack([np.broadcast_to(c[i], (len(todo), 2)), c[todo]], axis=1))
+            self._checked[i] = todo if done is None else np.union1d(done, todo)
+            seen = self._visible.get(i)
+            self._visible[i] = todo[ok] if seen is None else np.union1d(seen, todo[ok])
+        return self._visible.get(i, np.zeros(0, dtype=int))
 
     @property
     def edges(self) -> np.ndarray:
@@ -210,20 +239,26 @@ class VisibilityGraph:
             self._edges = np.array(pairs, dtype=int).reshape(-1, 2)
         return self._edges
 
-    def sees(self, points: np.ndarray, p: np.ndarray, tangent_at_points: bool) -> np.ndarray:
-        """Mask of ``points`` (corners if ``tangent_at_points``) from which p is visible."""
-        m = len(points)
-        if m == 0:
-            return np.zeros(0, dtype=bool)
-        q = np.broadcast_to(p, (m, 2))
-        return self._clear(np.stack([q, points], axis=1))
-
-    def _clear(self, segs: np.ndarray) -> np.ndarray:
-        """Segments that miss every blocker's interior and every wall pinch point."""
-        ok = _visible(segs, self.blockers, self.tree)
+    def _clear(self, segs: np.ndarray, blockers: Sequence[Polygon] | None = None) -> np.ndarray:
+        """Local segments that miss every blocker's interior and every wall pinch point."""
+        ok = _visible(segs, self.blockers if blockers is None else blockers, self.tree)
         for p in self.pinches:
             ok &= ~_passes_through(segs, p, self.tol)
         return ok
+
+    def snapped_blockers(self, points: Sequence[np.ndarray]) -> tuple[Polygon, ...]:
+        """The blockers with each point within tol of one's boundary made a vertex of it.
+
+        S or T on an obstacle edge is usually a rounding error off it (inside or out); as a
+        vertex it lies exactly on the boundary, so segments leaving it outwards or along the
+        edge are free and those entering the obstacle are not.
+        """
+        out = list(self.blockers)
+        for p in points:
+            pt = shapely.Point(p)
+            for b in self.tree.query(pt, predicate="dwithin", distance=self.tol).tolist():
+                out[b] = shapely.snap(out[b], pt, self.tol)
+        return tuple(out)
 
 
 _VIS_CACHE: dict[int, tuple[Scene, VisibilityGraph]] = {}
@@ -314,12 +349,23 @@ def _convex_corners(blockers: Sequence[Polygon], field: Polygon, tol: float
     return c[inside], p[inside], q[inside]
 
 
-def _tangent(u: np.ndarray, v: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> np.ndarray:
-    """Mask: the line u -> v has both ring neighbours of corner u on one side (or on it)."""
+def _tangent(u: np.ndarray, v: np.ndarray, prev: np.ndarray, nxt: np.ndarray,
+             tol: float = 0.0) -> np.ndarray:
+    """Mask: the line u -> v has both ring neighbours of corner u on one side (or on it).
+
+    A neighbour within rounding of the line counts as on it, and so does a v within ``tol``
+    of the line through u and a neighbour (S on the edge leaving u, say): a too generous
+    answer only costs a visibility test, a too strict one loses the optimum.
+    """
     d = v - u
-    a = d[:, 0] * (prev[:, 1] - u[:, 1]) - d[:, 1] * (prev[:, 0] - u[:, 0])
-    b = d[:, 0] * (nxt[:, 1] - u[:, 1]) - d[:, 1] * (nxt[:, 0] - u[:, 0])
-    return a * b >= 0
+    pu, nu = prev - u, nxt - u
+    a = d[:, 0] * pu[:, 1] - d[:, 1] * pu[:, 0]
+    b = d[:, 0] * nu[:, 1] - d[:, 1] * nu[:, 0]
+    dn = np.hypot(d[:, 0], d[:, 1])
+    lp, ln = np.hypot(pu[:, 0], pu[:, 1]), np.hypot(nu[:, 0], nu[:, 1])
+    a = np.where(np.abs(a) <= np.maximum(1e-12 * dn, tol) * lp, 0.0, a)
+    b = np.where(np.abs(b) <= np.maximum(1e-12 * dn, tol) * ln, 0.0, b)
+    return np.sign(a) * np.sign(b) >= 0
 
 
 def _visible(segs: np.ndarray, blockers: Sequence[Polygon], tree: shapely.STRtree) -> np.ndarray:
@@ -336,35 +382,64 @@ def _visible(segs: np.ndarray, blockers: Sequence[Polygon], tree: shapely.STRtre
     return ok
 
 
-def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float]
-                   ) -> Optimum | None:
+def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float],
+                   bound: float | None = None) -> Optimum | None:
     """Shortest collision-free S -> T path among the obstacles, or None if T is enclosed.
 
     A* (straight-line distance to T, admissible) over the reduced visibility graph of S, T and
-    the convex corners; corner neighbours come from the scene's cached graph.
+    the convex corners. ``bound`` is the length of any known free path (the corridor optimum):
+    corners that cannot lie on a path that short (outside the ellipse around S and T) are never
+    tested, which keeps big scenes fast; a bound that turns out too small is dropped.
     """
     vg = visibility_graph(scene)
-    s = np.asarray(start, dtype=float)
-    t = np.asarray(target, dtype=float)
-    c = vg.corners
+    fr = vg.frame
+    s0 = np.asarray(start, dtype=float)
+    t0 = np.asarray(target, dtype=float)
+    if np.array_equal(s0, t0):
+        return Optimum(0.0, frozen(np.array([s0, t0]), float), None)
+    s, t = fr.local(s0), fr.local(t0)
+    if bound is not None and math.isfinite(bound):
+        found = _astar(vg, s, t, bound / fr.scale * (1 + 1e-9) + 4 * vg.tol)
+        if found is not None:
+            return _to_world(fr, found, s0, t0)
+    found = _astar(vg, s, t, None)
+    return None if found is None else _to_world(fr, found, s0, t0)
+
+
+def _to_world(fr: Frame, found: tuple[float, np.ndarray], s0: np.ndarray, t0: np.ndarray
+              ) -> Optimum:
+    length, local_path = found
+    path = fr.world(local_path)
+    path[0], path[-1] = s0, t0
+    return Optimum(float(length * fr.scale), frozen(path, float), None)
+
+
+def _astar(vg: VisibilityGraph, s: np.ndarray, t: np.ndarray, bound: float | None
+           ) -> tuple[float, np.ndarray] | None:
+    """A* from s to t in the local frame; only corners within ``bound`` (an ellipse) count."""
+    c = vg.local_corners
     k = len(c)
-    if vg.sees(t[None, :], s, False)[0]:
-        path = np.array([s, t])
-        return Optimum(path_length(path), frozen(path, float), None)
+    ends = vg.snapped_blockers([s, t])
+    if vg._clear(np.array([[s, t]]), ends)[0]:
+        return float(math.dist(s, t)), np.array([s, t])
+    to_t_dist = np.hypot(*(c - t).T) if k else np.zeros(0)
+    from_s_dist = np.hypot(*(c - s).T) if k else np.zeros(0)
     pts = np.vstack([c.reshape(-1, 2), s, t])
     src, dst = k, k + 1
     # S joins the corners it sees along a tangent; T is reached from corners tangent to it.
-    from_s = np.flatnonzero(_tangent(c, np.broadcast_to(s, (k, 2)), vg.prev, vg.next))
-    from_s = from_s[vg.sees(c[from_s], s, True)]
-    to_t = _tangent(c, np.broadcast_to(t, (k, 2)), vg.prev, vg.next)
+    s_ok = _tangent(c, np.broadcast_to(s, (k, 2)), vg.prev, vg.next, vg.tol)
+    if bound is not None:
+        s_ok &= from_s_dist + to_t_dist <= bound
+    from_s = np.flatnonzero(s_ok)
+    if len(from_s):
+        from_s = from_s[vg._clear(np.stack([np.broadcast_to(s, (len(from_s), 2)),
+                                            c[from_s]], axis=1), ends)]
+    to_t = _tangent(c, np.broadcast_to(t, (k, 2)), vg.prev, vg.next, vg.tol)
     sees_t: dict[int, bool] = {}
-
-    def h(i: int) -> float:
-        return math.dist(pts[i], t)
 
     dist = {src: 0.0}
     pred = {src: -1}
-    heap = [(h(src), 0.0, src)]
+    heap = [(math.dist(s, t), 0.0, src)]
     done: set[int] = set()
     while heap:
         _, d, u = heapq.heappop(heap)
@@ -376,10 +451,13 @@ def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float]
         if u == src:
             nbrs = from_s
         else:
-            nbrs = vg.neighbours(u)
+            among = None
+            if bound is not None:
+                among = np.hypot(*(c - c[u]).T) + to_t_dist <= bound - d
+            nbrs = vg.neighbours(u, among)
             if to_t[u]:
                 if u not in sees_t:
-                    sees_t[u] = bool(vg.sees(c[u][None, :], t, True)[0])
+                    sees_t[u] = bool(vg._clear(np.array([[c[u], t]]), ends)[0])
                 if sees_t[u]:
                     nbrs = np.append(nbrs, dst)
         steps = np.hypot(*(pts[nbrs] - pts[u]).T) if len(nbrs) else ()
@@ -388,11 +466,10 @@ def global_optimum(scene: Scene, start: Sequence[float], target: Sequence[float]
             if v not in done and nd < dist.get(v, math.inf):
                 dist[v] = nd
                 pred[v] = u
-                heapq.heappush(heap, (nd + h(v), nd, v))
+                heapq.heappush(heap, (nd + float(math.dist(pts[v], t)), nd, v))
     if dst not in done:
         return None
     nodes = [dst]
     while nodes[-1] != src:
         nodes.append(pred[nodes[-1]])
-    path = pts[nodes[::-1]]
-    return Optimum(float(dist[dst]), frozen(path, float), None)
+    return float(dist[dst]), pts[nodes[::-1]]

@@ -52,6 +52,7 @@ def plan_route(fs: FreeSpace, start: Sequence[float], target: Sequence[float]) -
     link_ids = tuple(i for i in dj.nodes if i < n)
     portals = fs.links[list(link_ids)].copy() if link_ids else np.zeros((0, 2, 2))
     portals.setflags(write=False)
-    corridor = corridor_optimum(scene.start, scene.target, portals)
-    glob = global_optimum(fs.scene, scene.start, scene.target)
+    corridor = corridor_optimum(scene.start, scene.target, portals, fs.local.frame)
+    # The corridor is a free path, so its length bounds the search for the global one.
+    glob = global_optimum(fs.scene, scene.start, scene.target, bound=corridor.length)
     return Route(scene.start, scene.target, graph, dj, link_ids, portals, corridor, glob)
