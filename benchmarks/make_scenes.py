@@ -141,6 +141,57 @@ def make_forest(seed: int = FOREST_SEED, count: int = FOREST_COUNT) -> dict:
     }
 
 
+def make_big_forest(count: int, seed: int = FOREST_SEED) -> dict:
+    """``count`` random convex obstacles, one per cell of a jittered 20 m grid.
+
+    The field's side grows with sqrt(count), so the density (and the clearance of at least
+    2 m between obstacles) stays that of the shipped forest at any size, and generating costs
+    linear time: no pairwise placement tests. Start and target sit in the free corner cells.
+    """
+    rng = np.random.default_rng(seed)
+    cell = 20.0
+    k = int(math.ceil(math.sqrt(count + 2)))
+    side = k * cell
+    free = {0, k * k - 1}  # the start's and the target's cells
+    slots = np.array([i for i in range(k * k) if i not in free])
+    chosen = np.sort(rng.choice(slots, size=count, replace=False))
+    rings = []
+    for idx in chosen.tolist():
+        i, j = divmod(idx, k)
+        # The polygon reaches 6.5 m from its centre; the centre stays 7.5 m inside its cell.
+        cx, cy = (np.array([i, j]) + 0.5) * cell + rng.uniform(-2.5, 2.5, 2)
+        rings.append(_random_convex(rng, float(cx), float(cy)))
+    return {
+        "name": f"forest-{count}",
+        "description": f"{count} random convex obstacles on a jittered {cell:g} m grid "
+                       f"(benchmarks/make_scenes.py make_big_forest, seed {seed})",
+        "bounds": [0, 0, side, side],
+        "obstacles": rings,
+        "start": [cell / 2, cell / 2],
+        "target": [side - cell / 2, side - cell / 2],
+    }
+
+
+def make_star(vertices: int, seed: int = FOREST_SEED) -> dict:
+    """One star-shaped polygon with ``vertices`` vertices (every other one a reflex notch)
+    in a 200 m field: a single big concave obstacle with a pocket at every notch."""
+    rng = np.random.default_rng(seed)
+    ang = 2.0 * np.pi * np.arange(vertices) / vertices
+    r = np.where(np.arange(vertices) % 2 == 0, rng.uniform(70.0, 80.0, vertices),
+                 rng.uniform(55.0, 65.0, vertices))
+    ring = [[round(100.0 + float(a), 6), round(100.0 + float(b), 6)]
+            for a, b in zip(r * np.cos(ang), r * np.sin(ang))]
+    return {
+        "name": f"star-{vertices}",
+        "description": f"one star polygon with {vertices} vertices (benchmarks/make_scenes.py "
+                       f"make_star, seed {seed})",
+        "bounds": [0, 0, 200, 200],
+        "obstacles": [ring],
+        "start": [5.0, 5.0],
+        "target": [195.0, 195.0],
+    }
+
+
 # --------------------------------------------------------------------------------------------
 # checking
 

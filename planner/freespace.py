@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from shapely.geometry import Point, Polygon, box
 
 from planner.frame import LocalScene, local_scene
-from planner.geometry import CLEAR_OF, frozen
+from planner.geometry import CLEAR_OF_T, frozen, split_polygons
 from planner.scene import Scene, SceneError
 
 _ANGLE_EPS = 1e-9
@@ -178,7 +178,8 @@ def automatic_links(scene: Scene, tol: float) -> np.ndarray:
         return np.zeros((0, 2, 2))
     corners = _Corners(scene, verts, tol)
     tree = cKDTree(verts)
-    cands = _candidates(scene, verts, tree, _NEAREST, tol)
+    obstacles = _Obstacles(scene, tol)
+    cands = _candidates(scene, verts, tree, _NEAREST, tol, obstacles)
     maximal = _greedy(cands, tol)
     kept = _prune(maximal, corners)
     missing = corners.violations(kept)
@@ -187,7 +188,7 @@ def automatic_links(scene: Scene, tol: float) -> np.ndarray:
         # The nearest-neighbour shortlist missed a needed line: widen it for those vertices
         # and carry on from the same maximal set (it stays free of crossings).
         nearest = min(nearest * 4, len(verts))
-        extra = _candidates(scene, verts, tree, nearest, tol, only=missing)
+        extra = _candidates(scene, verts, tree, nearest, tol, obstacles, only=missing)
         maximal = _greedy(extra, tol, kept=maximal)
         kept = _prune(maximal, corners)
         missing = corners.violations(kept)
@@ -201,7 +202,7 @@ def _vertices(scene: Scene) -> np.ndarray:
 
 
 def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, tol: float,
-                only: Sequence[int] | None = None) -> np.ndarray:
+                obstacles: _Obstacles, only: Sequence[int] | None = None) -> np.ndarray:
     """Free candidate segments, sorted by length: vertex-vertex pairs and vertex-wall feet.
 
     Pairs are each vertex with its ``nearest`` neighbours (a k-d tree query, so memory is
@@ -229,12 +230,43 @@ def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, to
     arr = np.concatenate(segs).reshape(-1, 2, 2)
     if not len(arr):
         return np.zeros((0, 2, 2))
-    arr = arr[_free(scene, arr, tol)]
+    arr = arr[_free(scene, arr, tol, obstacles)]
     lengths = np.hypot(*(arr[:, 1] - arr[:, 0]).T)
     return arr[np.argsort(lengths, kind="stable")]
 
 
-def _free(scene: Scene, segs: np.ndarray, tol: float) -> np.ndarray:
+class _Obstacles:
+    """The scene's obstacles prepared for many segment tests: small pieces in a tree, and a
+    copy shrunk by tol for a cheap first rejection."""
+
+    def __init__(self, scene: Scene, tol: float) -> None:
+        pieces, _ = split_polygons(scene.obstacles, 32)
+        self.pieces = np.array(pieces, dtype=object)
+        shapely.prepare(self.pieces)
+        self.tree = shapely.STRtree(self.pieces)
+        self.core = shapely.multipolygons(list(scene.obstacles)).buffer(
+            -tol, join_style="mitre") if scene.obstacles else None
+        if self.core is not None:
+            shapely.prepare(self.core)
+
+    def clear(self, segs: np.ndarray) -> np.ndarray:
+        """Mask of segments whose interior misses every obstacle (interior and boundary)."""
+        ok = np.ones(len(segs), dtype=bool)
+        if self.core is None or not len(segs):
+            return ok
+        for f in (0.5, 0.25, 0.75):  # a point deep inside an obstacle: certainly not clear
+            xy = segs[:, 0] + f * (segs[:, 1] - segs[:, 0])
+            ok &= ~shapely.contains_xy(self.core, xy[:, 0], xy[:, 1])
+        rest = np.flatnonzero(ok)
+        lines = shapely.linestrings(segs[rest])
+        si, oi = self.tree.query(lines, predicate="intersects")
+        # The polygon first, so that shapely uses its prepared form: CLEAR_OF transposed.
+        clear = shapely.relate_pattern(self.pieces[oi], lines[si], CLEAR_OF_T)
+        ok[rest[si[~clear]]] = False
+        return ok
+
+
+def _free(scene: Scene, segs: np.ndarray, tol: float, obstacles: _Obstacles) -> np.ndarray:
     """Mask of segments whose interior misses every obstacle and does not run along a wall."""
     xmin, ymin, xmax, ymax = scene.bounds
     a, b = segs[:, 0], segs[:, 1]
@@ -243,13 +275,8 @@ def _free(scene: Scene, segs: np.ndarray, tol: float) -> np.ndarray:
               ((np.abs(a[:, 1] - ymin) <= tol) & (np.abs(b[:, 1] - ymin) <= tol)) | \
               ((np.abs(a[:, 1] - ymax) <= tol) & (np.abs(b[:, 1] - ymax) <= tol))
     ok = ~on_wall & (np.hypot(*(b - a).T) > tol)
-    if not scene.obstacles:
-        return ok
-    lines = shapely.linestrings(segs)
-    obst = np.array(scene.obstacles, dtype=object)
-    si, oi = shapely.STRtree(obst).query(lines, predicate="intersects")
-    clear = shapely.relate_pattern(lines[si], obst[oi], CLEAR_OF)
-    ok[si[~clear]] = False
+    idx = np.flatnonzero(ok)
+    ok[idx] = obstacles.clear(segs[idx])
     return ok
 
 

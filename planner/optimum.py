@@ -20,7 +20,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from planner.frame import Frame, local_scene
-from planner.geometry import frozen, path_length
+from planner.geometry import frozen, path_length, split_polygons
 from planner.scene import Scene
 
 
@@ -187,11 +187,26 @@ class VisibilityGraph:
         union = shapely.unary_union([*ls.obstacles, *_wall_slabs(ls)])
         self.blockers: tuple[Polygon, ...] = (
             tuple(shapely.get_parts(union)) if not union.is_empty else ())
-        self.tree = shapely.STRtree(self.blockers)
+        # Visibility is tested against small pieces of the blockers (a segment against a
+        # 3000-vertex polygon costs 3000 vertices; against a 32-vertex piece, 32).
+        self.pieces, self._cuts = split_polygons(self.blockers, 32)
+        shapely.prepare(np.array(self.pieces, dtype=object))
+        self.tree = shapely.STRtree(self.pieces)
+        self._whole = shapely.STRtree(self.blockers)
+        # The blockers shrunk by tol: a sample point of a segment inside them is inside a
+        # blocker beyond rounding, so the segment is blocked (S on an edge stays free).
+        self._core = shapely.multipolygons(self.blockers).buffer(
+            -self.tol, join_style="mitre") if self.blockers else None
+        if self._core is not None:
+            shapely.prepare(self._core)
         # Where an obstacle touches a wall at a single point the gap has zero width: no path
         # may run through it (and no shortest path turns at a wall point).
         self.pinches = _wall_pinches(ls)
-        corners, self.prev, self.next = _convex_corners(self.blockers, ls.field, self.tol)
+        corners, self.prev, self.next, self.owner = _convex_corners(self.blockers, ls.field,
+                                                                    self.tol)
+        self.pocket, self._hulls = _pocket_corners(self.blockers, corners, self.owner,
+                                                   self._whole)
+        self._hull_tree = shapely.STRtree(self._hulls)
         self.local_corners = frozen(corners, float)
         self.corners = frozen(self.frame.world(corners).reshape(-1, 2), float)
         self._checked: dict[int, np.ndarray] = {}
@@ -239,21 +254,48 @@ class VisibilityGraph:
             self._edges = np.array(pairs, dtype=int).reshape(-1, 2)
         return self._edges
 
-    def _clear(self, segs: np.ndarray, blockers: Sequence[Polygon] | None = None) -> np.ndarray:
+    def _clear(self, segs: np.ndarray, pieces: Sequence[Polygon] | None = None) -> np.ndarray:
         """Local segments that miss every blocker's interior and every wall pinch point."""
-        ok = _visible(segs, self.blockers if blockers is None else blockers, self.tree)
+        ok = np.ones(len(segs), dtype=bool)
+        if self._core is not None and len(segs):
+            # Cheap first: a sample point deep inside a blocker blocks the segment (most long
+            # candidates in a crowded scene go that way); the rest get the exact test.
+            for f in (0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875):
+                xy = segs[:, 0] + f * (segs[:, 1] - segs[:, 0])
+                ok &= ~shapely.contains_xy(self._core, xy[:, 0], xy[:, 1])
+        rest = np.flatnonzero(ok)
+        ok[rest] = _visible(segs[rest], self.pieces if pieces is None else pieces, self.tree)
+        # A segment lying exactly on a cut between two pieces meets neither piece's interior:
+        # those (rare: both ends on the cut line) are tested against the whole blockers.
+        on_cut = np.zeros(len(segs), dtype=bool)
+        for axis, values in enumerate(self._cuts):
+            if values:
+                same = segs[:, 0, axis] == segs[:, 1, axis]
+                on_cut |= same & np.isin(segs[:, 0, axis], list(values))
+        on_cut &= ok
+        if on_cut.any():
+            ok[on_cut] &= _visible(segs[on_cut], self.blockers, self._whole)
         for p in self.pinches:
             ok &= ~_passes_through(segs, p, self.tol)
         return ok
 
+    def active_corners(self, points: Sequence[np.ndarray]) -> np.ndarray:
+        """Mask of the corners a query from/to ``points`` can turn at (not in a dead pocket)."""
+        active = ~self.pocket
+        for p in points:
+            pt = shapely.Point(p)
+            for b in self._hull_tree.query(pt, predicate="dwithin", distance=self.tol).tolist():
+                active |= self.owner == b
+        return active
+
     def snapped_blockers(self, points: Sequence[np.ndarray]) -> tuple[Polygon, ...]:
-        """The blockers with each point within tol of one's boundary made a vertex of it.
+        """The blockers' pieces with each point within tol of one's boundary made a vertex of it.
 
         S or T on an obstacle edge is usually a rounding error off it (inside or out); as a
         vertex it lies exactly on the boundary, so segments leaving it outwards or along the
         edge are free and those entering the obstacle are not.
         """
-        out = list(self.blockers)
+        out = list(self.pieces)
         for p in points:
             pt = shapely.Point(p)
             for b in self.tree.query(pt, predicate="dwithin", distance=self.tol).tolist():
@@ -322,10 +364,11 @@ def _passes_through(segs: np.ndarray, p: np.ndarray, tol: float) -> np.ndarray:
 
 
 def _convex_corners(blockers: Sequence[Polygon], field: Polygon, tol: float
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Corners that bulge into free space, with their ring neighbours (for tangency)."""
-    pts, prevs, nxts = [], [], []
-    for part in blockers:
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Corners that bulge into free space, their ring neighbours (for tangency), and the
+    blocker each belongs to."""
+    pts, prevs, nxts, owners = [], [], [], []
+    for b, part in enumerate(blockers):
         part = orient(part, sign=1.0)
         for ring in [part.exterior, *part.interiors]:
             c = np.asarray(ring.coords[:-1])
@@ -339,14 +382,41 @@ def _convex_corners(blockers: Sequence[Polygon], field: Polygon, tol: float
             pts.append(c[keep])
             prevs.append(prev[keep])
             nxts.append(nxt[keep])
+            owners.append(np.full(int(keep.sum()), b))
     if not pts:
         z = np.zeros((0, 2))
-        return z, z, z
+        return z, z, z, np.zeros(0, dtype=int)
     c, p, q = np.concatenate(pts), np.concatenate(prevs), np.concatenate(nxts)
+    o = np.concatenate(owners)
     # Slab corners outside the field, and corners on a wall, are never turning points.
     inside = shapely.distance(field.exterior, shapely.points(c)) > tol
     inside &= shapely.covers(field, shapely.points(c))
-    return c[inside], p[inside], q[inside]
+    return c[inside], p[inside], q[inside], o[inside]
+
+
+def _pocket_corners(blockers: Sequence[Polygon], corners: np.ndarray, owner: np.ndarray,
+                    tree: shapely.STRtree) -> tuple[np.ndarray, tuple[Polygon, ...]]:
+    """Mask of corners inside their blocker's convex hull (in a pocket or a hole) where that
+    hull holds no other blocker, and the hulls.
+
+    A shortest path between two points outside such a hull never enters it (the hull's edge
+    across a pocket's mouth is free and shorter), so those corners only matter to a query
+    whose S or T lies in the hull.
+    """
+    hulls = tuple(b.convex_hull for b in blockers)
+    pocket = np.zeros(len(corners), dtype=bool)
+    if not len(corners):
+        return pocket, hulls
+    for b, (blk, hull) in enumerate(zip(blockers, hulls)):
+        mine = np.flatnonzero(owner == b)
+        if not len(mine) or hull.area - blk.area <= 0:
+            continue
+        others = [int(j) for j in tree.query(hull, predicate="intersects") if j != b]
+        if any(hull.relate_pattern(blockers[j], "T********") for j in others):
+            continue
+        on_hull = {tuple(v) for v in np.asarray(hull.exterior.coords).tolist()}
+        pocket[mine] = [tuple(v) not in on_hull for v in corners[mine].tolist()]
+    return pocket, hulls
 
 
 def _tangent(u: np.ndarray, v: np.ndarray, prev: np.ndarray, nxt: np.ndarray,
@@ -377,7 +447,8 @@ def _visible(segs: np.ndarray, blockers: Sequence[Polygon], tree: shapely.STRtre
     si, bi = tree.query(lines, predicate="intersects")
     if len(si):
         arr = np.array(blockers, dtype=object)
-        blocked = shapely.relate_pattern(lines[si], arr[bi], "T********")
+        # The polygon first: shapely then uses its prepared form (the pattern is symmetric).
+        blocked = shapely.relate_pattern(arr[bi], lines[si], "T********")
         ok[si[blocked]] = False
     return ok
 
@@ -427,7 +498,8 @@ def _astar(vg: VisibilityGraph, s: np.ndarray, t: np.ndarray, bound: float | Non
     pts = np.vstack([c.reshape(-1, 2), s, t])
     src, dst = k, k + 1
     # S joins the corners it sees along a tangent; T is reached from corners tangent to it.
-    s_ok = _tangent(c, np.broadcast_to(s, (k, 2)), vg.prev, vg.next, vg.tol)
+    active = vg.active_corners([s, t])
+    s_ok = _tangent(c, np.broadcast_to(s, (k, 2)), vg.prev, vg.next, vg.tol) & active
     if bound is not None:
         s_ok &= from_s_dist + to_t_dist <= bound
     from_s = np.flatnonzero(s_ok)
@@ -451,9 +523,9 @@ def _astar(vg: VisibilityGraph, s: np.ndarray, t: np.ndarray, bound: float | Non
         if u == src:
             nbrs = from_s
         else:
-            among = None
+            among = active
             if bound is not None:
-                among = np.hypot(*(c - c[u]).T) + to_t_dist <= bound - d
+                among = active & (np.hypot(*(c - c[u]).T) + to_t_dist <= bound - d)
             nbrs = vg.neighbours(u, among)
             if to_t[u]:
                 if u not in sees_t:
