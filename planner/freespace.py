@@ -192,8 +192,16 @@ def automatic_links(scene: Scene, tol: float) -> np.ndarray:
         maximal = _greedy(extra, tol, kept=maximal)
         kept = _prune(maximal, corners)
         missing = corners.violations(kept)
-    order = np.lexsort((kept[:, 0, 1], kept[:, 0, 0], np.hypot(*(kept[:, 1] - kept[:, 0]).T)))
+    order = np.lexsort((_key(kept[:, 0, 1]), _key(kept[:, 0, 0]),
+                        _key(np.hypot(*(kept[:, 1] - kept[:, 0]).T))))
     return kept[order]
+
+
+def _key(values: np.ndarray) -> np.ndarray:
+    """Lengths or coordinates (local frame, within [0, 1]) rounded for ordering, so that
+    values equal but for rounding (equal edges of a grid scene, say) tie the same way in a
+    scaled or shifted copy of the scene."""
+    return np.round(values, 9)
 
 
 def _vertices(scene: Scene) -> np.ndarray:
@@ -211,10 +219,14 @@ def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, to
     n = len(verts)
     src = np.arange(n) if only is None else np.asarray(sorted(only), dtype=int)
     k = min(nearest + 1, n)
-    _, near = tree.query(verts[src], k=k)
+    # A few more than k, and all of them within rounding of the k-th distance: which of two
+    # equidistant vertices is "nearer" must not depend on the scene's scale or position.
+    dist, near = tree.query(verts[src], k=min(k + 8, n))
+    dist = np.asarray(dist).reshape(len(src), -1)
     near = np.asarray(near).reshape(len(src), -1)
-    a = np.repeat(src, near.shape[1])
-    b = near.ravel()
+    within = dist <= dist[:, k - 1:k] * (1 + 1e-9)
+    a = np.repeat(src, near.shape[1])[within.ravel()]
+    b = near.ravel()[within.ravel()]
     keep = a != b
     pairs = np.unique(np.sort(np.stack([a[keep], b[keep]], axis=1), axis=1), axis=0)
     segs = [np.stack([verts[pairs[:, 0]], verts[pairs[:, 1]]], axis=1)]
@@ -232,7 +244,7 @@ def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, to
         return np.zeros((0, 2, 2))
     arr = arr[_free(scene, arr, tol, obstacles)]
     lengths = np.hypot(*(arr[:, 1] - arr[:, 0]).T)
-    return arr[np.argsort(lengths, kind="stable")]
+    return arr[np.argsort(_key(lengths), kind="stable")]
 
 
 class _Obstacles:
@@ -502,7 +514,7 @@ def _prune(links: np.ndarray, corners: _Corners) -> np.ndarray:
     alive = np.ones(len(links), dtype=bool)
     ends = [(tuple(a), tuple(b)) for a, b in links.tolist()]
     at = _angles_at(links)
-    for k in np.argsort(-lengths, kind="stable"):
+    for k in np.argsort(-_key(lengths), kind="stable"):
         a, b = ends[k]
         rest_a = [ang for j, ang in at[a].items() if j != k]
         rest_b = [ang for j, ang in at[b].items() if j != k]
