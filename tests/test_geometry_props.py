@@ -95,6 +95,8 @@ def oracle(rects, rel_gap: float, k: int, s, t) -> float:
         return border if closed and abs(v - border) <= gap else v
 
     s, t = tuple(map(snap, s)), tuple(map(snap, t))
+    if s == t:
+        return 0.0
     polys = [box(*map(snap, r)) for r in rects]
     if closed:  # two corners meeting at a point close it too
         pts = [p for q in polys for p in q.exterior.coords[:-1]]
