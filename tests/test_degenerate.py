@@ -135,3 +135,62 @@ def test_funnel_with_collinear_portals_sharing_an_endpoint():
     route = check(scene)
     assert route.corridor.length == pytest.approx(route.global_opt.length, rel=1e-12)
     assert route.corridor.length == pytest.approx(680.8015688397, rel=1e-10)
+
+
+@pytest.mark.parametrize("point", [(91.11108, 144.44446), (100, 140), (60, 160), (70, 155),
+                                   (160, 135), (145, 40)])
+def test_start_or_target_on_a_paper_obstacle_edge_has_a_global_optimum(point):
+    # (91.11108, 144.44446) is the audit's reproducer: on O1's edge (100,140)-(60,160) but for
+    # rounding; the global optimum came back None while Dijkstra had a route.
+    from planner.scene import load_scene
+
+    scene = load_scene("paper")
+    fs = build_free_space(scene)
+    for start, target in ((point, scene.target), (scene.start, point)):
+        route = plan_route(fs, start, target)
+        assert route.reachable and route.global_opt is not None
+        assert path_is_free(scene, route.global_opt.path)
+        assert route.global_opt.length <= route.corridor.length * (1 + 1e-12)
+        assert route.corridor.length <= route.dijkstra.length * (1 + 1e-12)
+
+
+def test_random_points_on_paper_edges_all_solve():
+    from planner.scene import load_scene
+
+    scene = load_scene("paper")
+    fs = build_free_space(scene)
+    rng = np.random.default_rng(8)
+    for _ in range(60):
+        o = scene.obstacles[rng.integers(len(scene.obstacles))]
+        c = np.asarray(o.exterior.coords)
+        i = rng.integers(len(c) - 1)
+        p = tuple(np.round(c[i] + (c[i + 1] - c[i]) * rng.random(), 5).tolist())
+        try:
+            route = plan_route(fs, p, scene.target)
+        except SceneError:
+            continue  # rounding put it inside: refused with a message, fine
+        assert route.global_opt is not None
+        assert route.global_opt.length <= route.corridor.length * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("point", [(1, 1), (4, 4), (5, 4), (3, 3)])
+def test_start_equal_to_target_is_length_zero_everywhere(point):
+    # In a cell, on an obstacle vertex, on an obstacle edge, on a link line.
+    scene = make_scene([SQUARE], start=point, target=point)
+    fs = build_free_space(scene)
+    for p in (point, tuple(fs.midpoints[0].tolist())):
+        route = plan_route(fs, p, p)
+        assert route.reachable
+        assert route.dijkstra.length == 0.0
+        assert route.corridor.length == 0.0
+        assert route.global_opt.length == 0.0
+        for path in (route.dijkstra.path, route.corridor.path, route.global_opt.path):
+            assert np.all(path == np.asarray(p, dtype=float))
+
+
+def test_obstacle_vertex_a_rounding_error_off_a_wall_is_a_pinch():
+    # The vertex (1e-12, 5) is not on the wall x = 0, but closer than the tolerance: the gap
+    # counts as closed (like the vertex touching the wall), and nothing crashes.
+    diamond = [[1e-12, 5], [3, 2], [6, 5], [3, 8]]
+    route = check(make_scene([diamond], start=(0, 2), target=(0, 8)))
+    assert route.global_opt.length == pytest.approx(6 + 6 * math.sqrt(2))
