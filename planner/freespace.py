@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from shapely.geometry import Point, Polygon, box
 
 from planner.frame import LocalScene, local_scene
-from planner.geometry import CLEAR_OF_T, frozen, split_polygons
+from planner.geometry import CLEAR_OF_T, Raster, frozen, split_polygons
 from planner.scene import Scene, SceneError
 
 _ANGLE_EPS = 1e-9
@@ -260,15 +260,18 @@ class _Obstacles:
             -tol, join_style="mitre") if scene.obstacles else None
         if self.core is not None:
             shapely.prepare(self.core)
+        self.raster = Raster(scene.obstacles, scene.bounds, tol)
 
     def clear(self, segs: np.ndarray) -> np.ndarray:
         """Mask of segments whose interior misses every obstacle (interior and boundary)."""
         ok = np.ones(len(segs), dtype=bool)
         if self.core is None or not len(segs):
             return ok
+        ok &= ~self.raster.blocked(segs)
         for f in (0.5, 0.25, 0.75):  # a point deep inside an obstacle: certainly not clear
-            xy = segs[:, 0] + f * (segs[:, 1] - segs[:, 0])
-            ok &= ~shapely.contains_xy(self.core, xy[:, 0], xy[:, 1])
+            idx = np.flatnonzero(ok)
+            xy = segs[idx, 0] + f * (segs[idx, 1] - segs[idx, 0])
+            ok[idx] = ~shapely.contains_xy(self.core, xy[:, 0], xy[:, 1])
         rest = np.flatnonzero(ok)
         lines = shapely.linestrings(segs[rest])
         si, oi = self.tree.query(lines, predicate="intersects")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -88,3 +89,81 @@ def _split(poly: Polygon, most: int, cuts: tuple[set[float], set[float]], depth:
             if part.geom_type == "Polygon" and part.area > 0:
                 out += _split(part, most, cuts, depth + 1)
     return out
+
+
+class Raster:
+    """Grid cells lying wholly inside some polygon shrunk by ``tol``: a sample point of a
+    segment in such a cell proves the segment enters a polygon's interior.
+
+    A cheap, vectorised first rejection for the many long candidate segments of a crowded
+    scene (a forest of thousands of obstacles); whatever it does not reject still gets the
+    exact shapely test, so it never changes an answer. Memory is one byte per cell, at most
+    ``4096 ** 2`` cells.
+    """
+
+    def __init__(self, polygons: Sequence[Polygon], bounds: Sequence[float], tol: float,
+                 most: int = 4096) -> None:
+        xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+        self.x0, self.y0 = xmin, ymin
+        sizes = [min(x1 - x0, y1 - y0) for x0, y0, x1, y1 in (p.bounds for p in polygons)]
+        extent = max(xmax - xmin, ymax - ymin)
+        self.h = max(float(np.median(sizes)) / 8 if sizes else extent, extent / most)
+        self.shape = (int(math.ceil((xmax - xmin) / self.h)) + 1,
+                      int(math.ceil((ymax - ymin) / self.h)) + 1)
+        self.grid = np.zeros(self.shape, dtype=bool)
+        if not polygons:
+            return
+        # A cell whose centre is 0.71 h inside the shrunk polygon lies wholly inside it.
+        core = shapely.multipolygons(list(polygons)).buffer(-(tol + 0.7072 * self.h),
+                                                            join_style="mitre")
+        for part in shapely.get_parts(core):
+            if part.is_empty:
+                continue
+            bx0, by0, bx1, by1 = part.bounds
+            i0, j0 = self._index(bx0, by0)
+            i1, j1 = self._index(bx1, by1)
+            ii, jj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1), indexing="ij")
+            ii, jj = ii.ravel(), jj.ravel()
+            cx = self.x0 + (ii + 0.5) * self.h
+            cy = self.y0 + (jj + 0.5) * self.h
+            shapely.prepare(part)
+            hit = shapely.contains_xy(part, cx, cy)
+            self.grid[ii[hit], jj[hit]] = True
+
+    def _index(self, x: float, y: float) -> tuple[int, int]:
+        i = min(max(int((x - self.x0) // self.h), 0), self.shape[0] - 1)
+        j = min(max(int((y - self.y0) // self.h), 0), self.shape[1] - 1)
+        return i, j
+
+    def blocked(self, segs: np.ndarray) -> np.ndarray:
+        """Mask of segments (k, 2, 2) with a sample point in a full cell.
+
+        Coarse samples (every 8 h) first, then every 2 h on the segments still open: a
+        polygon's full cells span about its width less 3 h, so most crossings get caught.
+        """
+        out = self._blocked(segs, 8.0)
+        rest = np.flatnonzero(~out)
+        out[rest] = self._blocked(segs[rest], 2.0)
+        return out
+
+    def _blocked(self, segs: np.ndarray, spacing: float) -> np.ndarray:
+        if not len(segs) or not self.grid.any():
+            return np.zeros(len(segs), dtype=bool)
+        d = segs[:, 1] - segs[:, 0]
+        count = np.clip(np.ceil(np.hypot(d[:, 0], d[:, 1]) / (spacing * self.h)), 1, 8192)
+        count = count.astype(int)
+        out = np.zeros(len(segs), dtype=bool)
+        # In chunks, so that a batch of very long segments never allocates much at once.
+        step = max(1, (1 << 21) // int(count.max()))
+        for a in range(0, len(segs), step):
+            c = count[a:a + step]
+            seg_of = np.repeat(np.arange(len(c)), c)
+            first = np.cumsum(c) - c
+            f = (np.arange(len(seg_of)) - first[seg_of] + 0.5) / c[seg_of]
+            x = segs[a + seg_of, 0, 0] + f * d[a + seg_of, 0]
+            y = segs[a + seg_of, 0, 1] + f * d[a + seg_of, 1]
+            i = np.clip(((x - self.x0) // self.h).astype(np.int64), 0, self.shape[0] - 1)
+            j = np.clip(((y - self.y0) // self.h).astype(np.int64), 0, self.shape[1] - 1)
+            hit = self.grid[i, j]
+            out[a:a + step] = np.bincount(seg_of[hit], minlength=len(c)) > 0
+        return out

@@ -20,7 +20,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from planner.frame import Frame, local_scene
-from planner.geometry import frozen, path_length, split_polygons
+from planner.geometry import Raster, frozen, path_length, split_polygons
 from planner.scene import Scene
 
 
@@ -199,6 +199,7 @@ class VisibilityGraph:
             -self.tol, join_style="mitre") if self.blockers else None
         if self._core is not None:
             shapely.prepare(self._core)
+        self._raster = Raster(self.blockers, ls.bounds, self.tol)
         # Where an obstacle touches a wall at a single point the gap has zero width: no path
         # may run through it (and no shortest path turns at a wall point).
         self.pinches = _wall_pinches(ls)
@@ -259,10 +260,13 @@ class VisibilityGraph:
         ok = np.ones(len(segs), dtype=bool)
         if self._core is not None and len(segs):
             # Cheap first: a sample point deep inside a blocker blocks the segment (most long
-            # candidates in a crowded scene go that way); the rest get the exact test.
+            # candidates in a crowded scene go that way): the raster's full cells, then a few
+            # points against the blockers shrunk by tol. The rest get the exact test.
+            ok &= ~self._raster.blocked(segs)
             for f in (0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875):
-                xy = segs[:, 0] + f * (segs[:, 1] - segs[:, 0])
-                ok &= ~shapely.contains_xy(self._core, xy[:, 0], xy[:, 1])
+                idx = np.flatnonzero(ok)
+                xy = segs[idx, 0] + f * (segs[idx, 1] - segs[idx, 0])
+                ok[idx] = ~shapely.contains_xy(self._core, xy[:, 0], xy[:, 1])
         rest = np.flatnonzero(ok)
         ok[rest] = _visible(segs[rest], self.pieces if pieces is None else pieces, self.tree)
         # A segment lying exactly on a cut between two pieces meets neither piece's interior:
