@@ -94,6 +94,15 @@ RESTART_STAGNATION = 0.9
 RESTART_PATIENCE = 25
 """Stagnation response: re-initialise once stagnated and the best is this many iterations old."""
 
+MMAS_P_BEST = 0.05
+"""MMAS limits: probability of building the best tour once the pheromone has converged."""
+
+LS_MAX_SWEEPS = 1000
+"""Local search: at most this many sweeps (it stops much earlier: every sweep shortens)."""
+
+LS_CACHE_SIZE = 4096
+"""Local search: results remembered per start tour (cleared when full)."""
+
 GAMMA_FIRST_STAGE_ONLY = True
 """With refine: the obstacle factor acts on the full-link grid only (the first stage)."""
 
@@ -313,6 +322,17 @@ class Colony:
         self._restarts = 0
         self._restarted = False
         self._last_restart = 0
+        self._ls_cache: dict[bytes, np.ndarray] = {}
+        self._rb_length = np.inf  # best tour since the last restart (MMAS schedule)
+        self._rb_edges = np.zeros(n + 1, dtype=np.intp)
+        self._tau_max = p.tau0  # MMAS: max(tau0, the largest deposit so far)
+        self._dep_max = 0.0
+        # MMAS lower limit (ACOTSP): tau_min / tau_max = (1 - p_x) / (p_x avg), with p_x the
+        # n-th root of p_best = 0.05 and avg = (G + 1) / 2 candidates per decision
+        p_x = MMAS_P_BEST ** (1.0 / max(n, 1))
+        self._min_ratio = (1.0 - p_x) / (p_x * (G + 1) / 2.0)
+        layers = np.arange(1, n + 1)
+        self._ls_halves = [h for h in (layers[0::2], layers[1::2]) if len(h)]
         self._best_length = np.inf
         self._best_exact = np.inf
         self._best_idx = np.zeros(n + 2, dtype=np.intp)
@@ -547,6 +567,10 @@ class Colony:
         np.add.reduce(self._Dflat.take(E), axis=0, out=lengths)
         ib = int(lengths.argmin())
         iw = int(lengths.argmax())
+        if improved and p.local_search == "on" and n:
+            self._local_search(ib)
+            if iw == ib:
+                iw = int(lengths.argmax())
         lg = float(lengths[ib])
         lb = float(lengths[iw])
         if lg < self._best_length:
@@ -572,21 +596,36 @@ class Colony:
             np.subtract(flat, tau0, flat)
             np.multiply(flat, self._keep.take(cnt), flat)
             np.add(flat, (1.0 - rho) * tau0, flat)
-            # improved global update (formula 15) on the iteration-best tour
-            factor = (lg - lG) / lG
+            # improved global update (formula 15) on the selected tour: the iteration best,
+            # or (mmas, ours) on ACOTSP's schedule the best since the last restart
+            if lg < self._rb_length:
+                self._rb_length = lg
+                self._rb_edges = E[:, ib].copy()
+            sel, lk = E[:, ib], lg
+            mmas = p.mmas == "on"
+            if mmas and (it - self._last_restart) % self._bs_every() == 0:
+                sel, lk = self._rb_edges, self._rb_length
+            factor = (lg - lG) / lG if lG > 0.0 else 0.0
             mode = p.global_update
             if mode == "floor":
                 factor = max(factor, p.global_floor)
-            deposit = (p.q / lg) * factor * (lg + lb) / 2.0
-            if factor == 0.0 and mode == "classic":
-                deposit = p.q / lg
-            np.add.at(flat, E[:, ib], rho * deposit)  # n + 1 distinct edges
+            deposit = (p.q / lk) * factor * (lg + lb) / 2.0 if lk > 0.0 else 0.0
+            if factor == 0.0 and mode == "classic" and lk > 0.0:
+                deposit = p.q / lk
+            np.add.at(flat, sel, rho * deposit)  # n + 1 distinct edges
+            if mmas:
+                self._dep_max = max(self._dep_max, deposit)
+                self._tau_max = max(p.tau0, self._dep_max)
+                np.clip(flat, self._tau_max * self._min_ratio, self._tau_max, out=flat)
+            else:
+                np.maximum(flat, TAU_MIN_REL * p.tau0, out=flat)
         else:
             # classic global update (formulas 6-7): every ant deposits Q / L_k on its tour
-            dep = np.bincount(E_flat, weights=np.tile(p.q / lengths, n + 1), minlength=flat.size)
+            inv = np.divide(p.q, lengths, out=np.zeros(len(lengths)), where=lengths > 0.0)
+            dep = np.bincount(E_flat, weights=np.tile(inv, n + 1), minlength=flat.size)
             flat *= 1.0 - rho
             flat += rho * dep
-        np.maximum(flat, TAU_MIN_REL * p.tau0, out=flat)
+            np.maximum(flat, TAU_MIN_REL * p.tau0, out=flat)
 
         self._history[it - 1] = self._best_exact
         self._iter_hist[it - 1] = lg
@@ -604,9 +643,103 @@ class Colony:
             self._last_refine = it
             self._refine()
 
+    def _local_search(self, a: int) -> None:
+        """Point-exchange descent on ant ``a``'s tour (ours; the colony's own local search).
+
+        Move one point at a time to the grid point of its link that is shortest between its
+        two neighbours, the odd links together then the even ones (their neighbours are
+        fixed, so every move shortens the tour), until no point moves. The ant's tour,
+        edge ids and length are replaced by the result (as ACOTSP's local search replaces an
+        ant's tour). Results are cached per start tour: a converged colony repeats tours.
+        """
+        n, G = self._n, self._G
+        E = self._E
+        start = E[:-1, a] % G
+        key = start.tobytes()
+        idx = self._ls_cache.get(key)
+        if idx is None:
+            idx = np.zeros(n + 2, dtype=np.intp)
+            idx[1:-1] = start
+            D = self._D
+            for _ in range(LS_MAX_SWEEPS):
+                moved = False
+                for L in self._ls_halves:
+                    c = D[L - 1, idx[L - 1], :] + D[L, :, idx[L + 1]]
+                    r = np.arange(len(L))
+                    j = c.argmin(axis=1)
+                    better = c[r, j] < c[r, idx[L]]
+                    if better.any():
+                        idx[L[better]] = j[better]
+                        moved = True
+                if not moved and not self._segment_shift(idx):
+                    break
+            if len(self._ls_cache) >= LS_CACHE_SIZE:
+                self._ls_cache.clear()
+            self._ls_cache[key] = idx
+        if np.array_equal(idx[1:-1], start):
+            return
+        E[:, a] = self._edge_ids_of(idx)
+        self._lengths[a] = self._Dflat.take(E[:, a]).sum()
+        self._J[1:-1, a] = idx[1:-1]
+
+    def _segment_shift(self, idx: np.ndarray) -> bool:
+        """The local search's second move: shift a run of consecutive points l..r by one grid
+        step (all +1 or all -1) when that shortens the tour; the best such move is applied.
+
+        Point moves alone stall where a stretch of the path must slide sideways as a whole
+        (each point is pinned by its neighbours). Every run is scored at once from prefix
+        sums of the edge-length changes. Returns True if a move was applied.
+        """
+        n, G = self._n, self._G
+        D = self._D
+        k = np.arange(n + 1)
+        cur = D[k, idx[:-1], idx[1:]]  # edge k: layer k -> k + 1
+        best_gain, best_move = 0.0, None
+        for delta in (1, -1):
+            sh = idx + delta
+            ok = (sh >= 0) & (sh < G)
+            ok[0] = ok[-1] = False  # S and T do not move
+            shc = np.clip(sh, 0, G - 1)
+            enter = D[k[:-1], idx[:-2], shc[1:-1]] - cur[:-1]  # edge l - 1 into the run at l
+            leave = D[k[1:], shc[1:-1], idx[2:]] - cur[1:]  # edge r out of the run at r
+            inner = D[k[1:-1], shc[1:-2], shc[2:-1]] - cur[1:-1]  # edges inside, k = 1..n-1
+            pre = np.concatenate(([0.0], np.cumsum(inner)))  # pre[i]: inner edges 1..i, i < n
+            bad = np.concatenate(([0], np.cumsum(~ok[1:-1])))  # invalid points among 1..i
+            # run l..r (1-based links, l <= r): enter[l-1] + (pre[r-1] - pre[l-1]) + leave[r-1]
+            change = (enter - pre)[:, None] + (pre + leave)[None, :]
+            valid = np.triu(np.ones((n, n), dtype=bool)) & (
+                (bad[1:][None, :] - bad[:-1][:, None]) == 0)
+            change = np.where(valid, change, np.inf)
+            flat = int(change.argmin())
+            gain = -float(change.flat[flat])
+            if gain > best_gain:
+                best_gain, best_move = gain, (flat // n + 1, flat % n + 1, delta)
+        if best_move is None:
+            return False
+        lo, hi, delta = best_move
+        idx[lo : hi + 1] += delta
+        return True
+
+    def _edge_ids_of(self, idx: np.ndarray) -> np.ndarray:
+        """Edge ids ``(n + 1,)`` of the tour through layer points ``idx`` ``(n + 2,)``."""
+        G = self._G
+        return np.arange(self._n + 1) * (G * G) + idx[:-1] * G + idx[1:]
+
+    def _bs_every(self) -> int:
+        """ACOTSP's schedule (MMAS with local search): every how many iterations the deposit
+        goes to the best tour since the last restart instead of the iteration best."""
+        age = self._iteration - self._last_restart
+        for limit, every in ((25, 25), (75, 5), (125, 3), (250, 2)):
+            if age < limit:
+                return every
+        return 1
+
     def _reinitialise(self) -> None:
-        """The stagnation response: pheromone back to tau0 (the best so far is kept)."""
-        self._tau.fill(self._params.tau0)
+        """The stagnation response: pheromone back to its initial value (the best so far is
+        kept), as MMAS re-initialises to tau_max."""
+        p = self._params
+        self._tau.fill(self._tau_max if p.mmas == "on" else p.tau0)
+        self._rb_length = np.inf
         self._restarts += 1
         self._restarted = True
         self._last_restart = self._iteration

@@ -104,6 +104,12 @@ COLONY_PARAMS: tuple[Param, ...] = (
     Param("restart", "--restart", "on", None, None, None,
           "improved: re-initialise the pheromone when the colony stagnates (ours; off = the "
           "paper's dynamics)", "choice", ("on", "off"), False, "restart"),
+    Param("mmas", "--mmas", "on", None, None, None,
+          "improved: MAX-MIN pheromone limits and best-since-restart deposits (ours, ACOTSP)",
+          "choice", ("on", "off"), False, "MMAS"),
+    Param("local_search", "--local-search", "on", None, None, None,
+          "improved: point-exchange local search on each iteration-best tour (ours)",
+          "choice", ("on", "off"), False, "local search"),
     Param("grid", "--grid", 11, 2, 1001, 1,
           "lambda grid: N evenly spaced values in [0, 1], or 'paper' for {0.1, ..., 1.0}",
           "grid", ("paper",), True, "grid"),
@@ -184,6 +190,8 @@ class ColonyParams:
     global_update: str = "floor"
     global_floor: float = 0.01
     restart: str = "on"
+    mmas: str = "on"
+    local_search: str = "on"
     grid: GridValue = 11
     refine: bool = False
     seed: int = 0

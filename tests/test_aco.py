@@ -76,6 +76,10 @@ def check_path(snap: ColonySnapshot, start, target, portals, obstacles) -> None:
     assert collision_free(path, obstacles)
 
 
+PAPER_DYNAMICS = {"restart": "off", "mmas": "off", "local_search": "off"}
+"""The improved variant with nothing of ours: the paper's formulas 8-15 alone."""
+
+
 def small(**kw) -> ColonyParams:
     return ColonyParams(**{"ants": 12, "iterations": 30, **kw})
 
@@ -201,7 +205,7 @@ def _edges(snap: ColonySnapshot, G: int) -> np.ndarray:
 
 def test_lockstep_local_update() -> None:
     """rho = 0 and Q = 0 isolate formula 14: tau <- (1-lam)^c tau + (1 - (1-lam)^c) tau0."""
-    c = Colony(S, T, PORTALS, OBSTACLES, small(rho=0.0, q=0.0, local_rate=0.3))
+    c = Colony(S, T, PORTALS, OBSTACLES, small(rho=0.0, q=0.0, local_rate=0.3, **PAPER_DYNAMICS))
     before = np.array(c.step().pheromone)
     c.set_params(tau0=4.0)
     s = c.step()
@@ -214,7 +218,8 @@ def test_lockstep_local_update() -> None:
 @pytest.mark.parametrize("mode", ["paper", "floor", "classic"])
 def test_improved_global_update(mode: str) -> None:
     """local_rate = 0 isolates formula 15 on the iteration-best tour."""
-    p = small(local_rate=0.0, rho=0.4, q=50.0, global_update=mode, global_floor=0.05)
+    p = small(local_rate=0.0, rho=0.4, q=50.0, global_update=mode, global_floor=0.05,
+              **PAPER_DYNAMICS)
     c = Colony(S, T, PORTALS, OBSTACLES, p)
     before = np.array(c.step().pheromone)
     for _ in range(5):

@@ -52,7 +52,7 @@ def test_transition_terms(variant: str) -> None:
 
 
 def test_restart_on_stagnation_and_off_switch() -> None:
-    p = ColonyParams(grid="paper", ants=10, seed=3)
+    p = ColonyParams(grid="paper", ants=10, seed=3, mmas="off", local_search="off")
     on = Colony(S, T, PORTALS, OBSTACLES, p)
     flags = [on.step().restarted for _ in range(p.iterations)]
     snap = on.snapshot
