@@ -94,8 +94,12 @@ RESTART_STAGNATION = 0.9
 RESTART_PATIENCE = 25
 """Stagnation response: re-initialise once stagnated and the best is this many iterations old."""
 
+RESTART_IDLE = 100
+"""Stagnation response: re-initialise when the best tour since the last restart is this old."""
+
 MMAS_P_BEST = 0.05
 """MMAS limits: probability of building the best tour once the pheromone has converged."""
+
 
 LS_MAX_SWEEPS = 1000
 """Local search: at most this many sweeps (it stops much earlier: every sweep shortens)."""
@@ -120,25 +124,30 @@ def _max_entropy(m: int, g: int) -> float:
 
 
 def tour_stagnation(points: np.ndarray, grid_size: int) -> float:
-    """Stagnation of one iteration: ``1 - H / H_max`` from the ants' grid points.
+    """Stagnation of one iteration: ``1 - H / H_max``, from the ants' tours.
 
-    ``points`` is ``(m, n)``, the grid index each ant chose on each link. ``H`` is the mean
-    over the links of the entropy of the ants' distribution over that link's points, and
-    ``H_max`` the largest mean entropy m ants can have on ``grid_size`` points. 0: the ants
-    are spread as evenly as they can be; 1: every ant walked the same tour (also for
-    m = 1 or no links). The colony computes the same value from its edge counts.
+    ``points`` is ``(m, n)``, the grid index each ant chose on each link. The tours are
+    n + 1 decisions: the edge S -> link 1, the n - 1 edges between links, link n -> T. ``H``
+    is the sum over the decisions of the entropy of the ants' distribution over that
+    decision's edges (G, G^2, ..., G^2, G of them), and ``H_max`` the largest sum m ants can
+    reach. 0: the ants are spread as evenly as they can be; 1: every ant walked the same
+    tour (also for m = 1 or no links). The colony computes the same value from its edge
+    counts.
     """
     points = np.asarray(points)
     m, n = points.shape
-    h_max = _max_entropy(m, grid_size)
-    if n == 0 or h_max <= 0.0:
+    if n == 0:
         return 1.0
+    h_max = 2 * _max_entropy(m, grid_size) + (n - 1) * _max_entropy(m, grid_size**2)
+    if h_max <= 0.0:
+        return 1.0
+    decisions = [points[:, 0]] + [points[:, k] * grid_size + points[:, k + 1]
+                                  for k in range(n - 1)] + [points[:, -1]]
     h = 0.0
-    for k in range(n):
-        c = np.bincount(points[:, k], minlength=grid_size)
-        c = c[c > 0] / m
+    for d in decisions:
+        c = np.unique(d, return_counts=True)[1] / m
         h -= float((c * np.log(c)).sum())
-    return min(1.0, max(0.0, 1.0 - h / n / h_max))
+    return min(1.0, max(0.0, 1.0 - h / h_max))
 
 
 def grid_lambdas(grid: int | str) -> np.ndarray:
@@ -322,15 +331,21 @@ class Colony:
         self._restarts = 0
         self._restarted = False
         self._last_restart = 0
-        self._ls_cache: dict[bytes, np.ndarray] = {}
+        # local search cache: start tour -> (edges, length) of its result, None = no gain
+        self._ls_cache: dict[bytes, tuple[np.ndarray, float] | None] = {}
+        self._ls_in = np.zeros(0, dtype=np.intp)
+        self._ls_out: tuple[np.ndarray, float] | None = None
+        self._tau_min = 0.0
         self._rb_length = np.inf  # best tour since the last restart (MMAS schedule)
+        self._rb_iteration = 0
         self._rb_edges = np.zeros(n + 1, dtype=np.intp)
         self._tau_max = p.tau0  # MMAS: max(tau0, the largest deposit so far)
         self._dep_max = 0.0
-        # MMAS lower limit (ACOTSP): tau_min / tau_max = (1 - p_x) / (p_x avg), with p_x the
-        # n-th root of p_best = 0.05 and avg = (G + 1) / 2 candidates per decision
+        # MMAS lower limit (ACOTSP, see _mmas_ratio): p_x = the n-th root of p_best, the
+        # probability of the best edge per decision; avg = (G + 1) / 2 candidates per decision
         p_x = MMAS_P_BEST ** (1.0 / max(n, 1))
-        self._min_ratio = (1.0 - p_x) / (p_x * (G + 1) / 2.0)
+        self._p_dec = p_x
+        self._avg1 = (G + 1) / 2.0 - 1.0 if G > 1 else 1.0
         layers = np.arange(1, n + 1)
         self._ls_halves = [h for h in (layers[0::2], layers[1::2]) if len(h)]
         self._best_length = np.inf
@@ -346,7 +361,11 @@ class Colony:
         # tour entropy (tour_stagnation): c log c per possible count of ants on one point
         self._clogc = np.zeros(m + 1)
         self._clogc[2:] = self._counts[2 : m + 1] * np.log(self._counts[2 : m + 1])
-        self._h_max = _max_entropy(m, G)
+        # the largest total entropy: m ants spread over the G edges out of S, the G^2 edges
+        # of each inner block and the G edges into T (sum over the n + 1 blocks)
+        self._h_max = (_max_entropy(m, G) * (2 if n else 1)
+                       + max(n - 1, 0) * _max_entropy(m, G * G)) if n else 0.0
+        self._h_log = (n + 1) * math.log(m) if m > 0 else 0.0
         self._keep_key = (-1.0, -1.0)
         self._keep = self._counts
         nG = n * G
@@ -468,6 +487,7 @@ class Colony:
         H = self._eta_beta * self._gamma_eps[:, None, :]
         self._H = np.maximum(H, H_MIN).reshape(n * G, G)
 
+
     # ------------------------------------------------------------------ one iteration
 
     def _fill_queries(self, i0: int) -> None:
@@ -500,59 +520,16 @@ class Colony:
         self._query_delta = p.delta
 
     def _iterate(self) -> None:
+        """One iteration, in named phases: construct, evaluate, local search, pheromone,
+        stagnation (ACOTSP's loop)."""
         p = self._params
         n = self._n
         it = self._iteration + 1
         improved = self._nd == 2
         q0 = p.delta * (p.iterations - it) / p.iterations if improved else 0.0
-
-        # E[k, a]: flat id (k*G*G + i*G + j) of the edge ant a takes from layer k to k + 1
         E = self._E
         if n:
-            k = it - 1 - self._draw_start
-            if k >= len(self._queries) or self._query_delta != p.delta:
-                self._fill_queries(it - 1)
-                k = it - 1 - self._draw_start
-            query = self._queries[k]  # (n, m): k G + 1 - u (+ n G for a greedy choice)
-            W = self._W  # weights of formulas 4/10, one row per (block k, point i)
-            if p.alpha == 1.0:
-                np.multiply(self._tau_choice, self._H, W)
-            else:
-                np.power(self._tau_choice, p.alpha, W)
-                np.multiply(W, self._H, W)
-            # Row r = k*G + i of the table holds r + (cumulative probabilities of row i of
-            # block k), ending exactly at r + 1; rows nG + r (improved) hold the greedy choice
-            # (argmax, formula 12) as a step from r' to r' + 1 at the argmax column.
-            # A query r + u, u in (0, 1], found with searchsorted, lands in row r at the
-            # roulette-wheel choice: one vectorised lookup per layer for all ants.
-            cdf = self._cdf
-            if self._tri is not None:
-                np.matmul(W, self._tri, cdf)
-                np.divide(cdf, self._table_flat.take(self._last_col), cdf)  # row totals
-            else:
-                np.cumsum(W, axis=1, out=cdf)
-                np.divide(cdf, cdf[:, -1:], cdf)
-            np.add(cdf, self._rowid_s, cdf)
-            if improved and q0 > 0.0:
-                greedy = self._greedy
-                self._steps.take(W.argmax(axis=1), 0, greedy, "clip")
-                np.add(greedy, self._rowid_g, greedy)
-            # walk: the query of an ant at point j of layer k is j + query[k]; searchsorted
-            # returns the table position of its choice (row, column); the chosen points j
-            # go straight into J (the points of every ant on every layer)
-            ss = self._ss
-            jt = self._jtab_take
-            J = self._J_rows
-            q = query[0]  # every ant starts at S (point 0 of layer 0)
-            for k in range(n - 1):
-                jt(ss(q), None, J[k], "clip")
-                q = J[k] + query[k + 1]
-            jt(ss(q), None, J[n - 1], "clip")
-            # edge ids k G^2 + i G + j from consecutive points (the step to T lands on 0)
-            Jx = self._J
-            Ef = np.multiply(Jx[:-1], float(self._G))
-            np.add(Ef, Jx[1:], out=Ef)
-            np.add(Ef, self._edge_base, out=E, casting="unsafe")  # exact small integers
+            self._construct(it, q0, improved)
         else:
             E[0] = 0  # S -> T
         if it == 1 and INITIAL_PATH_ANT:
@@ -562,80 +539,41 @@ class Colony:
             # same as steering it; its random draws are consumed and ignored.
             E[:, 0] = self._mid_edges
 
-        E_flat = self._E_flat
+        # --- evaluate: lengths, iteration best (L_g) and worst (L_b) of the ants' own tours
         lengths = self._lengths
         np.add.reduce(self._Dflat.take(E), axis=0, out=lengths)
         ib = int(lengths.argmin())
         iw = int(lengths.argmax())
-        if improved and p.local_search == "on" and n:
-            self._local_search(ib)
-            if iw == ib:
-                iw = int(lengths.argmax())
         lg = float(lengths[ib])
         lb = float(lengths[iw])
-        if lg < self._best_length:
-            self._best_idx = self._tour_indices(E[:, ib : ib + 1])[0]
+
+        # --- local search (ours) on the iteration best; the ants' tours stay as built
+        sel, ls = E[:, ib], lg
+        if improved and n and p.local_search == "on":
+            sel, ls = self._local_search(sel, lg)
+        if ls < self._best_length:
+            self._best_idx = self._tour_indices(sel[:, None])[0]
             self._best_path = self._X[self._layer_idx, self._best_idx]
             self._best_lambdas = self._grid[self._layer_idx[1:-1] - 1, self._best_idx[1:-1]]
-            self._best_length = lg  # as summed from D: compared with other tours' sums
+            self._best_length = ls  # as summed from D: compared with other tours' sums
             self._best_exact = path_length(self._best_path)  # what is reported
             self._best_iteration = it
-        lG = self._best_length
 
-        flat = self._tau_flat
-        rho = p.rho
+        # --- pheromone
+        cnt = np.bincount(self._E_flat, None, self._tau_flat.size)
         if improved:
-            # local update (formula 14) in lockstep: an edge crossed by c ants, c times
-            # fused with the evaporation of formula 15:
-            # tau <- (1 - rho) (tau0 + (tau - tau0) (1 - lambda)^c)
-            cnt = np.bincount(E_flat, None, flat.size)
-            if self._keep_key != (p.local_rate, rho):
-                self._keep = (1.0 - rho) * (1.0 - p.local_rate) ** self._counts
-                self._keep_key = (p.local_rate, rho)
-            tau0 = p.tau0
-            np.subtract(flat, tau0, flat)
-            np.multiply(flat, self._keep.take(cnt), flat)
-            np.add(flat, (1.0 - rho) * tau0, flat)
-            # improved global update (formula 15) on the selected tour: the iteration best,
-            # or (mmas, ours) on ACOTSP's schedule the best since the last restart
-            if lg < self._rb_length:
-                self._rb_length = lg
-                self._rb_edges = E[:, ib].copy()
-            sel, lk = E[:, ib], lg
-            mmas = p.mmas == "on"
-            if mmas and (it - self._last_restart) % self._bs_every() == 0:
-                sel, lk = self._rb_edges, self._rb_length
-            factor = (lg - lG) / lG if lG > 0.0 else 0.0
-            mode = p.global_update
-            if mode == "floor":
-                factor = max(factor, p.global_floor)
-            deposit = (p.q / lk) * factor * (lg + lb) / 2.0 if lk > 0.0 else 0.0
-            if factor == 0.0 and mode == "classic" and lk > 0.0:
-                deposit = p.q / lk
-            np.add.at(flat, sel, rho * deposit)  # n + 1 distinct edges
-            if mmas:
-                self._dep_max = max(self._dep_max, deposit)
-                self._tau_max = max(p.tau0, self._dep_max)
-                np.clip(flat, self._tau_max * self._min_ratio, self._tau_max, out=flat)
-            else:
-                np.maximum(flat, TAU_MIN_REL * p.tau0, out=flat)
+            self._update_improved(it, cnt, sel, ls, lb)
         else:
-            # classic global update (formulas 6-7): every ant deposits Q / L_k on its tour
-            inv = np.divide(p.q, lengths, out=np.zeros(len(lengths)), where=lengths > 0.0)
-            dep = np.bincount(E_flat, weights=np.tile(inv, n + 1), minlength=flat.size)
-            flat *= 1.0 - rho
-            flat += rho * dep
-            np.maximum(flat, TAU_MIN_REL * p.tau0, out=flat)
+            self._update_classic(cnt)
 
+        # --- stagnation: measure, record, respond
         self._history[it - 1] = self._best_exact
         self._iter_hist[it - 1] = lg
-        self._stag_hist[it - 1] = self._stagnation(E_flat)
+        self._stag_hist[it - 1] = self._stagnation(cnt)
         self._iteration = it
         self._last = (E, lengths, ib, iw, q0, self._grid, self._X)
         self._restarted = False
-        if (improved and p.restart == "on" and it < p.iterations
-                and self._stag_hist[it - 1] >= RESTART_STAGNATION
-                and it - max(self._best_iteration, self._last_restart) >= RESTART_PATIENCE):
+        if improved and p.restart == "on" and it < p.iterations and self._stagnated(it):
             self._reinitialise()
         if (p.refine and n and it < p.iterations
                 and it - self._best_iteration >= REFINE_PATIENCE
@@ -643,23 +581,147 @@ class Colony:
             self._last_refine = it
             self._refine()
 
-    def _local_search(self, a: int) -> None:
-        """Point-exchange descent on ant ``a``'s tour (ours; the colony's own local search).
+    def _construct(self, it: int, q0: float, improved: bool) -> None:
+        """Every ant's walk S -> link 1 -> ... -> link n: edge ids into ``self._E``."""
+        p = self._params
+        n = self._n
+        k = it - 1 - self._draw_start
+        if k >= len(self._queries) or self._query_delta != p.delta:
+            self._fill_queries(it - 1)
+            k = it - 1 - self._draw_start
+        query = self._queries[k]  # (n, m): k G + 1 - u (+ n G for a greedy choice)
+        W = self._weights()  # formulas 4 / 10, one row per (block k, point i)
+        # Row r = k*G + i of the table holds r + (cumulative probabilities of row i of
+        # block k), ending exactly at r + 1; rows nG + r (improved) hold the greedy choice
+        # (argmax, formula 12) as a step from r' to r' + 1 at the argmax column.
+        # A query r + u, u in (0, 1], found with searchsorted, lands in row r at the
+        # roulette-wheel choice: one vectorised lookup per layer for all ants.
+        cdf = self._cdf
+        if self._tri is not None:
+            np.matmul(W, self._tri, cdf)
+            np.divide(cdf, self._table_flat.take(self._last_col), cdf)  # row totals
+        else:
+            np.cumsum(W, axis=1, out=cdf)
+            np.divide(cdf, cdf[:, -1:], cdf)
+        np.add(cdf, self._rowid_s, cdf)
+        if improved and q0 > 0.0:
+            greedy = self._greedy
+            self._steps.take(W.argmax(axis=1), 0, greedy, "clip")
+            np.add(greedy, self._rowid_g, greedy)
+        # walk: the query of an ant at point j of layer k is j + query[k]; searchsorted
+        # returns the table position of its choice (row, column); the chosen points j
+        # go straight into J (the points of every ant on every layer)
+        ss = self._ss
+        jt = self._jtab_take
+        J = self._J_rows
+        q = query[0]  # every ant starts at S (point 0 of layer 0)
+        for k in range(n - 1):
+            jt(ss(q), None, J[k], "clip")
+            q = J[k] + query[k + 1]
+        jt(ss(q), None, J[n - 1], "clip")
+        # edge ids k G^2 + i G + j from consecutive points (the step to T lands on 0)
+        Jx = self._J
+        Ef = np.multiply(Jx[:-1], float(self._G))
+        np.add(Ef, Jx[1:], out=Ef)
+        np.add(Ef, self._edge_base, out=self._E, casting="unsafe")  # exact small integers
+
+    def _update_improved(self, it: int, cnt: np.ndarray, sel: np.ndarray, ls: float,
+                         lb: float) -> None:
+        """Formulas 14 and 15 (and, ours, the MMAS limits and schedule)."""
+        p = self._params
+        flat = self._tau_flat
+        rho = p.rho
+        tau0 = p.tau0
+        # local update (formula 14) in lockstep: an edge crossed by c ants, c times, fused
+        # with the evaporation of formula 15: tau <- (1 - rho) (tau0 + (tau - tau0) (1 - lambda)^c)
+        if self._keep_key != (p.local_rate, rho):
+            self._keep = (1.0 - rho) * (1.0 - p.local_rate) ** self._counts
+            self._keep_key = (p.local_rate, rho)
+        np.subtract(flat, tau0, flat)
+        np.multiply(flat, self._keep.take(cnt), flat)
+        np.add(flat, (1.0 - rho) * tau0, flat)
+        # global update (formula 15) on the selected tour: the (locally searched) iteration
+        # best, or with mmas (ours) on ACOTSP's schedule the best tour since the last restart
+        if ls < self._rb_length:
+            self._rb_length = ls
+            self._rb_edges = sel.copy()
+            self._rb_iteration = it
+        lG = self._best_length
+        mmas = p.mmas == "on"
+        lk = ls
+        if mmas and (it - self._last_restart) % self._bs_every() == 0:
+            sel = self._rb_edges
+            lk = self._rb_length
+        factor = (ls - lG) / lG if lG > 0.0 else 0.0
+        mode = p.global_update
+        if mode == "floor":
+            factor = max(factor, p.global_floor)
+        deposit = (p.q / lk) * factor * (ls + lb) / 2.0 if lk > 0.0 else 0.0
+        if factor == 0.0 and mode == "classic" and lk > 0.0:
+            deposit = p.q / lk
+        np.add.at(flat, sel, rho * deposit)  # n + 1 distinct edges
+        if mmas:
+            # tau_max = max(tau0, the largest deposit so far): no update lifts an edge above
+            # it (a convex mix of tau and tau0, times 1 - rho, plus rho times a deposit), so
+            # only the lower limit needs enforcing
+            if deposit > self._dep_max:
+                self._dep_max = deposit
+            self._tau_max = max(tau0, self._dep_max)
+            tau_min = self._tau_max * self._mmas_ratio(self._q0_next(it))
+        else:
+            tau_min = TAU_MIN_REL * tau0
+        np.maximum(flat, tau_min, out=flat)
+        self._tau_min = tau_min
+
+    def _update_classic(self, cnt: np.ndarray) -> None:
+        """Formulas 6-7: every ant deposits Q / L_k on its tour."""
+        p = self._params
+        n = self._n
+        flat = self._tau_flat
+        lengths = self._lengths
+        inv = np.divide(p.q, lengths, out=np.zeros(len(lengths)), where=lengths > 0.0)
+        dep = np.bincount(self._E_flat, weights=np.tile(inv, n + 1), minlength=flat.size)
+        flat *= 1.0 - p.rho
+        flat += p.rho * dep
+        self._tau_min = TAU_MIN_REL * p.tau0
+        np.maximum(flat, self._tau_min, out=flat)
+
+    def _weights(self) -> np.ndarray:
+        """W = tau^alpha * eta^beta * gamma^epsilon for every choice row (formulas 4 / 10).
+
+        tau^alpha as exp(alpha log tau): numpy's vectorised exp and log are faster than its
+        scalar pow loop (tau >= tau_min > 0 always)."""
+        alpha = self._params.alpha
+        W = self._W
+        if alpha == 1.0:
+            np.multiply(self._tau_choice, self._H, W)
+        else:
+            np.log(self._tau_choice, W)
+            np.multiply(W, alpha, W)
+            np.exp(W, W)
+            np.multiply(W, self._H, W)
+        return W
+
+    def _local_search(self, edges: np.ndarray, length: float) -> tuple[np.ndarray, float]:
+        """Point-exchange descent with segment shifts on one tour (ours; the colony's own
+        local search). Returns the improved tour's edge ids and length.
 
         Move one point at a time to the grid point of its link that is shortest between its
         two neighbours, the odd links together then the even ones (their neighbours are
-        fixed, so every move shortens the tour), until no point moves. The ant's tour,
-        edge ids and length are replaced by the result (as ACOTSP's local search replaces an
-        ant's tour). Results are cached per start tour: a converged colony repeats tours.
+        fixed, so every move shortens the tour); when no point moves, try shifting a run of
+        consecutive points (:meth:`_segment_shift`); stop when neither helps. Results are
+        cached per start tour: a converged colony repeats tours.
         """
-        n, G = self._n, self._G
-        E = self._E
-        start = E[:-1, a] % G
-        key = start.tobytes()
-        idx = self._ls_cache.get(key)
-        if idx is None:
+        if np.array_equal(edges, self._ls_in):
+            hit = self._ls_out
+            return (edges, length) if hit is None else hit
+        key = edges.tobytes()
+        if key in self._ls_cache:
+            hit = self._ls_cache[key]
+        else:
+            n, G = self._n, self._G
             idx = np.zeros(n + 2, dtype=np.intp)
-            idx[1:-1] = start
+            idx[1:-1] = edges[:-1] % G
             D = self._D
             for _ in range(LS_MAX_SWEEPS):
                 moved = False
@@ -673,14 +735,15 @@ class Colony:
                         moved = True
                 if not moved and not self._segment_shift(idx):
                     break
+            out = self._edge_ids_of(idx)
+            out_len = float(self._Dflat.take(out).sum())
+            hit = (out, out_len) if out_len < length else None
             if len(self._ls_cache) >= LS_CACHE_SIZE:
                 self._ls_cache.clear()
-            self._ls_cache[key] = idx
-        if np.array_equal(idx[1:-1], start):
-            return
-        E[:, a] = self._edge_ids_of(idx)
-        self._lengths[a] = self._Dflat.take(E[:, a]).sum()
-        self._J[1:-1, a] = idx[1:-1]
+            self._ls_cache[key] = hit
+        self._ls_in = edges.copy()
+        self._ls_out = hit
+        return (edges, length) if hit is None else hit
 
     def _segment_shift(self, idx: np.ndarray) -> bool:
         """The local search's second move: shift a run of consecutive points l..r by one grid
@@ -725,6 +788,21 @@ class Colony:
         G = self._G
         return np.arange(self._n + 1) * (G * G) + idx[:-1] * G + idx[1:]
 
+    def _q0_next(self, it: int) -> float:
+        p = self._params
+        return max(0.0, p.delta * (p.iterations - it - 1) / p.iterations)
+
+    def _mmas_ratio(self, q0: float) -> float:
+        """tau_min / tau_max such that an ant builds the best tour with probability p_best
+        when the pheromone has converged (ACOTSP's rule, extended to formula 12: a greedy
+        choice, probability q0, always takes the best tour's edge)."""
+        x = self._p_dec
+        if x <= q0:
+            return 1.0
+        x = (x - q0) / (1.0 - q0)
+        r = (1.0 - x) / (x * self._avg1)
+        return min(1.0, r ** (1.0 / self._params.alpha)) if self._params.alpha > 0 else 1.0
+
     def _bs_every(self) -> int:
         """ACOTSP's schedule (MMAS with local search): every how many iterations the deposit
         goes to the best tour since the last restart instead of the iteration best."""
@@ -733,6 +811,16 @@ class Colony:
             if age < limit:
                 return every
         return 1
+
+    def _stagnated(self, it: int) -> bool:
+        """The restart rule (ours, after ACOTSP): stagnated by the measure (>=
+        RESTART_STAGNATION) with no new best for RESTART_PATIENCE iterations, or no better
+        tour since the last restart for RESTART_IDLE iterations."""
+        idle = it - max(self._rb_iteration, self._last_restart)
+        if idle >= RESTART_IDLE:
+            return True
+        return (self._stag_hist[it - 1] >= RESTART_STAGNATION
+                and it - max(self._best_iteration, self._last_restart) >= RESTART_PATIENCE)
 
     def _reinitialise(self) -> None:
         """The stagnation response: pheromone back to its initial value (the best so far is
@@ -744,16 +832,13 @@ class Colony:
         self._restarted = True
         self._last_restart = self._iteration
 
-    def _stagnation(self, E_flat: np.ndarray) -> float:
+    def _stagnation(self, cnt: np.ndarray) -> float:
         """One minus the normalised tour entropy of this iteration (see tour_stagnation)."""
-        n, G = self._n, self._G
-        if n == 0 or self._h_max <= 0.0:
+        if self._h_max <= 0.0:
             return 1.0
-        # ants on point i of link k = edges leaving (layer k, point i), blocks 1..n
-        ids = E_flat[self._params.ants :]  # blocks 1..n (E is (n + 1, m), block-major)
-        counts = np.bincount(ids // G, None, (n + 1) * G)[G:]
-        m = self._params.ants
-        h = np.log(m) - float(self._clogc.take(counts).sum()) / (n * m)  # mean entropy per link
+        # sum over the edges of c log c, c = ants on the edge; per block the entropy is
+        # log m - (sum c log c) / m
+        h = self._h_log - float(self._clogc.take(cnt).sum()) / self._params.ants
         return min(1.0, max(0.0, 1.0 - h / self._h_max))
 
     def transition_terms(self, layer: int, point: int) -> dict[str, Any]:
@@ -872,8 +957,9 @@ def run_colony(
     """Run a colony to the end and return the CLI's ``"aco"`` JSON object.
 
     Keys: ``variant, grid, length, path, lambdas, history, best_iteration, iterations, seed,
-    elapsed_s`` (plain lists and floats). ``elapsed_s`` is the colony's own time: set-up of the
-    grids and obstacle distances plus all iterations, excluding imports.
+    restarts, stagnation_history, elapsed_s`` (plain lists and floats). ``elapsed_s`` is the
+    colony's own time: set-up of the grids and obstacle distances plus all iterations,
+    excluding imports.
     """
     params = params if params is not None else ColonyParams()
     t0 = time.perf_counter()
@@ -890,5 +976,7 @@ def run_colony(
         "best_iteration": int(snap.best_iteration),
         "iterations": int(snap.iteration),
         "seed": params.seed,
+        "restarts": int(snap.restarts),
+        "stagnation_history": snap.stagnation_history.tolist(),
         "elapsed_s": elapsed,
     }

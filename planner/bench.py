@@ -27,13 +27,16 @@ __all__ = ["add_bench_arguments", "run_bench", "parse_grid"]
 
 RUN_FIELDS = (
     "scene", "variant", "grid", "refine", "seed", "length", "best_iteration", "iterations",
-    "elapsed_s", "dijkstra", "corridor", "global", "gap_corridor_pct", "gap_global_pct",
+    "restarts", "elapsed_s", "dijkstra", "grid_optimum", "corridor", "global", "gap_grid_pct",
+    "gap_corridor_pct", "gap_global_pct",
 )
 SUMMARY_FIELDS = (
-    "scene", "variant", "grid", "refine", "runs", "best", "median", "worst", "dijkstra",
-    "corridor", "global", "gap_corridor_pct", "gap_global_pct", "median_best_iteration",
-    "median_elapsed_ms",
+    "scene", "variant", "grid", "refine", "runs", "at_grid_optimum", "best", "median", "worst",
+    "dijkstra", "grid_optimum", "corridor", "global", "gap_grid_pct", "worst_gap_grid_pct",
+    "gap_corridor_pct", "gap_global_pct", "median_best_iteration", "median_elapsed_ms",
 )
+GRID_OPTIMUM_RTOL = 1e-9
+"""A run counts as "at the grid optimum" within this relative tolerance."""
 
 
 def parse_grid(text: str) -> int | str:
@@ -106,6 +109,13 @@ def _load(names: Sequence[str]) -> list[tuple[str, Any, Any]]:
     return out
 
 
+def _gap(length: float, ref: float) -> float:
+    """``100 (length / ref - 1)``; 0 for two zero lengths (S == T)."""
+    if ref == 0.0:
+        return 0.0 if length == 0.0 else float("inf")
+    return 100.0 * (length / ref - 1.0)
+
+
 def _fmt(x: float, digits: int = 4) -> str:
     return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
 
@@ -133,8 +143,13 @@ def run_bench(ns: argparse.Namespace) -> int:
             continue
         corridor = route.corridor.length if route.corridor is not None else float("nan")
         glob = route.global_opt.length if route.global_opt is not None else float("nan")
+        from planner.aco import grid_lambdas
+        from planner.grid_optimum import grid_optimum
+
         for variant, grid, refine in configs:
             key = (scene_name, variant, grid, refine)
+            g_opt = grid_optimum(route.start, route.target, route.portals,
+                                 grid_lambdas(grid)).length
             for k in range(ns.seeds):
                 params = base.replace(variant=variant, grid=grid, refine=refine,
                                       seed=base.seed + k)
@@ -144,8 +159,10 @@ def run_bench(ns: argparse.Namespace) -> int:
                     "scene": scene_name, "variant": variant, "grid": grid, "refine": refine,
                     "seed": params.seed, "length": out["length"],
                     "best_iteration": out["best_iteration"], "iterations": out["iterations"],
-                    "elapsed_s": out["elapsed_s"], "dijkstra": route.dijkstra.length,
+                    "restarts": out["restarts"], "elapsed_s": out["elapsed_s"],
+                    "dijkstra": route.dijkstra.length, "grid_optimum": g_opt,
                     "corridor": corridor, "global": glob,
+                    "gap_grid_pct": _gap(out["length"], g_opt),
                     "gap_corridor_pct": 100.0 * (out["length"] / corridor - 1.0),
                     "gap_global_pct": 100.0 * (out["length"] / glob - 1.0),
                 })
@@ -177,11 +194,14 @@ def _summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for (scene, variant, grid, refine), rs in groups.items():
         lengths = [r["length"] for r in rs]
         med = statistics.median(lengths)
+        g_opt = rs[0]["grid_optimum"]
+        hits = sum(r["length"] <= g_opt * (1.0 + GRID_OPTIMUM_RTOL) for r in rs)
         out.append({
             "scene": scene, "variant": variant, "grid": grid, "refine": refine, "runs": len(rs),
-            "best": min(lengths), "median": med, "worst": max(lengths),
-            "dijkstra": rs[0]["dijkstra"], "corridor": rs[0]["corridor"],
-            "global": rs[0]["global"],
+            "at_grid_optimum": hits, "best": min(lengths), "median": med,
+            "worst": max(lengths), "dijkstra": rs[0]["dijkstra"], "grid_optimum": g_opt,
+            "corridor": rs[0]["corridor"], "global": rs[0]["global"],
+            "gap_grid_pct": _gap(med, g_opt), "worst_gap_grid_pct": _gap(max(lengths), g_opt),
             "gap_corridor_pct": 100.0 * (med / rs[0]["corridor"] - 1.0),
             "gap_global_pct": 100.0 * (med / rs[0]["global"] - 1.0),
             "median_best_iteration": statistics.median(r["best_iteration"] for r in rs),
@@ -191,14 +211,17 @@ def _summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _print_summary(summary: list[dict[str, Any]]) -> None:
-    head = ("scene", "variant", "grid", "refine", "runs", "best", "median", "worst",
-            "dijkstra", "corridor", "gap_c%", "gap_g%", "iter", "ms")
+    head = ("scene", "variant", "grid", "refine", "runs", "at_opt", "best", "median", "worst",
+            "dijkstra", "grid_opt", "corridor", "gap_grid%", "worst_grid%", "gap_c%", "gap_g%",
+            "iter", "ms")
     table = [head]
     for s in summary:
         table.append((
             s["scene"], s["variant"], str(s["grid"]), "on" if s["refine"] else "off",
-            str(s["runs"]), _fmt(s["best"]), _fmt(s["median"]), _fmt(s["worst"]),
-            _fmt(s["dijkstra"]), _fmt(s["corridor"]), _fmt(s["gap_corridor_pct"], 3),
+            str(s["runs"]), str(s["at_grid_optimum"]), _fmt(s["best"]), _fmt(s["median"]),
+            _fmt(s["worst"]), _fmt(s["dijkstra"]), _fmt(s["grid_optimum"]), _fmt(s["corridor"]),
+            _fmt(s["gap_grid_pct"], 4), _fmt(s["worst_gap_grid_pct"], 4),
+            _fmt(s["gap_corridor_pct"], 3),
             _fmt(s["gap_global_pct"], 3), f"{s['median_best_iteration']:g}",
             f"{s['median_elapsed_ms']:.1f}",
         ))

@@ -20,7 +20,7 @@ EXIT_NO_PATH = 3
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
-    parser = _parser()
+    parser = _parser(argv)
     args = parser.parse_args(argv)
     if getattr(args, "config", None):
         # Config values become defaults; flags given on the command line still win.
@@ -52,7 +52,14 @@ def _one_line(obj: object) -> str:
     return " ".join(str(obj).split())
 
 
-def _parser() -> argparse.ArgumentParser:
+def _wants(command: str, argv: Sequence[str] | None) -> bool:
+    """False when the command line names another subcommand (so its imports can be skipped)."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    first = next((a for a in args if not a.startswith("-")), None)
+    return first is None or first == command
+
+
+def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     from planner.params import add_colony_arguments
 
     parser = argparse.ArgumentParser(
@@ -78,9 +85,10 @@ def _parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="run variants x grids x seeds and summarise",
                            description="Benchmark the colony variants on scenes.")
-    from planner.bench import add_bench_arguments
+    if _wants("bench", argv):  # solve must not pay for importing the benchmark module
+        from planner.bench import add_bench_arguments
 
-    add_bench_arguments(bench)
+        add_bench_arguments(bench)
     bench.set_defaults(func=_bench, subparser=bench)
 
     serve = sub.add_parser("serve", help="start the interactive viewer in the browser",

@@ -13,8 +13,15 @@ from tests.test_aco import OBSTACLES, PORTALS, S, T
 def test_tour_stagnation_extremes() -> None:
     same = np.zeros((8, 3), dtype=int)
     assert tour_stagnation(same, 5) == 1.0
-    spread = np.tile(np.arange(5), 2)[:, None].repeat(3, axis=1)  # 10 ants, 2 per point
+    # 10 ants on a 5-point grid: 2 ants per point on every link and 10 distinct edges
+    # between consecutive links: as spread as 10 ants can be
+    a = np.arange(10)
+    p1 = a % 5
+    p2 = (p1 + a // 5) % 5
+    p3 = (p2 + a // 5) % 5
+    spread = np.stack([p1, p2, p3], axis=1)
     assert tour_stagnation(spread, 5) == pytest.approx(0.0, abs=1e-12)
+    assert 0.0 < tour_stagnation(np.stack([p1, p1, p1], axis=1), 5) < 1.0
     assert tour_stagnation(np.zeros((1, 3), dtype=int), 5) == 1.0  # one ant: one tour
     half = np.array([[0], [0], [1], [1]])
     assert 0.0 < tour_stagnation(half, 4) < 1.0
@@ -59,3 +66,92 @@ def test_restart_on_stagnation_and_off_switch() -> None:
     assert snap.restarts == sum(flags) > 0
     off = Colony(S, T, PORTALS, OBSTACLES, p.replace(restart="off")).run()
     assert off.restarts == 0 and not off.restarted
+
+
+def _stagnated(params: ColonyParams, repeat: int = 10) -> Colony:
+    """A colony stepped until its iteration best has repeated ``repeat`` times in a row."""
+    c = Colony(S, T, PORTALS, OBSTACLES, params)
+    run = 0
+    last = None
+    while run < repeat:
+        snap = c.step()
+        ib = float(snap.lengths[snap.iter_best])
+        run = run + 1 if ib == last else 0
+        last = ib
+        assert not snap.done, "the colony never repeated itself"
+    return c
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_live_beta_change_acts_within_five_iterations(seed: int) -> None:
+    """The issue's demonstration: a paper run (paper grid, Table I) at iteration 64, where the
+    paper's dynamics had long stagnated; beta -> 0 changes the iteration-best lengths within
+    5 iterations."""
+    c = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(grid="paper", seed=seed))
+    for _ in range(64):
+        c.step()
+    stuck = float(c.snapshot.iter_best_history[-1])
+    c.set_params(beta=0.0)
+    after = [float(c.step().iter_best_history[-1]) for _ in range(5)]
+    assert any(x != stuck for x in after)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_beta_change_on_a_colony_repeating_its_tour(seed: int) -> None:
+    """Default grid, a colony whose iteration best repeated 10 times: beta -> 0 changes the
+    ants' tours at once (the weights of every choice change)."""
+    c = _stagnated(ColonyParams(seed=seed))
+    control = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(seed=seed))
+    for _ in range(c.snapshot.iteration):
+        control.step()
+    c.set_params(beta=0.0)
+    assert not np.array_equal(c.step().lengths, control.step().lengths)
+
+
+@pytest.mark.parametrize("change", [{"alpha": 5.0}, {"rho": 0.05}, {"local_rate": 0.0},
+                                    {"delta": 1.0}, {"epsilon": 5.0}, {"beta": 0.0}])
+def test_live_changes_act_from_the_next_iteration(change: dict) -> None:
+    """The next iteration's rule changes at once; the seeded runs diverge within 5 iterations."""
+    p = ColonyParams(seed=4, iterations=200)
+    a, b = Colony(S, T, PORTALS, OBSTACLES, p), Colony(S, T, PORTALS, OBSTACLES, p)
+    for _ in range(30):
+        sa, sb = a.step(), b.step()
+    assert np.array_equal(sa.lengths, sb.lengths)
+    # an ant on the best tour's point of link 2 choosing on link 3 (a row with pheromone)
+    point = int(np.abs(sb.grid_values[1] - sb.best_lambdas[1]).argmin())
+    before = b.transition_terms(2, point)
+    b.set_params(**change)
+    after = b.transition_terms(2, point)
+    if set(change) & {"alpha", "beta", "epsilon"}:
+        assert not np.allclose(before["probability"], after["probability"])
+    if "delta" in change:
+        assert after["q0"] > before["q0"]
+    differs = []
+    for _ in range(5):
+        sa, sb = a.step(), b.step()
+        differs.append(not np.array_equal(sa.lengths, sb.lengths)
+                       or not np.array_equal(sa.pheromone, sb.pheromone))
+    assert any(differs)
+
+
+def test_start_equals_target() -> None:
+    """Contract 3: S == T gives the one-point path of length 0, no division by zero."""
+    for variant in ("classic", "improved"):
+        p = ColonyParams(variant=variant, iterations=20, ants=5)
+        with np.errstate(all="raise"):
+            s = Colony(S, S, np.zeros((0, 2, 2)), OBSTACLES, p).run()
+        assert s.best_length == 0.0 and np.array_equal(s.best_path, [S, S])
+        # links whose points can all coincide with S: still no division by zero
+        portals = np.array([[S, S + 1.0]])
+        s = Colony(S, S, portals, (), p).run()
+        assert s.best_length == 0.0 and np.isfinite(s.pheromone).all()
+
+
+def test_paper_dynamics_ignore_beta_once_stagnated() -> None:
+    """Why MMAS is on by default: with the paper's dynamics alone (pheromone floor 1e-9 tau0)
+    a stagnated colony keeps its iteration best whatever beta says (the issue's observation)."""
+    p = ColonyParams(seed=0, mmas="off", restart="off", local_search="off")
+    c = _stagnated(p, repeat=20)
+    stuck = float(c.snapshot.iter_best_history[-1])
+    c.set_params(beta=0.0)
+    assert all(float(c.step().iter_best_history[-1]) == stuck for _ in range(5))
