@@ -101,6 +101,9 @@ MMAS_P_BEST = 0.05
 """MMAS limits: probability of building the best tour once the pheromone has converged."""
 
 
+LS_WINDOW = float("inf")
+"""Local search only on an iteration best at most this much (relative) above the best so far."""
+
 LS_MAX_SWEEPS = 1000
 """Local search: at most this many sweeps (it stops much earlier: every sweep shortens)."""
 
@@ -333,8 +336,6 @@ class Colony:
         self._last_restart = 0
         # local search cache: start tour -> (edges, length) of its result, None = no gain
         self._ls_cache: dict[bytes, tuple[np.ndarray, float] | None] = {}
-        self._ls_in = np.zeros(0, dtype=np.intp)
-        self._ls_out: tuple[np.ndarray, float] | None = None
         self._tau_min = 0.0
         self._rb_length = np.inf  # best tour since the last restart (MMAS schedule)
         self._rb_iteration = 0
@@ -348,6 +349,9 @@ class Colony:
         self._avg1 = (G + 1) / 2.0 - 1.0 if G > 1 else 1.0
         layers = np.arange(1, n + 1)
         self._ls_halves = [h for h in (layers[0::2], layers[1::2]) if len(h)]
+        self._kG2 = np.arange(n + 1) * (G * G)
+        self._shift_steps = np.array([[1], [-1]])
+        self._not_run = ~np.triu(np.ones((n, n), dtype=bool))  # l > r is no run
         self._best_length = np.inf
         self._best_exact = np.inf
         self._best_idx = np.zeros(n + 2, dtype=np.intp)
@@ -549,7 +553,8 @@ class Colony:
 
         # --- local search (ours) on the iteration best; the ants' tours stay as built
         sel, ls = E[:, ib], lg
-        if improved and n and p.local_search == "on":
+        if (improved and n and p.local_search == "on"
+                and lg <= self._best_length * (1.0 + LS_WINDOW)):
             sel, ls = self._local_search(sel, lg)
         if ls < self._best_length:
             self._best_idx = self._tour_indices(sel[:, None])[0]
@@ -712,9 +717,6 @@ class Colony:
         consecutive points (:meth:`_segment_shift`); stop when neither helps. Results are
         cached per start tour: a converged colony repeats tours.
         """
-        if np.array_equal(edges, self._ls_in):
-            hit = self._ls_out
-            return (edges, length) if hit is None else hit
         key = edges.tobytes()
         if key in self._ls_cache:
             hit = self._ls_cache[key]
@@ -741,8 +743,6 @@ class Colony:
             if len(self._ls_cache) >= LS_CACHE_SIZE:
                 self._ls_cache.clear()
             self._ls_cache[key] = hit
-        self._ls_in = edges.copy()
-        self._ls_out = hit
         return (edges, length) if hit is None else hit
 
     def _segment_shift(self, idx: np.ndarray) -> bool:
@@ -754,33 +754,30 @@ class Colony:
         sums of the edge-length changes. Returns True if a move was applied.
         """
         n, G = self._n, self._G
-        D = self._D
-        k = np.arange(n + 1)
-        cur = D[k, idx[:-1], idx[1:]]  # edge k: layer k -> k + 1
-        best_gain, best_move = 0.0, None
-        for delta in (1, -1):
-            sh = idx + delta
-            ok = (sh >= 0) & (sh < G)
-            ok[0] = ok[-1] = False  # S and T do not move
-            shc = np.clip(sh, 0, G - 1)
-            enter = D[k[:-1], idx[:-2], shc[1:-1]] - cur[:-1]  # edge l - 1 into the run at l
-            leave = D[k[1:], shc[1:-1], idx[2:]] - cur[1:]  # edge r out of the run at r
-            inner = D[k[1:-1], shc[1:-2], shc[2:-1]] - cur[1:-1]  # edges inside, k = 1..n-1
-            pre = np.concatenate(([0.0], np.cumsum(inner)))  # pre[i]: inner edges 1..i, i < n
-            bad = np.concatenate(([0], np.cumsum(~ok[1:-1])))  # invalid points among 1..i
-            # run l..r (1-based links, l <= r): enter[l-1] + (pre[r-1] - pre[l-1]) + leave[r-1]
-            change = (enter - pre)[:, None] + (pre + leave)[None, :]
-            valid = np.triu(np.ones((n, n), dtype=bool)) & (
-                (bad[1:][None, :] - bad[:-1][:, None]) == 0)
-            change = np.where(valid, change, np.inf)
-            flat = int(change.argmin())
-            gain = -float(change.flat[flat])
-            if gain > best_gain:
-                best_gain, best_move = gain, (flat // n + 1, flat % n + 1, delta)
-        if best_move is None:
+        Df = self._Dflat
+        kG2 = self._kG2  # k G^2: the first edge id of block k
+        cur = Df.take(kG2 + idx[:-1] * G + idx[1:])  # edge k: layer k -> k + 1
+        sh = idx + self._shift_steps  # (2, n + 2): every point moved by +1 (row 0) or -1
+        ok = (sh[:, 1:-1] >= 0) & (sh[:, 1:-1] < G)  # (2, n): may point i move that way?
+        sh = np.clip(sh, 0, G - 1)
+        # edge l - 1 into a run starting at l, edge r out of a run ending at r, edges inside
+        enter = Df.take(kG2[:-1] + idx[:-2] * G + sh[:, 1:-1]) - cur[:-1]  # (2, n)
+        leave = Df.take(kG2[1:] + sh[:, 1:-1] * G + idx[2:]) - cur[1:]  # (2, n)
+        inner = Df.take(kG2[1:-1] + sh[:, 1:-2] * G + sh[:, 2:-1]) - cur[1:-1]  # (2, n - 1)
+        pre = np.zeros((2, n))
+        np.cumsum(inner, axis=1, out=pre[:, 1:])  # pre[:, i]: inner edges 1..i
+        bad = np.zeros((2, n + 1))
+        np.cumsum(~ok, axis=1, out=bad[:, 1:])  # points among 1..i that cannot move
+        # run l..r (1-based, l <= r): enter[l-1] + (pre[r-1] - pre[l-1]) + leave[r-1]
+        change = (enter - pre)[:, :, None] + (pre + leave)[:, None, :]  # (2, n, n)
+        invalid = self._not_run | ((bad[:, None, 1:] - bad[:, :-1, None]) != 0)
+        change[invalid] = np.inf
+        flat = int(change.argmin())
+        if not change.flat[flat] < 0.0:
             return False
-        lo, hi, delta = best_move
-        idx[lo : hi + 1] += delta
+        d, rest = divmod(flat, n * n)
+        lo, hi = divmod(rest, n)
+        idx[lo + 1 : hi + 2] += 1 if d == 0 else -1
         return True
 
     def _edge_ids_of(self, idx: np.ndarray) -> np.ndarray:

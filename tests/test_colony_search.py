@@ -155,3 +155,60 @@ def test_paper_dynamics_ignore_beta_once_stagnated() -> None:
     stuck = float(c.snapshot.iter_best_history[-1])
     c.set_params(beta=0.0)
     assert all(float(c.step().iter_best_history[-1]) == stuck for _ in range(5))
+
+
+def _tour_length(c: Colony, idx: np.ndarray) -> float:
+    return float(sum(c._D[k, idx[k], idx[k + 1]] for k in range(len(idx) - 1)))
+
+
+def test_segment_shift_is_the_best_shift_of_any_run() -> None:
+    """The vectorised scoring of every run l..r against a brute force over all runs."""
+    c = Colony(S, T, PORTALS, OBSTACLES, ColonyParams())
+    n, G = c._n, c._G
+    rng = np.random.default_rng(7)
+    for trial in range(25):
+        idx = np.zeros(n + 2, dtype=np.intp)
+        idx[1:-1] = rng.integers(0, G, n) if trial % 3 else rng.integers(0, 2, n) * (G - 1)
+        base = _tour_length(c, idx)
+        best = 0.0
+        for d in (1, -1):
+            for lo in range(1, n + 1):
+                for hi in range(lo, n + 1):
+                    j = idx.copy()
+                    j[lo : hi + 1] += d
+                    if j[1:-1].min() >= 0 and j[1:-1].max() < G:
+                        best = max(best, base - _tour_length(c, j))
+        moved = idx.copy()
+        assert c._segment_shift(moved) == (best > 0.0)
+        assert base - _tour_length(c, moved) == pytest.approx(best, abs=1e-9)
+
+
+def test_local_search_result_is_a_local_optimum() -> None:
+    c = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(grid="paper"))
+    n, G = c._n, c._G
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        idx = np.zeros(n + 2, dtype=np.intp)
+        idx[1:-1] = rng.integers(0, G, n)
+        edges = c._edge_ids_of(idx)
+        start = float(c._Dflat.take(edges).sum())
+        out, length = c._local_search(edges, start)
+        assert length <= start
+        assert length == pytest.approx(float(c._Dflat.take(out).sum()))
+        best = np.zeros(n + 2, dtype=np.intp)
+        best[1:-1] = out[:-1] % G
+        for k in range(1, n + 1):  # no single point move shortens it
+            for j in range(G):
+                t = best.copy()
+                t[k] = j
+                assert _tour_length(c, t) >= length - 1e-9
+
+
+def test_mmas_lower_limit_holds() -> None:
+    c = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(iterations=60))
+    for _ in range(60):
+        snap = c.step()
+        assert snap.pheromone.min() >= c._tau_min * (1 - 1e-12)
+        assert c._tau_min <= c._tau_max
+    off = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(iterations=60, mmas="off")).run()
+    assert off.pheromone.min() < snap.pheromone.min()  # the paper's dynamics let trails die
