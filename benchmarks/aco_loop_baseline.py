@@ -6,7 +6,9 @@ apply the local and global updates edge by edge. It implements the same formulas
 lockstep semantics (all ants choose layer k with the pheromone as it was before any of them
 crossed block k; the local update of an edge crossed by c ants is applied c times) and consumes
 the same random numbers in the same order, so on the same seed it finds the same tours as the
-vectorised colony (``aco_speed.py`` checks that). Refine is not implemented here.
+vectorised colony (``aco_speed.py`` checks that). Refine is not implemented here, nor our
+additions to the improved variant (MMAS limits, restarts, local search): it is the paper's
+dynamics, ``--mmas off --restart off --local-search off``.
 
 Used by ``benchmarks/aco_speed.py`` for the side-by-side speed-up.
 """
@@ -30,6 +32,9 @@ def run_loop_colony(start: Sequence[float], target: Sequence[float], portals: np
     """Run the per-ant loop colony; returns length, lambdas, history, best_iteration, elapsed."""
     if params.refine:
         raise ValueError("the loop baseline has no refine")
+    if "on" in (params.mmas, params.restart, params.local_search):
+        raise ValueError("the loop baseline is the paper's dynamics: mmas, restart and "
+                         "local_search must be off")
     t0 = time.perf_counter()
     p = params
     s = np.asarray(start, float)

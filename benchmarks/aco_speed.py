@@ -39,6 +39,9 @@ from aco_loop_baseline import run_loop_colony  # noqa: E402
 from planner.aco import run_colony  # noqa: E402
 from planner.params import ColonyParams  # noqa: E402
 
+PAPER_DYNAMICS = {"restart": "off", "mmas": "off", "local_search": "off"}
+"""The improved variant without our additions: what the per-ant loop baseline implements."""
+
 
 def paper_route():
     """S, T, portals, obstacles of the paper scene's Dijkstra route (the lead's API)."""
@@ -115,18 +118,22 @@ def main(argv: list[str] | None = None) -> int:
         f"python {platform.python_version()}, numpy {np.__version__}; "
         f"load average at start {os.getloadavg()[0]:.2f}",
         "",
-        "| route | links n | ants m | vectorised it/s (best / median) | ant-steps/s (best) "
-        "| loop baseline it/s (best) | speed-up (best / median) |",
-        "|---|---|---|---|---|---|---|",
+        "| route | links n | ants m | vectorised, paper's dynamics: it/s (best / median) "
+        "| ant-steps/s (best) | loop baseline it/s (best) | speed-up (best / median) "
+        "| vectorised, default (MMAS + restart + local search): it/s (best / median) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     paper = paper_route()
     configs = [("paper", paper, m) for m in (10, 40, 200)]
     configs += [(f"zigzag-{n}", zigzag_route(n), 40) for n in (5, 20, 50)]
     for name, (s, t, portals, obstacles), m in configs:
         n = len(portals)
-        p = ColonyParams(ants=m, iterations=ns.iterations)
+        p = ColonyParams(ants=m, iterations=ns.iterations, **PAPER_DYNAMICS)
         pb = p.replace(iterations=ns.baseline_iterations)
         vec = time_runs(lambda: run_colony(s, t, portals, obstacles, p), ns.repeats)  # noqa: B023
+        pd = ColonyParams(ants=m, iterations=ns.iterations)
+        dflt = time_runs(lambda: run_colony(s, t, portals, obstacles, pd),  # noqa: B023
+                         ns.repeats)
         loop = time_runs(lambda: run_loop_colony(s, t, portals, obstacles, pb),  # noqa: B023
                          max(1, ns.repeats // 3))
         v_best = ns.iterations / min(vec)
@@ -135,27 +142,30 @@ def main(argv: list[str] | None = None) -> int:
         l_med = ns.baseline_iterations / statistics.median(loop)
         lines.append(
             f"| {name} | {n} | {m} | {v_best:,.0f} / {v_med:,.0f} | {v_best * m * n:,.0f} "
-            f"| {l_best:,.1f} | {v_best / l_best:,.0f}x / {v_med / l_med:,.0f}x |"
+            f"| {l_best:,.1f} | {v_best / l_best:,.0f}x / {v_med / l_med:,.0f}x "
+            f"| {ns.iterations / min(dflt):,.0f} / {ns.iterations / statistics.median(dflt):,.0f} |"
         )
         print(lines[-1], flush=True)
     # headline: the paper run, Table I, m 40, Nc 500, both grids
     s, t, portals, obstacles = paper
     lines.append("")
-    for grid in (11, "paper"):
-        p = ColonyParams(grid=grid, iterations=500)
+    for grid, label, extra in ((11, "default", {}), ("paper", "default", {}),
+                               (11, "paper's dynamics", PAPER_DYNAMICS),
+                               ("paper", "paper's dynamics", PAPER_DYNAMICS)):
+        p = ColonyParams(grid=grid, iterations=500, **extra)
         runs, cpu = [], []
         for k in range(max(ns.repeats, 10)):
             c0 = time.process_time()
             runs.append(run_colony(s, t, portals, obstacles, p.replace(seed=k))["elapsed_s"])
             cpu.append(time.process_time() - c0)
         lines.append(
-            f"paper run (m 40, Nc 500, grid {grid}), {len(runs)} seeds: wall best "
+            f"paper run ({label}, m 40, Nc 500, grid {grid}), {len(runs)} seeds: wall best "
             f"{1000 * min(runs):.1f} ms, median {1000 * statistics.median(runs):.1f} ms; "
             f"process time best {1000 * min(cpu):.1f} ms, median "
             f"{1000 * statistics.median(cpu):.1f} ms"
         )
     # correctness cross-check: same seed, same history
-    p = ColonyParams(iterations=ns.baseline_iterations, seed=11)
+    p = ColonyParams(iterations=ns.baseline_iterations, seed=11, **PAPER_DYNAMICS)
     same = (run_loop_colony(s, t, portals, obstacles, p)["history"]
             == run_colony(s, t, portals, obstacles, p)["history"])
     lines.append(f"loop baseline and vectorised colony give the same history on seed 11: {same}")

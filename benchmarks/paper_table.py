@@ -4,6 +4,17 @@
     python benchmarks/paper_table.py --sweep [--sweep-seeds 10] [--out FILE]
     python benchmarks/paper_table.py --convergence [--seeds 30] [--out FILE]
     python benchmarks/paper_table.py --ablate [--sweep-seeds 10] [--out FILE]
+    python benchmarks/paper_table.py --reliability [--seeds 30] [--out FILE]
+    python benchmarks/paper_table.py --scenes [--sweep-seeds 10] [--out FILE]
+    python benchmarks/paper_table.py --plot docs/aco-m10.png [--seed 0]
+
+``--reliability``: paper route, paper grid, Nc 500, m in {5, 10, 20, 40}: how many seeds end
+at the exact grid optimum (relative 1e-9), for the classic variant, the improved variant with
+the paper's dynamics only, and with each of our additions (restart, MMAS, local search).
+``--scenes``: every shipped scene, default grid, m 40: the gap decomposition (Dijkstra ->
+grid optimum -> corridor optimum -> global optimum) and each variant's gap to the grid
+optimum. ``--plot``: best so far, iteration best and the stagnation measure per iteration of
+one paper-grid run with m = 10, with and without the stagnation response.
 
 Prints a markdown table: Dijkstra length, and for each colony configuration (variant x grid x
 global-update handling, plus refine) the best / median / worst best length, the median
@@ -37,14 +48,137 @@ PAPER_ITERATION = 98
 
 
 def grid_optimum(start, target, portals, grid) -> float:
-    """Exact shortest path whose points all lie on the grid (DP over the layers)."""
-    pts = [np.asarray(start, float)[None]]
-    pts += [p[0] + (p[1] - p[0]) * np.asarray(grid)[:, None] for p in portals]
-    pts += [np.asarray(target, float)[None]]
-    cost = np.zeros(1)
-    for a, b in zip(pts[:-1], pts[1:]):
-        cost = (cost[:, None] + np.sqrt(((a[:, None] - b[None]) ** 2).sum(-1))).min(axis=0)
-    return float(cost[0])
+    """Exact shortest path whose points all lie on the grid (planner/grid_optimum.py)."""
+    from planner.grid_optimum import grid_optimum as exact
+
+    return exact(start, target, portals, np.asarray(grid, float)).length
+
+
+OURS_OFF = {"restart": "off", "mmas": "off", "local_search": "off"}
+RELIABILITY = [
+    ("classic (formulas 4-7)", {"variant": "classic"}),
+    ("improved, paper's dynamics only", OURS_OFF),
+    ("improved + restart", {"mmas": "off", "local_search": "off"}),
+    ("improved + MMAS", {"restart": "off", "local_search": "off"}),
+    ("improved + MMAS + restart", {"local_search": "off"}),
+    ("improved + MMAS + local search, restart off", {"restart": "off"}),
+    ("**improved, default (MMAS + restart + local search)**", {}),
+]
+
+
+def reliability(seeds: int) -> list[str]:
+    """Seeds at the paper grid's optimum, per colony size and configuration."""
+    scene, route, _ = _route("paper")
+    args = (scene.start, scene.target, route.portals, scene.obstacles)
+    cap = grid_optimum(scene.start, scene.target, route.portals, grid_lambdas("paper"))
+    ms = (5, 10, 20, 40)
+    lines = [f"paper grid optimum {cap:.4f}; cells: seeds at it (of {seeds}) / median / worst "
+             "/ median restarts", "",
+             "| colony | " + " | ".join(f"m = {m}" for m in ms) + " |",
+             "|---|" + "---|" * len(ms)]
+    print("\n".join(lines), flush=True)
+    for label, changes in RELIABILITY:
+        cells = []
+        for m in ms:
+            runs = [run_colony(*args, ColonyParams(grid="paper", ants=m, seed=k, **changes))
+                    for k in range(seeds)]
+            L = [r["length"] for r in runs]
+            hits = sum(x <= cap * (1 + 1e-9) for x in L)
+            cells.append(f"{hits}/{seeds} / {statistics.median(L):.4f} / {max(L):.4f} / "
+                         f"{statistics.median(r['restarts'] for r in runs):g}")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        print(lines[-1], flush=True)
+    return lines
+
+
+def scenes(seeds: int) -> list[str]:
+    """Gap decomposition of every shipped scene and each variant's gap to its grid optimum."""
+    from planner.grid_optimum import gap_decomposition
+    from planner.scene import list_scenes
+
+    lines = ["| scene | links | Dijkstra | grid optimum | corridor | global | Dijkstra->grid "
+             "| grid->corridor | corridor->global | classic: at opt / median / worst gap "
+             "| improved, paper's dynamics | **improved (default)** | default, refine: "
+             "median / worst gap to corridor |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    print("\n".join(lines), flush=True)
+    for path in list_scenes():
+        scene, route, _ = _route(path.stem)
+        if not route.reachable:
+            continue
+        args = (scene.start, scene.target, route.portals, scene.obstacles)
+        g = grid_optimum(scene.start, scene.target, route.portals, grid_lambdas(11))
+        dj, cor, glo = route.dijkstra.length, route.corridor.length, route.global_opt.length
+        gaps = gap_decomposition(dj, g, cor, glo)
+        cells = []
+        for changes in ({"variant": "classic"}, OURS_OFF, {}):
+            L = [run_colony(*args, ColonyParams(seed=k, **changes))["length"]
+                 for k in range(seeds)]
+            hits = sum(x <= g * (1 + 1e-9) for x in L)
+            cells.append(f"{hits}/{seeds} / {100 * (statistics.median(L) / g - 1):.4f} % / "
+                         f"{100 * (max(L) / g - 1):.4f} %")
+        R = [run_colony(*args, ColonyParams(seed=k, refine=True))["length"]
+             for k in range(seeds)]
+        cells.append(f"{100 * (statistics.median(R) / cor - 1):.4f} % / "
+                     f"{100 * (max(R) / cor - 1):.4f} %")
+        lines.append(
+            f"| {scene.name} | {len(route.portals)} | {dj:.4f} | {g:.4f} | {cor:.4f} "
+            f"| {glo:.4f} | {gaps['dijkstra_to_grid']:.3f} % | {gaps['grid_to_corridor']:.3f} % "
+            f"| {gaps['corridor_to_global']:.3f} % | " + " | ".join(cells) + " |")
+        print(lines[-1], flush=True)
+    return lines
+
+
+def plot(path: Path, seed: int) -> list[str]:
+    """Best so far, iteration best and stagnation per iteration, m = 10, paper grid."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from planner.aco import Colony
+
+    scene, route, _ = _route("paper")
+    cap = grid_optimum(scene.start, scene.target, route.portals, grid_lambdas("paper"))
+    configs = [("improved, default", {}), ("improved, MMAS + restart, no local search",
+                                           {"local_search": "off"}),
+               ("improved, paper's dynamics only", OURS_OFF)]
+    fig, axes = plt.subplots(len(configs), 1, figsize=(9, 3.0 * len(configs)), sharex=True)
+    lines = []
+    for ax, (label, changes) in zip(axes, configs):
+        c = Colony(scene.start, scene.target, route.portals, scene.obstacles,
+                   ColonyParams(grid="paper", ants=10, seed=seed, **changes))
+        restarts = []
+        while not c.done:
+            if c.step().restarted:
+                restarts.append(c.snapshot.iteration)
+        snap = c.snapshot
+        it = np.arange(1, snap.iteration + 1)
+        ax.plot(it, snap.iter_best_history, lw=0.6, color="tab:orange", label="iteration best")
+        ax.plot(it, snap.history, lw=1.6, color="tab:blue", label="best so far")
+        ax.axhline(cap, color="k", ls=":", lw=0.8, label=f"grid optimum {cap:.4f}")
+        for r in restarts:
+            ax.axvline(r, color="tab:red", lw=0.5, alpha=0.5)
+        ax.set_ylabel("length (m)")
+        ax.set_ylim(cap - 1, max(cap + 12, float(np.percentile(snap.iter_best_history, 95))))
+        ax2 = ax.twinx()
+        ax2.plot(it, snap.stagnation_history, lw=0.6, color="tab:green", label="stagnation")
+        ax2.set_ylim(0, 1.05)
+        ax2.set_ylabel("stagnation")
+        ax.set_title(f"{label}: best {snap.best_length:.4f} at iteration "
+                     f"{snap.best_iteration}, {len(restarts)} restarts (red)", fontsize=9)
+        h1, l1 = ax.get_legend_handles_labels()
+        h2, l2 = ax2.get_legend_handles_labels()
+        ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper right")
+        lines.append(f"{label}: best {snap.best_length:.4f} at {snap.best_iteration}, "
+                     f"{len(restarts)} restarts")
+    axes[-1].set_xlabel("iteration")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    lines.append(f"wrote {path}")
+    print("\n".join(lines))
+    return lines
 
 
 CONFIGS = [
@@ -177,10 +311,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sweep-seeds", type=int, default=10)
     ap.add_argument("--convergence", action="store_true", help="median best per iteration")
     ap.add_argument("--ablate", action="store_true", help="refine constants, one at a time")
+    ap.add_argument("--reliability", action="store_true", help="seeds at the grid optimum")
+    ap.add_argument("--scenes", action="store_true", help="gap decomposition per scene")
+    ap.add_argument("--plot", type=Path, default=None, help="PNG of one m = 10 paper run")
+    ap.add_argument("--seed", type=int, default=0, help="seed of --plot")
     ap.add_argument("--out", type=Path, default=None)
     ns = ap.parse_args(argv)
-    if ns.sweep or ns.convergence or ns.ablate:
-        if ns.sweep:
+    if ns.sweep or ns.convergence or ns.ablate or ns.reliability or ns.scenes or ns.plot:
+        if ns.plot:
+            lines = plot(ns.plot, ns.seed)
+        elif ns.reliability:
+            lines = reliability(ns.seeds)
+        elif ns.scenes:
+            lines = scenes(ns.sweep_seeds)
+        elif ns.sweep:
             lines = sweep(ns.sweep_seeds)
         elif ns.ablate:
             lines = ablate(ns.sweep_seeds)
