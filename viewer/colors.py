@@ -7,6 +7,8 @@ the legend is drawn from the same stops, so what the legend shows is what the po
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 Rgb = tuple[int, int, int]
@@ -24,19 +26,27 @@ START: Rgb = (30, 160, 60)
 TARGET: Rgb = (200, 60, 30)
 INVALID: Rgb = (255, 0, 200)
 
-# Dijkstra teaching colours: N (unsettled), M (settled), the node just moved from N to M.
-DIJKSTRA_N: Rgb = (150, 150, 150)
-DIJKSTRA_M: Rgb = (240, 150, 20)
-DIJKSTRA_M_DONE: Rgb = (245, 200, 140)
-DIJKSTRA_CURRENT: Rgb = (255, 230, 0)
-DIJKSTRA_TREE: Rgb = (240, 150, 20)
-DIJKSTRA_TREE_DONE: Rgb = (248, 210, 150)
+# Dijkstra teaching colours: N (tentative) pale blue, M (settled) navy, the node just moved
+# gold; the predecessor tree light blue, the initial path strong blue. No colour of the colony
+# (oranges, green) is reused here, so the two stages never look alike.
+DIJKSTRA_N: Rgb = (165, 185, 215)
+DIJKSTRA_M: Rgb = (25, 60, 140)
+DIJKSTRA_M_DONE: Rgb = (120, 140, 185)
+DIJKSTRA_CURRENT: Rgb = (255, 200, 0)
+DIJKSTRA_TREE: Rgb = (90, 140, 220)
+DIJKSTRA_TREE_DONE: Rgb = (170, 195, 235)
 INITIAL_PATH: Rgb = (30, 90, 230)
 
-ANT_SHORT: Rgb = (255, 140, 0)
-ANT_LONG: Rgb = (150, 150, 150)
-BEST_PATH: Rgb = (20, 190, 60)
+# Ant tours from the iteration's shortest (dark orange) to its longest (pale peach): warm
+# colours only, nothing grey or blue that could be read as Dijkstra's.
+ANT_SHORT: Rgb = (230, 95, 0)
+ANT_LONG: Rgb = (250, 215, 170)
+ITER_BEST: Rgb = ANT_SHORT
+BEST_PATH: Rgb = (20, 170, 60)
 CORRIDOR_GHOST: Rgb = (185, 185, 215)
+GRID_OPT: Rgb = (170, 120, 20)
+RACE_B: Rgb = (0, 150, 200)
+RACE_B_ITER: Rgb = (120, 200, 230)
 
 # (position in [0, 1], colour) stops of the pheromone scale ("YlOrRd"-like): little pheromone
 # is pale and fades into the light ground, much is dark red, so the trail stands out.
@@ -79,23 +89,41 @@ def css(rgb: Rgb) -> str:
     return f"rgb({rgb[0]},{rgb[1]},{rgb[2]})"
 
 
-def heat_legend_html(lo: float, hi: float, title: str = "pheromone on candidate points") -> str:
-    """HTML for the pheromone colour bar, labelled with the current min and max intensity."""
+def readable(v: float, top: float) -> str:
+    """A number for a scale label: plain digits, and "0" for what is 0 at the scale of ``top``
+    (pheromone evaporates towards 1e-9, which "1.5e-09" makes look like an error)."""
+    if not math.isfinite(v):
+        return "–"
+    if v == 0 or abs(v) < 1e-3 * max(abs(top), 1e-300):
+        return "0"
+    digits = max(0, 2 - int(math.floor(math.log10(abs(v)))))
+    return f"{v:,.{min(digits, 6)}f}"
+
+
+def heat_legend_html(lo: float, hi: float, title: str = "pheromone τ on the candidate points"
+                     ) -> str:
+    """HTML for the pheromone colour bar, labelled with the current min and max intensity
+    (and saying so when the colony has not run yet)."""
     stops = ", ".join(f"{css(c)} {int(p * 100)}%" for p, c in HEAT_STOPS)
+    if math.isfinite(lo) and math.isfinite(hi):
+        mid = readable((lo + hi) / 2.0, hi)
+        labels = (f"<span>{readable(lo, hi)} (pale)</span><span>{mid}</span>"
+                  f"<span>{readable(hi, hi)} (dark)</span>")
+    else:
+        labels = "<span>no pheromone yet: the colony has not run</span>"
     return (
         '<div style="font-size:0.8em;line-height:1.3">'
         f"<div>{title}</div>"
         f'<div style="height:10px;border-radius:3px;background:linear-gradient(90deg, {stops})">'
         "</div>"
-        '<div style="display:flex;justify-content:space-between">'
-        f"<span>{lo:.3g}</span><span>{hi:.3g}</span></div></div>"
+        f'<div style="display:flex;justify-content:space-between">{labels}</div></div>'
     )
 
 
 def swatch_legend_html(items: list[tuple[str, Rgb]]) -> str:
     """HTML for a list of coloured swatches with labels (the layer legend)."""
     rows = "".join(
-        f'<div><span style="display:inline-block;width:14px;height:4px;margin-right:6px;'
+        f'<div><span style="display:inline-block;width:14px;height:6px;margin-right:6px;'
         f'vertical-align:middle;background:{css(c)}"></span>{label}</div>'
         for label, c in items
     )

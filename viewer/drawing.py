@@ -12,6 +12,7 @@ never z-fight with the ground or with each other.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -34,9 +35,15 @@ LAYERS: dict[str, str] = {
     "ants": "ant tours",
     "pheromone": "pheromone",
     "best": "best path",
-    "corridor": "corridor optimum (ghost)",
+    "corridor": "corridor optimum (ghost, once revealed)",
 }
+HIDDEN_UNTIL_REVEALED = frozenset({"corridor", "visibility/path"})
+"""Nodes that give the answer away: shown only after "Reveal optimum"."""
 DEFAULT_HIDDEN = frozenset({"cells", "visibility", "graph"})
+WALL_HEIGHT = 0.03
+"""Obstacle height in field extents; labels float just above it so walls never hide them."""
+BAR_HEIGHT = 0.12
+"""Tallest pheromone bar, in field extents."""
 MAX_AUTO_LABELS = 80
 """Scenes with more link lines start with their V labels hidden."""
 
@@ -109,6 +116,7 @@ class Drawing:
         self.api = api
         self.visible: dict[str, bool] = {k: k not in DEFAULT_HIDDEN for k in LAYERS}
         self.layers: dict[str, list[Any]] = {k: [] for k in LAYERS}
+        self.layer_keys: dict[str, list[str]] = {k: [] for k in LAYERS}
         self.nodes: dict[str, Any] = {}
         self.unit = 1.0
         self.marker = 1.0  # marker scale (<= 1) for dense scenes
@@ -116,14 +124,30 @@ class Drawing:
         self.gizmos: dict[str, Any] = {}
         self._const_colors: dict[str, colors.Rgb] = {}
         self._labels_chosen = False  # the user toggled the labels layer: respect their choice
+        self.revealed = False
+        self.wall = 0.0
+        self.dist_labels: list[Any] = []
+        self._settled: set[int] = set()
 
     # ------------------------------------------------------------------ helpers
     def _add(self, layer: str | None, key: str, handle: Any) -> Any:
         self.nodes[key] = handle
         if layer is not None:
             self.layers[layer].append(handle)
-            handle.visible = self.visible[layer]
+            self.layer_keys[layer].append(key)
+            handle.visible = self._shown(layer, key)
         return handle
+
+    def _shown(self, layer: str, key: str) -> bool:
+        return self.visible[layer] and (self.revealed or key not in HIDDEN_UNTIL_REVEALED)
+
+    def set_revealed(self, revealed: bool) -> None:
+        """Show or hide the optima's ghosts (their layers' checkboxes still apply)."""
+        self.revealed = bool(revealed)
+        for key in HIDDEN_UNTIL_REVEALED:
+            layer = "corridor" if key == "corridor" else "visibility"
+            if key in self.nodes:
+                self.nodes[key].visible = self._shown(layer, key)
 
     def _segments(self, layer: str | None, key: str, segs: np.ndarray, rgb: colors.Rgb,
                   z: float, px: float) -> Any:
@@ -155,6 +179,7 @@ class Drawing:
         if self.nodes:
             self.api.remove_by_name(ROOT)
         self.layers = {k: [] for k in LAYERS}
+        self.layer_keys = {k: [] for k in LAYERS}
         self.nodes = {}
         self.gizmos = {}
         self._const_colors = {}
@@ -174,8 +199,10 @@ class Drawing:
         corners = np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax], [xmin, ymin]])
         self._segments(None, "border", polyline_segments(corners), colors.BORDER, 0.1 * u, 2.0)
 
-        # Obstacles extruded from their shapely polygons.
-        height = 0.06 * extent
+        # Obstacles extruded from their shapely polygons. Low: thin walls (maze, concave) of
+        # the 3D view's height would hide the links, labels and T behind them.
+        height = WALL_HEIGHT * extent
+        self.wall = height
         for i, poly in enumerate(scene.obstacles):
             mesh = trimesh.creation.extrude_polygon(poly, height)
             self._add("obstacles", f"obstacles/{i}", api.add_mesh_simple(
@@ -198,11 +225,11 @@ class Drawing:
         self._add("links", "midpoints", api.add_point_cloud(
             f"{ROOT}/midpoints", lift(mids, 0.45 * u), colors.MIDPOINT,
             point_size=2.2 * mk, point_shape="circle", precision="float32"))
-        if len(mids) > MAX_AUTO_LABELS and not self._labels_chosen:
-            self.visible["labels"] = False  # hundreds of labels hide the scene; opt in
+        if not self._labels_chosen:  # hundreds of labels hide a scene: opt in there
+            self.visible["labels"] = len(mids) <= MAX_AUTO_LABELS
         for k, m in enumerate(mids):
             self._add("labels", f"labels/V{k + 1}", api.add_label(
-                f"{ROOT}/labels/V{k + 1}", f"V{k + 1}", position=tuple(lift(m, 1.0 * u)),
+                f"{ROOT}/labels/V{k + 1}", f"V{k + 1}", position=tuple(lift(m, height + 0.5 * u)),
                 anchor="bottom-center", font_screen_scale=0.75))
 
         # Optional layers: convex cells (outlines) and the visibility graph (filled per route).
@@ -230,7 +257,20 @@ class Drawing:
         self._add("pheromone", "pheromone", api.add_point_cloud(
             f"{ROOT}/pheromone", np.zeros((0, 3), np.float32), colors.ANT_SHORT,
             point_size=1.6 * mk, point_shape="circle", precision="float32"))
+        self._add("ants", "ant_heads", api.add_point_cloud(
+            f"{ROOT}/ant_heads", np.zeros((0, 3), np.float32), colors.ANT_SHORT,
+            point_size=2.4 * mk, point_shape="circle", precision="float32"))
+        # Pheromone bars: one vertical segment per candidate point, as tall as its pheromone
+        # (the third dimension put to use; from above, the 2D view, they are the dots' colours).
+        self._add("pheromone", "pheromone/bars", api.add_line_segments(
+            f"{ROOT}/pheromone_bars", np.zeros((0, 2, 3), np.float32),
+            np.zeros((0, 2, 3), np.uint8), thickness=4.0, thickness_units="screen"))
         self._segments("best", "best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u, 4.0)
+        self._segments(None, "inspect", np.zeros((0, 2, 2)), colors.DIJKSTRA_CURRENT, 1.5 * u,
+                       7.0)
+        # Colony B of a race: its tours and best path in cool colours, beside A's warm ones.
+        self._segments("ants", "ants_b", np.zeros((0, 2, 2)), colors.RACE_B_ITER, 0.95 * u, 1.0)
+        self._segments("best", "best_b", np.zeros((0, 2, 2)), colors.RACE_B, 1.45 * u, 4.0)
 
         # Start and target: a gizmo held on the ground plane, with a ball and a label.
         limits = ((xmin, xmax), (ymin, ymax), (0.0, 0.0))
@@ -244,15 +284,18 @@ class Drawing:
             self.nodes[f"{key}/ball"] = api.add_icosphere(
                 f"{ROOT}/{key}/ball", radius=2.6 * u, color=rgb, position=(0.0, 0.0, 2.6 * u))
             self.nodes[f"{key}/label"] = api.add_label(
-                f"{ROOT}/{key}/label", key, position=(0.0, 0.0, 6.0 * u), anchor="bottom-center")
+                f"{ROOT}/{key}/label", key, position=(0.0, 0.0, height + 3.0 * u),
+                anchor="bottom-center")
 
     # ------------------------------------------------------------------ per route
     def set_visibility_edges(self, edges: np.ndarray) -> None:
         """Draw the visibility graph's corner-to-corner edges (a per-scene layer)."""
         self.set_segments("visibility/edges", edges, colors.VISIBILITY, 0.25 * self.unit)
 
-    def set_route(self, route: Any) -> None:
+    def set_route(self, route: Any, revealed: bool | None = None) -> None:
         """Draw what depends on S/T but not on the animation: graph, optima."""
+        if revealed is not None:
+            self.set_revealed(revealed)
         u = self.unit
         g = route.graph
         pts = np.asarray(g.points, dtype=np.float64).reshape(-1, 2)
@@ -263,19 +306,39 @@ class Drawing:
         self.set_segments("corridor", polyline_segments(corridor), colors.CORRIDOR_GHOST, 1.0 * u)
         glob = route.global_opt.path if route.global_opt is not None else None
         self.set_segments("visibility/path", polyline_segments(glob), colors.GLOBAL_OPT, 1.6 * u)
+        self._distance_labels(g, pts)
         self.clear_colony()
+
+    def _distance_labels(self, graph: Any, pts: np.ndarray) -> None:
+        """One label per graph node for Dijkstra's tentative distance (small graphs only:
+        hundreds of labels would bury a scene like forest)."""
+        for key in [k for k in self.nodes if k.startswith("dist/")]:
+            self.nodes.pop(key).remove()
+        self.layer_keys["dijkstra"] = [k for k in self.layer_keys["dijkstra"]
+                                       if not k.startswith("dist/")]
+        self.dist_labels = []
+        if len(pts) > MAX_AUTO_LABELS:
+            return
+        z = self.wall + 0.5 * self.unit
+        for i, p in enumerate(pts):
+            h = self.api.add_label(f"{ROOT}/dist/{i}", "", position=tuple(lift(p, z)),
+                                   anchor="top-center", font_screen_scale=0.7)
+            self._add("dijkstra", f"dist/{i}", h)
+            self.dist_labels.append(h)
 
     def set_dijkstra(self, route: Any, step: Any | None, finished: bool) -> None:
         """Colour the midpoint-graph nodes by Dijkstra's sets after ``step``.
 
-        N (not yet settled) grey, M (settled) orange, the node just moved yellow; the
-        predecessor tree of M in orange; once ``finished`` the initial path in blue.
+        N (tentative) pale blue, M (settled) navy, the node just moved gold, the predecessor
+        tree of M; once ``finished`` only the initial path (the tree would look like ant
+        tours under the colony).
         """
         u = self.unit
         g = route.graph
         pts = np.asarray(g.points, dtype=np.float64).reshape(-1, 2)
         cols = np.broadcast_to(np.asarray(colors.DIJKSTRA_N, np.uint8), (len(pts), 3)).copy()
         tree = np.zeros((0, 2, 2))
+        self._settled = set() if step is None else {int(i) for i in step.order}
         if step is not None:
             order = [int(i) for i in step.order]
             cols[order] = colors.DIJKSTRA_M_DONE if finished else colors.DIJKSTRA_M
@@ -286,14 +349,30 @@ class Drawing:
             if pairs:
                 idx = np.asarray(pairs, dtype=np.int64)
                 tree = pts[idx]
-        handle = self.nodes["dijkstra/nodes"]
-        handle.points = lift(pts, 0.8 * u)
-        handle.colors = cols
-        # Once the search is over the tree is context, not news: draw it faded.
-        self.set_segments("dijkstra/tree", tree,
-                          colors.DIJKSTRA_TREE_DONE if finished else colors.DIJKSTRA_TREE, 0.7 * u)
+        set_cloud(self.nodes["dijkstra/nodes"], lift(pts, 0.8 * u), cols)
+        if finished:
+            tree = np.zeros((0, 2, 2))
+        self.set_segments("dijkstra/tree", tree, colors.DIJKSTRA_TREE, 0.7 * u)
+        self._show_distances(step, finished)
         path = route.dijkstra.path if finished and route.dijkstra.reachable else None
         self.set_segments("dijkstra/path", polyline_segments(path), colors.INITIAL_PATH, 1.1 * u)
+
+    def _show_distances(self, step: Any | None, finished: bool) -> None:
+        """Tentative distances on the nodes: "∞" unreached, "✓ d" settled, "▶ d" current."""
+        labels = getattr(self, "dist_labels", [])
+        show = not finished and step is not None and self.visible["dijkstra"]
+        for i, h in enumerate(labels):
+            if not show:
+                if h.visible:
+                    h.visible = False
+                continue
+            d = float(step.dist[i])
+            mark = "▶ " if i == step.settled else ("✓ " if i in self._settled else "")
+            text = f"{mark}{d:.1f}" if math.isfinite(d) else "∞"
+            if h.text != text:
+                h.text = text
+            if not h.visible:
+                h.visible = True
 
     # ------------------------------------------------------------------ per iteration
     def clear_colony(self) -> None:
@@ -301,26 +380,30 @@ class Drawing:
         u = self.unit
         self.set_segments("ants", np.zeros((0, 2, 2)), colors.ANT_LONG, 0.9 * u)
         self.set_segments("best", np.zeros((0, 2, 2)), colors.BEST_PATH, 1.4 * u)
-        self.nodes["pheromone"].points = np.zeros((0, 3), np.float32)
-        self.nodes["pheromone"].colors = np.zeros((0, 3), np.uint8)
+        self.set_segments("ants_b", np.zeros((0, 2, 2)), colors.RACE_B_ITER, 0.95 * u)
+        self.set_segments("best_b", np.zeros((0, 2, 2)), colors.RACE_B, 1.45 * u)
+        set_cloud(self.nodes["pheromone"], np.zeros((0, 3), np.float32),
+                  np.zeros((0, 3), np.uint8))
+        bars = self.nodes["pheromone/bars"]
+        bars.points = np.zeros((0, 2, 3), np.float32)
+        bars.colors = np.zeros((0, 2, 3), np.uint8)
 
-    def set_snapshot(self, snap: Any, portals: np.ndarray) -> tuple[float, float]:
-        """Draw one colony iteration; returns the pheromone (min, max) for the legend."""
+    def set_snapshot(self, snap: Any, portals: np.ndarray, snap_b: Any = None
+                     ) -> tuple[float, float]:
+        """Draw one colony iteration (and colony B's in a race); returns the pheromone
+        (min, max) of colony A for the colour bar."""
         u = self.unit
-        tours = np.asarray(snap.tours, dtype=np.float64)
-        if tours.ndim == 3 and tours.shape[1] >= 2:
-            segs = np.stack([tours[:, :-1], tours[:, 1:]], axis=2).reshape(-1, 2, 2)
-            lengths = np.asarray(snap.lengths, dtype=np.float64).ravel()
-            lo, hi = float(np.min(lengths)), float(np.max(lengths))
-            t = (lengths - lo) / (hi - lo) if hi > lo else np.zeros_like(lengths)
-            ant_cols = colors.blend(colors.ANT_SHORT, colors.ANT_LONG, t)
-            seg_cols = np.repeat(ant_cols, tours.shape[1] - 1, axis=0)
-            seg_cols = np.repeat(seg_cols[:, None, :], 2, axis=1)
-        else:
-            segs = np.zeros((0, 2, 2))
-            seg_cols = np.zeros((0, 2, 3), np.uint8)
+        segs, seg_cols = tour_segments(snap, colors.ANT_SHORT, colors.ANT_LONG)
         self.set_segments("ants", segs, seg_cols, 0.9 * u)
         self.set_segments("best", polyline_segments(snap.best_path), colors.BEST_PATH, 1.4 * u)
+        if snap_b is not None:
+            segs, seg_cols = tour_segments(snap_b, colors.RACE_B, colors.RACE_B_ITER)
+            self.set_segments("ants_b", segs, seg_cols, 0.95 * u)
+            self.set_segments("best_b", polyline_segments(snap_b.best_path), colors.RACE_B,
+                              1.45 * u)
+        else:
+            self.set_segments("ants_b", np.zeros((0, 2, 2)), colors.RACE_B_ITER, 0.95 * u)
+            self.set_segments("best_b", np.zeros((0, 2, 2)), colors.RACE_B, 1.45 * u)
         pts, values = pheromone_points(snap, portals)
         if len(values):
             vlo, vhi = float(values.min()), float(values.max())
@@ -328,10 +411,35 @@ class Drawing:
         else:
             vlo = vhi = 0.0
             norm = values
-        handle = self.nodes["pheromone"]
-        handle.points = lift(pts, 1.2 * u)
-        handle.colors = colors.heat(norm)
+        heat = colors.heat(norm)
+        set_cloud(self.nodes["pheromone"], lift(pts, 1.2 * u), heat)
+        bars = self.nodes["pheromone/bars"]
+        bars.points = pheromone_bars(pts, norm, 1.2 * u, BAR_HEIGHT * 200.0 * u)
+        bars.colors = np.repeat(heat[:, None, :], 2, axis=1)
         return vlo, vhi
+
+    def set_walk(self, snap: Any, fraction: float) -> None:
+        """Ants part-way along this iteration's tours (slow speeds): each ant has walked
+        ``fraction`` of its own tour; the pheromone is not touched until they arrive."""
+        u = self.unit
+        segs, heads = walked_segments(np.asarray(snap.tours, dtype=np.float64), fraction)
+        _, cols = tour_segments(snap, colors.ANT_SHORT, colors.ANT_LONG)
+        self.set_segments("ants", segs, cols if len(cols) == len(segs) else colors.ANT_SHORT,
+                          0.9 * u)
+        head_cols = np.broadcast_to(np.asarray(colors.ANT_SHORT, np.uint8), (len(heads), 3))
+        set_cloud(self.nodes["ant_heads"], lift(heads, 1.0 * u), head_cols.copy())
+
+    def clear_walk(self) -> None:
+        """No ant heads (the ants have arrived)."""
+        if len(self.nodes["ant_heads"].points):
+            set_cloud(self.nodes["ant_heads"], np.zeros((0, 3), np.float32),
+                      np.zeros((0, 3), np.uint8))
+
+    def set_inspected(self, link: np.ndarray | None) -> None:
+        """Highlight the link of the probability inspector (None: none)."""
+        segs = np.zeros((0, 2, 2)) if link is None else np.asarray(link).reshape(1, 2, 2)
+        if len(self.nodes["inspect"].points) or len(segs):
+            self.set_segments("inspect", segs, colors.DIJKSTRA_CURRENT, 1.5 * self.unit)
 
     # ------------------------------------------------------------------ misc
     def set_layer(self, layer: str, visible: bool) -> None:
@@ -339,8 +447,8 @@ class Drawing:
         self.visible[layer] = bool(visible)
         if layer == "labels":
             self._labels_chosen = True
-        for h in self.layers.get(layer, []):
-            h.visible = bool(visible)
+        for key in self.layer_keys.get(layer, []):
+            self.nodes[key].visible = self._shown(layer, key)
 
     def set_endpoint(self, key: str, pos: Sequence[float], valid: bool = True) -> None:
         """Move the S/T gizmo (does not fire its callbacks) and colour its ball."""
@@ -351,6 +459,70 @@ class Drawing:
         """Colour the S/T ball: its own colour when valid, magenta while invalid."""
         rgb = (colors.START if key == "S" else colors.TARGET) if valid else colors.INVALID
         self.nodes[f"{key}/ball"].color = rgb
+
+
+def tour_segments(snap: Any, short: colors.Rgb, long: colors.Rgb
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Every ant's tour as segments, coloured from ``short`` (the iteration's shortest) to
+    ``long``: (S, 2, 2) points and (S, 2, 3) colours."""
+    tours = np.asarray(snap.tours, dtype=np.float64)
+    if tours.ndim != 3 or tours.shape[1] < 2:
+        return np.zeros((0, 2, 2)), np.zeros((0, 2, 3), np.uint8)
+    segs = np.stack([tours[:, :-1], tours[:, 1:]], axis=2).reshape(-1, 2, 2)
+    lengths = np.asarray(snap.lengths, dtype=np.float64).ravel()
+    lo, hi = float(np.min(lengths)), float(np.max(lengths))
+    t = (lengths - lo) / (hi - lo) if hi > lo else np.zeros_like(lengths)
+    ant_cols = colors.blend(short, long, t)
+    seg_cols = np.repeat(ant_cols, tours.shape[1] - 1, axis=0)
+    return segs, np.repeat(seg_cols[:, None, :], 2, axis=1)
+
+
+def walked_segments(tours: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each ant's tour cut at ``fraction`` of its length: the (m * (n + 1), 2, 2) segments
+    (those not reached yet have zero length) and the (m, 2) positions of the ants."""
+    tours = np.asarray(tours, dtype=np.float64)
+    if tours.ndim != 3 or tours.shape[1] < 2:
+        return np.zeros((0, 2, 2)), np.zeros((0, 2))
+    a, b = tours[:, :-1], tours[:, 1:]
+    seg_len = np.hypot(*(b - a).transpose(2, 0, 1))  # (m, k)
+    end = np.cumsum(seg_len, axis=1)
+    start = end - seg_len
+    walked = np.clip(fraction, 0.0, 1.0) * end[:, -1:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(seg_len > 0, (walked - start) / seg_len, 1.0)
+    t = np.clip(t, 0.0, 1.0)[..., None]
+    tip = a + (b - a) * t
+    segs = np.stack([a, tip], axis=2)  # (m, k, 2, 2)
+    k = np.minimum((t[..., 0] > 0).sum(axis=1), tours.shape[1] - 1)  # segments begun
+    idx = np.maximum(k - 1, 0)
+    heads = tip[np.arange(len(tours)), idx]
+    heads = np.where((k == 0)[:, None], tours[:, 0], heads)
+    return segs.reshape(-1, 2, 2), heads
+
+
+def pheromone_bars(points: np.ndarray, norm: np.ndarray, z0: float, height: float
+                   ) -> np.ndarray:
+    """Vertical bars (N, 2, 3) at ``points`` from ``z0`` up by ``norm * height`` (norm in
+    [0, 1]: the pheromone relative to the current minimum and maximum)."""
+    p = np.asarray(points, dtype=np.float32).reshape(-1, 2)
+    h = np.clip(np.nan_to_num(np.asarray(norm, dtype=np.float32).ravel()), 0.0, 1.0)
+    out = np.empty((len(p), 2, 3), np.float32)
+    out[:, :, :2] = p[:, None, :]
+    out[:, 0, 2] = z0
+    out[:, 1, 2] = z0 + h * height
+    return out
+
+
+def set_cloud(handle: Any, points: np.ndarray, cols: np.ndarray) -> None:
+    """Assign a point cloud's points and per-point colours.
+
+    An empty cloud gets one uniform colour instead of an empty colour buffer: viser's client
+    logs "Invalid color buffer length, got 0" for the latter.
+    """
+    if len(points) == 0:
+        cols = np.asarray(colors.GROUND, np.uint8)
+    handle.points = points
+    handle.colors = cols
 
 
 def pheromone_points(snap: Any, portals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -371,6 +543,9 @@ def pheromone_points(snap: Any, portals: np.ndarray) -> tuple[np.ndarray, np.nda
     a = portals[:, 0][:, None, :]
     b = portals[:, 1][:, None, :]
     pts = a + (b - a) * grid[:, :, None]  # (n, G, 2)
+    heat = getattr(snap, "heat_values", None)  # a replay frame carries them
+    if heat is not None:
+        return pts.reshape(-1, 2), np.asarray(heat, dtype=np.float64).ravel()
     values = np.zeros(grid.shape, dtype=np.float64)
     pher = snap.pheromone
     for i in range(n):
