@@ -14,15 +14,18 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from itertools import combinations
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
-from scipy.spatial import cKDTree
 from shapely.geometry import Point, Polygon, box
 
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, Raster, frozen, split_polygons
 from planner.scene import Scene, SceneError
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 _ANGLE_EPS = 1e-9
 _NEAREST = 12
@@ -176,6 +179,9 @@ def automatic_links(scene: Scene, tol: float) -> np.ndarray:
     verts = _vertices(scene)
     if len(verts) == 0:
         return np.zeros((0, 2, 2))
+    # scipy.spatial costs ~0.2-0.4 s to import: only scenes with automatic links pay for it
+    from scipy.spatial import cKDTree
+
     corners = _Corners(scene, verts, tol)
     tree = cKDTree(verts)
     obstacles = _Obstacles(scene, tol)
