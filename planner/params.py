@@ -109,6 +109,12 @@ COLONY_PARAMS: tuple[Param, ...] = (
     Param("restart", "--restart", "on", None, None, None,
           "improved: re-initialise the pheromone when the colony stagnates (ours; off = the "
           "paper's dynamics)", "choice", ("on", "off"), False, "restart"),
+    Param("mmas", "--mmas", "on", None, None, None,
+          "improved: MAX-MIN pheromone limits and best-since-restart deposits (ours, ACOTSP)",
+          "choice", ("on", "off"), False, "MMAS"),
+    Param("local_search", "--local-search", "on", None, None, None,
+          "improved: point-exchange local search on each iteration-best tour (ours)",
+          "choice", ("on", "off"), False, "local search"),
     Param("grid", "--grid", 11, 2, 1001, 1,
           "lambda grid: N evenly spaced values in [0, 1], or 'paper' for {0.1, ..., 1.0}",
           "grid", ("paper",), True, "grid", 101),
@@ -207,6 +213,8 @@ class ColonyParams:
     global_update: str = "floor"
     global_floor: float = 0.01
     restart: str = "on"
+    mmas: str = "on"
+    local_search: str = "on"
     grid: GridValue = 11
     refine: bool = False
     seed: int = 0
@@ -238,11 +246,21 @@ class ColonyParams:
         """Build from a (possibly partial) dict; missing keys take their defaults.
 
         Raises:
-            ValueError: naming unknown keys, or a value out of range.
+            ValueError: for a non-dict, naming unknown keys, a nested value, or a value out of
+                range (one line each).
         """
-        unknown = sorted(set(data) - set(PARAMS_BY_NAME))
+        if not isinstance(data, dict):
+            kind = {list: "a list", str: "a string", bool: "a boolean", type(None): "null"}.get(
+                type(data), f"a {type(data).__name__}")
+            raise ValueError(f"colony parameters must be an object of name: value, got {kind}")
+        unknown = sorted(ascii(k)[:40] if not isinstance(k, str) or not k.isidentifier()
+                         else k for k in set(data) - set(PARAMS_BY_NAME))
         if unknown:
-            raise ValueError(f"unknown colony parameter(s): {', '.join(unknown)}")
+            raise ValueError(f"unknown colony parameter(s): {', '.join(unknown[:5])}")
+        for name, value in data.items():
+            if isinstance(value, (list, dict, tuple, set)):  # never echo a nested value
+                raise ValueError(f"{name}: expected a single value, got a "
+                                 f"{'list' if isinstance(value, (list, tuple)) else 'mapping'}")
         return cls(**data)
 
     def changed_structural(self, other: ColonyParams) -> bool:
