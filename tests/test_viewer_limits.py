@@ -87,12 +87,14 @@ def test_one_hostile_tab_is_bounded_and_freed(server):
                         ("ants", 1e300), ("ants", "many"), ("grid", "-3"), ("ants", None)):
         b.send_value(b.gui_uuid(label[name]), value)
     b.send_value(b.gui_uuid("speed (iterations/s)"), -5)
-    # The biggest colony the viewer accepts, at unlimited speed.
+    # The biggest colonies the viewer accepts, racing, at unlimited speed (the replay keeps
+    # its frames meanwhile).
     b.send_value(b.gui_uuid(label["ants"]), int(PARAMS_BY_NAME["ants"].viewer_hi))
     b.send_value(b.gui_uuid(label["grid"]), str(int(PARAMS_BY_NAME["grid"].viewer_hi)))
     b.send_value(b.gui_uuid(label["iterations"]), int(PARAMS_BY_NAME["iterations"].viewer_hi))
     b.send_value(b.gui_uuid("unlimited speed"), True)
     b.send_value(b.gui_uuid("animate Dijkstra"), False)
+    b.send_value(b.gui_uuid("Race: A classic vs B improved"), True)  # two such colonies
     b.send("GuiUpdateMessage", uuid=b.gui_uuid("Play"), updates={"value": True})
     peak_rss = 0
     end = time.monotonic() + 8.0
