@@ -2,7 +2,7 @@
 
 Run from the repository root (needs Debian's chromium and the PyPI playwright package)::
 
-    python benchmarks/viewer_screenshots.py     # docs/screenshots/viewer-{dijkstra,3d,2d,race}.png
+    python benchmarks/viewer_screenshots.py   # docs/screenshots/viewer-*.png (6 pictures)
 
 The server runs in this process; the page is driven like a user would (Play button), and the
 script waits until the colony is mid-run before each shot. viser's permanent "software WebGL"
@@ -88,6 +88,39 @@ def main(argv: list[str] | None = None) -> int:
                      and session.iteration >= 3 * args.iteration, 240)
             session.request("pause")
             shot("viewer-race.png")
+
+            def click_text(text: str) -> None:  # folder titles: open a collapsed folder
+                page.evaluate("""t => {
+                    const all = [...document.querySelectorAll('body *')].filter(
+                        e => e.textContent.trim() === t);
+                    all.sort((a, b) => a.querySelectorAll('*').length
+                                       - b.querySelectorAll('*').length);
+                    all[0].click(); all[0].scrollIntoView({block: 'start'});
+                }""", text)
+
+            # The lesson at Fig. 2 (its folder opened, Next figure twice).
+            session.request("race", False)
+            click_text("Lesson: the paper's figures")
+            for _ in range(2):
+                page.get_by_role("button", name="Next figure").evaluate("b => b.click()")
+                time.sleep(1.0)
+            wait_for(lambda: session.lesson is not None and session.lesson[1] == 1, 60)
+            wait_for(lambda: session.dstep_i >= 14, 120)
+            session.request("pause")
+            shot("viewer-lesson.png")
+            # The probability inspector on V6 after a few colony iterations.
+            session.request("lesson", "off")
+            session.request("animate", False)
+            for _ in range(5):
+                session.request("step")
+            wait_for(lambda: session.iteration >= 5, 60)
+            session.request("inspect", "V6")
+            wait_for(lambda: session.inspecting == "V6", 30)
+            for title in ("Lesson: the paper's figures", "Controls", "Stats",
+                          "Dijkstra: the sets M and N", "Probability inspector"):
+                click_text(title)  # fold the others away, open the inspector
+                time.sleep(0.5)
+            shot("viewer-inspector.png")
             ctx.close()
     finally:
         app.stop()

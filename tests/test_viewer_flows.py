@@ -473,3 +473,7 @@ def test_lesson_walks_the_papers_figures(tab):
     check_plot(s)
     browser.click(s.panels.lesson_prev)
     wait_for(lambda: "Fig. 3" in s.panels.caption.content)
+    browser.set_value(s.panels.lesson, "off")  # leaving it: the usual layers again
+    wait_for(lambda: s.lesson is None)
+    settled(s)
+    assert vis["ants"] and vis["pheromone"] and not vis["cells"] and s.panels.caption.content == ""

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from planner.lessons import load_lesson
 from viewer import handlers as h
+from viewer.drawing import DEFAULT_HIDDEN
 
 if TYPE_CHECKING:
     from viewer.session import Session
@@ -61,9 +62,13 @@ def on_reveal(s: Session, value: Any, client: Any) -> None:
 def on_lesson(s: Session, value: Any, client: Any) -> None:
     """Start a lesson (its scene and parameters, then its first figure), or end it."""
     name = str(value)
-    if name == "off":
+    if name == "off":  # leaving a lesson: the layers as a fresh session has them
         s.lesson = None
         s.panels.caption.content = ""
+        for key in s.drawing.visible:
+            h.on_layer(s, (key, key not in DEFAULT_HIDDEN), None)
+        if client is None:
+            s.panels.lesson.value = "off"
         return
     lesson = load_lesson(name)
     if client is None:
