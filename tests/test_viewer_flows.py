@@ -295,6 +295,10 @@ def test_race_two_colonies_one_plot(tab):
     assert s.run.params.beta != 6.0
     browser.set_value(s.panels.reveal, True)
     wait_for(lambda: "grid" in s.panels.stats.content and "search" in s.panels.stats.content)
+    browser.set_value(s.panels.scene, "maze")  # a scene change keeps the race going
+    wait_for(lambda: s.scene.name == "maze", 60)
+    browser.click(s.panels.step)
+    wait_for(lambda: s.run.snapshot_b is not None and s.iteration == 1)
     browser.set_value(s.panels.race, False)
     wait_for(lambda: s.run.params_b is None)
     settled(s)

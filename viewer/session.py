@@ -239,7 +239,8 @@ class Session:
         scene = problem.scene
         s = tuple(map(float, start if start is not None else scene.start))
         t = tuple(map(float, target if target is not None else scene.target))
-        run = Run(problem.free_space, s, t, self.params, animate=self.animate)
+        race = self.run.params_b if self.run is not None else None  # a race goes on
+        run = Run(problem.free_space, s, t, self.params, animate=self.animate, params_b=race)
         self.problem = problem
         self.snap_deadline.clear()
         self.drawing.build_scene(scene, problem.free_space)
