@@ -23,6 +23,7 @@ EXIT_NO_PATH = 3
 
 CONFIG_MAX_BYTES = 1024 * 1024
 CONFIG_MAX_DEPTH = 4
+CONFIG_MAX_VALUES = 10_000
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -119,7 +120,8 @@ def _read_config(path: str) -> dict[str, Any]:
     from planner.params import ColonyParams
 
     try:
-        data = read_json_file(path, max_bytes=CONFIG_MAX_BYTES, max_depth=CONFIG_MAX_DEPTH)
+        data = read_json_file(path, max_bytes=CONFIG_MAX_BYTES, max_depth=CONFIG_MAX_DEPTH,
+                              max_values=CONFIG_MAX_VALUES)
         return ColonyParams.from_dict(data).to_dict()
     except JSONFileError as exc:
         raise _UsageError(f"antlink: error: --config {exc}") from None

@@ -14,7 +14,9 @@ Decisions (documented in ``docs/scene-format.md``):
   so a file that grows meanwhile is still refused);
 - UTF-8 only; a UTF-8 byte-order mark is skipped (editors on Windows write one), UTF-16/32
   and NUL bytes are refused with a hint;
-- containers nested deeper than ``max_depth`` are refused;
+- containers nested deeper than ``max_depth`` are refused, and so are files of more than
+  ``max_values`` values (counted before parsing as commas plus opening brackets, an upper
+  bound), which bounds the parsed file's memory;
 - a key repeated in one object is refused (``json`` would silently keep the last one);
 - every string, key or value, must be valid Unicode (no unpaired surrogates);
 - number literals too large for a float (``1e400``, a 4000-digit integer) are kept as
@@ -33,13 +35,18 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["JSONFileError", "HugeNumber", "read_json_file", "MAX_BYTES", "MAX_DEPTH",
-           "number_text"]
+           "MAX_VALUES", "number_text", "quote"]
 
 MAX_BYTES = 16 * 1024 * 1024
 """Default size limit of a JSON file (16 MiB: a 10 000-obstacle scene takes about 1.5 MB)."""
 
 MAX_DEPTH = 32
 """Default nesting limit (a scene needs 4 levels: object, obstacles, polygon, vertex)."""
+
+MAX_VALUES = 1_000_000
+"""Default limit on the number of JSON values (a 10 000-obstacle scene holds about 200 000).
+Memory of the parsed file is bounded by this, not by its size: 16 MiB of ``[],`` would be
+5.6 million lists and 860 MB."""
 
 # Integer literals longer than this are not converted exactly (Python refuses > 4300 digits,
 # and nothing in a scene needs more than a float's 17 significant digits).
@@ -109,7 +116,7 @@ def quote(text: str, width: int = 40) -> str:
 
 
 def read_json_file(path: str | Path, *, max_bytes: int = MAX_BYTES,
-                   max_depth: int = MAX_DEPTH) -> Any:
+                   max_depth: int = MAX_DEPTH, max_values: int = MAX_VALUES) -> Any:
     """Read, decode and parse a JSON file within the limits above.
 
     Raises:
@@ -118,6 +125,10 @@ def read_json_file(path: str | Path, *, max_bytes: int = MAX_BYTES,
     src = str(path)
     data = _read_limited(src, max_bytes)
     text = _decode(src, data)
+    values = text.count(",") + text.count("[") + text.count("{") + 1
+    if values > max_values:
+        raise JSONFileError(f"{src}: holds up to {values} JSON values (commas and brackets), "
+                            f"more than the limit of {max_values}")
     try:
         value = json.loads(text, object_pairs_hook=_pairs, parse_int=_parse_int,
                            parse_float=_parse_float)

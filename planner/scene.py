@@ -40,6 +40,8 @@ MAX_FILE_BYTES = 16 * 1024 * 1024
 """Largest scene file read (a 10 000-obstacle forest is about 1.5 MB)."""
 MAX_DEPTH = 32
 """Deepest JSON nesting (a scene needs 4 levels; ``results`` may use the rest)."""
+MAX_VALUES = 1_000_000
+"""Most JSON values in a file (a 10 000-obstacle forest holds about 200 000)."""
 MAX_OBSTACLES = 10_000
 MAX_VERTICES = 10_000
 """Vertices of one obstacle."""
@@ -144,7 +146,8 @@ def load_scene(name_or_path: str | Path) -> Scene:
     """
     path = scene_path(str(name_or_path))
     try:
-        data = read_json_file(path, max_bytes=MAX_FILE_BYTES, max_depth=MAX_DEPTH)
+        data = read_json_file(path, max_bytes=MAX_FILE_BYTES, max_depth=MAX_DEPTH,
+                              max_values=MAX_VALUES)
     except JSONFileError as exc:
         raise SceneError(str(exc)) from None
     return scene_from_dict(data, source=str(path))

@@ -98,6 +98,9 @@ BAD_FILES: dict[str, tuple[str | bytes, str]] = {
     "deep_lists_100000": ("[" * 100000 + "]" * 100000, "nested more than 32 levels deep"),
     "deep_results_40": (text()[:-1] + ', "results": ' + "[" * 40 + "]" * 40 + "}",
                         "nested more than 32 levels deep"),
+    "too_many_values": (text()[:-1] + ', "results": [' + "0," * 1_000_000 + "0]}",
+                        "holds up to 1000013 JSON values (commas and brackets), more than the "
+                        "limit of 1000000"),
     "deep_unclosed": ("[" * 50000, "nested more than 32 levels deep"),
     "top_level_list": ("[1, 2]", "the scene must be a JSON object, got a list"),
     "top_level_string": ('"paper"', "the scene must be a JSON object, got a string"),
@@ -392,6 +395,7 @@ BAD_CONFIGS = {
     "utf16": (codecs.BOM_UTF16_LE + '{"ants": 3}'.encode("utf-16-le"), "UTF-16 text"),
     "truncated": ('{"ants": 3', "invalid JSON at line 1"),
     "empty": ("", "the file is empty"),
+    "many_values": ("[" + "0," * 20_000 + "0]", "more than the limit of 10000"),
     "duplicate": ('{"ants": 3, "ants": 4}', "key 'ants' appears twice"),
     "unknown": ('{"wings": 2}', "unknown colony parameter(s): wings"),
     "out_of_range": ('{"rho": 2}', "rho=2: out of range [0, 1]"),
