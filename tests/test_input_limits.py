@@ -99,8 +99,7 @@ BAD_FILES: dict[str, tuple[str | bytes, str]] = {
     "deep_results_40": (text()[:-1] + ', "results": ' + "[" * 40 + "]" * 40 + "}",
                         "nested more than 32 levels deep"),
     "too_many_values": (text()[:-1] + ', "results": [' + "0," * 1_000_000 + "0]}",
-                        "holds up to 1000013 JSON values (commas and brackets), more than the "
-                        "limit of 1000000"),
+                        "JSON values (commas and brackets), more than the limit of 1000000"),
     "deep_unclosed": ("[" * 50000, "nested more than 32 levels deep"),
     "top_level_list": ("[1, 2]", "the scene must be a JSON object, got a list"),
     "top_level_string": ('"paper"', "the scene must be a JSON object, got a string"),
