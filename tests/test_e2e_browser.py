@@ -46,6 +46,9 @@ def browser_page():
             profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
             viewport={"width": 800, "height": 560})
         page = ctx.new_page()
+        page.console_errors = []
+        page.on("console", lambda m: page.console_errors.append(m.text)
+                if m.type == "error" else None)
         page.set_default_timeout(60_000)
         page.goto(f"http://127.0.0.1:{app.port}")
         page.wait_for_selector("canvas")
@@ -75,9 +78,11 @@ def test_controls_are_present(browser_page):
     for name in ("Play", "Pause", "Step", "Reset"):
         assert any(name == b.strip() for b in buttons), (name, buttons)
     text = _text(page)
-    for word in ("Parameters", "Scene", "Convergence", "Stats", "speed (it/s)"):
+    for word in ("Parameters", "Scene", "Convergence", "Stats", "speed (iterations/s)",
+                 "Reveal optimum"):
         assert word in text, word
-    assert _iteration_shown(page) == 0
+    assert "Dijkstra step 0 /" in text  # the status line, above the tabs
+    assert "168.37" not in text  # the answer stays hidden before Play (issue 9 item 3)
 
 
 def test_page_loads_and_canvas_renders(browser_page):
@@ -116,6 +121,23 @@ def test_play_advances_the_iteration_shown(browser_page):
     assert shown >= 3, f"iteration shown stayed at {shown}"
     page.get_by_role("button", name="Pause").evaluate("b => b.click()")
     wait_for(lambda: not session.playing, timeout=30)
+    assert session.wait_idle(30)
+    # The browser's uPlot chart (viser's test point): x fixed to 0..Nc, the curve up to the
+    # iteration reached (issue 9 item 1: it showed one point and a negative x axis).
+    nc, it = session.params.iterations, session.iteration
+    js = ("() => Object.values(window.__viserTestpoints?.uplots ?? {}).map(p => "
+          "[p.chart.scales.x.min, p.chart.scales.x.max, p.chart.data[0].length, "
+          "p.chart.data[0][p.chart.data[0].length - 1]])")
+    charts = []
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        charts = page.evaluate(js)
+        if charts and charts[0][3] == it:
+            break
+        time.sleep(0.5)
+    assert charts, "no uPlot chart on the page"
+    xmin, xmax, n, last = charts[0]
+    assert (xmin, xmax) == (0, nc) and n == it and last == it, charts
 
 
 def test_view_switch_moves_the_camera(browser_page):
@@ -129,3 +151,17 @@ def test_view_switch_moves_the_camera(browser_page):
     after = np.asarray(client.get_render(300, 480, transport_format="png", timeout=120))
     diff = np.abs(before[..., :3].astype(int) - after[..., :3].astype(int)).mean()
     assert diff > 5, f"the picture hardly changed ({diff:.1f})"
+
+
+def test_no_console_errors_from_the_scene(browser_page):
+    """Issue 9 item 10: no "Invalid color buffer length" (empty point clouds) on any load."""
+    app, page = browser_page
+    session = next(iter(app.sessions.values()))
+    session.request("scene", "maze")  # a scene load, then back
+    wait_for(lambda: session.scene.name == "maze", timeout=60)
+    session.request("scene", "paper")
+    wait_for(lambda: session.scene.name == "paper", timeout=60)
+    assert session.wait_idle(60)
+    time.sleep(2.0)  # let the browser apply what it was sent
+    bad = [e for e in page.console_errors if "color buffer" in e]
+    assert not bad, bad
