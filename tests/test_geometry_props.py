@@ -213,7 +213,7 @@ def test_gap_of_one_micrometre_is_passable_and_one_picometre_is_closed():
     for gap, passable in ((1e-6, True), (1e-2, True), (1e-12, False)):
         a = [[2, 2], [5, 2], [5, 5], [2, 5]]
         b = [[5 + gap, 5 + gap], [8, 5 + gap], [8, 8], [5 + gap, 8]]
-        for scale in (1.0, 1e-160, 1e6):
+        for scale in (1.0, 1e-90, 1e6):  # 1e-160 is refused (contract 1: size >= 1e-100)
             data = {"name": "g", "bounds": [0, 0, 10 * scale, 10 * scale],
                     "obstacles": [[[x * scale, y * scale] for x, y in o] for o in (a, b)],
                     "start": [1 * scale, 9 * scale], "target": [9 * scale, 1 * scale]}
