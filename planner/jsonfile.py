@@ -157,6 +157,8 @@ def _read_limited(src: str, max_bytes: int) -> bytes:
         raise JSONFileError(f"{src}: cannot read file: permission denied") from None
     except OSError as exc:
         raise JSONFileError(f"{src}: cannot open file: {exc.strerror or exc}") from None
+    except ValueError:  # a NUL byte in the name
+        raise JSONFileError(f"{quote(src)}: not a usable file name") from None
     try:
         info = os.fstat(fd)
         if stat.S_ISDIR(info.st_mode):

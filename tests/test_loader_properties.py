@@ -130,6 +130,11 @@ def test_random_json_values_give_scene_errors_only(value):
         assert "\n" not in str(exc)
 
 
+def test_nul_in_a_file_name_is_one_line(tmp_path):
+    with pytest.raises(JSONFileError, match="not a usable file name"):
+        read_json_file(str(tmp_path / "a\x00b.json"))
+
+
 def test_limits_are_consistent():
     assert MIN_SIZE * 1e9 < MAX_COORD and math.isfinite(MAX_COORD ** 2 * 4)
     assert np.finfo(float).tiny < MIN_SIZE ** 2  # areas of the smallest field stay normal
