@@ -362,6 +362,13 @@ BAD_FLAGS = {
     "serve_port_word": (["serve", "--port", "http"], "argument --port: invalid int value"),
     "serve_port_range": (["serve", "--port", "70000"], "--port 70000: must be 0..65535"),
     "serve_bad_scene": (["serve", "/dev/zero"], "is a device"),
+    "serve_start_one_number": (["serve", "--start", "1"],
+                               "antlink serve: error: argument --start: expected 2 arguments"),
+    "serve_start_in_obstacle": (["serve", "--start", "70", "140", "--port", "0"],
+                                "start (70, 140) lies inside obstacle 1"),
+    "serve_unknown_flag": (["serve", "--colour", "red"], "unrecognized argument(s): --colour"),
+    "debug_flag_still_one_line": (["--debug", "solve", "paper", "--ants", "0"],
+                                  "out of range [1, 2000]"),
 }
 
 
