@@ -455,3 +455,18 @@ def test_unwritable_bench_output_is_exit_2(tmp_path):
 def test_help_is_exit_0_without_error():
     proc = antlink("solve", "--help")
     assert proc.returncode == 0 and proc.stderr == "" and "--config" in proc.stdout
+
+
+def test_undecodable_file_name_is_printed_escaped(tmp_path):
+    """A file name that is not valid UTF-8 reaches messages and the table as an escape."""
+    raw = os.fsencode(tmp_path) + b"/\xffscene.json"
+    with open(raw, "wb") as fh:
+        fh.write(text(name=5).encode())
+    proc = subprocess.run([sys.executable, "-m", "planner.cli", "solve", raw], cwd=ROOT,
+                          capture_output=True, text=True, timeout=LIMIT_S)
+    assert_refused(proc, "\\udcffscene.json: field 'name' must be a non-empty string")
+    with open(raw, "wb") as fh:
+        fh.write(text().encode())
+    proc = subprocess.run([sys.executable, "-m", "planner.cli", "solve", raw, "--no-colony"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=LIMIT_S)
+    assert proc.returncode == 0 and "\\udcffscene.json" in proc.stdout
