@@ -18,7 +18,7 @@ from itertools import combinations
 import numpy as np
 import shapely
 from scipy.spatial import cKDTree
-from shapely.geometry import Point, Polygon, box
+from shapely.geometry import Point, Polygon
 
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, Raster, frozen, split_polygons
@@ -404,7 +404,6 @@ class _Corners:
         self._union = shapely.unary_union(scene.obstacles) if scene.obstacles else None
         if self._union is not None:
             shapely.prepare(self._union)
-        self._field = box(*scene.bounds)
 
     def sectors(self, p: tuple[float, float]) -> list[tuple[float, float]]:
         """Free angular sectors (start angle, width) at p between fixed boundary rays."""
@@ -416,15 +415,16 @@ class _Corners:
             out = [(0.0, 2 * math.pi)]
         else:
             angles = sorted(angles)
+            cands = []
             for i, a0 in enumerate(angles):
                 a1 = angles[(i + 1) % len(angles)]
                 width = (a1 - a0) % (2 * math.pi)
                 if len(angles) == 1:
                     width = 2 * math.pi
-                if width <= _ANGLE_EPS:
-                    continue
-                if self._is_free(p, a0 + width / 2, reach):
-                    out.append((a0, width))
+                if width > _ANGLE_EPS:
+                    cands.append((a0, width))
+            free = self._is_free(p, [a0 + w / 2 for a0, w in cands], reach)
+            out = [c for c, f in zip(cands, free) if f]
         self._sectors[p] = out
         return out
 
@@ -460,8 +460,10 @@ class _Corners:
             uniq.pop()
         return uniq, reach
 
-    def _is_free(self, p: tuple[float, float], angle: float, reach: float) -> bool:
-        # Probe just off p along the sector's bisector, well short of the nearest feature:
+    def _is_free(self, p: tuple[float, float], angles: Sequence[float], reach: float
+                 ) -> list[bool]:
+        """For each direction: is the point just off p that way in free space?"""
+        # Probe just off p along each sector's bisector, well short of the nearest feature:
         # the edges leaving p, and any other obstacle (a passable gap may be 1e-9 wide).
         xmin, ymin, xmax, ymax = self.scene.bounds
         r = min(1e-4 * max(xmax - xmin, ymax - ymin), 0.1 * reach)
@@ -473,10 +475,13 @@ class _Corners:
                 d = d[d > self.tol]
                 if len(d):
                     r = min(r, 0.5 * float(d.min()))
-        q = Point(p[0] + r * math.cos(angle), p[1] + r * math.sin(angle))
-        if not self._field.contains(q):
-            return False
-        return self._union is None or not self._union.contains(q)
+        a = np.asarray(angles, dtype=float)
+        x = p[0] + r * np.cos(a)
+        y = p[1] + r * np.sin(a)
+        free = (x > xmin) & (x < xmax) & (y > ymin) & (y < ymax)
+        if self._union is not None:
+            free &= ~shapely.contains_xy(self._union, x, y)
+        return free.tolist()
 
     def ok(self, p: tuple[float, float], link_angles: Sequence[float]) -> bool:
         """True if the links at p leave no free sub-sector wider than 180 degrees."""
