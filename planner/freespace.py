@@ -177,6 +177,7 @@ def automatic_links(scene: Scene, tol: float) -> np.ndarray:
     if len(verts) == 0:
         return np.zeros((0, 2, 2))
     corners = _Corners(scene, verts, tol)
+    corners.prepare([tuple(v) for v in verts.tolist()])
     tree = cKDTree(verts)
     obstacles = _Obstacles(scene, tol)
     cands = _candidates(scene, verts, tree, _NEAREST, tol, obstacles)
@@ -399,48 +400,80 @@ class _Corners:
         edges = [np.stack([c[:-1], c[1:]], axis=1) for o in scene.obstacles for r in _rings(o)
                  for c in [np.asarray(r.coords)]]
         self._edges = np.concatenate(edges) if edges else np.zeros((0, 2, 2))
-        self._edge_tree = shapely.STRtree(shapely.linestrings(self._edges)) \
-            if len(self._edges) else None
+        self._lines = shapely.linestrings(self._edges) if len(self._edges) else None
+        self._edge_tree = shapely.STRtree(self._lines) if len(self._edges) else None
         self._union = shapely.unary_union(scene.obstacles) if scene.obstacles else None
         if self._union is not None:
             shapely.prepare(self._union)
 
     def sectors(self, p: tuple[float, float]) -> list[tuple[float, float]]:
         """Free angular sectors (start angle, width) at p between fixed boundary rays."""
-        if p in self._sectors:
-            return self._sectors[p]
-        angles, reach = self._fixed_rays(p)
-        out: list[tuple[float, float]] = []
-        if not angles:
-            out = [(0.0, 2 * math.pi)]
-        else:
-            angles = sorted(angles)
+        if p not in self._sectors:
+            self.prepare([p])
+        return self._sectors[p]
+
+    def prepare(self, points: Sequence[tuple[float, float]]) -> None:
+        """Work out the sectors of many points at once: one tree query for the edges at all
+        of them, one for their probe radii, one containment test for every probe."""
+        todo = list(dict.fromkeys(p for p in points if p not in self._sectors))
+        if not todo:
+            return
+        xmin, ymin, xmax, ymax = self.scene.bounds
+        r0 = 1e-4 * max(xmax - xmin, ymax - ymin)
+        near: list[list[int]] = [[] for _ in todo]
+        dmin = np.full(len(todo), np.inf)
+        if self._edge_tree is not None:
+            pts = shapely.points(np.array(todo, dtype=float))
+            pi, ei = self._edge_tree.query(pts, predicate="dwithin", distance=self.tol)
+            for i, e in zip(pi.tolist(), ei.tolist()):
+                near[i].append(e)
+            # Probe well short of any other obstacle: a passable gap may be 1e-9 wide.
+            qi, qe = self._edge_tree.query(pts, predicate="dwithin", distance=r0)
+            d = shapely.distance(self._lines[qe], pts[qi])
+            far = d > self.tol
+            np.minimum.at(dmin, qi[far], d[far])
+        pending: list[tuple[tuple[float, float], list[tuple[float, float]]]] = []
+        probes: list[tuple[float, float]] = []
+        for k, p in enumerate(todo):
+            angles, reach = self._fixed_rays(p, self._edges[near[k]])
+            if not angles:
+                self._sectors[p] = [(0.0, 2 * math.pi)]
+                continue
             cands = []
             for i, a0 in enumerate(angles):
                 a1 = angles[(i + 1) % len(angles)]
-                width = (a1 - a0) % (2 * math.pi)
-                if len(angles) == 1:
-                    width = 2 * math.pi
+                width = 2 * math.pi if len(angles) == 1 else (a1 - a0) % (2 * math.pi)
                 if width > _ANGLE_EPS:
                     cands.append((a0, width))
-            free = self._is_free(p, [a0 + w / 2 for a0, w in cands], reach)
-            out = [c for c, f in zip(cands, free) if f]
-        self._sectors[p] = out
-        return out
+            r = min(r0, 0.1 * reach, 0.5 * float(dmin[k]))
+            probes += [(p[0] + r * math.cos(a0 + w / 2), p[1] + r * math.sin(a0 + w / 2))
+                       for a0, w in cands]
+            pending.append((p, cands))
+        if not pending:
+            return
+        xy = np.array(probes, dtype=float).reshape(-1, 2)
+        free = (xy[:, 0] > xmin) & (xy[:, 0] < xmax) & (xy[:, 1] > ymin) & (xy[:, 1] < ymax)
+        if self._union is not None:
+            free &= ~shapely.contains_xy(self._union, xy[:, 0], xy[:, 1])
+        at = 0
+        for p, cands in pending:
+            self._sectors[p] = [c for c, f in zip(cands, free[at:at + len(cands)].tolist())
+                                if f]
+            at += len(cands)
 
-    def _fixed_rays(self, p: tuple[float, float]) -> tuple[list[float], float]:
-        """Directions of the obstacle edges and walls leaving p, and the shortest such edge."""
+    def _fixed_rays(self, p: tuple[float, float], edges: np.ndarray
+                    ) -> tuple[list[float], float]:
+        """Directions of the obstacle edges (those given, within tol of p) and walls leaving
+        p, and the length of the shortest such edge."""
         tol = self.tol
         rays: list[float] = []
         xmin, ymin, xmax, ymax = self.scene.bounds
         reach = max(xmax - xmin, ymax - ymin)
-        if self._edge_tree is not None:
-            near = self._edge_tree.query(Point(p), predicate="dwithin", distance=tol)
-            for a, b in self._edges[near].tolist():
-                for end in (a, b):
-                    if math.dist(end, p) > tol:
-                        rays.append(math.atan2(end[1] - p[1], end[0] - p[0]))
-                        reach = min(reach, math.dist(end, p))
+        for a, b in edges.tolist():
+            for end in (a, b):
+                if math.dist(end, p) > tol:
+                    rays.append(math.atan2(end[1] - p[1], end[0] - p[0]))
+                    reach = min(reach, math.dist(end, p))
         x, y = p
         if abs(x - xmin) <= tol or abs(x - xmax) <= tol:
             if y < ymax - tol:
@@ -459,29 +492,6 @@ class _Corners:
         if len(uniq) > 1 and uniq[0] + 2 * math.pi - uniq[-1] <= _ANGLE_EPS:
             uniq.pop()
         return uniq, reach
-
-    def _is_free(self, p: tuple[float, float], angles: Sequence[float], reach: float
-                 ) -> list[bool]:
-        """For each direction: is the point just off p that way in free space?"""
-        # Probe just off p along each sector's bisector, well short of the nearest feature:
-        # the edges leaving p, and any other obstacle (a passable gap may be 1e-9 wide).
-        xmin, ymin, xmax, ymax = self.scene.bounds
-        r = min(1e-4 * max(xmax - xmin, ymax - ymin), 0.1 * reach)
-        if self._edge_tree is not None:
-            pt = Point(p)
-            near = self._edge_tree.query(pt, predicate="dwithin", distance=r)
-            if len(near):
-                d = shapely.distance(shapely.linestrings(self._edges[near]), pt)
-                d = d[d > self.tol]
-                if len(d):
-                    r = min(r, 0.5 * float(d.min()))
-        a = np.asarray(angles, dtype=float)
-        x = p[0] + r * np.cos(a)
-        y = p[1] + r * np.sin(a)
-        free = (x > xmin) & (x < xmax) & (y > ymin) & (y < ymax)
-        if self._union is not None:
-            free &= ~shapely.contains_xy(self._union, x, y)
-        return free.tolist()
 
     def ok(self, p: tuple[float, float], link_angles: Sequence[float]) -> bool:
         """True if the links at p leave no free sub-sector wider than 180 degrees."""
@@ -522,6 +532,7 @@ def _prune(links: np.ndarray, corners: _Corners) -> np.ndarray:
     alive = np.ones(len(links), dtype=bool)
     ends = [(tuple(a), tuple(b)) for a, b in links.tolist()]
     at = _angles_at(links)
+    corners.prepare(list(at))
     for k in np.argsort(-_key(lengths), kind="stable"):
         a, b = ends[k]
         rest_a = [ang for j, ang in at[a].items() if j != k]

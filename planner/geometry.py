@@ -107,15 +107,19 @@ class Raster:
         self.x0, self.y0 = xmin, ymin
         sizes = [min(x1 - x0, y1 - y0) for x0, y0, x1, y1 in (p.bounds for p in polygons)]
         extent = max(xmax - xmin, ymax - ymin)
-        self.h = max(float(np.median(sizes)) / 8 if sizes else extent, extent / most)
+        self.h = max(float(np.median(sizes)) / 8 if len(sizes) >= 64 else extent, extent / most)
         self.shape = (int(math.ceil((xmax - xmin) / self.h)) + 1,
                       int(math.ceil((ymax - ymin) / self.h)) + 1)
         self.grid = np.zeros(self.shape, dtype=bool)
-        if not polygons:
+        if len(polygons) < 64:
+            # Few (maybe huge) polygons: not worth it, and eroding a spiky 3000-vertex polygon
+            # by a few percent of its size costs GEOS seconds and a gigabyte.
             return
         # A cell whose centre is 0.71 h inside the shrunk polygon lies wholly inside it.
-        core = shapely.multipolygons(list(polygons)).buffer(-(tol + 0.7072 * self.h),
-                                                            join_style="mitre")
+        # Round joins: the erosion by a disc is exactly "that far inside" (mitre joins blow
+        # up on a spiky concave polygon); 10 % extra covers the arcs' chords.
+        core = shapely.multipolygons(list(polygons)).buffer(-1.1 * (tol + 0.7072 * self.h),
+                                                            quad_segs=4)
         for part in shapely.get_parts(core):
             if part.is_empty:
                 continue

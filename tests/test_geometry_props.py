@@ -198,7 +198,7 @@ def test_colony_lies_between_corridor_and_dijkstra(seed, gap):
     except SceneError:
         return
     _, route = solve(scene)
-    if not route.reachable:
+    if not route.reachable or route.start == route.target:  # S == T: the colony's own tests
         return
     params = ColonyParams(ants=8, iterations=15, seed=seed % 1000)
     aco = run_colony(route.start, route.target, route.portals, scene.obstacles, params)
