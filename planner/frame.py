@@ -17,14 +17,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
-from planner.geometry import tolerance
+from planner.geometry import Raster, tolerance
 from planner.scene import Scene
 
 
@@ -86,6 +87,26 @@ class LocalScene:
     scene: Scene
     tol: float
     bridged: int
+    # Derived per-scene structures shared by the free-space build and the visibility graph
+    # (the obstacles shrunk by tol, their raster), made on first use.
+    cache: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def shrunk(self):  # noqa: ANN201 - a prepared shapely geometry or None
+        """The obstacles shrunk by tol (prepared): a point inside is inside beyond rounding."""
+        if "shrunk" not in self.cache:
+            core = None
+            if self.scene.obstacles:
+                core = shapely.multipolygons(list(self.scene.obstacles)).buffer(
+                    -self.tol, join_style="mitre")
+                shapely.prepare(core)
+            self.cache["shrunk"] = core
+        return self.cache["shrunk"]
+
+    def raster(self) -> Raster:
+        """Raster of the cells lying wholly inside an obstacle (``planner.geometry.Raster``)."""
+        if "raster" not in self.cache:
+            self.cache["raster"] = Raster(self.scene.obstacles, self.scene.bounds, self.tol)
+        return self.cache["raster"]
 
     @property
     def eps(self) -> float:

@@ -21,7 +21,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from planner.frame import LocalScene, local_scene
-from planner.geometry import CLEAR_OF_T, Raster, frozen, split_polygons
+from planner.geometry import CLEAR_OF_T, frozen, split_polygons
 from planner.scene import Scene, SceneError
 
 if TYPE_CHECKING:
@@ -71,7 +71,7 @@ def build_free_space(scene: Scene) -> FreeSpace:
         links = np.array(ls.links, dtype=float).reshape(-1, 2, 2)
         automatic = False
     else:
-        links = automatic_links(ls, loc.tol)
+        links = automatic_links(loc)
         automatic = True
     cells = decompose(ls, links)
     bad = _first_non_convex(cells, loc.tol)
@@ -174,8 +174,9 @@ def _first_non_convex(cells: Sequence[Polygon], tol: float) -> int | None:
 
 # --- automatic link lines -------------------------------------------------------------------
 
-def automatic_links(scene: Scene, tol: float) -> np.ndarray:
-    """Free link lines for a (local-frame) scene, in a deterministic order (shortest first)."""
+def automatic_links(loc: LocalScene) -> np.ndarray:
+    """Free link lines for a scene (in its local frame), deterministic order, shortest first."""
+    scene, tol = loc.scene, loc.tol
     verts = _vertices(scene)
     if len(verts) == 0:
         return np.zeros((0, 2, 2))
@@ -185,7 +186,7 @@ def automatic_links(scene: Scene, tol: float) -> np.ndarray:
     corners = _Corners(scene, verts, tol)
     corners.prepare([tuple(v) for v in verts.tolist()])
     tree = cKDTree(verts)
-    obstacles = _Obstacles(scene, tol)
+    obstacles = _Obstacles(scene, loc)
     cands = _candidates(scene, verts, tree, _NEAREST, tol, obstacles)
     maximal = _greedy(cands, tol)
     kept = _prune(maximal, corners)
@@ -258,16 +259,13 @@ class _Obstacles:
     """The scene's obstacles prepared for many segment tests: small pieces in a tree, and a
     copy shrunk by tol for a cheap first rejection."""
 
-    def __init__(self, scene: Scene, tol: float) -> None:
+    def __init__(self, scene: Scene, loc: LocalScene) -> None:
         pieces, _ = split_polygons(scene.obstacles, 32)
         self.pieces = np.array(pieces, dtype=object)
         shapely.prepare(self.pieces)
         self.tree = shapely.STRtree(self.pieces)
-        self.core = shapely.multipolygons(list(scene.obstacles)).buffer(
-            -tol, join_style="mitre") if scene.obstacles else None
-        if self.core is not None:
-            shapely.prepare(self.core)
-        self.raster = Raster(scene.obstacles, scene.bounds, tol)
+        self.core = loc.shrunk()
+        self.raster = loc.raster()
 
     def clear(self, segs: np.ndarray) -> np.ndarray:
         """Mask of segments whose interior misses every obstacle (interior and boundary)."""

@@ -20,7 +20,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from planner.frame import Frame, local_scene
-from planner.geometry import Raster, frozen, path_length, split_polygons
+from planner.geometry import frozen, path_length, split_polygons
 from planner.scene import Scene
 
 
@@ -193,13 +193,11 @@ class VisibilityGraph:
         shapely.prepare(np.array(self.pieces, dtype=object))
         self.tree = shapely.STRtree(self.pieces)
         self._whole = shapely.STRtree(self.blockers)
-        # The blockers shrunk by tol: a sample point of a segment inside them is inside a
-        # blocker beyond rounding, so the segment is blocked (S on an edge stays free).
-        self._core = shapely.multipolygons(self.blockers).buffer(
-            -self.tol, join_style="mitre") if self.blockers else None
-        if self._core is not None:
-            shapely.prepare(self._core)
-        self._raster = Raster(self.blockers, ls.bounds, self.tol)
+        # The obstacles shrunk by tol and their raster (shared with the free-space build): a
+        # sample point of a segment inside them is inside a blocker beyond rounding, so the
+        # segment is blocked (S on an edge stays free).
+        self._core = loc.shrunk()
+        self._raster = loc.raster()
         # Where an obstacle touches a wall at a single point the gap has zero width: no path
         # may run through it (and no shortest path turns at a wall point).
         self.pinches = _wall_pinches(ls)
@@ -214,17 +212,18 @@ class VisibilityGraph:
         self._visible: dict[int, np.ndarray] = {}
         self._edges: np.ndarray | None = None
 
-    def candidates(self, i: int) -> np.ndarray:
-        """Corners j such that the line i - j is tangent at both ends (a shortest path may use
-        it); the visibility test is still to be done."""
+    def candidates(self, i: int, among: np.ndarray | None = None) -> np.ndarray:
+        """Indices of the corners j (of ``among``, a mask, if given) such that the line i - j
+        is tangent at both ends (a shortest path may use it); visibility is still to test."""
         c = self.local_corners
-        n = len(c)
+        idx = np.flatnonzero(among) if among is not None else np.arange(len(c))
+        idx = idx[idx != i]
+        n = len(idx)
         u = np.broadcast_to(c[i], (n, 2))
-        cand = _tangent(u, c, np.broadcast_to(self.prev[i], (n, 2)),
+        cand = _tangent(u, c[idx], np.broadcast_to(self.prev[i], (n, 2)),
                         np.broadcast_to(self.next[i], (n, 2))) & \
-            _tangent(c, u, self.prev, self.next)
-        cand[i] = False
-        return cand
+            _tangent(c[idx], u, self.prev[idx], self.next[idx])
+        return idx[cand]
 
     def neighbours(self, i: int, among: np.ndarray | None = None) -> np.ndarray:
         """Corners visible from corner i along lines tangent at both ends.
@@ -232,10 +231,7 @@ class VisibilityGraph:
         ``among`` (a mask over the corners) limits the work to the corners a search can still
         use; the answer then holds at least the visible ones among them.
         """
-        cand = self.candidates(i)
-        if among is not None:
-            cand &= among
-        idx = np.flatnonzero(cand)
+        idx = self.candidates(i, among)
         done = self._checked.get(i)
         todo = idx if done is None else np.setdiff1d(idx, done, assume_unique=True)
         if len(todo):
@@ -378,7 +374,8 @@ def _convex_corners(blockers: Sequence[Polygon], field: Polygon, tol: float
             c = np.asarray(ring.coords[:-1])
             if len(c) < 3:
                 continue
-            prev, nxt = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
+            prev = np.concatenate([c[-1:], c[:-1]])
+            nxt = np.concatenate([c[1:], c[:1]])
             turn = (c[:, 0] - prev[:, 0]) * (nxt[:, 1] - c[:, 1]) - \
                    (c[:, 1] - prev[:, 1]) * (nxt[:, 0] - c[:, 0])
             # The polygon lies to the left of each oriented ring, so a left turn bulges out.
