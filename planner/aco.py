@@ -101,7 +101,7 @@ MMAS_P_BEST = 0.05
 """MMAS limits: probability of building the best tour once the pheromone has converged."""
 
 
-LS_WINDOW = float("inf")
+LS_WINDOW = 0.05
 """Local search only on an iteration best at most this much (relative) above the best so far."""
 
 LS_MAX_SWEEPS = 1000
