@@ -664,7 +664,7 @@ class Colony:
         deposit = (p.q / lk) * factor * (ls + lb) / 2.0 if lk > 0.0 else 0.0
         if factor == 0.0 and mode == "classic" and lk > 0.0:
             deposit = p.q / lk
-        np.add.at(flat, sel, rho * deposit)  # n + 1 distinct edges
+        flat[sel] += rho * deposit  # n + 1 distinct edges (no ufunc.at needed)
         if mmas:
             # tau_max = max(tau0, the largest deposit so far): no update lifts an edge above
             # it (a convex mix of tau and tau0, times 1 - rho, plus rho times a deposit), so
