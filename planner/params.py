@@ -113,7 +113,7 @@ COLONY_PARAMS: tuple[Param, ...] = (
           "improved: MAX-MIN pheromone limits and best-since-restart deposits (ours, ACOTSP)",
           "choice", ("on", "off"), False, "MMAS"),
     Param("local_search", "--local-search", "on", None, None, None,
-          "improved: point-exchange local search on each iteration-best tour (ours)",
+          "improved: local search (point moves, segment shifts) on the iteration best (ours)",
           "choice", ("on", "off"), False, "local search"),
     Param("grid", "--grid", 11, 2, 1001, 1,
           "lambda grid: N evenly spaced values in [0, 1], or 'paper' for {0.1, ..., 1.0}",
