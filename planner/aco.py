@@ -25,6 +25,12 @@ per-row cumulative weights (see ``docs/algorithm.md``, "The sampling kernel"). T
 numbers of several iterations are drawn in one call (the same stream as one call per
 iteration).
 
+One iteration runs ACOTSP's phases in order (``_iterate``): construct (every ant's walk),
+evaluate (lengths, iteration best and worst), local search (ours, on the iteration best),
+pheromone (formulas 14-15, or 6-7 for classic, with the MMAS limits of ours), stagnation
+(measure, record, restart). The improved variant's additions (``--mmas``, ``--restart``,
+``--local-search``, all on by default) are ours; switched off they give the paper's dynamics.
+
 See ``docs/algorithm.md`` for the formula-to-code map and every interpretation made.
 """
 
@@ -180,7 +186,8 @@ class ColonySnapshot:
         grid_values: ``(n, G)`` candidate lambdas per link used in this iteration.
         q0: the exploitation probability used in this iteration (0 for classic).
         history: ``(iteration,)`` best so far after each iteration.
-        iter_best_history: ``(iteration,)`` iteration best length of each iteration.
+        iter_best_history: ``(iteration,)`` iteration best length of each iteration (of the
+            ants' own tours, before the local search).
         done: True once ``iteration == Nc``.
         stagnation: this iteration's stagnation measure in [0, 1]: one minus the normalised
             tour entropy of the ants' points (see :func:`tour_stagnation`); 0 = the ants'
@@ -297,8 +304,8 @@ class Colony:
 
         Structural parameters (variant, ants, iterations, grid, refine, seed) restart the
         colony from iteration 0. The others (alpha, beta, rho, q, tau0, local_rate, delta, mu0,
-        epsilon, global_update, global_floor) apply from the next iteration, keeping the
-        pheromone and the best so far.
+        epsilon, global_update, global_floor, restart, mmas, local_search) apply from the next
+        iteration, keeping the pheromone and the best so far.
 
         Raises:
             ValueError: for an unknown name or an out-of-range value (nothing changes).
