@@ -120,3 +120,16 @@ def test_solve_gaps_with_colony(capsys) -> None:
     assert main(["solve", "paper"]) == 0
     table = capsys.readouterr().out
     assert "grid optimum" in table and "colony->grid" in table
+
+
+def test_solve_switches_back_to_the_paper_dynamics(capsys) -> None:
+    """--restart/--mmas/--local-search off: the paper's dynamics, which stagnate on this seed."""
+    base = ["solve", "paper", "--json", "--grid", "paper", "--ants", "10", "--seed", "0"]
+    assert main(base) == 0
+    ours = json.loads(capsys.readouterr().out)
+    assert main([*base, "--restart", "off", "--mmas", "off", "--local-search", "off"]) == 0
+    paper = json.loads(capsys.readouterr().out)
+    assert ours["gaps"]["colony_to_grid"] == pytest.approx(0.0, abs=1e-9)
+    assert paper["aco"]["restarts"] == 0 and ours["aco"]["restarts"] > 0
+    assert max(paper["aco"]["stagnation_history"][-100:]) == 1.0  # every ant on one tour
+    assert max(ours["aco"]["stagnation_history"][-100:]) < 0.9
