@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planner.aco import Colony, tour_stagnation
 from planner.params import ColonyParams
@@ -212,3 +214,23 @@ def test_mmas_lower_limit_holds() -> None:
         assert c._tau_min <= c._tau_max
     off = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(iterations=60, mmas="off")).run()
     assert off.pheromone.min() < snap.pheromone.min()  # the paper's dynamics let trails die
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(1, 7), G=st.integers(2, 11), seed=st.integers(0, 2**31 - 1))
+def test_colony_reaches_the_grid_optimum_on_random_corridors(n: int, G: int, seed: int) -> None:
+    """Random corridors (no obstacles): the default colony, m 10 and Nc 100, ends at the exact
+    grid optimum, and never below it (the yardstick is computed outside the colony)."""
+    from planner.aco import grid_lambdas
+    from planner.grid_optimum import grid_optimum
+
+    rng = np.random.default_rng(seed)
+    xs = np.sort(rng.uniform(0, 100, n))
+    lower = np.stack([xs, rng.uniform(-30, 0, n)], axis=1)
+    upper = np.stack([xs + rng.uniform(-5, 5, n), rng.uniform(0, 30, n)], axis=1)
+    portals = np.stack([lower, upper], axis=1)
+    s, t = np.array([-10.0, rng.uniform(-20, 20)]), np.array([110.0, rng.uniform(-20, 20)])
+    g = grid_optimum(s, t, portals, grid_lambdas(G)).length
+    snap = Colony(s, t, portals, (), ColonyParams(grid=G, ants=10, iterations=100,
+                                                  seed=seed)).run()
+    assert g * (1 - 1e-12) <= snap.best_length <= g * (1 + 1e-9)
