@@ -4,7 +4,12 @@ Writes ``runs.csv`` (one row per run) and ``summary.csv`` into ``--out``, prints
 (best, median, worst length, median gap to the corridor and global optima, median iteration of
 the best, median colony time) and, if matplotlib is installed (optional extra ``plot``), a
 convergence plot ``convergence.png`` (median best-so-far per iteration, one panel per scene).
-A plain-text progress bar goes to stderr.
+A progress bar goes to stderr (plain lines when it is not a terminal).
+
+A preset of the study engine behind ``antlink sweep`` (``planner/sweep.py``): the study is
+scenes x variants x grids x refines on one set of base parameters, seeds ``--seed`` ..
+``--seed + N - 1``; runs go to ``--out/study.sqlite`` as they finish, so an interrupted bench
+resumes where it stopped, and run on every core (``--workers``, ``--scheduler``).
 """
 
 from __future__ import annotations
@@ -13,15 +18,17 @@ import argparse
 import csv
 import statistics
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from planner.aco import run_colony
 from planner.params import PARAMS_BY_NAME, add_colony_arguments, colony_params_from_args
+from planner.study import Study, StudyError, params_key
+from planner.study_store import StudyStore
+from planner.sweep import gap_pct
+from planner.sweep_cli import add_engine_arguments
 
 __all__ = ["add_bench_arguments", "run_bench", "parse_grid"]
 
@@ -79,97 +86,71 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("bench-out"),
                         help="output directory for runs.csv, summary.csv, convergence.png")
     parser.add_argument("--no-plot", action="store_true", help="skip the convergence PNG")
+    add_engine_arguments(parser)
     add_colony_arguments(parser)
-
-
-def _progress(done: int, total: int, label: str, t0: float) -> None:
-    width = 30
-    filled = int(width * done / total) if total else width
-    elapsed = time.perf_counter() - t0
-    eta = elapsed / done * (total - done) if done else 0.0
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} "
-                     f"{elapsed:5.1f}s eta {eta:5.1f}s  {label:<40.40s}")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
-
-
-def _load(names: Sequence[str]) -> list[tuple[str, Any, Any]]:
-    from planner.freespace import build_free_space
-    from planner.route import plan_route
-    from planner.scene import list_scenes, load_scene
-
-    if not names:
-        names = [str(p) for p in list_scenes()]
-    out = []
-    for name in names:
-        scene = load_scene(name)
-        route = plan_route(build_free_space(scene), scene.start, scene.target)
-        out.append((scene.name, scene, route))
-    return out
-
-
-def _gap(length: float, ref: float) -> float:
-    """``100 (length / ref - 1)``; 0 for two zero lengths (S == T)."""
-    if ref == 0.0:
-        return 0.0 if length == 0.0 else float("inf")
-    return 100.0 * (length / ref - 1.0)
 
 
 def _fmt(x: float, digits: int = 4) -> str:
     return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
 
 
+def bench_study(ns: argparse.Namespace) -> Study:
+    """The study ``antlink bench`` runs: its variants x grids x refines on the base parameters.
+
+    Seeds are consecutive (``--seed`` .. ``--seed + N - 1``), as bench always documented, so
+    a bench run is the same runs as ``antlink solve --seed K`` for each K.
+    """
+    base = colony_params_from_args(ns).to_dict()
+    refines = [base["refine"]] if ns.refines is None else [r == "on" for r in ns.refines]
+    params = {k: [v] for k, v in base.items() if k != "seed"}
+    params.update(variant=list(ns.variants), grid=list(ns.grids), refine=refines)
+    return Study(scenes=tuple(ns.scenes), params=params, seeds=ns.seeds, seed=base["seed"],
+                 seeding="consecutive")
+
+
 def run_bench(ns: argparse.Namespace) -> int:
-    """Run the benchmark described by ``ns`` (from :func:`add_bench_arguments`); exit status."""
+    """Run the benchmark described by ``ns`` (from :func:`add_bench_arguments`); exit status.
+
+    A preset of the study engine (``planner/sweep.py``): runs go to ``--out/study.sqlite`` as
+    they finish (a re-run resumes), on every core by default.
+    """
+    from planner.sweep import Interrupted, load_scenes, run_study
+
     try:
-        base = colony_params_from_args(ns)
-        scenes = _load(ns.scenes)
-    except (ValueError, OSError) as exc:  # SceneError is a ValueError
+        study = bench_study(ns)
+        scenes = load_scenes(study.scenes)
+    except (ValueError, OSError) as exc:  # SceneError and StudyError are ValueErrors
         print(f"antlink bench: {exc}", file=sys.stderr)
         return 2
-    refines = [base.refine] if ns.refines is None else [r == "on" for r in ns.refines]
-    configs = [(v, g, r) for v in ns.variants for g in ns.grids for r in refines]
-    total = len(scenes) * len(configs) * ns.seeds
-    ns.out.mkdir(parents=True, exist_ok=True)
+    try:
+        outcome = run_study(study, ns.out, workers=ns.workers, scheduler=ns.scheduler,
+                            task_seconds=ns.task_seconds, scenes=scenes)
+    except Interrupted as exc:
+        print(f"antlink bench: {exc} in {ns.out}; run the same command again to resume",
+              file=sys.stderr)
+        return 130
+    except StudyError as exc:
+        print(f"antlink bench: {exc}", file=sys.stderr)
+        return 2
+    with StudyStore(ns.out) as store:
+        stored = store.rows(outcome.keys)
+    order = {pk: i for i, pk in enumerate(params_key(v) for v in study.variants())}
+    names = {s.hash: i for i, s in enumerate(scenes)}
+    stored.sort(key=lambda r: (names[r["scene_hash"]], order[r["params"]], r["run_index"]))
     rows: list[dict[str, Any]] = []
     histories: dict[tuple, list[list[float]]] = {}
-    t0 = time.perf_counter()
-    done = 0
-    for scene_name, scene, route in scenes:
-        if not route.dijkstra.reachable:
-            print(f"antlink bench: {scene_name}: target unreachable, skipped", file=sys.stderr)
-            done += len(configs) * ns.seeds
-            continue
-        corridor = route.corridor.length if route.corridor is not None else float("nan")
-        glob = route.global_opt.length if route.global_opt is not None else float("nan")
-        from planner.aco import grid_lambdas
-        from planner.grid_optimum import grid_optimum
-
-        for variant, grid, refine in configs:
-            key = (scene_name, variant, grid, refine)
-            g_opt = grid_optimum(route.start, route.target, route.portals,
-                                 grid_lambdas(grid)).length
-            for k in range(ns.seeds):
-                params = base.replace(variant=variant, grid=grid, refine=refine,
-                                      seed=base.seed + k)
-                out = run_colony(scene.start, scene.target, route.portals, scene.obstacles,
-                                 params)
-                rows.append({
-                    "scene": scene_name, "variant": variant, "grid": grid, "refine": refine,
-                    "seed": params.seed, "length": out["length"],
-                    "best_iteration": out["best_iteration"], "iterations": out["iterations"],
-                    "restarts": out["restarts"], "elapsed_s": out["elapsed_s"],
-                    "dijkstra": route.dijkstra.length, "grid_optimum": g_opt,
-                    "corridor": corridor, "global": glob,
-                    "gap_grid_pct": _gap(out["length"], g_opt),
-                    "gap_corridor_pct": 100.0 * (out["length"] / corridor - 1.0),
-                    "gap_global_pct": 100.0 * (out["length"] / glob - 1.0),
-                })
-                histories.setdefault(key, []).append(out["history"])
-                done += 1
-                _progress(done, total, f"{scene_name} {variant} grid={grid} "
-                                       f"refine={refine} seed={params.seed}", t0)
+    for r in stored:
+        rows.append({
+            "scene": r["scene"], "variant": r["variant"], "grid": _grid(r["grid"]),
+            "refine": r["refine"], "seed": r["seed"], "length": r["length"],
+            "best_iteration": r["best_iteration"], "iterations": r["iterations"],
+            "restarts": r["restarts"], "elapsed_s": r["elapsed_s"], "dijkstra": r["dijkstra"],
+            "grid_optimum": r["grid_optimum"], "corridor": r["corridor"],
+            "global": r["global_optimum"], "gap_grid_pct": r["gap_grid_pct"],
+            "gap_corridor_pct": r["gap_corridor_pct"], "gap_global_pct": r["gap_global_pct"],
+        })
+        key = (r["scene"], r["variant"], _grid(r["grid"]), r["refine"])
+        histories.setdefault(key, []).append(r["history"])
     with open(ns.out / "runs.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=RUN_FIELDS)
         writer.writeheader()
@@ -180,10 +161,16 @@ def run_bench(ns: argparse.Namespace) -> int:
         writer.writeheader()
         writer.writerows(summary)
     _print_summary(summary)
-    print(f"wrote {ns.out / 'runs.csv'} and {ns.out / 'summary.csv'}")
+    print(f"wrote {ns.out / 'runs.csv'} and {ns.out / 'summary.csv'} "
+          f"(every run: {outcome.store_path})")
     if not ns.no_plot:
         _plot(histories, ns.out / "convergence.png")
     return 0
+
+
+def _grid(value: Any) -> int | str:
+    """A grid as bench prints it: ``11`` or ``paper`` (SQLite may hand back either type)."""
+    return value if value == "paper" else int(value)
 
 
 def _summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -201,7 +188,8 @@ def _summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             "at_grid_optimum": hits, "best": min(lengths), "median": med,
             "worst": max(lengths), "dijkstra": rs[0]["dijkstra"], "grid_optimum": g_opt,
             "corridor": rs[0]["corridor"], "global": rs[0]["global"],
-            "gap_grid_pct": _gap(med, g_opt), "worst_gap_grid_pct": _gap(max(lengths), g_opt),
+            "gap_grid_pct": gap_pct(med, g_opt),
+            "worst_gap_grid_pct": gap_pct(max(lengths), g_opt),
             "gap_corridor_pct": 100.0 * (med / rs[0]["corridor"] - 1.0),
             "gap_global_pct": 100.0 * (med / rs[0]["global"] - 1.0),
             "median_best_iteration": statistics.median(r["best_iteration"] for r in rs),

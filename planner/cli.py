@@ -1,4 +1,4 @@
-"""The ``antlink`` command: ``solve`` a scene, ``bench`` the colonies, ``serve`` the viewer.
+"""The ``antlink`` command: ``solve`` a scene, ``bench`` / ``sweep`` the colonies, ``serve``.
 
 Exit codes: 0 ok, 1 internal error (a bug; one line, ``--debug`` for the traceback), 2 invalid
 input (flags, scene file, config: one line on stderr), 3 no path from S to T.
@@ -201,6 +201,17 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         add_bench_arguments(bench)
     bench.set_defaults(func=_bench, subparser=bench)
 
+    sweep = sub.add_parser("sweep", help="a parameter study: lists of colony parameters x "
+                           "scenes x seeds, on every core or a Dask cluster",
+                           description="Run the cartesian product of colony parameter lists "
+                           "over scenes and seeds; resumable (DIR/study.sqlite), with a "
+                           "report (DIR/report/index.html). See docs/sweeps.md.")
+    if _wants("sweep", argv):
+        from planner.sweep_cli import add_sweep_arguments
+
+        add_sweep_arguments(sweep)
+    sweep.set_defaults(func=_sweep, subparser=sweep)
+
     serve = sub.add_parser("serve", help="start the interactive viewer in the browser",
                            description="Start the viser viewer and print its URL.")
     serve.add_argument("scene", nargs="?", default="paper",
@@ -354,6 +365,12 @@ def _bench(args: argparse.Namespace) -> int:
     from planner.bench import run_bench
 
     return int(run_bench(args))
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from planner.sweep_cli import run_sweep
+
+    return int(run_sweep(args))
 
 
 def _serve(args: argparse.Namespace) -> int:

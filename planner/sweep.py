@@ -1,0 +1,467 @@
+"""The study engine behind ``antlink sweep`` (and its preset ``antlink bench``).
+
+A :class:`~planner.study.Study` is cut into *tasks*: a chunk of run indices of one
+(scene, parameters) pair, sized from measured run times to take about ``task_seconds`` (1 s)
+each, so that scheduling costs little next to the work and the last tasks still spread over
+the workers. The tasks run on one of three back ends:
+
+* ``workers == 1``: in this process (no pickling; the reference for the others);
+* otherwise a local process pool (``concurrent.futures``, all cores by default);
+* ``scheduler``: a Dask distributed cluster (``"local"`` starts a ``LocalCluster``, any other
+  value is the address of a running scheduler); ``dask`` is imported only then.
+
+Each run's seed is fixed by the study (``Study.run_seeds``), never by the task or worker, so
+every back end and every number of workers gives the same rows. Finished tasks are written to
+``DIR/study.sqlite`` at once (``planner/study_store.py``); a re-run skips stored runs, so an
+interrupted study (Ctrl-C, a killed process or worker) loses only the tasks in flight.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+from planner.study import Study, StudyError, params_key, scene_hash
+from planner.study_store import StudyStore
+
+__all__ = ["run_study", "run_task", "StudyOutcome", "SceneInfo", "load_scenes", "gap_pct",
+           "Interrupted"]
+
+TASK_SECONDS = 1.0
+"""Default target duration of one task (the issue asks for 0.5-2 s)."""
+MAX_POOL_RESTARTS = 3
+"""A worker that dies (OOM killer, kill -9) breaks the pool; rebuild it this often at most."""
+
+
+class Interrupted(Exception):
+    """Ctrl-C during a study: the finished tasks are stored, the ones in flight are lost."""
+
+    def __init__(self, stored: int, total: int) -> None:
+        super().__init__(f"interrupted: {stored} of {total} runs stored")
+        self.stored = stored
+        self.total = total
+
+
+@dataclass(frozen=True)
+class SceneInfo:
+    """A loaded scene of a study and its exact references (computed once, in the parent)."""
+
+    name: str
+    hash: str
+    data: dict[str, Any]
+    links: int
+    dijkstra: float
+    corridor: float
+    global_opt: float
+    route: Any = field(repr=False, compare=False)
+
+
+@dataclass
+class StudyOutcome:
+    """What :func:`run_study` did."""
+
+    total: int
+    skipped: int
+    ran: int
+    tasks: int
+    wall_s: float
+    task_s: float
+    scenes: list[SceneInfo]
+    keys: set[tuple[str, str]]
+    store_path: Path
+    unreachable: list[str]
+
+
+# ------------------------------------------------------------------------------- the worker
+_SCENES: dict[str, Any] = {}  # per process: scene hash -> (scene, portals), built once
+
+
+def _scene_for(task: dict[str, Any]) -> tuple[Any, Any]:
+    h = task["hash"]
+    if h not in _SCENES:
+        import numpy as np
+
+        from planner.scene import scene_from_dict
+
+        # The parent planned the route; the worker needs only the obstacles and the portals.
+        scene = scene_from_dict(task["scene"], source=task["scene"].get("name", "scene"))
+        _SCENES[h] = (scene, np.asarray(task["portals"], dtype=float).reshape(-1, 2, 2))
+    return _SCENES[h]
+
+
+def run_task(task: dict[str, Any]) -> dict[str, Any]:
+    """Run one task (a chunk of seeds of one scene and parameter set); plain data out.
+
+    ``task``: ``scene`` (the scene as a dict), ``hash``, ``start``, ``target``, ``portals``
+    (the route's links, from the parent), ``params`` (colony parameters without the seed),
+    ``runs`` (``[run_index, seed]`` pairs). Returns ``results`` (one dict per run),
+    ``wall_s`` and ``cpu_s`` of the whole task inside the worker.
+    """
+    from planner.aco import run_colony
+    from planner.params import ColonyParams
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    scene, portals = _scene_for(task)
+    out = []
+    for index, seed in task["runs"]:
+        params = ColonyParams.from_dict({**task["params"], "seed": seed})
+        c1 = time.process_time()
+        r = run_colony(task["start"], task["target"], portals, scene.obstacles, params)
+        out.append({"run_index": index, "seed": seed, "length": r["length"],
+                    "best_iteration": r["best_iteration"], "iterations": r["iterations"],
+                    "restarts": r["restarts"], "history": r["history"],
+                    "elapsed_s": r["elapsed_s"], "cpu_s": time.process_time() - c1})
+    return {"results": out, "wall_s": time.perf_counter() - t0,
+            "cpu_s": time.process_time() - c0}
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C goes to the whole process group: the parent alone decides what to do with it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# ------------------------------------------------------------------------------ back ends
+class _Serial:
+    """Runs each task at submit time, in this process."""
+
+    workers = 1
+
+    def submit(self, task: dict[str, Any]) -> Any:
+        from concurrent.futures import Future
+
+        fut: Future = Future()
+        fut.set_result(run_task(task))
+        return fut
+
+    def wait(self, futures: list[Any]) -> list[Any]:
+        return list(futures)
+
+    def close(self, abort: bool = False) -> None:
+        pass
+
+
+class _Pool:
+    """A local process pool; a worker's death breaks it (``BrokenProcessPool``)."""
+
+    def __init__(self, workers: int) -> None:
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.workers = workers
+        self._ex = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+
+    def submit(self, task: dict[str, Any]) -> Any:
+        return self._ex.submit(run_task, task)
+
+    def wait(self, futures: list[Any]) -> list[Any]:
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        return list(wait(futures, return_when=FIRST_COMPLETED).done)
+
+    def close(self, abort: bool = False) -> None:
+        if abort:
+            for proc in list(getattr(self._ex, "_processes", {}).values()):
+                proc.terminate()  # in-flight work is lost anyway; do not wait for it
+        self._ex.shutdown(wait=not abort, cancel_futures=True)
+
+
+class _Dask:
+    """A Dask distributed cluster: ``"local"`` starts a LocalCluster, else an address."""
+
+    def __init__(self, scheduler: str, workers: int, log: TextIO) -> None:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise StudyError("--scheduler needs Dask: pip install 'antlink[dask]'") from None
+        self._cluster = None
+        if scheduler == "local":
+            self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                         processes=True, host="127.0.0.1",
+                                         dashboard_address="127.0.0.1:8787")
+            self._client = Client(self._cluster)
+        else:
+            try:
+                self._client = Client(scheduler, timeout=10)
+            except (OSError, ValueError, TypeError) as exc:
+                raise StudyError(f"--scheduler {scheduler}: cannot connect "
+                                 f"({' '.join(str(exc).split())[:200]})") from None
+        info = self._client.scheduler_info()
+        self.workers = max(1, sum(w.get("nthreads", 1) for w in info["workers"].values()))
+        print(f"sweep: Dask scheduler {self._client.scheduler.address}, {self.workers} "
+              f"worker threads, dashboard {self._client.dashboard_link}", file=log)
+
+    def submit(self, task: dict[str, Any]) -> Any:
+        return self._client.submit(run_task, task, pure=False)
+
+    def wait(self, futures: list[Any]) -> list[Any]:
+        from dask.distributed import wait
+
+        return list(wait(futures, return_when="FIRST_COMPLETED").done)
+
+    def close(self, abort: bool = False) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+# ------------------------------------------------------------------------------- progress
+class Progress:
+    """A tqdm bar (rate, ETA) on a terminal; plain lines every 10 % / 15 s otherwise."""
+
+    def __init__(self, total: int, initial: int, stream: TextIO, enabled: bool = True) -> None:
+        self.total, self.done, self.stream = total, initial, stream
+        self._t0 = time.perf_counter()
+        self._start = initial
+        self._last_line = 0.0
+        self._last_pct = -1
+        self._bar = None
+        self.enabled = enabled
+        tty = hasattr(stream, "isatty") and stream.isatty() and not os.environ.get("CI")
+        if enabled and tty:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, initial=initial, unit="run", file=stream,
+                             dynamic_ncols=True, smoothing=0.1)
+
+    def update(self, n: int, label: str) -> None:
+        self.done += n
+        if self._bar is not None:
+            self._bar.set_postfix_str(label, refresh=False)
+            self._bar.update(n)
+            return
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        pct = int(10 * self.done / self.total) if self.total else 10
+        if pct != self._last_pct or now - self._last_line > 15.0 or self.done == self.total:
+            self._last_pct, self._last_line = pct, now
+            rate = (self.done - self._start) / max(now - self._t0, 1e-9)
+            eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+            print(f"sweep: {self.done}/{self.total} runs ({100 * self.done / self.total:.0f} %)"
+                  f", {rate:.2f} runs/s, eta {_duration(eta)}  {label}", file=self.stream,
+                  flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def _duration(s: float) -> str:
+    if not math.isfinite(s):
+        return "?"
+    s = int(round(s))
+    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+
+# ---------------------------------------------------------------------------------- engine
+def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
+    """Load and plan every scene of a study (all shipped scenes for an empty list).
+
+    Raises:
+        SceneError: for a scene that does not load (a ValueError, one line).
+    """
+    from planner.freespace import build_free_space
+    from planner.route import plan_route
+    from planner.scene import list_scenes, load_scene
+
+    names = list(names) or [str(p) for p in list_scenes()]
+    out, seen = [], set()
+    for name in names:
+        scene = load_scene(name)
+        data = scene.to_dict()
+        h = scene_hash(data)
+        if h in seen:
+            continue  # the same scene twice would only repeat its runs
+        seen.add(h)
+        route = plan_route(build_free_space(scene), scene.start, scene.target)
+        nan = float("nan")
+        out.append(SceneInfo(
+            name=scene.name, hash=h, data=data, links=len(route.portals),
+            dijkstra=route.dijkstra.length if route.reachable else nan,
+            corridor=route.corridor.length if route.reachable and route.corridor else nan,
+            global_opt=route.global_opt.length if route.reachable and route.global_opt
+            else nan, route=route))
+    return out
+
+
+def gap_pct(length: float, ref: float) -> float:
+    """``100 (length / ref - 1)``; 0 for two zero lengths (S == T), NaN without a reference."""
+    if not math.isfinite(ref):
+        return float("nan")
+    if ref == 0.0:
+        return 0.0 if length == 0.0 else float("inf")
+    return 100.0 * (length / ref - 1.0)
+
+
+def _grid_points(grid: Any) -> int:
+    return 10 if grid == "paper" else int(grid)
+
+
+def _cost(scene: SceneInfo, params: dict[str, Any]) -> float:
+    """Relative cost of one run: ants x iterations x links x grid points (a rough model; the
+    engine rescales it by measured times, so only ratios between variants matter)."""
+    return float(params["ants"] * params["iterations"] * max(1, scene.links)
+                 * _grid_points(params["grid"]))
+
+
+def run_study(study: Study, out_dir: Path | str, *, workers: int | None = None,
+              scheduler: str | None = None, task_seconds: float = TASK_SECONDS,
+              progress: bool = True, log: TextIO | None = None,
+              scenes: list[SceneInfo] | None = None) -> StudyOutcome:
+    """Run every run of ``study`` not yet stored in ``out_dir``; store each as it finishes.
+
+    Args:
+        workers: local processes (default: every core); with ``scheduler``, the
+            LocalCluster's workers.
+        scheduler: None (local), ``"local"`` (a Dask LocalCluster) or a scheduler address.
+        task_seconds: target duration of one task.
+        progress: show a progress bar / progress lines on ``log`` (stderr).
+
+    Raises:
+        StudyError, SceneError: invalid input (one line).
+        Interrupted: on Ctrl-C, after closing the store (finished tasks are kept).
+    """
+    log = log if log is not None else sys.stderr
+    workers = workers if workers is not None else (os.cpu_count() or 1)
+    if workers < 1:
+        raise StudyError(f"workers={workers}: expected at least 1")
+    t0 = time.perf_counter()
+    scenes = scenes if scenes is not None else load_scenes(study.scenes)
+    seeds = study.run_seeds()
+    variants = list(study.variants())
+    keys = {(s.hash, params_key(v)) for s in scenes for v in variants}
+    store = StudyStore(out_dir)
+    try:
+        store.set_meta("study", study.to_dict())
+        done = store.done_keys()
+        unreachable = [s.name for s in scenes if not math.isfinite(s.dijkstra)]
+        work: deque[tuple[SceneInfo, dict[str, Any], str, list[tuple[int, int]]]] = deque()
+        total = skipped = 0
+        for s in scenes:
+            if s.name in unreachable:
+                continue
+            for v in variants:
+                pk = params_key(v)
+                todo = [(k, seed) for k, seed in enumerate(seeds) if (s.hash, pk, seed) not in done]
+                total += len(seeds)
+                skipped += len(seeds) - len(todo)
+                if todo:
+                    work.append((s, v, pk, todo))
+        for name in unreachable:
+            print(f"sweep: {name}: target unreachable, skipped", file=log)
+        if skipped:
+            print(f"sweep: resuming: {skipped} of {total} runs already in {store.path}",
+                  file=log)
+        bar = Progress(total, skipped, log, enabled=progress)
+        try:
+            ran, tasks, task_s = _execute(work, store, study, workers, scheduler, task_seconds,
+                                          bar, log)
+        finally:
+            bar.close()
+        return StudyOutcome(total=total, skipped=skipped, ran=ran, tasks=tasks,
+                            wall_s=time.perf_counter() - t0, task_s=task_s, scenes=scenes,
+                            keys=keys, store_path=store.path, unreachable=unreachable)
+    finally:
+        store.close()
+
+
+def _execute(work: deque, store: StudyStore, study: Study, workers: int,
+             scheduler: str | None, task_seconds: float, bar: Progress,
+             log: TextIO) -> tuple[int, int, float]:
+    """Feed tasks to a back end until ``work`` is empty; returns (runs, tasks, task time)."""
+    if not work:
+        return 0, 0, 0.0
+    remaining = sum(len(w[3]) for w in work)
+    make: Callable[[], Any]
+    if scheduler is not None:
+        make = lambda: _Dask(scheduler, workers, log)  # noqa: E731
+    elif workers == 1:
+        make = _Serial
+    else:
+        make = lambda: _Pool(workers)  # noqa: E731
+    backend = make()
+    grids: dict[tuple[str, Any], float] = {}
+    per_unit: list[float] = []  # measured seconds per cost unit (all finished runs)
+    in_flight: dict[Any, tuple] = {}
+    ran = tasks = restarts = 0
+    task_s = 0.0
+    try:
+        while work or in_flight:
+            while work and len(in_flight) < 2 * backend.workers:
+                s, v, pk, todo = work.popleft()
+                if per_unit:  # enough runs to fill task_seconds, but spread the tail
+                    est = sorted(per_unit)[len(per_unit) // 2] * _cost(s, v)
+                    size = max(1, int(task_seconds / max(est, 1e-9)))
+                    size = min(size, max(1, math.ceil(remaining / (2 * backend.workers))))
+                else:
+                    size = 1  # first wave: measure before sizing
+                chunk, rest = todo[:size], todo[size:]
+                if rest:
+                    work.appendleft((s, v, pk, rest))
+                task = {"scene": s.data, "hash": s.hash, "start": list(s.route.start),
+                        "target": list(s.route.target), "portals": s.route.portals.tolist(),
+                        "params": v, "runs": chunk}
+                in_flight[backend.submit(task)] = (s, v, pk, chunk)
+            for fut in backend.wait(list(in_flight)):
+                s, v, pk, chunk = in_flight.pop(fut)
+                try:
+                    res = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a dead worker, see below
+                    if type(exc).__name__ != "BrokenProcessPool" or restarts >= MAX_POOL_RESTARTS:
+                        raise
+                    restarts += 1
+                    lost = [(s, v, pk, chunk)] + list(in_flight.values())
+                    print(f"sweep: a worker died; restarting the pool, re-queueing "
+                          f"{len(lost)} task(s) in flight", file=log)
+                    in_flight.clear()
+                    backend.close(abort=True)
+                    work.extendleft(lost)
+                    backend = make()
+                    break
+                rows = [_row(s, v, pk, r, grids) for r in res["results"]]
+                store.add_runs(rows)
+                for r in res["results"]:
+                    per_unit.append(r["elapsed_s"] / _cost(s, v))
+                del per_unit[:-200]  # recent runs only: the machine's load changes
+                ran += len(rows)
+                remaining -= len(rows)
+                tasks += 1
+                task_s += res["wall_s"]
+                bar.update(len(rows), f"{s.name} {_label(v, study)}")
+    except KeyboardInterrupt:
+        backend.close(abort=True)
+        raise Interrupted(store.count(), bar.total) from None
+    except BaseException:
+        backend.close(abort=True)
+        raise
+    backend.close()
+    return ran, tasks, task_s
+
+
+def _label(v: dict[str, Any], study: Study) -> str:
+    return " ".join(f"{n}={v[n]}" for n in study.swept)[:60]
+
+
+def _row(s: SceneInfo, v: dict[str, Any], pk: str, r: dict[str, Any],
+         grids: dict[tuple[str, Any], float]) -> dict[str, Any]:
+    key = (s.hash, v["grid"])
+    if key not in grids:  # the yardstick of this grid; the colony never sees it
+        from planner.aco import grid_lambdas
+        from planner.grid_optimum import grid_optimum
+
+        route = s.route
+        grids[key] = grid_optimum(route.start, route.target, route.portals,
+                                  grid_lambdas(v["grid"])).length
+    g = grids[key]
+    return {"scene": s.name, "scene_hash": s.hash, "params": pk, **v, **r,
+            "dijkstra": s.dijkstra, "grid_optimum": g, "corridor": s.corridor,
+            "global_optimum": s.global_opt, "gap_grid_pct": gap_pct(r["length"], g),
+            "gap_corridor_pct": gap_pct(r["length"], s.corridor),
+            "gap_global_pct": gap_pct(r["length"], s.global_opt), "finished_at": time.time()}
