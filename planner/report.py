@@ -77,15 +77,17 @@ def summary_lines(groups: list[dict[str, Any]], rows: Sequence[dict[str, Any]],
     lines = []
     scenes = list(dict.fromkeys(g["scene"] for g in groups))
     width = max([len(s) for s in scenes] + [5])
-    lines.append(f"{'scene':<{width}}  {'variant':<40}  {'runs':>5}  {'at opt':>6}  "
+    names = [_variant_name(g, swept) for g in groups]
+    vw = min(60, max([len(n) for n in names] + [7]))
+    lines.append(f"{'scene':<{width}}  {'':5}  {'variant':<{vw}}  {'runs':>5}  {'at opt':>6}  "
                  f"{'gap grid %':>10}  {'gap glob %':>10}")
     for scene in scenes:
         gs = sorted((g for g in groups if g["scene"] == scene),
                     key=lambda g: (_nan_last(g["gap_grid_pct"]), g["median"]))
         picks = [("best", gs[0])] + ([("worst", gs[-1])] if len(gs) > 1 else [])
         for tag, g in picks:
-            name = f"{tag}: {_variant_name(g, swept)}"[:40]
-            lines.append(f"{scene:<{width}}  {name:<40}  {g['runs']:>5}  "
+            name = _variant_name(g, swept)[:vw]
+            lines.append(f"{scene:<{width}}  {tag:5}  {name:<{vw}}  {g['runs']:>5}  "
                          f"{g['at_grid_optimum']:>6}  {_f(g['gap_grid_pct']):>10}  "
                          f"{_f(g['gap_global_pct']):>10}")
     if swept:
@@ -169,7 +171,7 @@ def _heatmap(plt: Any, path: Path, rows: Sequence[dict[str, Any]], scenes: list[
             im = ax.imshow(m, cmap="viridis_r", aspect="auto", origin="lower")
             for (i, j), v in np.ndenumerate(m):
                 if math.isfinite(v):
-                    ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=7,
+                    ax.text(j, i, f"{v:.3g}", ha="center", va="center", fontsize=7,
                             color="white" if v > np.nanmean(m) else "black")
             ax.set_xticks(range(len(vb)), [str(v) for v in vb])
             ax.set_yticks(range(len(va)), [str(v) for v in va])
@@ -208,14 +210,15 @@ def _convergence(plt: Any, path: Path, groups: list[dict[str, Any]], scene: str,
         gs = gs[:MAX_CURVES // 2] + gs[-(MAX_CURVES // 2):]
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
     for g in gs:
-        h = g["history"]
-        ax.plot(range(1, len(h) + 1), h, label=_variant_name(g, swept)[:50], linewidth=1.2)
-    if gs:
-        ax.axhline(gs[0]["grid_optimum"], color="k", linestyle=":", linewidth=1,
-                   label="grid optimum")
+        opt = g["grid_optimum"]
+        gap = [100.0 * (x / opt - 1.0) if opt > 0 else 0.0 for x in g["history"]]
+        ax.plot(range(1, len(gap) + 1), gap, label=_variant_name(g, swept)[:50], linewidth=1.2)
     ax.set_xscale("log")
+    # symlog: the first per cent and the last hundredths are both visible
+    ax.set_yscale("symlog", linthresh=0.01)
+    ax.set_ylim(bottom=0)
     ax.set_xlabel("iteration")
-    ax.set_ylabel("median best length")
+    ax.set_ylabel("median gap % to the grid optimum")
     ax.set_title(f"{scene}" + (f" (best and worst {MAX_CURVES // 2} of {len(groups)})"
                                if len(groups) > MAX_CURVES else ""), fontsize=9)
     ax.legend(fontsize=6)

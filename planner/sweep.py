@@ -37,6 +37,8 @@ __all__ = ["run_study", "run_task", "StudyOutcome", "SceneInfo", "load_scenes", 
 
 TASK_SECONDS = 1.0
 """Default target duration of one task (the issue asks for 0.5-2 s)."""
+CONNECT_TIMEOUT_S = 10
+"""How long ``--scheduler ADDRESS`` waits for the scheduler before giving up."""
 MAX_POOL_RESTARTS = 3
 """A worker that dies (OOM killer, kill -9) breaks the pool; rebuild it this often at most."""
 
@@ -188,7 +190,7 @@ class _Dask:
             self._client = Client(self._cluster)
         else:
             try:
-                self._client = Client(scheduler, timeout=10)
+                self._client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
             except (OSError, ValueError, TypeError) as exc:
                 raise StudyError(f"--scheduler {scheduler}: cannot connect "
                                  f"({' '.join(str(exc).split())[:200]})") from None
@@ -314,7 +316,7 @@ def _cost(scene: SceneInfo, params: dict[str, Any]) -> float:
 def run_study(study: Study, out_dir: Path | str, *, workers: int | None = None,
               scheduler: str | None = None, task_seconds: float = TASK_SECONDS,
               progress: bool = True, log: TextIO | None = None,
-              scenes: list[SceneInfo] | None = None) -> StudyOutcome:
+              scenes: list[SceneInfo] | None = None, serial: bool | None = None) -> StudyOutcome:
     """Run every run of ``study`` not yet stored in ``out_dir``; store each as it finishes.
 
     Args:
@@ -323,6 +325,9 @@ def run_study(study: Study, out_dir: Path | str, *, workers: int | None = None,
         scheduler: None (local), ``"local"`` (a Dask LocalCluster) or a scheduler address.
         task_seconds: target duration of one task.
         progress: show a progress bar / progress lines on ``log`` (stderr).
+        scenes: the study's scenes already loaded (:func:`load_scenes`), to skip loading.
+        serial: run in this process (default: when ``workers == 1``); False with one worker
+            gives a one-process pool (``benchmarks/sweep_speed.py`` measures the overhead).
 
     Raises:
         StudyError, SceneError: invalid input (one line).
@@ -361,8 +366,9 @@ def run_study(study: Study, out_dir: Path | str, *, workers: int | None = None,
                   file=log)
         bar = Progress(total, skipped, log, enabled=progress)
         try:
+            serial = workers == 1 if serial is None else serial
             ran, tasks, task_s = _execute(work, store, study, workers, scheduler, task_seconds,
-                                          bar, log)
+                                          bar, log, serial)
         finally:
             bar.close()
         return StudyOutcome(total=total, skipped=skipped, ran=ran, tasks=tasks,
@@ -374,7 +380,7 @@ def run_study(study: Study, out_dir: Path | str, *, workers: int | None = None,
 
 def _execute(work: deque, store: StudyStore, study: Study, workers: int,
              scheduler: str | None, task_seconds: float, bar: Progress,
-             log: TextIO) -> tuple[int, int, float]:
+             log: TextIO, serial: bool) -> tuple[int, int, float]:
     """Feed tasks to a back end until ``work`` is empty; returns (runs, tasks, task time)."""
     if not work:
         return 0, 0, 0.0
@@ -382,7 +388,7 @@ def _execute(work: deque, store: StudyStore, study: Study, workers: int,
     make: Callable[[], Any]
     if scheduler is not None:
         make = lambda: _Dask(scheduler, workers, log)  # noqa: E731
-    elif workers == 1:
+    elif serial:
         make = _Serial
     else:
         make = lambda: _Pool(workers)  # noqa: E731

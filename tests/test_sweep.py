@@ -202,8 +202,21 @@ def test_same_rows_with_any_number_of_workers_and_on_a_dask_cluster(tmp_path, pa
     assert _comparable(tmp_path / "dask") == one
 
 
-def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys):
+def test_scheduler_local_starts_a_local_cluster(tmp_path, capsys):
     pytest.importorskip("distributed")
+    argv = ["sweep", "paper", "--iterations", "20", "--ants", "6", "--seeds", "2", "--quiet",
+            "--no-report"]
+    assert main([*argv, "--out", str(tmp_path / "dask"), "--scheduler", "local",
+                 "--workers", "1"]) == 0
+    captured = capsys.readouterr()
+    assert "Dask scheduler tcp://127.0.0.1:" in captured.err and "dashboard" in captured.err
+    assert main([*argv, "--out", str(tmp_path / "one"), "--workers", "1"]) == 0
+    assert _comparable(tmp_path / "dask") == _comparable(tmp_path / "one")
+
+
+def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("distributed")
+    monkeypatch.setattr("planner.sweep.CONNECT_TIMEOUT_S", 1)
     assert main(["sweep", "paper", "--iterations", "20", "--seeds", "1", "--out",
                  str(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2
     err = capsys.readouterr().err
@@ -279,7 +292,7 @@ def test_report_and_summary(tmp_path, capsys):
                  "0.3", "0.6", "--iterations", "20", "--ants", "5", "--seeds", "2",
                  "--workers", "1", "--out", str(tmp_path), "--quiet"]) == 0
     out = capsys.readouterr().out
-    assert "= 16 runs: 16 run now" in out and "best:" in out and "worst:" in out
+    assert "= 16 runs: 16 run now" in out and " best " in out and " worst " in out
     assert len(out.splitlines()) < 25  # one screen
     report = tmp_path / "report"
     names = {p.name for p in report.iterdir()}

@@ -1,0 +1,98 @@
+"""Study engine speed: a 200-run study on 1, 2 and 4 workers, and the per-task overhead.
+
+    python benchmarks/sweep_speed.py [--workers 1 2 4] [--seeds 20] [--iterations 100]
+
+The study: paper and forest, improved colony, alpha in {0.5, 0.9, 1.2, 1.6, 2.0}, m 20,
+Nc 100, 20 seeds = 2 x 5 x 20 = 200 runs, each into a fresh directory (no resume). For each
+worker count it reports wall time, the speed-up over one process (``workers == 1`` runs in
+this process, no pool), and CPU time (this process plus its reaped children, from
+``os.times``). The rows must be identical for every worker count; the script checks that.
+
+Per-task overhead: the same study on a *one-process pool*: its worker is never idle (two
+tasks in flight), so ``wall - sum(task time inside the worker)`` is what the engine adds
+around the work: pool start, pickling, result transfer, SQLite writes. Reported per task
+and as a fraction of the mean task time.
+
+The machine is shared (other sessions' load shows in ``uptime``, printed before and after);
+a loaded machine gives the pool less than its cores, so the speed-ups are lower bounds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from planner.study import Study  # noqa: E402
+from planner.study_store import TIMING_COLUMNS, StudyStore  # noqa: E402
+from planner.sweep import load_scenes, run_study  # noqa: E402
+
+
+def _load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f} {five:.2f} {fifteen:.2f} ({os.cpu_count()} cores)"
+
+
+def _cpu() -> float:
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def _rows(directory: Path) -> list[dict]:
+    with StudyStore(directory) as store:
+        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in store.rows()]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--iterations", type=int, default=100)
+    args = ap.parse_args()
+    study = Study(scenes=("paper", "forest"),
+                  params={"alpha": [0.5, 0.9, 1.2, 1.6, 2.0], "ants": [20],
+                          "iterations": [args.iterations]}, seeds=args.seeds)
+    runs = 2 * study.n_variants * study.seeds
+    scenes = load_scenes(study.scenes)
+    print(f"# sweep_speed: {runs} runs (paper + forest, improved, 5 alphas, m 20, "
+          f"Nc {args.iterations}, {args.seeds} seeds); python {platform.python_version()}")
+    print(f"# before: {_load()}")
+    results = {}
+    reference = None
+    with tempfile.TemporaryDirectory() as tmp:
+        for w in args.workers:
+            out = Path(tmp) / f"w{w}"
+            c0, t0 = _cpu(), time.perf_counter()
+            o = run_study(study, out, workers=w, progress=False, scenes=scenes)
+            wall, cpu = time.perf_counter() - t0, _cpu() - c0
+            rows = _rows(out)
+            reference = rows if reference is None else reference
+            assert rows == reference, f"workers={w}: rows differ from the first run"
+            results[w] = (wall, cpu, o.tasks, o.task_s)
+            print(f"workers {w}: wall {wall:6.1f} s  cpu {cpu:6.1f} s  tasks {o.tasks:3d}  "
+                  f"{runs / wall:5.2f} runs/s  ({_load()})")
+        base = results[min(results)][0]
+        print("speed-up over one process: " + "  ".join(
+            f"{w} workers {base / r[0]:.2f}x" for w, r in results.items()))
+        out = Path(tmp) / "pool1"
+        t0 = time.perf_counter()
+        o = run_study(study, out, workers=1, serial=False, progress=False, scenes=scenes)
+        wall = time.perf_counter() - t0
+        over = wall - o.task_s
+        mean = o.task_s / o.tasks
+        print(f"one-process pool: wall {wall:.2f} s, {o.tasks} tasks, mean task {mean:.3f} s, "
+              f"overhead {over:.3f} s = {1000 * over / o.tasks:.1f} ms per task = "
+              f"{100 * over / o.task_s:.2f} % of task time")
+    print(f"# after: {_load()}")
+    print("# the machine is shared: speed-ups are lower bounds of what idle cores give")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
