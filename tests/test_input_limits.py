@@ -98,6 +98,8 @@ BAD_FILES: dict[str, tuple[str | bytes, str]] = {
     "deep_lists_100000": ("[" * 100000 + "]" * 100000, "nested more than 32 levels deep"),
     "deep_results_40": (text()[:-1] + ', "results": ' + "[" * 40 + "]" * 40 + "}",
                         "nested more than 32 levels deep"),
+    "too_many_values": (text()[:-1] + ', "results": [' + "0," * 1_000_000 + "0]}",
+                        "JSON values (commas and brackets), more than the limit of 1000000"),
     "deep_unclosed": ("[" * 50000, "nested more than 32 levels deep"),
     "top_level_list": ("[1, 2]", "the scene must be a JSON object, got a list"),
     "top_level_string": ('"paper"', "the scene must be a JSON object, got a string"),
@@ -313,8 +315,9 @@ def test_scaled_and_shifted_paper_solves(tmp_path, scale, shift):
     assert r["optimum"]["global_length"] == pytest.approx(168.3719 * scale, rel=1e-6)
 
 
-@pytest.mark.xfail(reason="the free-space build of a 3000-vertex polygon needs the geom branch "
-                   "(issue 8 item 8); the loader takes 13 ms", run=False)
+@pytest.mark.xfail(reason="free-space build (geom, issue 8 item 8): on main at 12:55 this star "
+                   "took 141 s wall / 75 s CPU and 3.9 GB; a circle or wavy 3000-gon loses its "
+                   "global optimum (exit 1). The loader takes 21 ms", run=False)
 def test_3000_vertex_polygon_solves(tmp_path):
     path = tmp_path / "star.json"
     path.write_text(json.dumps(star_polygon_scene(3000)))
@@ -359,6 +362,13 @@ BAD_FLAGS = {
     "serve_port_word": (["serve", "--port", "http"], "argument --port: invalid int value"),
     "serve_port_range": (["serve", "--port", "70000"], "--port 70000: must be 0..65535"),
     "serve_bad_scene": (["serve", "/dev/zero"], "is a device"),
+    "serve_start_one_number": (["serve", "--start", "1"],
+                               "antlink serve: error: argument --start: expected 2 arguments"),
+    "serve_start_in_obstacle": (["serve", "--start", "70", "140", "--port", "0"],
+                                "start (70, 140) lies inside obstacle 1"),
+    "serve_unknown_flag": (["serve", "--colour", "red"], "unrecognized argument(s): --colour"),
+    "debug_flag_still_one_line": (["--debug", "solve", "paper", "--ants", "0"],
+                                  "out of range [1, 2000]"),
 }
 
 
@@ -392,6 +402,7 @@ BAD_CONFIGS = {
     "utf16": (codecs.BOM_UTF16_LE + '{"ants": 3}'.encode("utf-16-le"), "UTF-16 text"),
     "truncated": ('{"ants": 3', "invalid JSON at line 1"),
     "empty": ("", "the file is empty"),
+    "many_values": ("[" + "0," * 20_000 + "0]", "more than the limit of 10000"),
     "duplicate": ('{"ants": 3, "ants": 4}', "key 'ants' appears twice"),
     "unknown": ('{"wings": 2}', "unknown colony parameter(s): wings"),
     "out_of_range": ('{"rho": 2}', "rho=2: out of range [0, 1]"),
@@ -444,3 +455,18 @@ def test_unwritable_bench_output_is_exit_2(tmp_path):
 def test_help_is_exit_0_without_error():
     proc = antlink("solve", "--help")
     assert proc.returncode == 0 and proc.stderr == "" and "--config" in proc.stdout
+
+
+def test_undecodable_file_name_is_printed_escaped(tmp_path):
+    """A file name that is not valid UTF-8 reaches messages and the table as an escape."""
+    raw = os.fsencode(tmp_path) + b"/\xffscene.json"
+    with open(raw, "wb") as fh:
+        fh.write(text(name=5).encode())
+    proc = subprocess.run([sys.executable, "-m", "planner.cli", "solve", raw], cwd=ROOT,
+                          capture_output=True, text=True, timeout=LIMIT_S)
+    assert_refused(proc, "\\udcffscene.json: field 'name' must be a non-empty string")
+    with open(raw, "wb") as fh:
+        fh.write(text().encode())
+    proc = subprocess.run([sys.executable, "-m", "planner.cli", "solve", raw, "--no-colony"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=LIMIT_S)
+    assert proc.returncode == 0 and "\\udcffscene.json" in proc.stdout
