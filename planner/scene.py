@@ -47,7 +47,8 @@ MAX_VERTICES = 10_000
 """Vertices of one obstacle."""
 MAX_TOTAL_VERTICES = 100_000
 """Vertices of all obstacles together."""
-MAX_LINKS = 20_000
+MAX_LINKS = 1_000
+"""Explicit links (hand-drawn scenes; automatic links have no such limit)."""
 MAX_NAME = 200
 MAX_DESCRIPTION = 10_000
 
@@ -427,28 +428,44 @@ def _explain(reason: str, pts: np.ndarray, frame: _Frame) -> str:
     return reason  # pragma: no cover - GEOS names a point on two edges
 
 
+_BATCH = 32
+"""Query geometries per STRtree query. One query of all 10 000 obstacles of a file that repeats
+one square returns 10**8 pairs (1.6 GB of indices); batch by batch, in file order, the first
+problem stops the scan after a few thousand."""
+_CHUNK = 1024
+"""Candidate pairs per vectorised predicate call, for the same reason."""
+
+
+def _pair_chunks(tree: shapely.STRtree, queries: np.ndarray, lower: bool = False):
+    """Yield (left, right) index arrays of intersecting pairs in (left, right) order, a chunk
+    at a time: ``right > left``, or ``right < left`` with ``lower``."""
+    for start in range(0, len(queries), _BATCH):
+        left, right = tree.query(queries[start:start + _BATCH], predicate="intersects")
+        left = left + start
+        keep = right < left if lower else right > left
+        left, right = left[keep], right[keep]
+        order = np.lexsort((right, left))
+        left, right = left[order], right[order]
+        for c in range(0, len(left), _CHUNK):
+            yield left[c:c + _CHUNK], right[c:c + _CHUNK]
+
+
 def _check_disjoint(source: str, obstacles: tuple[Polygon, ...]) -> None:
     if len(obstacles) < 2:
         return
     geoms = np.array(obstacles, dtype=object)
-    left, right = shapely.STRtree(geoms).query(geoms, predicate="intersects")
-    keep = left < right
-    left, right = left[keep], right[keep]
-    if not left.size:
-        return
-    order = np.lexsort((right, left))
-    left, right = left[order], right[order]
-    overlap = shapely.relate_pattern(geoms[left], geoms[right], "T********")
-    for a, b, over in zip(left.tolist(), right.tolist(), overlap.tolist()):
-        if over:
-            raise SceneError(f"{source}: obstacles {a + 1} and {b + 1} overlap")
-        touch = obstacles[a].intersection(obstacles[b])
-        points = [g for g in shapely.get_parts(touch) if g.geom_type == "Point"]
-        if points:
-            pt = points[0]
-            raise SceneError(f"{source}: obstacles {a + 1} and {b + 1} touch at the single point "
-                             f"{_fmt((pt.x, pt.y))}, a zero-width gap: separate them or let "
-                             f"them share an edge")
+    for left, right in _pair_chunks(shapely.STRtree(geoms), geoms):
+        overlap = shapely.relate_pattern(geoms[left], geoms[right], "T********")
+        for a, b, over in zip(left.tolist(), right.tolist(), overlap.tolist()):
+            if over:
+                raise SceneError(f"{source}: obstacles {a + 1} and {b + 1} overlap")
+            touch = obstacles[a].intersection(obstacles[b])
+            points = [g for g in shapely.get_parts(touch) if g.geom_type == "Point"]
+            if points:
+                pt = points[0]
+                raise SceneError(f"{source}: obstacles {a + 1} and {b + 1} touch at the single "
+                                 f"point {_fmt((pt.x, pt.y))}, a zero-width gap: separate them "
+                                 f"or let them share an edge")
 
 
 def _check_point(source: str, what: str, value: Any, bounds: tuple[float, ...],
@@ -514,41 +531,62 @@ def _links(source: str, raw: Any, bounds: tuple[float, ...],
         on_obstacle[hit] = True
     bad_end = outside | ~(on_wall | on_obstacle)
     segs = shapely.linestrings(ends)
-    crosses = _first_pairs(segs, np.array(obstacles, dtype=object), CLEAR_OF)
     along_wall = ~shapely.relate_pattern(segs, field, "T********")
-    crossing_links = _first_pairs(segs, segs, ENDS_ONLY, lower=True)
-    # Report the first problem in file order, as a sequential check would.
-    for k in range(len(out)):
-        for e in (0, 1):
-            j = 2 * k + e
-            if bad_end[j]:
-                p = flat[j]
-                end = "AB"[e]
-                if outside[j]:
-                    raise SceneError(f"{source}: link {k + 1}, end {end} {_fmt(p)} lies outside "
-                                     f"the bounds")
-                raise SceneError(f"{source}: link {k + 1}, end {end} {_fmt(p)} is neither on an "
-                                 f"obstacle nor on a wall")
-        if k in crosses:
-            a, b = out[k]
-            raise SceneError(f"{source}: link {k + 1} {_fmt(a)}-{_fmt(b)} crosses obstacle "
-                             f"{crosses[k] + 1}")
-        if along_wall[k]:
-            raise SceneError(f"{source}: link {k + 1} runs along a wall")
-        if k in crossing_links:
-            raise SceneError(f"{source}: link {k + 1} crosses link {crossing_links[k] + 1}")
+    obst = np.array(obstacles, dtype=object)
+    obst_tree = shapely.STRtree(obst) if obstacles else None
+    link_tree = shapely.STRtree(segs)
+    # Report the first problem in file order, as a sequential check would, a batch of links at
+    # a time (a file of identical links stops at link 2, not after 10**8 pairs).
+    for start in range(0, len(out), _BATCH):
+        crosses = _first_bad(obst_tree, obst, segs, ends, start, CLEAR_OF)
+        crossing = _first_bad(link_tree, segs, segs, ends, start, ENDS_ONLY, lower=True)
+        for k in range(start, min(len(out), start + _BATCH)):
+            for e in (0, 1):
+                j = 2 * k + e
+                if bad_end[j]:
+                    p = flat[j]
+                    end = "AB"[e]
+                    if outside[j]:
+                        raise SceneError(f"{source}: link {k + 1}, end {end} {_fmt(p)} lies "
+                                         f"outside the bounds")
+                    raise SceneError(f"{source}: link {k + 1}, end {end} {_fmt(p)} is neither "
+                                     f"on an obstacle nor on a wall")
+            if k in crosses:
+                a, b = out[k]
+                raise SceneError(f"{source}: link {k + 1} {_fmt(a)}-{_fmt(b)} crosses obstacle "
+                                 f"{crosses[k] + 1}")
+            if along_wall[k]:
+                raise SceneError(f"{source}: link {k + 1} runs along a wall")
+            if k in crossing:
+                raise SceneError(f"{source}: link {k + 1} crosses link {crossing[k] + 1}")
     return tuple(out)
 
 
-def _first_pairs(segs: np.ndarray, others: np.ndarray, pattern: str,
-                 lower: bool = False) -> dict[int, int]:
-    """For each segment, the first of ``others`` (by index) it meets without matching the
-    DE-9IM ``pattern``; with ``lower`` only others of a smaller index count."""
-    if not len(others):
+def _first_bad(tree: shapely.STRtree | None, others: np.ndarray, segs: np.ndarray,
+               ends: np.ndarray, start: int, pattern: str, lower: bool = False
+               ) -> dict[int, int]:
+    """For each link of the batch at ``start``, the first of ``others`` (by index) it meets
+    without matching the DE-9IM ``pattern``; with ``lower`` (``others`` are the links) only
+    earlier links count."""
+    if tree is None:
         return {}
-    left, right = shapely.STRtree(others).query(segs, predicate="intersects")
+    # Links that share an end (a fan) have overlapping boxes by the thousand: for them the
+    # plain box query and the shared-end filter below are far cheaper than GEOS predicates.
+    left, right = tree.query(segs[start:start + _BATCH],
+                             predicate=None if lower else "intersects")
+    left = left + start
     if lower:
         keep = right < left
+        left, right = left[keep], right[keep]
+        # Two links from one common end that are not collinear meet only there: skip GEOS.
+        a, b = ends[left], ends[right]
+        shared = np.zeros(len(left), dtype=bool)
+        for i in (0, 1):
+            for j in (0, 1):
+                shared |= (a[:, i] == b[:, j]).all(axis=1)
+        da, db = a[:, 1] - a[:, 0], b[:, 1] - b[:, 0]
+        collinear = da[:, 0] * db[:, 1] - da[:, 1] * db[:, 0] == 0
+        keep = ~shared | collinear
         left, right = left[keep], right[keep]
     bad = ~shapely.relate_pattern(segs[left], others[right], pattern)
     out: dict[int, int] = {}

@@ -173,7 +173,12 @@ BAD_FILES: dict[str, tuple[str | bytes, str]] = {
                               "link 1 (0, 5)-(10, 5) crosses obstacle 1"),
     "link_zero_length": (text(links=[[[4, 4], [4, 4]]]), "link 1 has zero length"),
     "links_not_list": (text(links="none"), "field 'links' must be a list"),
-    # size limits
+    # size limits, and files that would make pairwise checks quadratic
+    "identical_obstacles_10000": (text(obstacles=[SQUARE] * 10_000), "obstacles 1 and 2 overlap"),
+    "identical_links_1000": (text(obstacles=[], links=[[[0, 5], [10, 5]]] * 1000),
+                             "link 2 crosses link 1"),
+    "too_many_links": (text(obstacles=[], links=[[[0, 5], [10, 5]]] * 1001),
+                       "1001 links, more than the limit of 1000"),
     "too_many_obstacles": (text(obstacles=[SQUARE] * 10_001),
                            "10001 obstacles, more than the limit of 10000"),
     "too_many_vertices": (json.dumps(star_polygon_scene(10_001)),
