@@ -320,9 +320,6 @@ def test_scaled_and_shifted_paper_solves(tmp_path, scale, shift):
     assert r["optimum"]["global_length"] == pytest.approx(168.3719 * scale, rel=1e-6)
 
 
-@pytest.mark.xfail(reason="free-space build (geom, issue 8 item 8): on main at 12:55 this star "
-                   "took 141 s wall / 75 s CPU and 3.9 GB; a circle or wavy 3000-gon loses its "
-                   "global optimum (exit 1). The loader takes 21 ms", run=False)
 def test_3000_vertex_polygon_solves(tmp_path):
     path = tmp_path / "star.json"
     path.write_text(json.dumps(star_polygon_scene(3000)))
