@@ -376,7 +376,9 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    load_scene(args.scene)  # a bad scene is a one-line error before the server starts
+    from planner.problem import problem_for
+
+    problem_for(args.scene)  # a bad scene is one line before the server starts (and is cached)
     if not (0 <= args.port <= 65535):
         return _fail(f"--port {args.port}: must be 0..65535")
     from viewer.app import run_server

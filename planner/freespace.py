@@ -85,11 +85,6 @@ def build_free_space(scene: Scene) -> FreeSpace:
     return _assemble(scene, loc, links, cells, automatic)
 
 
-def check_convex_cells(scene: Scene) -> None:
-    """Raise SceneError if the scene's explicit links leave a non-convex cell."""
-    build_free_space(scene)
-
-
 def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray:
     """Local link lines in world coordinates, ends exactly on the file's vertices and walls."""
     if scene.links is not None:

@@ -194,14 +194,11 @@ def scene_from_dict(data: Any, source: str = "<memory>") -> Scene:
     links = None
     if "links" in data:
         links = _links(source, data["links"], bounds, obstacles)
-    scene = Scene(name=name, description=description, bounds=bounds, obstacles=obstacles,
-                  start=start, target=target, links=links, source=source)
-    if links is not None:
-        # Local import: the cell decomposition lives with the free-space model.
-        from planner.freespace import check_convex_cells
-
-        check_convex_cells(scene)
-    return scene
+    # Whether explicit links cut the free space into convex cells is checked where the cells
+    # are built (planner.freespace.build_free_space raises the same one-line SceneError), so
+    # the loader does not depend on the free-space model.
+    return Scene(name=name, description=description, bounds=bounds, obstacles=obstacles,
+                 start=start, target=target, links=links, source=source)
 
 
 def _kind(value: Any) -> str:

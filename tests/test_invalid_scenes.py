@@ -107,3 +107,18 @@ def test_console_script_prints_no_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().startswith("antlink: error:")
+
+
+def test_loader_does_not_import_the_free_space_model():
+    """scene.py -> freespace.py -> scene.py was an import circle; the loader stands alone."""
+    code = ("import sys, planner.scene; "
+            "sys.exit('planner.freespace' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_serve_refuses_non_convex_links_before_starting(tmp_path, capsys):
+    data, expected = CASES["links_non_convex"]
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    assert main(["serve", str(path), "--port", "0"]) == 2
+    assert expected in capsys.readouterr().err
