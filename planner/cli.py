@@ -95,12 +95,12 @@ def _with_allowed(parser: argparse.ArgumentParser, message: str) -> str:
     action = next((a for a in parser._actions if set(names) & set(a.option_strings)), None)
     if action is None:
         return message
-    from planner.params import PARAMS_BY_NAME
+    from planner.params import PARAMS_BY_NAME, format_number
 
     param = PARAMS_BY_NAME.get(action.dest)
     if param is not None and param.kind in ("int", "float", "grid") and "[" not in message:
         extra = f" or {' or '.join(param.choices)}" if param.kind == "grid" else ""
-        return f"{message} (allowed: {param.lo:g}..{param.hi:g}{extra})"
+        return f"{message} (allowed: {format_number(param.lo)}..{format_number(param.hi)}{extra})"
     if isinstance(action.nargs, int) and action.nargs > 1 and isinstance(action.metavar, tuple):
         return f"{message} (usage: {names[0]} {' '.join(action.metavar)})"
     return message

@@ -131,6 +131,15 @@ STRUCTURAL: frozenset[str] = frozenset(p.name for p in COLONY_PARAMS if p.struct
 """Names of the parameters whose change restarts the colony."""
 
 
+
+def _span(param: Param) -> str:
+    return f"[{format_number(param.lo)}, {format_number(param.hi)}]"
+
+
+def format_number(x: float) -> str:
+    """A range end as the user types it: whole numbers exactly (not 4.29497e+09)."""
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e16 else f"{x:g}"
+
 def validate_value(param: Param, value: Any) -> Any:
     """Check ``value`` against ``param``'s kind and range and return it normalised.
 
@@ -151,7 +160,7 @@ def validate_value(param: Param, value: Any) -> Any:
         if isinstance(value, str):
             if value in param.choices:
                 return value
-            raise ValueError(f"{bad}: expected an integer in [{param.lo:g}, {param.hi:g}] "
+            raise ValueError(f"{bad}: expected an integer in {_span(param)} "
                              f"or {' or '.join(param.choices)}")
         kind = "int"
     if kind == "int":
@@ -161,14 +170,14 @@ def validate_value(param: Param, value: Any) -> Any:
             else:
                 raise ValueError(f"{bad}: expected an integer")
         if not (param.lo <= value <= param.hi):
-            raise ValueError(f"{bad}: out of range [{param.lo:g}, {param.hi:g}]")
+            raise ValueError(f"{bad}: out of range {_span(param)}")
         return int(value)
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f"{bad}: expected a number")
         value = float(value)
         if not math.isfinite(value) or not (param.lo <= value <= param.hi):
-            raise ValueError(f"{bad}: out of range [{param.lo:g}, {param.hi:g}]")
+            raise ValueError(f"{bad}: out of range {_span(param)}")
         return value
     raise ValueError(f"{param.name}: unknown kind {kind!r}")  # pragma: no cover
 
@@ -187,7 +196,8 @@ def validate_viewer_value(param: Param, value: Any) -> Any:
     hi = param.viewer_hi
     if hi is not None and not isinstance(value, str) and value > hi:
         raise ValueError(f"{param.name}={value!r}: out of the viewer's range "
-                         f"[{param.lo:g}, {hi:g}] (the command line allows up to {param.hi:g})")
+                         f"[{format_number(param.lo)}, {format_number(hi)}] "
+                         f"(the command line allows up to {format_number(param.hi)})")
     return value
 
 
@@ -310,7 +320,7 @@ def add_colony_arguments(parser: argparse.ArgumentParser) -> None:
     for p in COLONY_PARAMS:
         rng = ""
         if p.kind in ("int", "float"):
-            rng = f" [{p.lo:g}..{p.hi:g}]"
+            rng = f" [{format_number(p.lo)}..{format_number(p.hi)}]"
         help_text = f"{p.help}{rng} (default: {p.default})"
         if p.kind == "bool":
             group.add_argument(p.flag, dest=p.name, default=p.default,

@@ -97,7 +97,8 @@ def _flag_cases():
     for command in ("solve", "bench"):
         for p in COLONY_PARAMS:
             if p.kind in ("int", "float", "grid"):
-                lo, hi = f"{p.lo:g}", f"{p.hi:g}"
+                # whole-number ends print exactly (the seed's is 4294967295, not 4.29497e+09)
+                lo, hi = (str(int(x)) if float(x).is_integer() else f"{x:g}" for x in (p.lo, p.hi))
                 yield command, p.flag, [str(p.lo - 1)], ("out of range", lo, hi)
                 yield command, p.flag, [str(p.hi * 10 + 1)], ("out of range", lo, hi)
                 yield command, p.flag, ["x1"], ("expected", lo, hi)
