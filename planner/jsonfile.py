@@ -48,9 +48,10 @@ MAX_VALUES = 1_000_000
 Memory of the parsed file is bounded by this, not by its size: 16 MiB of ``[],`` would be
 5.6 million lists and 860 MB."""
 
-# Integer literals longer than this are not converted exactly (Python refuses > 4300 digits,
-# and nothing in a scene needs more than a float's 17 significant digits).
-_LONG_INT_DIGITS = 40
+# Integer literals with more digits than this are not converted (Python refuses > 4300
+# digits); 101 digits covers every integer up to the coordinate limit 1e100 (10**100 itself),
+# so an integer scene is accepted exactly where the same scene written as floats is.
+_LONG_INT_DIGITS = 101
 
 
 class JSONFileError(ValueError):
@@ -101,7 +102,7 @@ def _pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 
 
 def _parse_int(text: str) -> int | float:
-    return int(text) if len(text) <= _LONG_INT_DIGITS else HugeNumber(text)
+    return int(text) if len(text.lstrip("-")) <= _LONG_INT_DIGITS else HugeNumber(text)
 
 
 def _parse_float(text: str) -> float:

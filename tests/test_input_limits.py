@@ -472,3 +472,30 @@ def test_undecodable_file_name_is_printed_escaped(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "planner.cli", "solve", raw, "--no-colony"],
                           cwd=ROOT, capture_output=True, text=True, timeout=LIMIT_S)
     assert proc.returncode == 0 and "\\udcffscene.json" in proc.stdout
+
+
+def test_integer_coordinates_load_like_floats_up_to_the_limit(tmp_path):
+    """A scene written with long integer literals is accepted exactly where the same scene
+    written as floats is (|c| <= 1e100; 10**100 itself included, 2 * 10**100 refused)."""
+    from planner.scene import SceneError, scene_from_dict
+
+    k = 10**38
+    data = scaled_paper(1.0, 0.0)
+    ints = json.loads(json.dumps(data), parse_float=lambda t: int(round(float(t))))
+    ints["bounds"] = [b * k for b in ints["bounds"]]
+    ints["obstacles"] = [[[x * k, y * k] for x, y in o] for o in ints["obstacles"]]
+    ints["start"], ints["target"] = ([c * k for c in p] for p in (ints["start"], ints["target"]))
+    path = tmp_path / "int40.json"
+    path.write_text(json.dumps(ints))
+    r = solve_json(path)
+    assert r["optimum"]["global_length"] == pytest.approx(168.3719 * k, rel=1e-6)
+
+    edge = {"name": "e", "bounds": [0, 0, 10**100, 10**100], "obstacles": [],
+            "start": [1, 1], "target": [2, 2]}
+    path.write_text(json.dumps(edge))
+    scene_from_dict(edge)  # the limit itself is accepted
+    edge["bounds"][2] = 2 * 10**100
+    path.write_text(json.dumps(edge))
+    with pytest.raises(SceneError, match="outside the accepted coordinate range"):
+        from planner.scene import load_scene
+        load_scene(path)
