@@ -301,94 +301,75 @@ def _free(scene: Scene, segs: np.ndarray, tol: float, obstacles: _Obstacles) -> 
 
 
 def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None) -> np.ndarray:
-    """Keep candidates in order unless they cross an already kept segment.
+    """Keep candidates in order unless they cross an already kept segment (``kept`` first).
 
-    A uniform grid over segment bounding boxes keeps each test local, so the loop costs
-    about the number of nearby kept lines per candidate, not all of them.
+    The pairs that could conflict (padded bounding boxes overlap: an STRtree query) are
+    tested all at once, vectorised; only the keep-or-drop pass over the candidates, in
+    order, is a Python loop, and it reads booleans.
     """
-    grid = _SegmentGrid(cands, tol)
-    out: list[tuple[float, float, float, float]] = []
-    for seg in ([] if kept is None else kept.tolist()):
-        grid.add(len(out), seg)
-        out.append(tuple(seg[0] + seg[1]))
-    for seg in cands.tolist():
-        p = (seg[0][0], seg[0][1], seg[1][0], seg[1][1])
-        if any(_conflict(p, out[j], tol) for j in grid.near(p)):
-            continue
-        grid.add(len(out), seg)
-        out.append(p)
-    return np.array(out, dtype=float).reshape(-1, 2, 2)
+    first = 0 if kept is None else len(kept)
+    segs = cands if kept is None else np.concatenate([kept.reshape(-1, 2, 2), cands])
+    if not len(segs):
+        return segs.reshape(-1, 2, 2)
+    flat = segs.reshape(-1, 4)
+    pad = 10 * tol
+    boxes = shapely.box(np.minimum(flat[:, 0], flat[:, 2]) - pad,
+                        np.minimum(flat[:, 1], flat[:, 3]) - pad,
+                        np.maximum(flat[:, 0], flat[:, 2]) + pad,
+                        np.maximum(flat[:, 1], flat[:, 3]) + pad)
+    tree = shapely.STRtree(boxes)
+    earlier: list[np.ndarray] = []
+    later: list[np.ndarray] = []
+    step = 1 << 16
+    for lo in range(0, len(segs), step):
+        qi, qj = tree.query(boxes[lo:lo + step])  # boxes: the envelope test is exact
+        qi = qi + lo
+        keep = (qj < qi) & (qi >= first)  # a candidate against anything before it
+        qi, qj = qi[keep], qj[keep]
+        hit = _conflicts(flat[qi], flat[qj], tol)
+        later.append(qi[hit])
+        earlier.append(qj[hit])
+    li, ej = np.concatenate(later), np.concatenate(earlier)
+    order = np.argsort(li, kind="stable")
+    li, ej = li[order], ej[order]
+    starts = np.searchsorted(li, np.arange(len(segs) + 1))
+    alive = np.zeros(len(segs), dtype=bool)
+    alive[:first] = True
+    for k in range(first, len(segs)):
+        a, b = starts[k], starts[k + 1]
+        alive[k] = a == b or not alive[ej[a:b]].any()
+    return segs[alive]
 
 
-class _SegmentGrid:
-    """Buckets of segment indices by the grid cells their bounding boxes cover."""
-
-    def __init__(self, segs: np.ndarray, tol: float) -> None:
-        if len(segs):
-            lo = segs.reshape(-1, 2).min(axis=0)
-            hi = segs.reshape(-1, 2).max(axis=0)
-            med = float(np.median(np.hypot(*(segs[:, 1] - segs[:, 0]).T)))
-        else:
-            lo, hi, med = np.zeros(2), np.ones(2), 1.0
-        self.x0, self.y0 = float(lo[0]), float(lo[1])
-        self.size = max(med, float(max(hi - lo)) / 256, tol * 1e3, 1e-300)
-        self.pad = tol * 10
-        self.cells: dict[tuple[int, int], list[int]] = {}
-
-    def _span(self, p: Sequence[float]) -> tuple[range, range]:
-        x0, y0, x1, y1 = p
-        pad, sz = self.pad, self.size
-        ix = range(int((min(x0, x1) - pad - self.x0) // sz), int((max(x0, x1) + pad - self.x0)
-                                                                 // sz) + 1)
-        iy = range(int((min(y0, y1) - pad - self.y0) // sz), int((max(y0, y1) + pad - self.y0)
-                                                                 // sz) + 1)
-        return ix, iy
-
-    def add(self, k: int, seg: Sequence[Sequence[float]]) -> None:
-        ix, iy = self._span((seg[0][0], seg[0][1], seg[1][0], seg[1][1]))
-        for i in ix:
-            for j in iy:
-                self.cells.setdefault((i, j), []).append(k)
-
-    def near(self, p: Sequence[float]) -> set[int]:
-        ix, iy = self._span(p)
-        found: set[int] = set()
-        for i in ix:
-            for j in iy:
-                found.update(self.cells.get((i, j), ()))
-        return found
-
-
-def _conflict(s1: Sequence[float], s2: Sequence[float], tol: float) -> bool:
-    """True if two segments meet anywhere but at an endpoint shared by both."""
-    px, py, qx, qy = s1
-    ax, ay, bx, by = s2
+def _conflicts(s1: np.ndarray, s2: np.ndarray, tol: float) -> np.ndarray:
+    """Mask over pairs of segments (rows px, py, qx, qy): True where the two meet anywhere
+    but at an endpoint shared by both (within 10 tol: a near-touch counts as a touch)."""
+    px, py, qx, qy = s1.T
+    ax, ay, bx, by = s2.T
     rx, ry = qx - px, qy - py
     sx, sy = bx - ax, by - ay
-    len_r = math.hypot(rx, ry)
-    len_s = math.hypot(sx, sy)
+    len_r = np.hypot(rx, ry)
+    len_s = np.hypot(sx, sy)
     d1 = sx * (py - ay) - sy * (px - ax)
     d2 = sx * (qy - ay) - sy * (qx - ax)
     d3 = rx * (ay - py) - ry * (ax - px)
     d4 = rx * (by - py) - ry * (bx - px)
     e_s = tol * len_s * 10
     e_r = tol * len_r * 10
-    if ((d1 > e_s and d2 < -e_s) or (d1 < -e_s and d2 > e_s)) and \
-            ((d3 > e_r and d4 < -e_r) or (d3 < -e_r and d4 > e_r)):
-        return True
+    proper = (((d1 > e_s) & (d2 < -e_s)) | ((d1 < -e_s) & (d2 > e_s))) & \
+        (((d3 > e_r) & (d4 < -e_r)) | ((d3 < -e_r) & (d4 > e_r)))
 
-    def inside(x: float, y: float, ox: float, oy: float, vx: float, vy: float, length: float,
-               dist: float, eps: float) -> bool:
-        if abs(dist) > eps or length <= 0:
-            return False
-        t = ((x - ox) * vx + (y - oy) * vy) / (length * length)
-        margin = tol / length * 10
-        return margin < t < 1 - margin
+    def inside(x, y, ox, oy, vx, vy, length, dist, eps):  # noqa: ANN001, ANN202
+        """The point (x, y) on the other segment's line, strictly between its ends."""
+        safe = np.where(length > 0, length, 1.0)
+        t = ((x - ox) * vx + (y - oy) * vy) / (safe * safe)
+        margin = tol / safe * 10
+        return (np.abs(dist) <= eps) & (length > 0) & (margin < t) & (t < 1 - margin)
 
-    return (inside(px, py, ax, ay, sx, sy, len_s, d1, e_s)
-            or inside(qx, qy, ax, ay, sx, sy, len_s, d2, e_s)
-            or inside(ax, ay, px, py, rx, ry, len_r, d3, e_r)
-            or inside(bx, by, px, py, rx, ry, len_r, d4, e_r))
+    return (proper | inside(px, py, ax, ay, sx, sy, len_s, d1, e_s)
+            | inside(qx, qy, ax, ay, sx, sy, len_s, d2, e_s)
+            | inside(ax, ay, px, py, rx, ry, len_r, d3, e_r)
+            | inside(bx, by, px, py, rx, ry, len_r, d4, e_r))
 
 
 class _Corners:
