@@ -273,7 +273,9 @@ class _Obstacles:
         if self.core is None or not len(segs):
             return ok
         ok &= ~self.raster.blocked(segs)
-        for f in (0.5, 0.25, 0.75):  # a point deep inside an obstacle: certainly not clear
+        # A point deep inside an obstacle: certainly not clear (7 points: long candidates
+        # from a vertex deep in a notch of a big polygon cross its spikes).
+        for f in (0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875):
             idx = np.flatnonzero(ok)
             xy = segs[idx, 0] + f * (segs[idx, 1] - segs[idx, 0])
             ok[idx] = ~shapely.contains_xy(self.core, xy[:, 0], xy[:, 1])
