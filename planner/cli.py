@@ -1,4 +1,4 @@
-"""The ``antlink`` command: ``solve`` a scene, ``bench`` the colonies, ``serve`` the viewer.
+"""The ``antlink`` command: ``solve`` a scene, ``bench`` / ``sweep`` the colonies, ``serve``.
 
 Exit codes: 0 ok, 1 internal error (a bug; one line, ``--debug`` for the traceback), 2 invalid
 input (flags, scene file, config: one line on stderr), 3 no path from S to T.
@@ -23,6 +23,7 @@ EXIT_NO_PATH = 3
 
 CONFIG_MAX_BYTES = 1024 * 1024
 CONFIG_MAX_DEPTH = 4
+CONFIG_MAX_VALUES = 10_000
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -119,7 +120,8 @@ def _read_config(path: str) -> dict[str, Any]:
     from planner.params import ColonyParams
 
     try:
-        data = read_json_file(path, max_bytes=CONFIG_MAX_BYTES, max_depth=CONFIG_MAX_DEPTH)
+        data = read_json_file(path, max_bytes=CONFIG_MAX_BYTES, max_depth=CONFIG_MAX_DEPTH,
+                              max_values=CONFIG_MAX_VALUES)
         return ColonyParams.from_dict(data).to_dict()
     except JSONFileError as exc:
         raise _UsageError(f"antlink: error: --config {exc}") from None
@@ -200,6 +202,17 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 
         add_bench_arguments(bench)
     bench.set_defaults(func=_bench, subparser=bench)
+
+    sweep = sub.add_parser("sweep", help="a parameter study: lists of colony parameters x "
+                           "scenes x seeds, on every core or a Dask cluster",
+                           description="Run the cartesian product of colony parameter lists "
+                           "over scenes and seeds; resumable (DIR/study.sqlite), with a "
+                           "report (DIR/report/index.html). See docs/sweeps.md.")
+    if _wants("sweep", argv):
+        from planner.sweep_cli import add_sweep_arguments
+
+        add_sweep_arguments(sweep)
+    sweep.set_defaults(func=_sweep, subparser=sweep)
 
     serve = sub.add_parser("serve", help="start the interactive viewer in the browser",
                            description="Start the viser viewer and print its URL.")
@@ -354,6 +367,12 @@ def _bench(args: argparse.Namespace) -> int:
     from planner.bench import run_bench
 
     return int(run_bench(args))
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from planner.sweep_cli import run_sweep
+
+    return int(run_sweep(args))
 
 
 def _serve(args: argparse.Namespace) -> int:
