@@ -251,8 +251,13 @@ class VisibilityGraph:
             self._edges = np.array(pairs, dtype=int).reshape(-1, 2)
         return self._edges
 
-    def _clear(self, segs: np.ndarray, pieces: Sequence[Polygon] | None = None) -> np.ndarray:
-        """Local segments that miss every blocker's interior and every wall pinch point."""
+    def _clear(self, segs: np.ndarray,
+               ends: tuple[Sequence[Polygon], Sequence[Polygon]] | None = None) -> np.ndarray:
+        """Local segments that miss every blocker's interior and every wall pinch point.
+
+        ``ends``: the (pieces, blockers) with S and T snapped in (``snapped_blockers``).
+        """
+        pieces, whole = ends if ends is not None else (self.pieces, self.blockers)
         ok = np.ones(len(segs), dtype=bool)
         if self._core is not None and len(segs):
             # Cheap first: a sample point deep inside a blocker blocks the segment (most long
@@ -264,7 +269,13 @@ class VisibilityGraph:
                 xy = segs[idx, 0] + f * (segs[idx, 1] - segs[idx, 0])
                 ok[idx] = ~shapely.contains_xy(self._core, xy[:, 0], xy[:, 1])
         rest = np.flatnonzero(ok)
-        ok[rest] = _visible(segs[rest], self.pieces if pieces is None else pieces, self.tree)
+        ok[rest] = _visible(segs[rest], pieces, self.tree)
+        if len(self.pieces) > len(self.blockers):
+            # A cut adds a vertex on an edge, rounded: a segment along that edge may then dip
+            # 1e-17 into a piece. What the pieces block is confirmed on the whole blockers.
+            blocked = rest[~ok[rest]]
+            if len(blocked):
+                ok[blocked] = _visible(segs[blocked], whole, self._whole)
         # A segment lying exactly on a cut between two pieces meets neither piece's interior:
         # those (rare: both ends on the cut line) are tested against the whole blockers.
         on_cut = np.zeros(len(segs), dtype=bool)
@@ -288,19 +299,24 @@ class VisibilityGraph:
                 active |= self.owner == b
         return active
 
-    def snapped_blockers(self, points: Sequence[np.ndarray]) -> tuple[Polygon, ...]:
-        """The blockers' pieces with each point within tol of one's boundary made a vertex of it.
+    def snapped_blockers(self, points: Sequence[np.ndarray]
+                         ) -> tuple[tuple[Polygon, ...], tuple[Polygon, ...]]:
+        """The blockers' pieces, and the blockers, with each point within tol of one's
+        boundary made a vertex of it.
 
         S or T on an obstacle edge is usually a rounding error off it (inside or out); as a
         vertex it lies exactly on the boundary, so segments leaving it outwards or along the
         edge are free and those entering the obstacle are not.
         """
         out = list(self.pieces)
+        whole = list(self.blockers)
         for p in points:
             pt = shapely.Point(p)
             for b in self.tree.query(pt, predicate="dwithin", distance=self.tol).tolist():
                 out[b] = shapely.snap(out[b], pt, self.tol)
-        return tuple(out)
+            for b in self._whole.query(pt, predicate="dwithin", distance=self.tol).tolist():
+                whole[b] = shapely.snap(whole[b], pt, self.tol)
+        return tuple(out), tuple(whole)
 
 
 _VIS_CACHE: dict[int, tuple[Scene, VisibilityGraph]] = {}

@@ -194,3 +194,15 @@ def test_obstacle_vertex_a_rounding_error_off_a_wall_is_a_pinch():
     diamond = [[1e-12, 5], [3, 2], [6, 5], [3, 8]]
     route = check(make_scene([diamond], start=(0, 2), target=(0, 8)))
     assert route.global_opt.length == pytest.approx(6 + 6 * math.sqrt(2))
+
+
+@pytest.mark.parametrize("wave", [0.0, 8.0])
+def test_fine_round_obstacle_keeps_its_global_optimum(wave):
+    # A 300-gon (a circle, or wavy): big polygons are cut into pieces for the visibility
+    # tests, and a cut's rounded vertex must not block a path along an edge it splits.
+    a = 2 * np.pi * np.arange(300) / 300
+    r = 60 + wave * np.sin(25 * a)
+    ring = np.stack([100 + r * np.cos(a), 100 + r * np.sin(a)], 1).round(6).tolist()
+    scene = make_scene([ring], start=(5, 5), target=(195, 195), bounds=(0, 0, 200, 200))
+    route = check(scene)
+    assert route.global_opt.length == pytest.approx(route.corridor.length, rel=1e-6)
