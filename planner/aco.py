@@ -40,6 +40,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from operator import add as _add
 from typing import Any
 
 import numpy as np
@@ -112,6 +113,10 @@ LS_WINDOW = 0.05
 
 LS_MAX_SWEEPS = 1000
 """Local search: at most this many sweeps (it stops much earlier: every sweep shortens)."""
+
+LS_PY_MAX_N = 24
+"""Local search: routes of at most this many links descend on Python lists (per-call cost),
+longer ones with numpy (per-element cost); both make the same moves."""
 
 LS_CACHE_SIZE = 4096
 """Local search: results remembered per start tour (cleared when full)."""
@@ -356,6 +361,7 @@ class Colony:
         self._avg1 = (G + 1) / 2.0 - 1.0 if G > 1 else 1.0
         layers = np.arange(1, n + 1)
         self._ls_halves = [h for h in (layers[0::2], layers[1::2]) if len(h)]
+        self._ls_halves_py = [h.tolist() for h in self._ls_halves]
         self._kG2 = np.arange(n + 1) * (G * G)
         self._shift_steps = np.array([[1], [-1]])
         self._not_run = ~np.triu(np.ones((n, n), dtype=bool))  # l > r is no run
@@ -443,6 +449,8 @@ class Colony:
         diff = X[1:, None, :, :] - X[:-1, :, None, :]  # (n+1, G, G, 2)
         self._D = np.sqrt((diff**2).sum(axis=-1))  # (n+1, G, G)
         self._Dflat = self._D.reshape(-1)
+        self._D_rows: list | None = None  # the local search's lists, made when first needed
+        self._D_cols: list | None = None
         # target-side quantities of the n choice blocks (block p lands on layer p+1 = link p)
         self._dT = np.sqrt(((pts - self._target) ** 2).sum(axis=-1))  # (n, G)
         if self._refines and GAMMA_FIRST_STAGE_ONLY:
@@ -729,21 +737,14 @@ class Colony:
             hit = self._ls_cache[key]
         else:
             n, G = self._n, self._G
-            idx = np.zeros(n + 2, dtype=np.intp)
-            idx[1:-1] = edges[:-1] % G
-            D = self._D
-            for _ in range(LS_MAX_SWEEPS):
-                moved = False
-                for L in self._ls_halves:
-                    c = D[L - 1, idx[L - 1], :] + D[L, :, idx[L + 1]]
-                    r = np.arange(len(L))
-                    j = c.argmin(axis=1)
-                    better = c[r, j] < c[r, idx[L]]
-                    if better.any():
-                        idx[L[better]] = j[better]
-                        moved = True
-                if not moved and not self._segment_shift(idx):
-                    break
+            if n <= LS_PY_MAX_N:
+                pts = [0, *(edges[:-1] % G).tolist(), 0]
+                self._descend_py(pts)
+                idx = np.array(pts, dtype=np.intp)
+            else:
+                idx = np.zeros(n + 2, dtype=np.intp)
+                idx[1:-1] = edges[:-1] % G
+                self._descend(idx)
             out = self._edge_ids_of(idx)
             out_len = float(self._Dflat.take(out).sum())
             hit = (out, out_len) if out_len < length else None
@@ -751,6 +752,82 @@ class Colony:
                 self._ls_cache.clear()
             self._ls_cache[key] = hit
         return (edges, length) if hit is None else hit
+
+    def _descend(self, idx: np.ndarray) -> None:
+        """The local search's descent on layer points ``idx`` ``(n + 2,)`` (in place), with
+        numpy: the reference that :meth:`_descend_py` reproduces exactly."""
+        D = self._D
+        for _ in range(LS_MAX_SWEEPS):
+            moved = False
+            for L in self._ls_halves:
+                c = D[L - 1, idx[L - 1], :] + D[L, :, idx[L + 1]]
+                r = np.arange(len(L))
+                j = c.argmin(axis=1)
+                better = c[r, j] < c[r, idx[L]]
+                if better.any():
+                    idx[L[better]] = j[better]
+                    moved = True
+            if not moved and not self._segment_shift(idx):
+                break
+
+    def _descend_py(self, idx: list[int]) -> None:
+        """:meth:`_descend` on Python lists, for short routes (n <= LS_PY_MAX_N): the same
+        float operations in the same order, so the same moves bit for bit, without the ~1 us
+        a numpy call costs before it touches data (a paper-route descent is ~100 calls)."""
+        if self._D_rows is None:
+            self._D_rows = self._D.tolist()  # [k][i][j]: layer k point i -> layer k+1 point j
+            self._D_cols = self._D.transpose(0, 2, 1).tolist()  # [k][j][i]
+        rows, cols = self._D_rows, self._D_cols
+        halves = self._ls_halves_py
+        for _ in range(LS_MAX_SWEEPS):
+            moved = False
+            for half in halves:
+                # the points of one half have their neighbours in the other half: moving them
+                # one after the other is the same as moving them together (as _descend does)
+                for k in half:
+                    c = list(map(_add, rows[k - 1][idx[k - 1]], cols[k][idx[k + 1]]))
+                    low = min(c)
+                    if low < c[idx[k]]:
+                        idx[k] = c.index(low)  # the first minimum, as argmin
+                        moved = True
+            if not moved and not self._segment_shift_py(idx):
+                break
+
+    def _segment_shift_py(self, idx: list[int]) -> bool:
+        """:meth:`_segment_shift` on Python lists (the same sums in the same order, the same
+        first-minimum choice)."""
+        n, G = self._n, self._G
+        D = self._D_rows
+        cur = [D[k][idx[k]][idx[k + 1]] for k in range(n + 1)]
+        best = math.inf
+        arg = None
+        for step in (1, -1):
+            sh = [i + step for i in idx]
+            ok = [0 <= sh[i] < G for i in range(1, n + 1)]  # ok[i - 1]: may point i move?
+            sh = [min(max(i, 0), G - 1) for i in sh]  # clipped as _segment_shift does
+            pre = [0.0] * n  # pre[i]: the inner edges 1..i, summed left to right (cumsum)
+            if n > 1:
+                acc = D[1][sh[1]][sh[2]] - cur[1]
+                pre[1] = acc
+                for t in range(1, n - 1):
+                    acc = acc + (D[t + 1][sh[t + 1]][sh[t + 2]] - cur[t + 1])
+                    pre[t + 1] = acc
+            for lo in range(n):
+                if not ok[lo]:
+                    continue
+                head = (D[lo][idx[lo]][sh[lo + 1]] - cur[lo]) - pre[lo]
+                for hi in range(lo, n):
+                    if not ok[hi]:
+                        break
+                    v = head + (pre[hi] + (D[hi + 1][sh[hi + 1]][idx[hi + 2]] - cur[hi + 1]))
+                    if v < best:
+                        best, arg = v, (step, lo, hi)
+        if arg is None or not best < 0.0:
+            return False
+        step, lo, hi = arg
+        for i in range(lo + 1, hi + 2):
+            idx[i] += step
+        return True
 
     def _segment_shift(self, idx: np.ndarray) -> bool:
         """The local search's second move: shift a run of consecutive points l..r by one grid

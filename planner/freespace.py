@@ -21,7 +21,7 @@ import shapely
 from shapely.geometry import Point, Polygon, box
 
 from planner.frame import LocalScene, local_scene
-from planner.geometry import CLEAR_OF_T, Raster, frozen, split_polygons
+from planner.geometry import CLEAR_OF_T, Raster, frozen, median, split_polygons
 from planner.scene import Scene, SceneError
 
 if TYPE_CHECKING:
@@ -328,7 +328,7 @@ class _SegmentGrid:
         if len(segs):
             lo = segs.reshape(-1, 2).min(axis=0)
             hi = segs.reshape(-1, 2).max(axis=0)
-            med = float(np.median(np.hypot(*(segs[:, 1] - segs[:, 0]).T)))
+            med = median(np.hypot(*(segs[:, 1] - segs[:, 0]).T))
         else:
             lo, hi, med = np.zeros(2), np.ones(2), 1.0
         self.x0, self.y0 = float(lo[0]), float(lo[1])

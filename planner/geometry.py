@@ -91,6 +91,15 @@ def _split(poly: Polygon, most: int, cuts: tuple[set[float], set[float]], depth:
     return out
 
 
+def median(values: Sequence[float] | np.ndarray) -> float:
+    """The median of finite numbers, as ``np.median`` computes it (the mean of the two middle
+    values for an even count), without its masked-array check: that imports ``numpy.ma``,
+    20 - 40 ms of every ``antlink solve`` process."""
+    a = np.sort(np.asarray(values, dtype=float).ravel())
+    k = len(a) // 2
+    return float(a[k]) if len(a) % 2 else float((a[k - 1] + a[k]) / 2.0)
+
+
 class Raster:
     """Grid cells lying wholly inside some polygon shrunk by ``tol``: a sample point of a
     segment in such a cell proves the segment enters a polygon's interior.
@@ -107,7 +116,7 @@ class Raster:
         self.x0, self.y0 = xmin, ymin
         sizes = [min(x1 - x0, y1 - y0) for x0, y0, x1, y1 in (p.bounds for p in polygons)]
         extent = max(xmax - xmin, ymax - ymin)
-        self.h = max(float(np.median(sizes)) / 8 if sizes else extent, extent / most)
+        self.h = max(median(sizes) / 8 if sizes else extent, extent / most)
         self.shape = (int(math.ceil((xmax - xmin) / self.h)) + 1,
                       int(math.ceil((ymax - ymin) / self.h)) + 1)
         self.grid = np.zeros(self.shape, dtype=bool)

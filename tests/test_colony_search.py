@@ -206,6 +206,30 @@ def test_local_search_result_is_a_local_optimum() -> None:
                 assert _tour_length(c, t) >= length - 1e-9
 
 
+@pytest.mark.parametrize("n, grid", [(1, 5), (2, 11), (6, "paper"), (13, 11), (30, 4)])
+def test_list_descent_makes_the_numpy_descents_moves(n: int, grid: int | str) -> None:
+    """The local search on Python lists (short routes) against the numpy reference: the same
+    moves, bit for bit, from random tours and from tours at the grid's ends (shift limits);
+    also on a symmetric corridor, where point moves and shifts tie."""
+    rng = np.random.default_rng(n)
+    ys = rng.uniform(-20.0, 20.0, n) if n != 13 else np.zeros(n)  # 13: a symmetric corridor
+    portals = np.array([[(10.0 * (k + 1), y - 15.0), (10.0 * (k + 1), y + 15.0)]
+                        for k, y in enumerate(ys)])
+    c = Colony((0.0, 0.0), (10.0 * (n + 1), 3.0), portals, (), ColonyParams(grid=grid))
+    G = c._G
+    for trial in range(30):
+        idx = np.zeros(n + 2, dtype=np.intp)
+        idx[1:-1] = rng.integers(0, G, n) if trial % 3 else rng.integers(0, 2, n) * (G - 1)
+        ref = idx.copy()
+        c._descend(ref)
+        pts = idx.tolist()
+        c._descend_py(pts)
+        assert pts == ref.tolist()
+        shifted_ref, shifted = idx.copy(), idx.tolist()
+        assert c._segment_shift(shifted_ref) == c._segment_shift_py(shifted)
+        assert shifted == shifted_ref.tolist()
+
+
 def test_mmas_lower_limit_holds() -> None:
     c = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(iterations=60))
     for _ in range(60):
