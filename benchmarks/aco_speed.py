@@ -2,6 +2,7 @@
 
     python benchmarks/aco_speed.py [--repeats 7] [--baseline-iterations 20] [--out FILE]
     python benchmarks/aco_speed.py --compare OLD_ACO.py [--repeats 15]
+    python benchmarks/aco_speed.py --headline [--cli-runs 10]
 
 ``--compare`` times only the paper run (m 40, Nc 500, both grids), alternating run by run
 between ``planner/aco.py`` and another version of that file (e.g. ``git show REV:planner/aco.py
@@ -16,7 +17,9 @@ plus all iterations (what ``run_colony`` reports as ``elapsed_s``).
 
 Also reports the headline figure: the paper run (m 40, Nc 500, Table I) in ms of colony time,
 both wall time (``elapsed_s``, perf_counter) and CPU time of this process (``time.process_time``
-around the same call, which other sessions' load on the shared machine distorts less).
+around the same call, which other sessions' load on the shared machine distorts less), and the
+issue's second figure: the CPU time (user + system) of a whole ``antlink solve paper`` process,
+median and best of ``--cli-runs`` runs (``--headline`` prints only these figures).
 """
 
 from __future__ import annotations
@@ -24,7 +27,9 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -93,6 +98,53 @@ def compare(old_path: Path, repeats: int) -> list[str]:
     return lines
 
 
+def cli_cpu_times(runs: int) -> list[float]:
+    """CPU time (user + system, s) of ``runs`` whole ``antlink solve paper`` processes.
+
+    The interpreter's own start-up is included (what a user waits for). Python only reads
+    the planner's compiled bytecode if it was written once (``PYTHONDONTWRITEBYTECODE`` set
+    in this project's sessions prevents that): the first run writes it here, and is not
+    counted, so the figures are those of an installed package."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    cmd = [sys.executable, "-m", "planner.cli", "solve", "paper"]
+    root = Path(__file__).resolve().parents[1]
+    out = []
+    for k in range(runs + 1):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        subprocess.run(cmd, cwd=root, env=env, check=True, stdout=subprocess.DEVNULL)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        if k:
+            out.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return out
+
+
+def headline(repeats: int, cli_runs: int) -> list[str]:
+    """The issue's two figures: the paper run's colony CPU time and the whole CLI process."""
+    s, t, portals, obstacles = paper_route()
+    lines = [f"load average at start {os.getloadavg()[0]:.2f}"]
+    for grid, label, extra in ((11, "default", {}), ("paper", "default", {}),
+                               (11, "paper's dynamics", PAPER_DYNAMICS),
+                               ("paper", "paper's dynamics", PAPER_DYNAMICS)):
+        p = ColonyParams(grid=grid, iterations=500, **extra)
+        runs, cpu = [], []
+        for k in range(max(repeats, 10)):
+            c0 = time.process_time()
+            runs.append(run_colony(s, t, portals, obstacles, p.replace(seed=k))["elapsed_s"])
+            cpu.append(time.process_time() - c0)
+        lines.append(
+            f"paper run ({label}, m 40, Nc 500, grid {grid}), {len(runs)} seeds: wall best "
+            f"{1000 * min(runs):.1f} ms, median {1000 * statistics.median(runs):.1f} ms; "
+            f"process time best {1000 * min(cpu):.1f} ms, median "
+            f"{1000 * statistics.median(cpu):.1f} ms"
+        )
+    if cli_runs:
+        cli = cli_cpu_times(cli_runs)
+        lines.append(f"antlink solve paper, whole process, {len(cli)} runs: CPU (user + system) "
+                     f"best {min(cli):.3f} s, median {statistics.median(cli):.3f} s")
+    lines.append(f"load average at end {os.getloadavg()[0]:.2f}")
+    return lines
+
+
 def time_runs(fn, repeats: int) -> list[float]:
     return [fn()["elapsed_s"] for _ in range(repeats)]
 
@@ -105,7 +157,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="also write the markdown here")
     ap.add_argument("--compare", type=Path, default=None,
                     help="another planner/aco.py: interleaved paper runs, old vs new")
+    ap.add_argument("--headline", action="store_true",
+                    help="only the issue's figures: paper run CPU time and the CLI process")
+    ap.add_argument("--cli-runs", type=int, default=10,
+                    help="whole 'antlink solve paper' processes to time (0: none)")
     ns = ap.parse_args(argv)
+    if ns.headline:
+        text = "\n".join(headline(ns.repeats, ns.cli_runs))
+        print(text)
+        if ns.out:
+            ns.out.write_text(text + "\n")
+        return 0
     if ns.compare:
         text = "\n".join(compare(ns.compare, ns.repeats))
         print(text)
@@ -146,24 +208,10 @@ def main(argv: list[str] | None = None) -> int:
             f"| {ns.iterations / min(dflt):,.0f} / {ns.iterations / statistics.median(dflt):,.0f} |"
         )
         print(lines[-1], flush=True)
-    # headline: the paper run, Table I, m 40, Nc 500, both grids
+    # headline: the paper run, Table I, m 40, Nc 500, both grids; the whole CLI process
     s, t, portals, obstacles = paper
     lines.append("")
-    for grid, label, extra in ((11, "default", {}), ("paper", "default", {}),
-                               (11, "paper's dynamics", PAPER_DYNAMICS),
-                               ("paper", "paper's dynamics", PAPER_DYNAMICS)):
-        p = ColonyParams(grid=grid, iterations=500, **extra)
-        runs, cpu = [], []
-        for k in range(max(ns.repeats, 10)):
-            c0 = time.process_time()
-            runs.append(run_colony(s, t, portals, obstacles, p.replace(seed=k))["elapsed_s"])
-            cpu.append(time.process_time() - c0)
-        lines.append(
-            f"paper run ({label}, m 40, Nc 500, grid {grid}), {len(runs)} seeds: wall best "
-            f"{1000 * min(runs):.1f} ms, median {1000 * statistics.median(runs):.1f} ms; "
-            f"process time best {1000 * min(cpu):.1f} ms, median "
-            f"{1000 * statistics.median(cpu):.1f} ms"
-        )
+    lines += headline(ns.repeats, ns.cli_runs)[1:-1]
     # correctness cross-check: same seed, same history
     p = ColonyParams(iterations=ns.baseline_iterations, seed=11, **PAPER_DYNAMICS)
     same = (run_loop_colony(s, t, portals, obstacles, p)["history"]
