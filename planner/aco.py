@@ -23,7 +23,8 @@ The only Python loop inside an iteration is over the ``n`` layers, three numpy c
 roulette wheel and the greedy rule of every ant are one ``searchsorted`` into a table of
 per-row cumulative weights (see ``docs/algorithm.md``, "The sampling kernel"). The random
 numbers of several iterations are drawn in one call (the same stream as one call per
-iteration).
+iteration). The local search of one tour descends on Python lists for short routes (numpy
+calls on a few numbers cost more than the arithmetic), with numpy for long ones.
 
 One iteration runs ACOTSP's phases in order (``_iterate``): construct (every ant's walk),
 evaluate (lengths, iteration best and worst), local search (ours, on the iteration best),
