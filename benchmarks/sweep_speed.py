@@ -39,6 +39,16 @@ def _load() -> str:
     return f"load average {one:.2f} {five:.2f} {fifteen:.2f} ({os.cpu_count()} cores)"
 
 
+def _autogroup() -> str:
+    """Linux autogroup gives each session one share of the CPU, however many processes it runs:
+    on a loaded machine that, not the engine, bounds the speed-up."""
+    try:
+        on = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+    except OSError:
+        return "autogroup unknown"
+    return "kernel autogroup on (one CPU share per session)" if on else "autogroup off"
+
+
 def _cpu() -> float:
     t = os.times()
     return t.user + t.system + t.children_user + t.children_system
@@ -62,7 +72,7 @@ def main() -> int:
     scenes = load_scenes(study.scenes)
     print(f"# sweep_speed: {runs} runs (paper + forest, improved, 5 alphas, m 20, "
           f"Nc {args.iterations}, {args.seeds} seeds); python {platform.python_version()}")
-    print(f"# before: {_load()}")
+    print(f"# before: {_load()}; {_autogroup()}")
     results = {}
     reference = None
     with tempfile.TemporaryDirectory() as tmp:
@@ -75,8 +85,8 @@ def main() -> int:
             reference = rows if reference is None else reference
             assert rows == reference, f"workers={w}: rows differ from the first run"
             results[w] = (wall, cpu, o.tasks, o.task_s)
-            print(f"workers {w}: wall {wall:6.1f} s  cpu {cpu:6.1f} s  tasks {o.tasks:3d}  "
-                  f"{runs / wall:5.2f} runs/s  ({_load()})")
+            print(f"workers {w}: wall {wall:6.1f} s  cpu {cpu:6.1f} s  cores used {cpu / wall:4.2f}"
+                  f"  tasks {o.tasks:3d}  {runs / wall:5.2f} runs/s  ({_load()})")
         base = results[min(results)][0]
         print("speed-up over one process: " + "  ".join(
             f"{w} workers {base / r[0]:.2f}x" for w, r in results.items()))

@@ -136,7 +136,7 @@ def write_report(directory: Path, groups: list[dict[str, Any]],
             images.append((name, f"median gap over {a} x {b}"))
         for a in swept:
             name = f"effect-{a}.png"
-            _effect(plt, directory / name, rows, scenes, a, swept_values[a])
+            _effect(plt, directory / name, rows, scenes, a, swept_values)
             images.append((name, f"median gap against {a}"))
         for i, scene in enumerate(scenes):
             name = f"convergence-{i:02d}-{_safe(scene)}.png"
@@ -153,15 +153,21 @@ def _safe(text: str) -> str:
 
 def _heatmap(plt: Any, path: Path, rows: Sequence[dict[str, Any]], scenes: list[str], a: str,
              b: str, values: dict[str, Sequence[Any]]) -> None:
+    """Median gaps over ``a`` x ``b``, one column per scene (and per variant when the variant
+    is swept but not on an axis: pooling two variants would give the median of a bimodal
+    mix, which describes neither)."""
     import numpy as np
 
     va, vb = list(values[a]), list(values[b])
+    split = "variant" in values and "variant" not in (a, b)
+    panels = [(sc, v) for sc in scenes for v in (values["variant"] if split else [None])]
     metrics = (("gap_grid_pct", "to the grid optimum"), ("gap_global_pct", "to the global"))
-    fig, axes = plt.subplots(2, len(scenes), squeeze=False,
-                             figsize=(1.2 + 0.55 * len(vb) * len(scenes) + 1.5 * len(scenes),
+    fig, axes = plt.subplots(2, len(panels), squeeze=False,
+                             figsize=(1.2 + (0.55 * len(vb) + 1.6) * len(panels),
                                       2 * (1.0 + 0.45 * len(va)) + 0.6))
-    for col, scene in enumerate(scenes):
-        sub = [r for r in rows if r["scene"] == scene]
+    for col, (scene, variant) in enumerate(panels):
+        sub = [r for r in rows if r["scene"] == scene and variant in (None, r["variant"])]
+        title = scene if variant is None else f"{scene}, {variant}"
         for row, (metric, what) in enumerate(metrics):
             m = np.full((len(va), len(vb)), np.nan)
             for i, x in enumerate(va):
@@ -177,7 +183,7 @@ def _heatmap(plt: Any, path: Path, rows: Sequence[dict[str, Any]], scenes: list[
             ax.set_yticks(range(len(va)), [str(v) for v in va])
             ax.set_xlabel(b)
             ax.set_ylabel(a)
-            ax.set_title(f"{scene}: median gap % {what}", fontsize=8)
+            ax.set_title(f"{title}: median gap % {what}", fontsize=8)
             fig.colorbar(im, ax=ax, shrink=0.8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
@@ -185,19 +191,23 @@ def _heatmap(plt: Any, path: Path, rows: Sequence[dict[str, Any]], scenes: list[
 
 
 def _effect(plt: Any, path: Path, rows: Sequence[dict[str, Any]], scenes: list[str], a: str,
-            values: Sequence[Any]) -> None:
-    fig, ax = plt.subplots(figsize=(5.5, 3.4))
-    xs = list(range(len(values)))
+             values: dict[str, Sequence[Any]]) -> None:
+    """Median gap against ``a`` alone, one line per scene (and variant, see _heatmap)."""
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    xs = list(range(len(values[a])))
+    split = "variant" in values and a != "variant"
     for scene in scenes:
-        sub = [r for r in rows if r["scene"] == scene]
-        for metric, style in (("gap_grid_pct", "-o"), ("gap_global_pct", "--s")):
-            ys = [_median([r[metric] for r in sub if r[a] == v]) for v in values]
-            label = f"{scene} ({'grid' if metric == 'gap_grid_pct' else 'global'})"
-            ax.plot(xs, ys, style, label=label, markersize=4)
-    ax.set_xticks(xs, [str(v) for v in values])
+        for variant in (values["variant"] if split else [None]):
+            sub = [r for r in rows if r["scene"] == scene and variant in (None, r["variant"])]
+            name = scene if variant is None else f"{scene} {variant}"
+            for metric, style in (("gap_grid_pct", "-o"), ("gap_global_pct", "--s")):
+                ys = [_median([r[metric] for r in sub if r[a] == v]) for v in values[a]]
+                label = f"{name} ({'grid' if metric == 'gap_grid_pct' else 'global'})"
+                ax.plot(xs, ys, style, label=label, markersize=4)
+    ax.set_xticks(xs, [str(v) for v in values[a]])
     ax.set_xlabel(a)
     ax.set_ylabel("median gap %")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
