@@ -19,7 +19,7 @@ import pytest
 from planner.cli import main
 from planner.study import Study, StudyError, params_key
 from planner.study_store import TIMING_COLUMNS, StudyStore
-from planner.sweep import load_scenes, run_study
+from planner.sweep import load_scenes, run_study, run_task
 
 from .helpers import ROOT
 
@@ -283,6 +283,36 @@ def test_killed_study_resumes_with_no_run_done_twice(tmp_path, how):
         n, distinct = db.execute("SELECT count(*), count(DISTINCT scene_hash || params || "
                                  "seed) FROM runs").fetchone()
     assert n == distinct == total
+
+
+_real_run_task = run_task
+
+
+def _dying_once(marker: str, task: dict) -> dict:
+    """A task that kills its worker the first time (as the OOM killer would)."""
+    if not os.path.exists(marker):
+        open(marker, "w").close()
+        os._exit(9)
+    return _real_run_task(task)
+
+
+def test_a_dead_worker_loses_only_its_tasks_and_the_study_completes(tmp_path, paper_scenes,
+                                                                    monkeypatch):
+    import functools
+    import io
+
+    import planner.sweep as sweep
+
+    dying = functools.partial(_dying_once, str(tmp_path / "died"))
+    monkeypatch.setattr(sweep._Pool, "submit", lambda self, task: self._ex.submit(dying, task))
+    st = Study(scenes=("paper",), params={**TINY, "alpha": [0.5, 2.0]}, seeds=3)
+    log = io.StringIO()
+    out = run_study(st, tmp_path / "s", workers=2, progress=False, scenes=paper_scenes,
+                    log=log)
+    assert "a worker died; restarting the pool" in log.getvalue()
+    assert (tmp_path / "died").exists() and out.ran == 6
+    run_study(st, tmp_path / "ref", workers=1, progress=False, scenes=paper_scenes)
+    assert _comparable(tmp_path / "s") == _comparable(tmp_path / "ref")
 
 
 # ------------------------------------------------------------------------------- report
