@@ -14,7 +14,11 @@ around the work: pool start, pickling, result transfer, SQLite writes. Reported 
 and as a fraction of the mean task time.
 
 The machine is shared (other sessions' load shows in ``uptime``, printed before and after);
-a loaded machine gives the pool less than its cores, so the speed-ups are lower bounds.
+a loaded machine gives the pool less than its cores, so the speed-ups are lower bounds. With
+Linux autogroup on, all processes of one session share one CPU slice, so a pool's workers
+cannot get more than the single process did; ``--sessions`` puts each pool worker in a session
+of its own (``os.setsid``, this script only), so each competes for the CPU like one process,
+as it would on a machine the study had to itself.
 """
 
 from __future__ import annotations
@@ -64,7 +68,19 @@ def main() -> int:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4])
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--iterations", type=int, default=100)
+    ap.add_argument("--sessions", action="store_true",
+                    help="each pool worker in its own session (see the docstring)")
     args = ap.parse_args()
+    if args.sessions:
+        import planner.sweep as sweep
+
+        plain = sweep._ignore_sigint
+
+        def own_session() -> None:
+            plain()
+            os.setsid()
+
+        sweep._ignore_sigint = own_session
     study = Study(scenes=("paper", "forest"),
                   params={"alpha": [0.5, 0.9, 1.2, 1.6, 2.0], "ants": [20],
                           "iterations": [args.iterations]}, seeds=args.seeds)
@@ -72,7 +88,8 @@ def main() -> int:
     scenes = load_scenes(study.scenes)
     print(f"# sweep_speed: {runs} runs (paper + forest, improved, 5 alphas, m 20, "
           f"Nc {args.iterations}, {args.seeds} seeds); python {platform.python_version()}")
-    print(f"# before: {_load()}; {_autogroup()}")
+    print(f"# before: {_load()}; {_autogroup()}"
+          + ("; pool workers in their own sessions" if args.sessions else ""))
     results = {}
     reference = None
     with tempfile.TemporaryDirectory() as tmp:
