@@ -226,7 +226,7 @@ class Progress:
         self._bar = None
         self.enabled = enabled
         tty = hasattr(stream, "isatty") and stream.isatty() and not os.environ.get("CI")
-        if enabled and tty:
+        if enabled and tty and _has_rows(stream):
             from tqdm import tqdm
 
             self._bar = tqdm(total=total, initial=initial, unit="run", file=stream,
@@ -253,6 +253,15 @@ class Progress:
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
+
+
+def _has_rows(stream: TextIO) -> bool:
+    """False for a pseudo-terminal that reports 0 rows (``script`` without a size), where
+    tqdm draws nothing; plain lines are better there."""
+    try:
+        return os.get_terminal_size(stream.fileno()).lines != 0
+    except (OSError, ValueError, AttributeError):
+        return True  # size unknown: trust isatty
 
 
 def _duration(s: float) -> str:

@@ -5,6 +5,7 @@ Tiny studies only (Nc 20-50, ants 5-10, few seeds): these check behaviour, never
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -299,7 +300,6 @@ def _dying_once(marker: str, task: dict) -> dict:
 def test_a_dead_worker_loses_only_its_tasks_and_the_study_completes(tmp_path, paper_scenes,
                                                                     monkeypatch):
     import functools
-    import io
 
     import planner.sweep as sweep
 
@@ -313,6 +313,41 @@ def test_a_dead_worker_loses_only_its_tasks_and_the_study_completes(tmp_path, pa
     assert (tmp_path / "died").exists() and out.ran == 6
     run_study(st, tmp_path / "ref", workers=1, progress=False, scenes=paper_scenes)
     assert _comparable(tmp_path / "s") == _comparable(tmp_path / "ref")
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize("tty", [True, False])
+def test_progress_is_a_bar_on_a_terminal_and_lines_in_a_log(tty, monkeypatch):
+    from planner.sweep import Progress
+
+    monkeypatch.delenv("CI", raising=False)
+    stream = _Terminal() if tty else io.StringIO()
+    bar = Progress(8, 2, stream)
+    for _ in range(6):
+        bar.update(1, "paper alpha=0.5")
+    bar.close()
+    text = stream.getvalue()
+    if tty:  # tqdm: counts, rate, ETA on one redrawn line
+        assert "8/8" in text and "run/s" in text and "\r" in text
+    else:
+        lines = text.splitlines()
+        assert lines[-1].startswith("sweep: 8/8 runs (100 %)") and "runs/s, eta" in lines[-1]
+        assert all(line.startswith("sweep: ") for line in lines) and "\r" not in text
+
+
+def test_progress_is_plain_in_ci(monkeypatch):
+    from planner.sweep import Progress
+
+    monkeypatch.setenv("CI", "true")
+    stream = _Terminal()
+    bar = Progress(1, 0, stream)
+    bar.update(1, "x")
+    bar.close()
+    assert stream.getvalue().startswith("sweep: 1/1 runs (100 %)")
 
 
 # ------------------------------------------------------------------------------- report
