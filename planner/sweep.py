@@ -18,6 +18,7 @@ interrupted study (Ctrl-C, a killed process or worker) loses only the tasks in f
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import signal
@@ -25,6 +26,7 @@ import sys
 import time
 from collections import deque
 from collections.abc import Callable
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -396,11 +398,11 @@ def _execute(work: deque, store: StudyStore, study: Study, workers: int,
     remaining = sum(len(w[3]) for w in work)
     make: Callable[[], Any]
     if scheduler is not None:
-        make = lambda: _Dask(scheduler, workers, log)  # noqa: E731
+        make = functools.partial(_Dask, scheduler, workers, log)
     elif serial:
         make = _Serial
     else:
-        make = lambda: _Pool(workers)  # noqa: E731
+        make = functools.partial(_Pool, workers)
     backend = make()
     grids: dict[tuple[str, Any], float] = {}
     per_unit: list[float] = []  # measured seconds per cost unit (all finished runs)
@@ -428,8 +430,8 @@ def _execute(work: deque, store: StudyStore, study: Study, workers: int,
                 s, v, pk, chunk = in_flight.pop(fut)
                 try:
                     res = fut.result()
-                except Exception as exc:  # noqa: BLE001 - a dead worker, see below
-                    if type(exc).__name__ != "BrokenProcessPool" or restarts >= MAX_POOL_RESTARTS:
+                except BrokenProcessPool:  # a worker died: every task in flight is lost
+                    if restarts >= MAX_POOL_RESTARTS:
                         raise
                     restarts += 1
                     lost = [(s, v, pk, chunk)] + list(in_flight.values())
