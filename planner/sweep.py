@@ -411,47 +411,59 @@ def _execute(work: deque, store: StudyStore, study: Study, workers: int,
     task_s = 0.0
     try:
         while work or in_flight:
-            while work and len(in_flight) < 2 * backend.workers:
-                s, v, pk, todo = work.popleft()
-                if per_unit:  # enough runs to fill task_seconds, but spread the tail
-                    est = sorted(per_unit)[len(per_unit) // 2] * _cost(s, v)
-                    size = max(1, int(task_seconds / max(est, 1e-9)))
-                    size = min(size, max(1, math.ceil(remaining / (2 * backend.workers))))
-                else:
-                    size = 1  # first wave: measure before sizing
-                chunk, rest = todo[:size], todo[size:]
-                if rest:
-                    work.appendleft((s, v, pk, rest))
-                task = {"scene": s.data, "hash": s.hash, "start": list(s.route.start),
-                        "target": list(s.route.target), "portals": s.route.portals.tolist(),
-                        "params": v, "runs": chunk}
-                in_flight[backend.submit(task)] = (s, v, pk, chunk)
-            for fut in backend.wait(list(in_flight)):
-                s, v, pk, chunk = in_flight.pop(fut)
-                try:
-                    res = fut.result()
-                except BrokenProcessPool:  # a worker died: every task in flight is lost
-                    if restarts >= MAX_POOL_RESTARTS:
+            try:
+                while work and len(in_flight) < 2 * backend.workers:
+                    s, v, pk, todo = work.popleft()
+                    if per_unit:  # enough runs to fill task_seconds, but spread the tail
+                        est = sorted(per_unit)[len(per_unit) // 2] * _cost(s, v)
+                        size = max(1, int(task_seconds / max(est, 1e-9)))
+                        size = min(size, max(1, math.ceil(remaining / (2 * backend.workers))))
+                    else:
+                        size = 1  # first wave: measure before sizing
+                    chunk, rest = todo[:size], todo[size:]
+                    if rest:
+                        work.appendleft((s, v, pk, rest))
+                    task = {"scene": s.data, "hash": s.hash, "start": list(s.route.start),
+                            "target": list(s.route.target),
+                            "portals": s.route.portals.tolist(), "params": v, "runs": chunk}
+                    try:
+                        fut = backend.submit(task)
+                    except BrokenProcessPool:  # the pool broke since the last wait
+                        work.appendleft((s, v, pk, chunk))
                         raise
-                    restarts += 1
-                    lost = [(s, v, pk, chunk)] + list(in_flight.values())
-                    print(f"sweep: a worker died; restarting the pool, re-queueing "
-                          f"{len(lost)} task(s) in flight", file=log)
-                    in_flight.clear()
-                    backend.close(abort=True)
-                    work.extendleft(lost)
-                    backend = make()
-                    break
-                rows = [_row(s, v, pk, r, grids) for r in res["results"]]
-                store.add_runs(rows)
-                for r in res["results"]:
-                    per_unit.append(r["elapsed_s"] / _cost(s, v))
-                del per_unit[:-200]  # recent runs only: the machine's load changes
-                ran += len(rows)
-                remaining -= len(rows)
-                tasks += 1
-                task_s += res["wall_s"]
-                bar.update(len(rows), f"{s.name} {_label(v, study)}")
+                    in_flight[fut] = (s, v, pk, chunk)
+                broken = False
+                for fut in backend.wait(list(in_flight)):
+                    s, v, pk, chunk = in_flight.pop(fut)
+                    try:
+                        res = fut.result()
+                    except BrokenProcessPool:  # lost; store the others that did finish
+                        in_flight[fut] = (s, v, pk, chunk)
+                        broken = True
+                        continue
+                    rows = [_row(s, v, pk, r, grids) for r in res["results"]]
+                    store.add_runs(rows)
+                    for r in res["results"]:
+                        per_unit.append(r["elapsed_s"] / _cost(s, v))
+                    del per_unit[:-200]  # recent runs only: the machine's load changes
+                    ran += len(rows)
+                    remaining -= len(rows)
+                    tasks += 1
+                    task_s += res["wall_s"]
+                    bar.update(len(rows), f"{s.name} {_label(v, study)}")
+                if broken:
+                    raise BrokenProcessPool("a worker died")
+            except BrokenProcessPool:  # a worker died: the tasks in flight are lost
+                if restarts >= MAX_POOL_RESTARTS:
+                    raise
+                restarts += 1
+                lost = list(in_flight.values())
+                print(f"sweep: a worker died; restarting the pool, re-queueing "
+                      f"{len(lost)} task(s) in flight", file=log)
+                in_flight.clear()
+                backend.close(abort=True)
+                work.extendleft(lost)
+                backend = make()
     except KeyboardInterrupt:
         backend.close(abort=True)
         raise Interrupted(store.count(), bar.total) from None
