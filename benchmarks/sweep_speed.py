@@ -1,6 +1,6 @@
 """Study engine speed: a 200-run study on 1, 2 and 4 workers, and the per-task overhead.
 
-    python benchmarks/sweep_speed.py [--workers 1 2 4] [--seeds 20] [--iterations 100]
+    python benchmarks/sweep_speed.py [--workers 1 2 4] [--repeats 3] [--sessions]
 
 The study: paper and forest, improved colony, alpha in {0.5, 0.9, 1.2, 1.6, 2.0}, m 20,
 Nc 100, 20 seeds = 2 x 5 x 20 = 200 runs, each into a fresh directory (no resume). For each
@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import statistics
 import sys
 import tempfile
 import time
@@ -68,6 +69,7 @@ def main() -> int:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4])
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--iterations", type=int, default=100)
+    ap.add_argument("--repeats", type=int, default=1, help="rounds (median wall reported)")
     ap.add_argument("--sessions", action="store_true",
                     help="each pool worker in its own session (see the docstring)")
     args = ap.parse_args()
@@ -90,23 +92,27 @@ def main() -> int:
           f"Nc {args.iterations}, {args.seeds} seeds); python {platform.python_version()}")
     print(f"# before: {_load()}; {_autogroup()}"
           + ("; pool workers in their own sessions" if args.sessions else ""))
-    results = {}
+    results: dict[int, list[tuple[float, float, int]]] = {w: [] for w in args.workers}
     reference = None
     with tempfile.TemporaryDirectory() as tmp:
-        for w in args.workers:
-            out = Path(tmp) / f"w{w}"
-            c0, t0 = _cpu(), time.perf_counter()
-            o = run_study(study, out, workers=w, progress=False, scenes=scenes)
-            wall, cpu = time.perf_counter() - t0, _cpu() - c0
-            rows = _rows(out)
-            reference = rows if reference is None else reference
-            assert rows == reference, f"workers={w}: rows differ from the first run"
-            results[w] = (wall, cpu, o.tasks, o.task_s)
-            print(f"workers {w}: wall {wall:6.1f} s  cpu {cpu:6.1f} s  cores used {cpu / wall:4.2f}"
-                  f"  tasks {o.tasks:3d}  {runs / wall:5.2f} runs/s  ({_load()})")
-        base = results[min(results)][0]
-        print("speed-up over one process: " + "  ".join(
-            f"{w} workers {base / r[0]:.2f}x" for w, r in results.items()))
+        # rounds interleave the worker counts, so a change in the others' load hits them all
+        for k in range(args.repeats):
+            for w in args.workers:
+                out = Path(tmp) / f"r{k}-w{w}"
+                c0, t0 = _cpu(), time.perf_counter()
+                o = run_study(study, out, workers=w, progress=False, scenes=scenes)
+                wall, cpu = time.perf_counter() - t0, _cpu() - c0
+                rows = _rows(out)
+                reference = rows if reference is None else reference
+                assert rows == reference, f"workers={w}: rows differ from the first run"
+                results[w].append((wall, cpu, o.tasks))
+                print(f"round {k + 1} workers {w}: wall {wall:6.1f} s  cpu {cpu:6.1f} s  "
+                      f"cores used {cpu / wall:4.2f}  tasks {o.tasks:3d}  "
+                      f"{runs / wall:5.2f} runs/s  ({_load()})")
+        med = {w: statistics.median(r[0] for r in rs) for w, rs in results.items()}
+        base = med[min(med)]
+        print("speed-up over one process (median wall): " + "  ".join(
+            f"{w} workers {base / m:.2f}x" for w, m in med.items()))
         out = Path(tmp) / "pool1"
         t0 = time.perf_counter()
         o = run_study(study, out, workers=1, serial=False, progress=False, scenes=scenes)
