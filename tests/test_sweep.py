@@ -5,6 +5,7 @@ Tiny studies only (Nc 20-50, ants 5-10, few seeds): these check behaviour, never
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -19,7 +20,7 @@ import pytest
 from planner.cli import main
 from planner.study import Study, StudyError, params_key
 from planner.study_store import TIMING_COLUMNS, StudyStore
-from planner.sweep import load_scenes, run_study
+from planner.sweep import load_scenes, run_study, run_task
 
 from .helpers import ROOT
 
@@ -283,6 +284,70 @@ def test_killed_study_resumes_with_no_run_done_twice(tmp_path, how):
         n, distinct = db.execute("SELECT count(*), count(DISTINCT scene_hash || params || "
                                  "seed) FROM runs").fetchone()
     assert n == distinct == total
+
+
+_real_run_task = run_task
+
+
+def _dying_once(marker: str, task: dict) -> dict:
+    """A task that kills its worker the first time (as the OOM killer would)."""
+    if not os.path.exists(marker):
+        open(marker, "w").close()
+        os._exit(9)
+    return _real_run_task(task)
+
+
+def test_a_dead_worker_loses_only_its_tasks_and_the_study_completes(tmp_path, paper_scenes,
+                                                                    monkeypatch):
+    import functools
+
+    import planner.sweep as sweep
+
+    dying = functools.partial(_dying_once, str(tmp_path / "died"))
+    monkeypatch.setattr(sweep._Pool, "submit", lambda self, task: self._ex.submit(dying, task))
+    st = Study(scenes=("paper",), params={**TINY, "alpha": [0.5, 2.0]}, seeds=3)
+    log = io.StringIO()
+    out = run_study(st, tmp_path / "s", workers=2, progress=False, scenes=paper_scenes,
+                    log=log)
+    assert "a worker died; restarting the pool" in log.getvalue()
+    assert (tmp_path / "died").exists() and out.ran == 6
+    run_study(st, tmp_path / "ref", workers=1, progress=False, scenes=paper_scenes)
+    assert _comparable(tmp_path / "s") == _comparable(tmp_path / "ref")
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize("tty", [True, False])
+def test_progress_is_a_bar_on_a_terminal_and_lines_in_a_log(tty, monkeypatch):
+    from planner.sweep import Progress
+
+    monkeypatch.delenv("CI", raising=False)
+    stream = _Terminal() if tty else io.StringIO()
+    bar = Progress(8, 2, stream)
+    for _ in range(6):
+        bar.update(1, "paper alpha=0.5")
+    bar.close()
+    text = stream.getvalue()
+    if tty:  # tqdm: counts, rate, ETA on one redrawn line
+        assert "8/8" in text and "run/s" in text and "\r" in text
+    else:
+        lines = text.splitlines()
+        assert lines[-1].startswith("sweep: 8/8 runs (100 %)") and "runs/s, eta" in lines[-1]
+        assert all(line.startswith("sweep: ") for line in lines) and "\r" not in text
+
+
+def test_progress_is_plain_in_ci(monkeypatch):
+    from planner.sweep import Progress
+
+    monkeypatch.setenv("CI", "true")
+    stream = _Terminal()
+    bar = Progress(1, 0, stream)
+    bar.update(1, "x")
+    bar.close()
+    assert stream.getvalue().startswith("sweep: 1/1 runs (100 %)")
 
 
 # ------------------------------------------------------------------------------- report
