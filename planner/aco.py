@@ -49,6 +49,7 @@ import shapely
 
 from planner.geometry import frozen, path_length
 from planner.params import ColonyParams
+from planner.scene import SceneError
 
 __all__ = [
     "Colony",
@@ -76,6 +77,26 @@ H_MIN = 1e-200
 """Floor on eta^beta gamma^epsilon: with tau >= tau_min no weight underflows to 0 (alpha <= 10)."""
 
 DRAW_CHUNK = 8192
+
+# The colony's tables hold about 150 bytes per edge of the layered graph ((n + 1) G^2 edges:
+# distances, pheromone, weights, sampling rows): 8 M edges is about 1.2 GB (the paper route at
+# --grid 1001 is 7 M). Beyond that a run is refused instead of exhausting the machine.
+MAX_EDGES = 8_000_000
+
+
+class ColonyTooLarge(SceneError):
+    """The layered graph of this route and grid would exceed :data:`MAX_EDGES` (bad input)."""
+
+
+def check_colony_size(n_links: int, G: int) -> None:
+    """Raise :class:`ColonyTooLarge` if ``n_links`` links with ``G`` grid points are too many."""
+    edges = (n_links + 1) * G * G
+    if edges > MAX_EDGES:
+        most = math.isqrt(MAX_EDGES // (n_links + 1))
+        raise ColonyTooLarge(
+            f"a grid of {G} points on a route across {n_links} link lines has {edges:,} edges, "
+            f"above the colony's limit of {MAX_EDGES:,} (about 1.2 GB): use --grid {most} or "
+            f"less here, or --refine to reach the continuous optimum with a small grid")
 """Random numbers drawn per generator call: whole iterations' worth, the same stream."""
 
 MATMUL_CUMSUM_MAX_G = 32
@@ -333,6 +354,7 @@ class Colony:
         n = self._n
         self._rng = np.random.default_rng(p.seed)
         base = grid_lambdas(p.grid)
+        check_colony_size(n, len(base))
         self._G = G = len(base)
         self._grid = np.tile(base, (n, 1))  # (n, G)
         self._half = np.full(n, 0.5)  # refine window half-widths

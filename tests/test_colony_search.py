@@ -258,3 +258,18 @@ def test_colony_reaches_the_grid_optimum_on_random_corridors(n: int, G: int, see
     snap = Colony(s, t, portals, (), ColonyParams(grid=G, ants=10, iterations=100,
                                                   seed=seed)).run()
     assert g * (1 - 1e-12) <= snap.best_length <= g * (1 + 1e-9)
+
+
+def test_a_colony_too_large_for_memory_is_refused_in_one_line(capsys):
+    """--grid 1001 on forest (31 links) asked for 3.3 GB; it is bad input now (exit 2)."""
+    from planner.aco import MAX_EDGES, ColonyTooLarge, check_colony_size
+    from planner.cli import main
+
+    check_colony_size(6, 1001)  # the paper route at the largest grid still runs (7 M edges)
+    with pytest.raises(ColonyTooLarge, match="use --grid 500 or less"):
+        check_colony_size(31, 501)
+    check_colony_size(31, 500)
+    assert 32 * 500**2 <= MAX_EDGES < 32 * 501**2
+    assert main(["solve", "forest", "--grid", "1001", "--ants", "2000"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "32,064,032 edges" in err
