@@ -173,7 +173,10 @@ class _Pool:
         if abort:
             for proc in list(getattr(self._ex, "_processes", {}).values()):
                 proc.terminate()  # in-flight work is lost anyway; do not wait for it
-        self._ex.shutdown(wait=not abort, cancel_futures=True)
+        # Always join the executor's manager thread (it ends at once once the workers are
+        # gone): left running, it wrote to a closed wake-up pipe at interpreter exit, and a
+        # Ctrl-C of a study ended with an OSError traceback.
+        self._ex.shutdown(wait=True, cancel_futures=True)
 
 
 class _Dask:

@@ -77,11 +77,13 @@ def test_controls_are_present(browser_page):
     buttons = page.evaluate("() => [...document.querySelectorAll('button')].map(b => b.innerText)")
     for name in ("Play", "Pause", "Step", "Reset"):
         assert any(name == b.strip() for b in buttons), (name, buttons)
-    text = _text(page)
+    # The status line (above the tabs) is a markdown update that can arrive after the panel
+    # under load: wait for it rather than reading the first frame of the page.
+    text = wait_for(lambda: (t := _text(page)) if "Dijkstra step 0 /" in t else None,
+                    timeout=120, interval=0.5)
     for word in ("Parameters", "Scene", "Convergence", "Stats", "speed (iterations/s)",
                  "Reveal optimum"):
         assert word in text, word
-    assert "Dijkstra step 0 /" in text  # the status line, above the tabs
     assert "168.37" not in text  # the answer stays hidden before Play (issue 9 item 3)
 
 
