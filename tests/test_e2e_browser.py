@@ -79,8 +79,11 @@ def test_controls_are_present(browser_page):
         assert any(name == b.strip() for b in buttons), (name, buttons)
     # The status line (above the tabs) is a markdown update that can arrive after the panel
     # under load: wait for it rather than reading the first frame of the page.
-    text = wait_for(lambda: (t := _text(page)) if "Dijkstra step 0 /" in t else None,
-                    timeout=120, interval=0.5)
+    def status_shown() -> str | None:
+        text = _text(page)
+        return text if "Dijkstra step 0 /" in text else None
+
+    text = wait_for(status_shown, timeout=120, interval=0.5)
     for word in ("Parameters", "Scene", "Convergence", "Stats", "speed (iterations/s)",
                  "Reveal optimum"):
         assert word in text, word
