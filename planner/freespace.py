@@ -378,6 +378,7 @@ class _Corners:
         self.verts = verts
         self.index = {tuple(v): i for i, v in enumerate(verts.tolist())}
         self._sectors: dict[tuple[float, float], list[tuple[float, float]]] = {}
+        self._reach: dict[tuple[float, float], float] = {}
         # Every obstacle edge once, in a tree: the rays at a point are the edges within tol.
         edges = [np.stack([c[:-1], c[1:]], axis=1) for o in scene.obstacles for r in _rings(o)
                  for c in [np.asarray(r.coords)]]
@@ -414,10 +415,17 @@ class _Corners:
             d = shapely.distance(self._lines[qe], pts[qi])
             far = d > self.tol
             np.minimum.at(dmin, qi[far], d[far])
+        # The walls too: a probe beyond a wall a few tol away reads a passable wall gap as
+        # blocked, its sector drops out of the 180-degree rule and its link line is pruned.
+        xy0 = np.array(todo, dtype=float).reshape(-1, 2)
+        walls = np.abs(np.concatenate([xy0 - (xmin, ymin), xy0 - (xmax, ymax)], axis=1))
+        walls[walls <= self.tol] = np.inf
+        dmin = np.minimum(dmin, walls.min(axis=1))
         pending: list[tuple[tuple[float, float], list[tuple[float, float]]]] = []
         probes: list[tuple[float, float]] = []
         for k, p in enumerate(todo):
             angles, reach = self._fixed_rays(p, self._edges[near[k]])
+            self._reach[p] = reach
             if not angles:
                 self._sectors[p] = [(0.0, 2 * math.pi)]
                 continue
@@ -477,12 +485,17 @@ class _Corners:
 
     def ok(self, p: tuple[float, float], link_angles: Sequence[float]) -> bool:
         """True if the links at p leave no free sub-sector wider than 180 degrees."""
-        for a0, width in self.sectors(p):
+        sectors = self.sectors(p)
+        # A free angle of pi + d between boundary rays of length >= reach dents its cell by
+        # up to d * reach: allow d only while that stays within tol, the tolerance of the
+        # convexity check (a fixed angular slack let a needle's apex dent a cell by 8 tol).
+        slack = min(1e-7, self.tol / self._reach.get(p, math.inf))
+        for a0, width in sectors:
             cuts = sorted(((a - a0) % (2 * math.pi)) for a in link_angles)
             cuts = [c for c in cuts if _ANGLE_EPS < c < width - _ANGLE_EPS]
             prev = 0.0
             for c in cuts + [width]:
-                if c - prev > math.pi + 1e-7:
+                if c - prev > math.pi + slack:
                     return False
                 prev = c
         return True

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+import shapely
+from shapely.geometry import box
 
 from planner.freespace import build_free_space
 from planner.route import plan_route
@@ -206,3 +208,66 @@ def test_fine_round_obstacle_keeps_its_global_optimum(wave):
     scene = make_scene([ring], start=(5, 5), target=(195, 195), bounds=(0, 0, 200, 200))
     route = check(scene)
     assert route.global_opt.length == pytest.approx(route.corridor.length, rel=1e-6)
+
+
+def _square_by_a_wall(wall: str, g: float) -> list[list[float]]:
+    """A 50 m square g from one wall (or from both walls of the lower-left corner)."""
+    lo, hi = g, 50 + g
+    x0, x1, y0, y1 = {"left": (lo, hi, 50, 100), "bottom": (50, 100, lo, hi),
+                      "right": (200 - hi, 200 - lo, 50, 100),
+                      "top": (50, 100, 200 - hi, 200 - lo), "corner": (lo, hi, lo, hi)}[wall]
+    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+
+
+def check_cells(scene, fs) -> None:
+    """Cells convex within the tolerance, covering the free space exactly, no overlaps."""
+    tol = 1e-9 * 200
+    for c in fs.cells:
+        assert not c.interiors
+        assert shapely.hausdorff_distance(c.exterior, c.convex_hull.exterior) <= 2 * tol
+    free = box(*scene.bounds).difference(shapely.unary_union(scene.obstacles))
+    cover = shapely.unary_union(fs.cells)
+    assert free.symmetric_difference(cover).area <= tol * 200 * 4
+    assert sum(c.area for c in fs.cells) == pytest.approx(free.area, rel=1e-9)
+
+
+GAPS = [3e-9, 1e-8, 1e-7, 1e-6, 1e-5, 3e-5, 1e-4]
+
+
+@pytest.mark.parametrize("gap", GAPS)
+@pytest.mark.parametrize("wall", ["left", "bottom", "right", "top", "corner"])
+def test_obstacle_a_small_gap_off_a_wall_keeps_the_gap_open(wall, gap):
+    # Gaps a few tol wide: the 180-degree rule probed the free angle beyond the wall, read the
+    # gap as blocked and pruned its link line, leaving a non-convex cell (a RuntimeError).
+    g = gap * 200
+    square = _square_by_a_wall(wall, g)
+    start = (100, 5) if wall == "corner" else (5, 5)
+    scene = make_scene([square], start=start, target=(195, 195), bounds=(0, 0, 200, 200))
+    fs = build_free_space(scene)
+    check_cells(scene, fs)
+    check(scene)
+    # A link line ends at each vertex next to the wall, across the gap.
+    ends = {tuple(p) for p in fs.links.reshape(-1, 2).tolist()}
+    near = [v for v in square if min(v[0], v[1], 200 - v[0], 200 - v[1]) < 1]
+    assert near and all(tuple(v) in ends for v in near)
+
+
+@pytest.mark.parametrize("gap", GAPS)
+def test_diamond_vertex_a_small_gap_off_a_wall_keeps_the_gap_open(gap):
+    diamond = [[gap * 200, 100], [50, 50], [100, 100], [50, 150]]
+    scene = make_scene([diamond], start=(5, 5), target=(195, 195), bounds=(0, 0, 200, 200))
+    fs = build_free_space(scene)
+    check_cells(scene, fs)
+    check(scene)
+    assert (gap * 200, 100) in {tuple(p) for p in fs.links.reshape(-1, 2).tolist()}
+
+
+@pytest.mark.parametrize("height", [1e-6, 1.5e-6, 2e-6, 3e-6, 5e-6, 1e-5])
+def test_needle_triangle_cells_stay_convex(height):
+    # The apex's free angle is pi plus ~2 height / 90: a fixed 1e-7 rad slack let it through
+    # without a link although it dents the cell by several tol.
+    needle = [[10, 100], [190, 100 + height / 2], [100, 100 + height]]
+    scene = make_scene([needle], start=(100, 5), target=(100, 195), bounds=(0, 0, 200, 200))
+    fs = build_free_space(scene)
+    check_cells(scene, fs)
+    check(scene)
