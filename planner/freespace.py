@@ -161,10 +161,25 @@ def decompose(scene: Scene, links: np.ndarray) -> tuple[Polygon, ...]:
 
 
 def _first_non_convex(cells: Sequence[Polygon], tol: float) -> int | None:
-    for i, c in enumerate(cells):
-        if len(c.interiors) or c.convex_hull.area - c.area > max(tol * c.length, 1e-12 * c.area):
-            return i
-    return None
+    """The first cell with a hole or a dent deeper than tol (a vertex that far inside its
+    convex hull), or None.
+
+    A depth, not an area: a narrow notch of small area but many tol deep is not convex, and
+    the 180-degree rule that builds the links bounds the depth of what it lets through.
+    """
+    if not cells:
+        return None
+    arr = np.array(cells, dtype=object)
+    hulls = shapely.convex_hull(arr)
+    bad = shapely.get_num_interior_rings(arr) > 0
+    dented = np.flatnonzero(~bad & (shapely.area(hulls) > shapely.area(arr)))
+    if len(dented):
+        # Every hull vertex is a cell vertex: the discrete Hausdorff distance is the depth.
+        depth = shapely.hausdorff_distance(shapely.get_exterior_ring(arr[dented]),
+                                           shapely.boundary(hulls[dented]))
+        bad[dented[depth > tol]] = True
+    hits = np.flatnonzero(bad)
+    return int(hits[0]) if len(hits) else None
 
 
 # --- automatic link lines -------------------------------------------------------------------
@@ -486,9 +501,9 @@ class _Corners:
     def ok(self, p: tuple[float, float], link_angles: Sequence[float]) -> bool:
         """True if the links at p leave no free sub-sector wider than 180 degrees."""
         sectors = self.sectors(p)
-        # A free angle of pi + d between boundary rays of length >= reach dents its cell by
-        # up to d * reach: allow d only while that stays within tol, the tolerance of the
-        # convexity check (a fixed angular slack let a needle's apex dent a cell by 8 tol).
+        # A free angle of pi + d between boundary rays, the shorter of them reach long, dents
+        # its cell by at most d * reach: allow d only while that stays within tol, the
+        # convexity check's tolerance (a fixed 1e-7 let a needle's apex dent a cell by 8 tol).
         slack = min(1e-7, self.tol / self._reach.get(p, math.inf))
         for a0, width in sectors:
             cuts = sorted(((a - a0) % (2 * math.pi)) for a in link_angles)
