@@ -32,6 +32,7 @@ from planner.params import ColonyParams
 from planner.route import plan_route
 from planner.scene import SceneError, scene_from_dict
 from tests.helpers import path_is_free
+from tests.test_degenerate import check_cells
 
 SIZE = 100.0
 CLOSED = (0.0, 1e-13, 1e-11)
@@ -248,3 +249,31 @@ def test_segment_helper_sanity():
     core = box(0, 0, 1, 1).buffer(-1e-12 * SIZE, join_style="mitre")
     assert not LineString([(0, 0), (1, 0)]).relate_pattern(core, "T********")
     assert LineString([(0, 0), (1, 1)]).relate_pattern(core, "T********")
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_random_hulls_with_vertices_a_small_gap_off_a_wall(seed):
+    # Random convex obstacles, some vertex of each pushed 1e-8.5..1e-3 (relative) off a wall:
+    # before the 180-degree rule probed short of the walls, most such scenes raised.
+    rng = np.random.default_rng(seed)
+    hulls = []
+    for _ in range(rng.integers(1, 6)):
+        pts = rng.uniform(0, 200, 2) + rng.normal(size=(rng.integers(3, 8), 2)) * 25
+        i, axis = rng.integers(len(pts)), rng.integers(2)
+        g = 200 * 10 ** rng.uniform(-8.5, -3)
+        pts[i, axis] = g if rng.random() < 0.5 else 200 - g
+        hulls.append(shapely.MultiPoint(np.clip(pts, 0, 200)).convex_hull)
+    parts = shapely.get_parts(shapely.unary_union(hulls))
+    obstacles = [[list(map(float, q)) for q in p.exterior.coords[:-1]] for p in parts
+                 if p.geom_type == "Polygon" and not p.interiors]
+    data = {"name": "w", "bounds": [0, 0, 200, 200], "obstacles": obstacles,
+            "start": [1e-3, 1e-3], "target": [200 - 1e-3, 200 - 1e-3]}
+    try:
+        scene = scene_from_dict(data, source="wall-gap.json")
+    except SceneError:
+        pytest.skip("the random obstacles are degenerate or cover an endpoint")
+    fs, route = solve(scene)
+    check_cells(scene, fs)
+    if route.reachable:
+        assert path_is_free(scene, route.global_opt.path)
+        assert route.global_opt.length <= route.corridor.length * (1 + 1e-12)
