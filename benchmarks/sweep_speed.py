@@ -1,6 +1,6 @@
 """Study engine speed: a 200-run study on 1, 2 and 4 workers, and the per-task overhead.
 
-    python benchmarks/sweep_speed.py [--workers 1 2 4] [--seeds 20] [--iterations 100]
+    python benchmarks/sweep_speed.py [--workers 1 2 4] [--repeats 3] [--sessions]
 
 The study: paper and forest, improved colony, alpha in {0.5, 0.9, 1.2, 1.6, 2.0}, m 20,
 Nc 100, 20 seeds = 2 x 5 x 20 = 200 runs, each into a fresh directory (no resume). For each
@@ -14,7 +14,11 @@ around the work: pool start, pickling, result transfer, SQLite writes. Reported 
 and as a fraction of the mean task time.
 
 The machine is shared (other sessions' load shows in ``uptime``, printed before and after);
-a loaded machine gives the pool less than its cores, so the speed-ups are lower bounds.
+a loaded machine gives the pool less than its cores, so the speed-ups are lower bounds. With
+Linux autogroup on, all processes of one session share one CPU slice, so a pool's workers
+cannot get more than the single process did; ``--sessions`` puts each pool worker in a session
+of its own (``os.setsid``, this script only), so each competes for the CPU like one process,
+as it would on a machine the study had to itself.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import statistics
 import sys
 import tempfile
 import time
@@ -39,6 +44,16 @@ def _load() -> str:
     return f"load average {one:.2f} {five:.2f} {fifteen:.2f} ({os.cpu_count()} cores)"
 
 
+def _autogroup() -> str:
+    """Linux autogroup gives each session one share of the CPU, however many processes it runs:
+    on a loaded machine that, not the engine, bounds the speed-up."""
+    try:
+        on = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+    except OSError:
+        return "autogroup unknown"
+    return "kernel autogroup on (one CPU share per session)" if on else "autogroup off"
+
+
 def _cpu() -> float:
     t = os.times()
     return t.user + t.system + t.children_user + t.children_system
@@ -54,7 +69,20 @@ def main() -> int:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4])
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--iterations", type=int, default=100)
+    ap.add_argument("--repeats", type=int, default=1, help="rounds (median wall reported)")
+    ap.add_argument("--sessions", action="store_true",
+                    help="each pool worker in its own session (see the docstring)")
     args = ap.parse_args()
+    if args.sessions:
+        import planner.sweep as sweep
+
+        plain = sweep._ignore_sigint
+
+        def own_session() -> None:
+            plain()
+            os.setsid()
+
+        sweep._ignore_sigint = own_session
     study = Study(scenes=("paper", "forest"),
                   params={"alpha": [0.5, 0.9, 1.2, 1.6, 2.0], "ants": [20],
                           "iterations": [args.iterations]}, seeds=args.seeds)
@@ -62,24 +90,29 @@ def main() -> int:
     scenes = load_scenes(study.scenes)
     print(f"# sweep_speed: {runs} runs (paper + forest, improved, 5 alphas, m 20, "
           f"Nc {args.iterations}, {args.seeds} seeds); python {platform.python_version()}")
-    print(f"# before: {_load()}")
-    results = {}
+    print(f"# before: {_load()}; {_autogroup()}"
+          + ("; pool workers in their own sessions" if args.sessions else ""))
+    results: dict[int, list[tuple[float, float, int]]] = {w: [] for w in args.workers}
     reference = None
     with tempfile.TemporaryDirectory() as tmp:
-        for w in args.workers:
-            out = Path(tmp) / f"w{w}"
-            c0, t0 = _cpu(), time.perf_counter()
-            o = run_study(study, out, workers=w, progress=False, scenes=scenes)
-            wall, cpu = time.perf_counter() - t0, _cpu() - c0
-            rows = _rows(out)
-            reference = rows if reference is None else reference
-            assert rows == reference, f"workers={w}: rows differ from the first run"
-            results[w] = (wall, cpu, o.tasks, o.task_s)
-            print(f"workers {w}: wall {wall:6.1f} s  cpu {cpu:6.1f} s  tasks {o.tasks:3d}  "
-                  f"{runs / wall:5.2f} runs/s  ({_load()})")
-        base = results[min(results)][0]
-        print("speed-up over one process: " + "  ".join(
-            f"{w} workers {base / r[0]:.2f}x" for w, r in results.items()))
+        # rounds interleave the worker counts, so a change in the others' load hits them all
+        for k in range(args.repeats):
+            for w in args.workers:
+                out = Path(tmp) / f"r{k}-w{w}"
+                c0, t0 = _cpu(), time.perf_counter()
+                o = run_study(study, out, workers=w, progress=False, scenes=scenes)
+                wall, cpu = time.perf_counter() - t0, _cpu() - c0
+                rows = _rows(out)
+                reference = rows if reference is None else reference
+                assert rows == reference, f"workers={w}: rows differ from the first run"
+                results[w].append((wall, cpu, o.tasks))
+                print(f"round {k + 1} workers {w}: wall {wall:6.1f} s  cpu {cpu:6.1f} s  "
+                      f"cores used {cpu / wall:4.2f}  tasks {o.tasks:3d}  "
+                      f"{runs / wall:5.2f} runs/s  ({_load()})")
+        med = {w: statistics.median(r[0] for r in rs) for w, rs in results.items()}
+        base = med[min(med)]
+        print("speed-up over one process (median wall): " + "  ".join(
+            f"{w} workers {base / m:.2f}x" for w, m in med.items()))
         out = Path(tmp) / "pool1"
         t0 = time.perf_counter()
         o = run_study(study, out, workers=1, serial=False, progress=False, scenes=scenes)
