@@ -161,10 +161,25 @@ def decompose(scene: Scene, links: np.ndarray) -> tuple[Polygon, ...]:
 
 
 def _first_non_convex(cells: Sequence[Polygon], tol: float) -> int | None:
-    for i, c in enumerate(cells):
-        if len(c.interiors) or c.convex_hull.area - c.area > max(tol * c.length, 1e-12 * c.area):
-            return i
-    return None
+    """The first cell with a hole or a dent deeper than tol (a vertex that far inside its
+    convex hull), or None.
+
+    A depth, not an area: a narrow notch of small area but many tol deep is not convex, and
+    the 180-degree rule that builds the links bounds the depth of what it lets through.
+    """
+    if not cells:
+        return None
+    arr = np.array(cells, dtype=object)
+    hulls = shapely.convex_hull(arr)
+    bad = shapely.get_num_interior_rings(arr) > 0
+    dented = np.flatnonzero(~bad & (shapely.area(hulls) > shapely.area(arr)))
+    if len(dented):
+        # Every hull vertex is a cell vertex: the discrete Hausdorff distance is the depth.
+        depth = shapely.hausdorff_distance(shapely.get_exterior_ring(arr[dented]),
+                                           shapely.boundary(hulls[dented]))
+        bad[dented[depth > tol]] = True
+    hits = np.flatnonzero(bad)
+    return int(hits[0]) if len(hits) else None
 
 
 # --- automatic link lines -------------------------------------------------------------------
@@ -378,6 +393,7 @@ class _Corners:
         self.verts = verts
         self.index = {tuple(v): i for i, v in enumerate(verts.tolist())}
         self._sectors: dict[tuple[float, float], list[tuple[float, float]]] = {}
+        self._reach: dict[tuple[float, float], float] = {}
         # Every obstacle edge once, in a tree: the rays at a point are the edges within tol.
         edges = [np.stack([c[:-1], c[1:]], axis=1) for o in scene.obstacles for r in _rings(o)
                  for c in [np.asarray(r.coords)]]
@@ -414,10 +430,17 @@ class _Corners:
             d = shapely.distance(self._lines[qe], pts[qi])
             far = d > self.tol
             np.minimum.at(dmin, qi[far], d[far])
+        # The walls too: a probe beyond a wall a few tol away reads a passable wall gap as
+        # blocked, its sector drops out of the 180-degree rule and its link line is pruned.
+        xy0 = np.array(todo, dtype=float).reshape(-1, 2)
+        walls = np.abs(np.concatenate([xy0 - (xmin, ymin), xy0 - (xmax, ymax)], axis=1))
+        walls[walls <= self.tol] = np.inf
+        dmin = np.minimum(dmin, walls.min(axis=1))
         pending: list[tuple[tuple[float, float], list[tuple[float, float]]]] = []
         probes: list[tuple[float, float]] = []
         for k, p in enumerate(todo):
             angles, reach = self._fixed_rays(p, self._edges[near[k]])
+            self._reach[p] = reach
             if not angles:
                 self._sectors[p] = [(0.0, 2 * math.pi)]
                 continue
@@ -477,12 +500,17 @@ class _Corners:
 
     def ok(self, p: tuple[float, float], link_angles: Sequence[float]) -> bool:
         """True if the links at p leave no free sub-sector wider than 180 degrees."""
-        for a0, width in self.sectors(p):
+        sectors = self.sectors(p)
+        # A free angle of pi + d between boundary rays, the shorter of them reach long, dents
+        # its cell by at most d * reach: allow d only while that stays within tol, the
+        # convexity check's tolerance (a fixed 1e-7 let a needle's apex dent a cell by 8 tol).
+        slack = min(1e-7, self.tol / self._reach.get(p, math.inf))
+        for a0, width in sectors:
             cuts = sorted(((a - a0) % (2 * math.pi)) for a in link_angles)
             cuts = [c for c in cuts if _ANGLE_EPS < c < width - _ANGLE_EPS]
             prev = 0.0
             for c in cuts + [width]:
-                if c - prev > math.pi + 1e-7:
+                if c - prev > math.pi + slack:
                     return False
                 prev = c
         return True
