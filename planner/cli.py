@@ -360,7 +360,8 @@ def _table(r: dict[str, Any], fs: Any) -> str:
 
 
 def _fmt_pct(x: float | None) -> str:
-    return "-" if x is None else f"{x:.4f} %"
+    # "+ 0.0" turns a rounding residue such as -1e-13 (two equal optima) into 0.0000, not -0.0000
+    return "-" if x is None else f"{round(x, 4) + 0.0:.4f} %"
 
 
 def _bench(args: argparse.Namespace) -> int:

@@ -170,3 +170,10 @@ def test_scenes_lists_every_shipped_scene(capsys):
     assert "invalid" not in out
     for p in list_scenes():
         assert p.stem in out
+
+
+def test_gap_of_two_equal_optima_prints_as_zero_not_minus_zero():
+    from planner.cli import _fmt_pct
+
+    assert _fmt_pct(-1e-13) == "0.0000 %"  # corridor == global up to rounding
+    assert _fmt_pct(-0.5) == "-0.5000 %" and _fmt_pct(None) == "-"
