@@ -3,7 +3,8 @@
     python benchmarks/sweep_speed.py [--workers 1 2 4] [--repeats 3] [--sessions]
 
 The study: paper and forest, improved colony, alpha in {0.5, 0.9, 1.2, 1.6, 2.0}, m 20,
-Nc 100, 20 seeds = 2 x 5 x 20 = 200 runs, each into a fresh directory (no resume). For each
+Nc 500 (Table I; ``--iterations``), 20 seeds = 2 x 5 x 20 = 200 runs, each into a fresh
+directory (no resume). For each
 worker count it reports wall time, the speed-up over one process (``workers == 1`` runs in
 this process, no pool), and CPU time (this process plus its reaped children, from
 ``os.times``). The rows must be identical for every worker count; the script checks that.
@@ -68,7 +69,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4])
     ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--iterations", type=int, default=100)
+    ap.add_argument("--iterations", type=int, default=500)  # Table I's budget
     ap.add_argument("--repeats", type=int, default=1, help="rounds (median wall reported)")
     ap.add_argument("--sessions", action="store_true",
                     help="each pool worker in its own session (see the docstring)")
