@@ -27,18 +27,6 @@ pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connecti
 
 
 
-@pytest.fixture(scope="module")
-def app():
-    a = start_server("paper", port=0)
-    yield a
-    a.stop()
-
-
-@pytest.fixture
-def tab(app):
-    browser, session, cid = connect(app)
-    yield browser, session, cid
-    browser.close()
 
 
 def _quick(browser, session) -> None:

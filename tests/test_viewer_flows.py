@@ -18,18 +18,6 @@ from viewer.app import start_server
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 
 
-@pytest.fixture(scope="module")
-def app():
-    a = start_server("paper", port=0)
-    yield a
-    a.stop()
-
-
-@pytest.fixture
-def tab(app):
-    browser, session, cid = connect(app)
-    yield browser, session, cid
-    browser.close()
 
 
 def settled(s) -> None:
