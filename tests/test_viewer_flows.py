@@ -25,6 +25,15 @@ def settled(s) -> None:
     assert s.wait_idle(30)
 
 
+def step_colony(browser, s, k: int) -> None:
+    """Skip the Dijkstra animation, then press Step k times and wait for iteration k."""
+    browser.set_value(s.panels.animate, False)
+    wait_for(lambda: s.phase == "colony")
+    for _ in range(k):
+        browser.click(s.panels.step)
+    wait_for(lambda: s.iteration == k)
+
+
 def check_plot(s) -> None:
     """The plot shows exactly this run: x fixed to 0..Nc, one point per iteration so far
     (binned beyond 300), best so far = the colony's history, optima hidden unless revealed."""
@@ -83,11 +92,7 @@ def test_plot_default_flow_with_dijkstra_animation(tab):
 
 def test_plot_animation_off_reset_and_scene_change(tab):
     browser, s, _ = tab
-    browser.set_value(s.panels.animate, False)
-    wait_for(lambda: s.phase == "colony")
-    for _ in range(4):
-        browser.click(s.panels.step)
-    wait_for(lambda: s.iteration == 4)
+    step_colony(browser, s, 4)
     check_plot(s)
     browser.click(s.panels.reset)
     wait_for(lambda: s.iteration == 0)
@@ -298,11 +303,7 @@ def test_pheromone_bars_in_3d(tab):
     from viewer.drawing import pheromone_points
 
     browser, s, _ = tab
-    browser.set_value(s.panels.animate, False)
-    wait_for(lambda: s.phase == "colony")
-    for _ in range(3):
-        browser.click(s.panels.step)
-    wait_for(lambda: s.iteration == 3)
+    step_colony(browser, s, 3)
     settled(s)
     bars = np.asarray(s.drawing.nodes["pheromone/bars"].points)
     pts, values = pheromone_points(s.snapshot, s.route.portals)
@@ -352,11 +353,7 @@ def test_probability_inspector(tab):
 def test_replay_timeline(tab):
     """Issue 9 (replay): go back to a past iteration, step through it, resume live."""
     browser, s, _ = tab
-    browser.set_value(s.panels.animate, False)
-    wait_for(lambda: s.phase == "colony")
-    for _ in range(8):
-        browser.click(s.panels.step)
-    wait_for(lambda: s.iteration == 8)
+    step_colony(browser, s, 8)
     settled(s)
     browser.set_value(s.panels.timeline, 3)
     wait_for(lambda: s.cursor == 3)
