@@ -24,7 +24,12 @@ from typing import Any
 
 import numpy as np
 
-from planner.params import PARAMS_BY_NAME, add_colony_arguments, colony_params_from_args
+from planner.params import (
+    PARAMS_BY_NAME,
+    add_colony_arguments,
+    colony_params_from_args,
+    format_number,
+)
 from planner.study import Study, StudyError, params_key
 from planner.study_store import StudyStore
 from planner.sweep import gap_pct
@@ -56,7 +61,8 @@ def parse_grid(text: str) -> int | str:
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected an integer or paper") from None
     if not decl.lo <= value <= decl.hi:
-        raise argparse.ArgumentTypeError(f"{text!r}: out of range [{decl.lo:g}, {decl.hi:g}]")
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: out of range [{format_number(decl.lo)}, {format_number(decl.hi)}]")
     return value
 
 
