@@ -192,6 +192,36 @@ def make_star(vertices: int, seed: int = FOREST_SEED) -> dict:
     }
 
 
+def make_circle(vertices: int) -> dict:
+    """One regular polygon of ``vertices`` vertices, radius 60 m, in a 200 m field: the
+    hardest shape for the link model (every vertex's free angle is just over 180 degrees, so
+    every vertex needs a link line)."""
+    return _radial(vertices, lambda ang: np.full_like(ang, 60.0), "circle",
+                   f"a regular {vertices}-gon of radius 60 m")
+
+
+def make_wavy(vertices: int) -> dict:
+    """One wavy polygon r = 60 + 15 sin(5 theta) with ``vertices`` vertices in a 200 m field:
+    five smooth lobes, long convex and concave runs."""
+    return _radial(vertices, lambda ang: 60.0 + 15.0 * np.sin(5.0 * ang), "wavy",
+                   f"a wavy polygon r = 60 + 15 sin 5t with {vertices} vertices")
+
+
+def _radial(vertices: int, radius, kind: str, what: str) -> dict:  # noqa: ANN001
+    ang = 2.0 * np.pi * np.arange(vertices) / vertices
+    r = radius(ang)
+    ring = [[round(100.0 + float(a), 6), round(100.0 + float(b), 6)]
+            for a, b in zip(r * np.cos(ang), r * np.sin(ang))]
+    return {
+        "name": f"{kind}-{vertices}",
+        "description": f"{what} (benchmarks/make_scenes.py make_{kind})",
+        "bounds": [0, 0, 200, 200],
+        "obstacles": [ring],
+        "start": [5.0, 5.0],
+        "target": [195.0, 195.0],
+    }
+
+
 # --------------------------------------------------------------------------------------------
 # checking
 

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
+from shapely.geometry.polygon import orient
 
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
@@ -196,7 +197,7 @@ def automatic_links(loc: LocalScene) -> np.ndarray:
     corners = _Corners(scene, verts, tol)
     corners.prepare([tuple(v) for v in verts.tolist()])
     tree = cKDTree(verts)
-    obstacles = _Obstacles(scene, loc)
+    obstacles = _Obstacles(scene, loc, verts)
     cands = _candidates(scene, verts, tree, _NEAREST, tol, obstacles)
     maximal = _greedy(cands, tol)
     kept = _prune(maximal, corners)
@@ -260,16 +261,70 @@ def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, to
     arr = np.concatenate(segs).reshape(-1, 2, 2)
     if not len(arr):
         return np.zeros((0, 2, 2))
+    # Which vertex each segment leaves (and, for vertex pairs, reaches): a segment heading
+    # into an obstacle's corner at either end is blocked, whatever lies beyond.
+    ia = np.concatenate([pairs[:, 0], np.repeat(src, 4)[far.ravel()]])
+    ib = np.concatenate([pairs[:, 1], np.full(int(far.sum()), -1)])
+    into = obstacles.wedges.into(ia, arr[:, 1] - arr[:, 0])
+    pair = ib >= 0
+    into[pair] |= obstacles.wedges.into(ib[pair], arr[pair, 0] - arr[pair, 1])
+    arr = arr[~into]
     arr = arr[_free(scene, arr, tol, obstacles)]
     lengths = np.hypot(*(arr[:, 1] - arr[:, 0]).T)
     return arr[np.argsort(_key(lengths), kind="stable")]
+
+
+class _Wedges:
+    """The obstacles' interior angles at every vertex, for a vectorised first rejection: a
+    segment leaving a vertex strictly inside an obstacle's angle there enters the obstacle.
+
+    Exact but for the angular margin (far above atan2's rounding), so it never rejects a
+    segment the shapely test would accept.
+    """
+
+    MARGIN = 1e-7
+
+    def __init__(self, scene: Scene, verts: np.ndarray) -> None:
+        index = {v: i for i, v in enumerate(map(tuple, verts.tolist()))}
+        owner, start, width = [], [], []
+        for o in scene.obstacles:
+            for ring in _rings(orient(o, sign=1.0)):  # the obstacle on each edge's left
+                c = np.asarray(ring.coords[:-1])
+                prev, nxt = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
+                a0 = np.arctan2(nxt[:, 1] - c[:, 1], nxt[:, 0] - c[:, 0])
+                a1 = np.arctan2(prev[:, 1] - c[:, 1], prev[:, 0] - c[:, 0])
+                owner += [index[v] for v in map(tuple, c.tolist())]
+                start.append(a0)
+                width.append(np.mod(a1 - a0, 2 * math.pi))
+        order = np.argsort(np.asarray(owner, dtype=int), kind="stable")
+        self.start = np.concatenate(start)[order] if start else np.zeros(0)
+        self.width = np.concatenate(width)[order] if width else np.zeros(0)
+        owners = np.asarray(owner, dtype=int)[order]
+        self.count = np.bincount(owners, minlength=len(verts))
+        self.first = np.cumsum(self.count) - self.count
+
+    def into(self, at: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Mask: direction ``d[k]`` from vertex ``at[k]`` lies strictly inside an obstacle's
+        angle at that vertex (a vertex shared by touching obstacles has one angle each)."""
+        out = np.zeros(len(at), dtype=bool)
+        if not len(at) or not len(self.start):
+            return out
+        phi = np.arctan2(d[:, 1], d[:, 0])
+        cnt = self.count[at]
+        for j in range(int(cnt.max())):
+            k = np.flatnonzero(cnt > j)
+            occ = self.first[at[k]] + j
+            rel = np.mod(phi[k] - self.start[occ], 2 * math.pi)
+            out[k] |= (rel > self.MARGIN) & (rel < self.width[occ] - self.MARGIN)
+        return out
 
 
 class _Obstacles:
     """The scene's obstacles prepared for many segment tests: small pieces in a tree, and a
     copy shrunk by tol for a cheap first rejection."""
 
-    def __init__(self, scene: Scene, loc: LocalScene) -> None:
+    def __init__(self, scene: Scene, loc: LocalScene, verts: np.ndarray) -> None:
+        self.wedges = _Wedges(scene, verts)
         pieces, _ = split_polygons(scene.obstacles, 32)
         self.pieces = np.array(pieces, dtype=object)
         shapely.prepare(self.pieces)

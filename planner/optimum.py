@@ -86,50 +86,12 @@ def corridor_optimum(start: Sequence[float], target: Sequence[float],
     extent = float(np.ptp(every, axis=0).max())
     eps = 1e-13 * (float(np.abs(every).max()) + extent) * extent
 
-    apex, left, right = s, s, s
-    apex_i = left_i = right_i = 0
-    corners: list[tuple[int, np.ndarray]] = [(0, s)]
-
-    def nearer(p: np.ndarray, q: np.ndarray) -> bool:
-        """p lies on the ray apex -> q no farther than q (a zero-width funnel is not crossed)."""
-        return float(np.dot(p - apex, p - apex)) <= float(np.dot(q - apex, q - apex))
-
-    i = 1
-    budget = 4 * (n + 2) ** 2  # each restart moves the apex forward; this is a safety net
-    while i < len(lefts):
-        budget -= 1
-        if budget < 0:  # pragma: no cover - would be a bug, never hang a server on it
-            raise RuntimeError("funnel algorithm did not converge")
-        lp, rp = lefts[i], rights[i]
-        # Tighten the right side of the funnel (a repeated endpoint only moves its index).
-        if np.array_equal(rp, right):
-            right_i = i
-        elif _cross(apex, right, rp) >= -eps:
-            side = _cross(apex, left, rp)
-            if np.array_equal(apex, right) or side < -eps or (side <= eps and nearer(rp, left)):
-                right, right_i = rp, i
-            else:
-                apex, apex_i = left, left_i
-                corners.append((apex_i, apex))
-                left = right = apex
-                left_i = right_i = apex_i
-                i = apex_i + 1
-                continue
-        # Tighten the left side.
-        if np.array_equal(lp, left):
-            left_i = i
-        elif _cross(apex, left, lp) <= eps:
-            side = _cross(apex, right, lp)
-            if np.array_equal(apex, left) or side > eps or (side >= -eps and nearer(lp, right)):
-                left, left_i = lp, i
-            else:
-                apex, apex_i = right, right_i
-                corners.append((apex_i, apex))
-                left = right = apex
-                left_i = right_i = apex_i
-                i = apex_i + 1
-                continue
-        i += 1
+    # The funnel loop runs on Python floats: it takes O(n) steps per apex restart, and numpy
+    # scalars cost ~20x more per operation (a 3000-gon's 1500 portals: 9.8 s -> 0.6 s).
+    ls = [tuple(p) for p in np.asarray(lefts).tolist()]
+    rs = [tuple(p) for p in np.asarray(rights).tolist()]
+    corner_idx = _funnel(ls, rs, eps, n)
+    corners = [(0, s)] + [(k, np.array(p)) for k, p in corner_idx]
     corners.append((n + 1, t))
 
     lambdas = np.empty(n)
@@ -147,6 +109,69 @@ def corridor_optimum(start: Sequence[float], target: Sequence[float],
     wpts = world[:, 0] + (world[:, 1] - world[:, 0]) * lambdas[:, None]
     path = np.vstack([s0, wpts, t0])
     return Optimum(length, frozen(path, float), frozen(lambdas, float))
+
+
+def _funnel(lefts: list[tuple[float, float]], rights: list[tuple[float, float]], eps: float,
+            n: int) -> list[tuple[int, tuple[float, float]]]:
+    """The funnel (string pulling) over the channel's left and right points (index 0 is S,
+    the last T): the apexes after S, as (channel index, point).
+
+    Cross products are written out inline (this loop is the whole cost of a long corridor):
+    ``c(o, a, b) = (a - o) x (b - o)``, with o the apex.
+    """
+    s = lefts[0]
+    apex, left, right = s, s, s
+    ox, oy = s
+    apex_i = left_i = right_i = 0
+    out: list[tuple[int, tuple[float, float]]] = []
+    i = 1
+    count = len(lefts)
+    budget = 4 * (n + 2) ** 2  # each restart moves the apex forward; this is a safety net
+    while i < count:
+        budget -= 1
+        if budget < 0:  # pragma: no cover - would be a bug, never hang a server on it
+            raise RuntimeError("funnel algorithm did not converge")
+        lp, rp = lefts[i], rights[i]
+        # Tighten the right side of the funnel (a repeated endpoint only moves its index).
+        if rp == right:
+            right_i = i
+        else:
+            rx, ry = rp[0] - ox, rp[1] - oy
+            if (right[0] - ox) * ry - (right[1] - oy) * rx >= -eps:
+                lx, ly = left[0] - ox, left[1] - oy
+                side = lx * ry - ly * rx
+                if apex == right or side < -eps or (
+                        side <= eps and rx * rx + ry * ry <= lx * lx + ly * ly):
+                    right, right_i = rp, i
+                else:
+                    apex, apex_i = left, left_i
+                    ox, oy = apex
+                    out.append((apex_i, apex))
+                    left = right = apex
+                    left_i = right_i = apex_i
+                    i = apex_i + 1
+                    continue
+        # Tighten the left side.
+        if lp == left:
+            left_i = i
+        else:
+            px, py = lp[0] - ox, lp[1] - oy
+            if (left[0] - ox) * py - (left[1] - oy) * px <= eps:
+                qx, qy = right[0] - ox, right[1] - oy
+                side = qx * py - qy * px
+                if apex == left or side > eps or (
+                        side >= -eps and px * px + py * py <= qx * qx + qy * qy):
+                    left, left_i = lp, i
+                else:
+                    apex, apex_i = right, right_i
+                    ox, oy = apex
+                    out.append((apex_i, apex))
+                    left = right = apex
+                    left_i = right_i = apex_i
+                    i = apex_i + 1
+                    continue
+        i += 1
+    return out
 
 
 def _param_on(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> float:
