@@ -11,13 +11,17 @@ that process: interpreter and libraries included) is its own. Columns:
 * first query: the first ``plan_route`` (it also builds the scene's visibility graph);
 * query: a later ``plan_route`` with other S and T (re-attach + Dijkstra + both optima);
 * with ``--cli``: ``antlink solve FILE --json`` end to end (loader, free space, optima and the
-  colony with its default parameters), wall time and the child's CPU time and peak memory.
+  colony with its default parameters), wall time and the child's CPU time and peak memory;
+  and ``antlink solve FILE --json --no-colony`` (the geometry alone: process start, loader,
+  free space, Dijkstra and both optima), CPU and wall.
 
 Times are CPU (``time.process_time``) with wall time next to it (the machine is shared, so wall
 can be longer; the code is single-threaded). Forests up to 200 obstacles are
 ``make_forest(seed=1000 + n, count=n)`` in the shipped 200 m field; from 1000 up they are
-``make_big_forest(n, seed=n)`` (the same density on a field growing with sqrt(n)); ``star-N``
-is one star polygon with N vertices (``make_star``). The growth exponent is the least-squares
+``make_big_forest(n, seed=n)`` (the same density on a field growing with sqrt(n)); ``star-N``,
+``circle-N`` and ``wavy-N`` are one polygon with N vertices (``make_star``: a pocket at every
+other vertex; ``make_circle``: a regular N-gon, every vertex needing a link; ``make_wavy``:
+r = 60 + 15 sin 5t). The growth exponent is the least-squares
 slope of log(time) (or log(memory)) against log(obstacles) over the forest rows.
 """
 
@@ -41,7 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 def _scene_data(spec: str) -> dict:
-    from make_scenes import make_big_forest, make_forest, make_star
+    from make_scenes import make_big_forest, make_circle, make_forest, make_star, make_wavy
 
     from planner.scene import load_scene
 
@@ -53,8 +57,8 @@ def _scene_data(spec: str) -> dict:
         return data
     kind, n = spec.rsplit("-", 1)
     count = int(n)
-    if kind == "star":
-        return make_star(count)
+    if kind in ("star", "circle", "wavy"):
+        return {"star": make_star, "circle": make_circle, "wavy": make_wavy}[kind](count)
     if count <= 200:
         data = make_forest(seed=1000 + count, count=count)
     else:
@@ -117,9 +121,19 @@ def measure_cli(spec: str) -> dict:
                                "--json"], capture_output=True, text=True, cwd=ROOT)
         wall = time.perf_counter() - w0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        # The same without the colony: the geometry alone (free space and both optima).
+        g0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        w1 = time.perf_counter()
+        geom = subprocess.run([sys.executable, "-m", "planner.cli", "solve", str(path),
+                               "--json", "--no-colony"], capture_output=True, text=True,
+                              cwd=ROOT)
+        geom_wall = time.perf_counter() - w1
+        g1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = {"scene": spec, "exit": proc.returncode, "cli_wall_s": wall,
            "cli_cpu_s": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
-           "cli_peak_mb": after.ru_maxrss / 1024}
+           "cli_peak_mb": after.ru_maxrss / 1024,
+           "geom_exit": geom.returncode, "geom_wall_s": geom_wall,
+           "geom_cpu_s": (g1.ru_utime - g0.ru_utime) + (g1.ru_stime - g0.ru_stime)}
     if proc.returncode == 0:
         res = json.loads(proc.stdout)
         out["aco"] = res.get("aco", {}).get("length")
@@ -150,7 +164,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sizes", type=int, nargs="*", default=[10, 50, 100, 200, 1000, 10000])
-    ap.add_argument("--star", type=int, nargs="*", default=[1000, 3000])
+    ap.add_argument("--star", type=int, nargs="*", default=[1000, 3000],
+                    help="vertex counts of the one-polygon scenes (star, circle and wavy)")
     ap.add_argument("--cli", action="store_true", help="also time `antlink solve` end to end")
     ap.add_argument("--json", action="store_true", help="print rows as JSON lines")
     ap.add_argument("--one", help=argparse.SUPPRESS)
@@ -164,10 +179,11 @@ def main() -> int:
         return 0
 
     specs = ["paper", "paper-auto"] + [f"forest-{n}" for n in args.sizes] + \
-        [f"star-{n}" for n in args.star]
+        [f"{kind}-{n}" for kind in ("star", "circle", "wavy") for n in args.star]
     rows = []
     for spec in specs:
-        big = spec.startswith(("forest-1000", "star-")) or spec.endswith("0000")
+        big = spec.startswith(("forest-1000", "star-", "circle-", "wavy-")) or \
+            spec.endswith("0000")
         row = _child(["--repeats", str(1 if big else args.repeats), "--one", spec])
         if args.cli and "error" not in row:
             row.update({k: v for k, v in _child(["--one-cli", spec]).items() if k != "scene"})
@@ -181,9 +197,11 @@ def main() -> int:
     print(f"# {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the end")
     print("| scene | obstacles | vertices | links | load s | build s (wall) | first query s "
-          "(wall) | query s (wall) | peak MB |" + (" solve CLI s cpu / wall | CLI peak MB |"
+          "(wall) | query s (wall) | peak MB |" + (" solve CLI s cpu / wall | CLI peak MB | "
+                                                   "--no-colony s cpu / wall |"
                                                    if args.cli else ""))
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|" + ("---:|---:|" if args.cli else ""))
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|" + ("---:|---:|---:|" if args.cli
+                                                           else ""))
     for r in rows:
         if "error" in r:
             print(f"| {r['scene']} | error: {r['error']} |")
@@ -195,7 +213,9 @@ def main() -> int:
         if args.cli:
             line += (f" {r.get('cli_cpu_s', float('nan')):.1f} / "
                      f"{r.get('cli_wall_s', float('nan')):.1f} (exit {r.get('exit')}) | "
-                     f"{r.get('cli_peak_mb', float('nan')):.0f} |")
+                     f"{r.get('cli_peak_mb', float('nan')):.0f} | "
+                     f"{r.get('geom_cpu_s', float('nan')):.1f} / "
+                     f"{r.get('geom_wall_s', float('nan')):.1f} |")
         print(line)
     forest = [r for r in rows if r["scene"].startswith("forest-") and "error" not in r
               and r["obstacles"] >= 50]

@@ -23,6 +23,7 @@ from shapely.geometry.polygon import orient
 
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
+from planner.linkmemo import R0, LinkMemo
 from planner.scene import Scene, SceneError
 
 if TYPE_CHECKING:
@@ -52,6 +53,9 @@ class FreeSpace:
 
     cell_tree: shapely.STRtree = field(repr=False, compare=False)
     local: LocalScene = field(repr=False, compare=False)
+    # The automatic link build's local answers, for an edited copy of the scene
+    # (``build_free_space(edited, base=this)``); None for the file's own links.
+    memo: LinkMemo | None = field(default=None, repr=False, compare=False)
 
     def cells_at(self, point: Sequence[float]) -> tuple[int, ...]:
         """Indices of the cells whose closure holds the point (several on a shared edge)."""
@@ -60,19 +64,25 @@ class FreeSpace:
         return tuple(sorted(int(i) for i in hits))
 
 
-def build_free_space(scene: Scene) -> FreeSpace:
+def build_free_space(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
     """Build link lines (or take the scene's), the convex cells and the link adjacency.
 
     The work happens in the scene's normalised frame (``planner.frame``), where too-narrow
-    gaps are closed; the results are mapped back to world coordinates.
+    gaps are closed; the results are mapped back to world coordinates. ``base``, the free
+    space of a scene this one was edited from, lends the answers its edit cannot have changed
+    (``planner.linkmemo``): the result is the same as without it, only faster.
     """
     loc = local_scene(scene)
     ls = loc.scene
+    memo = None
     if ls.links is not None:
         links = np.array(ls.links, dtype=float).reshape(-1, 2, 2)
         automatic = False
     else:
-        links = automatic_links(loc)
+        if base is not None and base.memo is not None:
+            memo = base.memo.reuse(loc)
+        memo = memo if memo is not None else LinkMemo(loc)
+        links = automatic_links(loc, memo)
         automatic = True
     cells = decompose(ls, links)
     bad = _first_non_convex(cells, loc.tol)
@@ -83,7 +93,7 @@ def build_free_space(scene: Scene) -> FreeSpace:
                                f"near ({x:g}, {y:g})")
         raise SceneError(f"{scene.source}: the link lines leave a non-convex free cell near "
                          f"({x:g}, {y:g}); add a link line there")
-    return _assemble(scene, loc, links, cells, automatic)
+    return _assemble(scene, loc, links, cells, automatic, memo)
 
 
 def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray:
@@ -110,7 +120,7 @@ def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray
 
 
 def _assemble(scene: Scene, loc: LocalScene, links: np.ndarray, cells: tuple[Polygon, ...],
-              automatic: bool) -> FreeSpace:
+              automatic: bool, memo: LinkMemo | None = None) -> FreeSpace:
     tol = loc.tol
     mids = links.mean(axis=1) if len(links) else np.zeros((0, 2))
     tree = shapely.STRtree(cells)
@@ -137,7 +147,7 @@ def _assemble(scene: Scene, loc: LocalScene, links: np.ndarray, cells: tuple[Pol
     return FreeSpace(scene=scene, links=frozen(world, float), midpoints=frozen(wmids, float),
                      cells=wcells, cell_links=tuple(tuple(ks) for ks in per_cell),
                      link_cells=tuple(link_cells), link_edges=tuple(edges),
-                     automatic=automatic, cell_tree=tree, local=loc)
+                     automatic=automatic, cell_tree=tree, local=loc, memo=memo)
 
 
 def _rings(poly: Polygon) -> list:
@@ -185,8 +195,12 @@ def _first_non_convex(cells: Sequence[Polygon], tol: float) -> int | None:
 
 # --- automatic link lines -------------------------------------------------------------------
 
-def automatic_links(loc: LocalScene) -> np.ndarray:
-    """Free link lines for a scene (in its local frame), deterministic order, shortest first."""
+def automatic_links(loc: LocalScene, memo: LinkMemo | None = None) -> np.ndarray:
+    """Free link lines for a scene (in its local frame), deterministic order, shortest first.
+
+    ``memo`` (a nearby scene's answers, ``LinkMemo.reuse``) supplies the local predicates it
+    still holds; the answers computed here are added to it. The result does not depend on it.
+    """
     scene, tol = loc.scene, loc.tol
     verts = _vertices(scene)
     if len(verts) == 0:
@@ -194,10 +208,10 @@ def automatic_links(loc: LocalScene) -> np.ndarray:
     # scipy.spatial costs ~0.2-0.4 s to import: only scenes with automatic links pay for it
     from scipy.spatial import cKDTree
 
-    corners = _Corners(scene, verts, tol)
+    corners = _Corners(scene, verts, tol, memo)
     corners.prepare([tuple(v) for v in verts.tolist()])
     tree = cKDTree(verts)
-    obstacles = _Obstacles(scene, loc, verts)
+    obstacles = _Obstacles(scene, loc, verts, memo)
     cands = _candidates(scene, verts, tree, _NEAREST, tol, obstacles)
     maximal = _greedy(cands, tol)
     kept = _prune(maximal, corners)
@@ -321,34 +335,60 @@ class _Wedges:
 
 class _Obstacles:
     """The scene's obstacles prepared for many segment tests: small pieces in a tree, and a
-    copy shrunk by tol for a cheap first rejection."""
+    copy shrunk by tol for a cheap first rejection (made on first use, for a big batch)."""
 
-    def __init__(self, scene: Scene, loc: LocalScene, verts: np.ndarray) -> None:
+    BIG = 2048
+    """Batches at least this big first go through the raster and the shrunk copy."""
+
+    def __init__(self, scene: Scene, loc: LocalScene, verts: np.ndarray,
+                 memo: LinkMemo | None = None) -> None:
         self.wedges = _Wedges(scene, verts)
-        pieces, _ = split_polygons(scene.obstacles, 32)
-        self.pieces = np.array(pieces, dtype=object)
-        shapely.prepare(self.pieces)
-        self.tree = shapely.STRtree(self.pieces)
-        self.core = loc.shrunk()
-        self.raster = loc.raster()
+        self.loc = loc
+        self.memo = memo
+        self.empty = not scene.obstacles
+        self._tree: shapely.STRtree | None = None
+
+    def _exact(self) -> tuple[np.ndarray, shapely.STRtree]:
+        if self._tree is None:
+            pieces, _ = split_polygons(self.loc.scene.obstacles, 32)
+            self.pieces = np.array(pieces, dtype=object)
+            shapely.prepare(self.pieces)
+            self._tree = shapely.STRtree(self.pieces)
+        return self.pieces, self._tree
 
     def clear(self, segs: np.ndarray) -> np.ndarray:
         """Mask of segments whose interior misses every obstacle (interior and boundary)."""
         ok = np.ones(len(segs), dtype=bool)
-        if self.core is None or not len(segs):
+        if self.empty or not len(segs):
             return ok
-        ok &= ~self.raster.blocked(segs)
-        # A point deep inside an obstacle: certainly not clear (7 points: long candidates
-        # from a vertex deep in a notch of a big polygon cross its spikes).
-        for f in (0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875):
-            idx = np.flatnonzero(ok)
-            xy = segs[idx, 0] + f * (segs[idx, 1] - segs[idx, 0])
-            ok[idx] = ~shapely.contains_xy(self.core, xy[:, 0], xy[:, 1])
+        todo = np.arange(len(segs))
+        if self.memo is not None:
+            known, todo = self.memo.lookup(segs, ok)
+        if len(todo):
+            ok[todo] = self._clear(segs[todo])
+            if self.memo is not None:
+                self.memo.record(segs[todo], ok[todo])
+        return ok
+
+    def _clear(self, segs: np.ndarray) -> np.ndarray:
+        ok = np.ones(len(segs), dtype=bool)
+        if len(segs) >= self.BIG:
+            # Cheap rejections that never change an answer (what they reject, the exact test
+            # rejects too): the raster's full cells, then sample points deep inside an
+            # obstacle (7 points: long candidates from a vertex deep in a notch of a big
+            # polygon cross its spikes).
+            ok &= ~self.loc.raster().blocked(segs)
+            core = self.loc.shrunk()
+            for f in (0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875):
+                idx = np.flatnonzero(ok)
+                xy = segs[idx, 0] + f * (segs[idx, 1] - segs[idx, 0])
+                ok[idx] = ~shapely.contains_xy(core, xy[:, 0], xy[:, 1])
         rest = np.flatnonzero(ok)
+        pieces, tree = self._exact()
         lines = shapely.linestrings(segs[rest])
-        si, oi = self.tree.query(lines, predicate="intersects")
+        si, oi = tree.query(lines, predicate="intersects")
         # The polygon first, so that shapely uses its prepared form: CLEAR_OF transposed.
-        clear = shapely.relate_pattern(self.pieces[oi], lines[si], CLEAR_OF_T)
+        clear = shapely.relate_pattern(pieces[oi], lines[si], CLEAR_OF_T)
         ok[rest[si[~clear]]] = False
         return ok
 
@@ -442,22 +482,33 @@ def _conflicts(s1: np.ndarray, s2: np.ndarray, tol: float) -> np.ndarray:
 class _Corners:
     """The free sectors around every point where a link can end, for the 180-degree rule."""
 
-    def __init__(self, scene: Scene, verts: np.ndarray, tol: float) -> None:
+    def __init__(self, scene: Scene, verts: np.ndarray, tol: float,
+                 memo: LinkMemo | None = None) -> None:
         self.scene = scene
         self.tol = tol
         self.verts = verts
         self.index = {tuple(v): i for i, v in enumerate(verts.tolist())}
-        self._sectors: dict[tuple[float, float], list[tuple[float, float]]] = {}
-        self._reach: dict[tuple[float, float], float] = {}
+        # A memo's sectors and reaches are shared (and extended) in place.
+        self._sectors: dict[tuple[float, float], list[tuple[float, float]]] = \
+            memo.sectors if memo is not None else {}
+        self._reach: dict[tuple[float, float], float] = memo.reach if memo is not None else {}
         # Every obstacle edge once, in a tree: the rays at a point are the edges within tol.
         edges = [np.stack([c[:-1], c[1:]], axis=1) for o in scene.obstacles for r in _rings(o)
                  for c in [np.asarray(r.coords)]]
         self._edges = np.concatenate(edges) if edges else np.zeros((0, 2, 2))
         self._lines = shapely.linestrings(self._edges) if len(self._edges) else None
         self._edge_tree = shapely.STRtree(self._lines) if len(self._edges) else None
-        self._union = shapely.unary_union(scene.obstacles) if scene.obstacles else None
-        if self._union is not None:
-            shapely.prepare(self._union)
+        self._union_made: object = None
+
+    @property
+    def _union(self):  # noqa: ANN202 - a prepared shapely geometry or None
+        """The obstacles' union (prepared), made when a probe first needs it."""
+        if self._union_made is None:
+            u = shapely.unary_union(self.scene.obstacles) if self.scene.obstacles else False
+            if u is not False:
+                shapely.prepare(u)
+            self._union_made = u
+        return self._union_made if self._union_made is not False else None
 
     def sectors(self, p: tuple[float, float]) -> list[tuple[float, float]]:
         """Free angular sectors (start angle, width) at p between fixed boundary rays."""
@@ -472,7 +523,7 @@ class _Corners:
         if not todo:
             return
         xmin, ymin, xmax, ymax = self.scene.bounds
-        r0 = 1e-4 * max(xmax - xmin, ymax - ymin)
+        r0 = R0 * max(xmax - xmin, ymax - ymin)
         near: list[list[int]] = [[] for _ in todo]
         dmin = np.full(len(todo), np.inf)
         if self._edge_tree is not None:

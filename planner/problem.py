@@ -44,8 +44,13 @@ def _key(scene: Scene | str) -> str:
     return "scene:" + json.dumps(data, sort_keys=True)
 
 
-def problem_for(scene: Scene | str) -> Problem:
+def problem_for(scene: Scene | str, base: Problem | None = None) -> Problem:
     """The shared Problem for a scene name (loaded from ``scenes/``) or a Scene.
+
+    ``base``: the Problem of the scene this one was edited from (an obstacle added, moved or
+    deleted, a vertex moved). Its free space lends the link build the answers the edit cannot
+    have changed (``planner.linkmemo``), so only the links around the edit cost time; the
+    result equals ``problem_for(scene)`` built from scratch.
 
     Raises:
         SceneError: for an unknown or invalid scene.
@@ -60,7 +65,8 @@ def problem_for(scene: Scene | str) -> Problem:
     with _LOCK:
         hit = _CACHE.get(content)  # the same scene reached by name and by object
     if hit is None:
-        hit = Problem(loaded, build_free_space(loaded))
+        hit = Problem(loaded, build_free_space(
+            loaded, base=base.free_space if base is not None else None))
     with _LOCK:
         if len(_CACHE) >= 2 * MAX_CACHED:
             _CACHE.clear()
