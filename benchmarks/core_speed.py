@@ -89,10 +89,14 @@ def measure_one(spec: str, repeats: int) -> dict:
         builds.append(_cpu_wall(lambda: build_free_space(scene)))
     build_c, build_w, fs = sorted(builds, key=lambda r: r[0])[len(builds) // 2]
     _VIS_CACHE.clear()
-    first_c, first_w, route = _cpu_wall(lambda: plan_route(fs, scene.start, scene.target))
+    def query(s, t):  # noqa: ANN001, ANN202
+        route = plan_route(fs, s, t)
+        _ = route.corridor, route.global_opt  # computed on first use: count them in
+        return route
+
+    first_c, first_w, route = _cpu_wall(lambda: query(scene.start, scene.target))
     # A later query: S and T swapped (what a drag costs once the caches are warm).
-    queries = [_cpu_wall(lambda: plan_route(fs, scene.target, scene.start))
-               for _ in range(repeats)]
+    queries = [_cpu_wall(lambda: query(scene.target, scene.start)) for _ in range(repeats)]
     query_c, query_w, _ = sorted(queries, key=lambda r: r[0])[len(queries) // 2]
     return {
         "scene": spec, "obstacles": len(scene.obstacles),

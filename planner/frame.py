@@ -137,7 +137,7 @@ def _make_local(scene: Scene) -> LocalScene:
     lo = frame.local((xmin, ymin))
     hi = frame.local((xmax, ymax))
     bounds = (0.0, 0.0, float(hi[0] - lo[0]), float(hi[1] - lo[1]))
-    obstacles = [_snap_to_walls(frame.local_geom(o), bounds, tol) for o in scene.obstacles]
+    obstacles = _snapped(frame, scene.obstacles, bounds, tol)
     merged, bridged = _close_gaps(obstacles, tol)
     links = None
     if scene.links is not None:
@@ -148,6 +148,23 @@ def _make_local(scene: Scene) -> LocalScene:
     local = replace(scene, bounds=bounds, obstacles=tuple(merged), links=links,
                     start=start, target=target)
     return LocalScene(world=scene, frame=frame, scene=local, tol=tol, bridged=bridged)
+
+
+def _snapped(frame: Frame, obstacles: Sequence[Polygon], bounds: tuple[float, ...], tol: float
+             ) -> list[Polygon]:
+    """The obstacles in the local frame (one vectorised transform), snapped to the walls where
+    a vertex lies within tol of one."""
+    if not obstacles:
+        return []
+    local = frame.local_geom(np.array(obstacles, dtype=object))
+    xy, which = shapely.get_coordinates(local, return_index=True)
+    xmin, ymin, xmax, ymax = bounds
+    near = (np.abs(xy[:, 0] - xmin) <= tol) | (np.abs(xy[:, 0] - xmax) <= tol) | \
+        (np.abs(xy[:, 1] - ymin) <= tol) | (np.abs(xy[:, 1] - ymax) <= tol)
+    out = list(local)
+    for i in np.unique(which[near]).tolist():
+        out[i] = _snap_to_walls(out[i], bounds, tol)
+    return out
 
 
 def _snap_to_walls(poly: Polygon, bounds: tuple[float, ...], tol: float) -> Polygon:

@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
-from shapely.geometry.polygon import orient
 
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
@@ -101,11 +100,12 @@ def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray
     if scene.links is not None:
         return np.array(scene.links, dtype=float).reshape(-1, 2, 2)
     out = loc.frame.world(links)
+    # Every obstacle vertex, local -> world (a later obstacle's wins a tie, as before).
+    world = [np.asarray(o.exterior.coords[:-1]) for o in scene.obstacles]
     exact: dict[tuple[float, float], tuple[float, float]] = {}
-    for o in scene.obstacles:
-        world = np.asarray(o.exterior.coords[:-1])
-        for w, q in zip(world.tolist(), loc.frame.local(world).tolist()):
-            exact[tuple(q)] = tuple(w)
+    if world:
+        w = np.concatenate(world)
+        exact = dict(zip(map(tuple, loc.frame.local(w).tolist()), map(tuple, w.tolist())))
     flat = out.reshape(-1, 2)
     for i, q in enumerate(links.reshape(-1, 2).tolist()):
         hit = exact.get(tuple(q))
@@ -299,22 +299,31 @@ class _Wedges:
     MARGIN = 1e-7
 
     def __init__(self, scene: Scene, verts: np.ndarray) -> None:
-        index = {v: i for i, v in enumerate(map(tuple, verts.tolist()))}
-        owner, start, width = [], [], []
-        for o in scene.obstacles:
-            for ring in _rings(orient(o, sign=1.0)):  # the obstacle on each edge's left
-                c = np.asarray(ring.coords[:-1])
-                prev, nxt = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
-                a0 = np.arctan2(nxt[:, 1] - c[:, 1], nxt[:, 0] - c[:, 0])
-                a1 = np.arctan2(prev[:, 1] - c[:, 1], prev[:, 0] - c[:, 0])
-                owner += [index[v] for v in map(tuple, c.tolist())]
-                start.append(a0)
-                width.append(np.mod(a1 - a0, 2 * math.pi))
-        order = np.argsort(np.asarray(owner, dtype=int), kind="stable")
-        self.start = np.concatenate(start)[order] if start else np.zeros(0)
-        self.width = np.concatenate(width)[order] if width else np.zeros(0)
-        owners = np.asarray(owner, dtype=int)[order]
-        self.count = np.bincount(owners, minlength=len(verts))
+        self.count = np.zeros(len(verts), dtype=int)
+        self.first = np.zeros(len(verts), dtype=int)
+        self.start = self.width = np.zeros(0)
+        if not scene.obstacles:
+            return
+        # Every ring at once, oriented with the obstacle on each edge's left (exteriors
+        # counter-clockwise, holes clockwise); rings are closed, so vertex k's successor is
+        # row k + 1 and the first vertex's predecessor the ring's last distinct one.
+        polys = shapely.orient_polygons(np.array(scene.obstacles, dtype=object))
+        rings = shapely.get_rings(polys)
+        xy = shapely.get_coordinates(rings)
+        size = shapely.get_num_coordinates(rings)
+        begin = np.cumsum(size) - size
+        row = np.delete(np.arange(len(xy)), begin + size - 1)  # the distinct vertices
+        ring_of = np.repeat(np.arange(len(rings)), size - 1)
+        prev_row = np.where(row == begin[ring_of], begin[ring_of] + size[ring_of] - 2, row - 1)
+        c, prev, nxt = xy[row], xy[prev_row], xy[row + 1]
+        a0 = np.arctan2(nxt[:, 1] - c[:, 1], nxt[:, 0] - c[:, 0])
+        a1 = np.arctan2(prev[:, 1] - c[:, 1], prev[:, 0] - c[:, 0])
+        # verts are sorted by (x, y), the order of complex numbers: a binary search finds each.
+        owner = np.searchsorted(verts[:, 0] + 1j * verts[:, 1], c[:, 0] + 1j * c[:, 1])
+        order = np.argsort(owner, kind="stable")
+        self.start = a0[order]
+        self.width = np.mod(a1 - a0, 2 * math.pi)[order]
+        self.count = np.bincount(owner, minlength=len(verts))
         self.first = np.cumsum(self.count) - self.count
 
     def into(self, at: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -439,13 +448,13 @@ def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None) -> np
     li, ej = np.concatenate(later), np.concatenate(earlier)
     order = np.argsort(li, kind="stable")
     li, ej = li[order], ej[order]
-    starts = np.searchsorted(li, np.arange(len(segs) + 1))
-    alive = np.zeros(len(segs), dtype=bool)
-    alive[:first] = True
+    starts = np.searchsorted(li, np.arange(len(segs) + 1)).tolist()
+    earlier_of = ej.tolist()
+    alive = [True] * first + [False] * (len(segs) - first)
     for k in range(first, len(segs)):
         a, b = starts[k], starts[k + 1]
-        alive[k] = a == b or not alive[ej[a:b]].any()
-    return segs[alive]
+        alive[k] = a == b or not any([alive[j] for j in earlier_of[a:b]])
+    return segs[np.array(alive, dtype=bool)]
 
 
 def _conflicts(s1: np.ndarray, s2: np.ndarray, tol: float) -> np.ndarray:
@@ -492,23 +501,35 @@ class _Corners:
         self._sectors: dict[tuple[float, float], list[tuple[float, float]]] = \
             memo.sectors if memo is not None else {}
         self._reach: dict[tuple[float, float], float] = memo.reach if memo is not None else {}
+        # ok() answers by point, then by the link angles asked about (a pure function of the
+        # point's sectors and those angles: prune and violations ask many again).
+        self._oks: dict[tuple[float, float], dict[tuple[float, ...], bool]] = \
+            memo.oks if memo is not None else {}
         # Every obstacle edge once, in a tree: the rays at a point are the edges within tol.
         edges = [np.stack([c[:-1], c[1:]], axis=1) for o in scene.obstacles for r in _rings(o)
                  for c in [np.asarray(r.coords)]]
         self._edges = np.concatenate(edges) if edges else np.zeros((0, 2, 2))
         self._lines = shapely.linestrings(self._edges) if len(self._edges) else None
         self._edge_tree = shapely.STRtree(self._lines) if len(self._edges) else None
-        self._union_made: object = None
+        self._tree: shapely.STRtree | None = None
 
-    @property
-    def _union(self):  # noqa: ANN202 - a prepared shapely geometry or None
-        """The obstacles' union (prepared), made when a probe first needs it."""
-        if self._union_made is None:
-            u = shapely.unary_union(self.scene.obstacles) if self.scene.obstacles else False
-            if u is not False:
-                shapely.prepare(u)
-            self._union_made = u
-        return self._union_made if self._union_made is not False else None
+    def _inside(self, xy: np.ndarray) -> np.ndarray:
+        """Mask of probe points inside an obstacle's interior.
+
+        Tested obstacle by obstacle (an STRtree query), not against their union: a probe lies
+        closer to its corner than half the distance to any other edge and strictly between
+        the corner's boundary rays, so it is never on an obstacle's boundary, and then it is
+        inside the union exactly when it is inside one obstacle (and the union of a big scene
+        costs more than all the probes).
+        """
+        out = np.zeros(len(xy), dtype=bool)
+        if not self.scene.obstacles or not len(xy):
+            return out
+        if self._tree is None:
+            self._tree = shapely.STRtree(self.scene.obstacles)
+        hit, _ = self._tree.query(shapely.points(xy), predicate="within")
+        out[hit] = True
+        return out
 
     def sectors(self, p: tuple[float, float]) -> list[tuple[float, float]]:
         """Free angular sectors (start angle, width) at p between fixed boundary rays."""
@@ -564,8 +585,7 @@ class _Corners:
             return
         xy = np.array(probes, dtype=float).reshape(-1, 2)
         free = (xy[:, 0] > xmin) & (xy[:, 0] < xmax) & (xy[:, 1] > ymin) & (xy[:, 1] < ymax)
-        if self._union is not None:
-            free &= ~shapely.contains_xy(self._union, xy[:, 0], xy[:, 1])
+        free &= ~self._inside(xy)
         at = 0
         for p, cands in pending:
             self._sectors[p] = [c for c, f in zip(cands, free[at:at + len(cands)].tolist())
@@ -606,19 +626,37 @@ class _Corners:
 
     def ok(self, p: tuple[float, float], link_angles: Sequence[float]) -> bool:
         """True if the links at p leave no free sub-sector wider than 180 degrees."""
-        sectors = self.sectors(p)
+        known = self._oks.get(p)
+        if known is None:
+            known = self._oks[p] = {}
+        key = tuple(link_angles)
+        hit = known.get(key)
+        if hit is None:
+            hit = known[key] = self._ok(p, link_angles)
+        return hit
+
+    def _ok(self, p: tuple[float, float], link_angles: Sequence[float]) -> bool:
+        sectors = self._sectors.get(p)
+        if sectors is None:
+            sectors = self.sectors(p)
         # A free angle of pi + d between boundary rays, the shorter of them reach long, dents
         # its cell by at most d * reach: allow d only while that stays within tol, the
         # convexity check's tolerance (a fixed 1e-7 let a needle's apex dent a cell by 8 tol).
         slack = min(1e-7, self.tol / self._reach.get(p, math.inf))
+        limit = math.pi + slack
+        turn = 2 * math.pi
         for a0, width in sectors:
-            cuts = sorted(((a - a0) % (2 * math.pi)) for a in link_angles)
-            cuts = [c for c in cuts if _ANGLE_EPS < c < width - _ANGLE_EPS]
+            if width <= limit:
+                continue  # no part of it can be wider
+            hi = width - _ANGLE_EPS
             prev = 0.0
-            for c in cuts + [width]:
-                if c - prev > math.pi + slack:
+            for c in sorted([c for c in [(a - a0) % turn for a in link_angles]
+                             if _ANGLE_EPS < c < hi]):
+                if c - prev > limit:
                     return False
                 prev = c
+            if width - prev > limit:
+                return False
         return True
 
     def violations(self, links: np.ndarray) -> list[int]:

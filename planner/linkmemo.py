@@ -4,9 +4,10 @@ The expensive part of building link lines is answering two kinds of local questi
 
 * is a candidate segment clear of every obstacle (``_Obstacles.clear``)? The answer depends
   only on the obstacles that meet the segment;
-* what are the free sectors around a point where a link may end (``_Corners.prepare``)? The
-  answer depends only on the obstacles within the probe radius ``r0`` (1e-4 of the field's
-  extent) plus tol of the point.
+* what are the free sectors around a point where a link may end (``_Corners.prepare``), and
+  do given link directions there cut them into parts of at most 180 degrees
+  (``_Corners.ok``)? The answers depend only on the obstacles within the probe radius ``r0``
+  (1e-4 of the field's extent) plus tol of the point.
 
 An edit (an obstacle added, moved or deleted, a vertex moved) changes a few obstacles of the
 scene's local model (``planner.frame.LocalScene``: after snapping to walls and closing narrow
@@ -44,34 +45,39 @@ class LinkMemo:
         self.obstacles: tuple[Polygon, ...] = tuple(loc.scene.obstacles)
         self.sectors: dict[tuple[float, float], list[tuple[float, float]]] = {}
         self.reach: dict[tuple[float, float], float] = {}
+        self.oks: dict[tuple[float, float], dict[tuple[float, ...], bool]] = {}
         self._segs: list[np.ndarray] = []
         self._ok: list[np.ndarray] = []
-        self._index: dict[tuple[float, ...], bool] | None = None
+        self._sorted: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- segments ----------------------------------------------------------------------------
+
+    def _table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every held segment as one 32-byte key, sorted, and its answer (made when needed)."""
+        if self._sorted is None:
+            keys = _keys(np.concatenate(self._segs))
+            vals = np.concatenate(self._ok)
+            order = np.argsort(keys, kind="stable")
+            self._sorted = keys[order], vals[order]
+        return self._sorted
 
     def lookup(self, segs: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Fill ``ok`` for the segments answered already; (their indices, the others)."""
         every = np.arange(len(segs))
         if not self._segs:
             return every[:0], every
-        if self._index is None:
-            keys = np.concatenate(self._segs)
-            vals = np.concatenate(self._ok)
-            self._index = dict(zip(map(tuple, keys.tolist()), vals.tolist()))
-        got = [self._index.get(k) for k in map(tuple, segs.reshape(-1, 4).tolist())]
-        known = np.array([g is not None for g in got], dtype=bool)
-        if known.any():
-            ok[known] = np.array([g for g in got if g is not None], dtype=bool)
+        keys, vals = self._table()
+        q = _keys(segs)
+        pos = np.minimum(np.searchsorted(keys, q), len(keys) - 1)
+        known = keys[pos] == q  # the bytes, so -0.0 and 0.0 differ: a miss, never wrong
+        ok[known] = vals[pos[known]]
         return every[known], every[~known]
 
     def record(self, segs: np.ndarray, ok: np.ndarray) -> None:
         """Remember the answers for these segments."""
-        flat = np.array(segs, dtype=float).reshape(-1, 4)
-        self._segs.append(flat)
+        self._segs.append(np.array(segs, dtype=float).reshape(-1, 4))
         self._ok.append(np.array(ok, dtype=bool))
-        if self._index is not None:
-            self._index.update(zip(map(tuple, flat.tolist()), ok.tolist()))
+        self._sorted = None
 
     @property
     def segment_count(self) -> int:
@@ -86,31 +92,26 @@ class LinkMemo:
         if tuple(loc.world.bounds) != self.bounds or loc.tol != self.tol:
             return None
         out = LinkMemo(loc)
-        old = {o.wkb: o for o in self.obstacles}
-        new = {o.wkb: o for o in loc.scene.obstacles}
+        old = _by_wkb(self.obstacles)
+        new = _by_wkb(loc.scene.obstacles)
         changed = [o for k, o in old.items() if k not in new] + \
             [o for k, o in new.items() if k not in old]
         segs = np.concatenate(self._segs) if self._segs else np.zeros((0, 4))
         ok = np.concatenate(self._ok) if self._ok else np.zeros(0, dtype=bool)
         points = list(self.sectors)
         if changed:
+            # An edit changes a handful of obstacles: a box test against each, vectorised.
             boxes = np.array([o.bounds for o in changed], dtype=float)
             # Segments: any changed obstacle whose (padded) box meets the segment's box.
-            pad = 4 * self.tol
-            tree = shapely.STRtree(shapely.box(*(boxes + [-pad, -pad, pad, pad]).T))
             lo = np.minimum(segs[:, :2], segs[:, 2:])
             hi = np.maximum(segs[:, :2], segs[:, 2:])
-            hit, _ = tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
-            keep = np.ones(len(segs), dtype=bool)
-            keep[hit] = False
+            keep = ~_meets(lo, hi, boxes, 4 * self.tol)
             segs, ok = segs[keep], ok[keep]
             # Corner sectors: any changed obstacle within the probe reach of the point.
-            reach = R0 * self.extent + 4 * self.tol
-            ptree = shapely.STRtree(shapely.box(*(boxes + [-reach, -reach, reach, reach]).T))
             if points:
-                hit, _ = ptree.query(shapely.points(np.array(points, dtype=float)))
-                drop = {points[i] for i in hit.tolist()}
-                points = [p for p in points if p not in drop]
+                xy = np.array(points, dtype=float)
+                near = _meets(xy, xy, boxes, R0 * self.extent + 4 * self.tol)
+                points = [p for p, n in zip(points, near.tolist()) if not n]
         if len(segs):
             out._segs.append(segs)
             out._ok.append(ok)
@@ -118,4 +119,29 @@ class LinkMemo:
             out.sectors[p] = self.sectors[p]
             if p in self.reach:
                 out.reach[p] = self.reach[p]
+            if p in self.oks:
+                out.oks[p] = self.oks[p]  # shared: its answers hold in both scenes
         return out
+
+
+def _by_wkb(polygons: tuple[Polygon, ...]) -> dict[bytes, Polygon]:
+    """The polygons by their exact binary form (one vectorised call)."""
+    if not polygons:
+        return {}
+    arr = np.array(polygons, dtype=object)
+    return dict(zip(shapely.to_wkb(arr).tolist(), polygons))
+
+
+def _keys(segs: np.ndarray) -> np.ndarray:
+    """Segments (x0, y0, x1, y1) as 32-byte keys (their exact bits), for sorting and search."""
+    flat = np.ascontiguousarray(np.asarray(segs, dtype=np.float64).reshape(-1, 4))
+    return flat.view(np.dtype((np.void, 32))).ravel()
+
+
+def _meets(lo: np.ndarray, hi: np.ndarray, boxes: np.ndarray, pad: float) -> np.ndarray:
+    """Mask of the boxes (lo, hi) (k, 2) meeting any of ``boxes`` (m, 4) grown by ``pad``."""
+    out = np.zeros(len(lo), dtype=bool)
+    for x0, y0, x1, y1 in boxes.tolist():
+        out |= (lo[:, 0] <= x1 + pad) & (hi[:, 0] >= x0 - pad) & \
+            (lo[:, 1] <= y1 + pad) & (hi[:, 1] >= y0 - pad)
+    return out

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -19,6 +20,10 @@ class Route:
 
     ``link_ids`` are the 0-based link lines the Dijkstra route crosses, in order, and
     ``portals`` those links' end points (end A then end B), the colony's input.
+
+    The two optima are yardsticks a front end reveals later, and the global one needs the
+    scene's visibility graph (seconds on a big scene): they are worked out when first read
+    (then kept), so that an edit's new links and Dijkstra route show at once.
     """
 
     start: tuple[float, float]
@@ -27,17 +32,33 @@ class Route:
     dijkstra: DijkstraResult
     link_ids: tuple[int, ...]
     portals: np.ndarray
-    corridor: Optimum | None
-    global_opt: Optimum | None
+    free_space: FreeSpace = field(repr=False, compare=False)
 
     @property
     def reachable(self) -> bool:
         """True when T can be reached from S."""
         return self.dijkstra.reachable
 
+    @cached_property
+    def corridor(self) -> Optimum | None:
+        """The shortest path crossing the Dijkstra route's link lines in order (funnel)."""
+        if not self.reachable:
+            return None
+        return corridor_optimum(self.start, self.target, self.portals,
+                                self.free_space.local.frame)
+
+    @cached_property
+    def global_opt(self) -> Optimum | None:
+        """The shortest collision-free path (visibility graph), or None without a path."""
+        if not self.reachable:
+            return None
+        # The corridor is a free path, so its length bounds the search for the global one.
+        return global_optimum(self.free_space.scene, self.start, self.target,
+                              bound=self.corridor.length)
+
 
 def plan_route(fs: FreeSpace, start: Sequence[float], target: Sequence[float]) -> Route:
-    """Attach S and T, run Dijkstra, and compute the corridor and global optima.
+    """Attach S and T and run Dijkstra (the corridor and global optima follow on demand).
 
     Raises SceneError if S or T lies inside an obstacle or outside the bounds.
     """
@@ -48,11 +69,8 @@ def plan_route(fs: FreeSpace, start: Sequence[float], target: Sequence[float]) -
     if not dj.reachable:
         empty = np.zeros((0, 2, 2))
         empty.setflags(write=False)
-        return Route(scene.start, scene.target, graph, dj, (), empty, None, None)
+        return Route(scene.start, scene.target, graph, dj, (), empty, fs)
     link_ids = tuple(i for i in dj.nodes if i < n)
     portals = fs.links[list(link_ids)].copy() if link_ids else np.zeros((0, 2, 2))
     portals.setflags(write=False)
-    corridor = corridor_optimum(scene.start, scene.target, portals, fs.local.frame)
-    # The corridor is a free path, so its length bounds the search for the global one.
-    glob = global_optimum(fs.scene, scene.start, scene.target, bound=corridor.length)
-    return Route(scene.start, scene.target, graph, dj, link_ids, portals, corridor, glob)
+    return Route(scene.start, scene.target, graph, dj, link_ids, portals, fs)
