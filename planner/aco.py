@@ -38,6 +38,7 @@ See ``docs/algorithm.md`` for the formula-to-code map and every interpretation m
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -51,7 +52,14 @@ from planner.geometry import frozen, path_length
 from planner.params import ColonyParams
 from planner.scene import SceneError
 
+try:  # the compiled iteration loop (planner/_kernel.c), built at install; numpy is the reference
+    from planner import _kernel as _compiled
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _compiled = None
+
 __all__ = [
+    "KERNELS",
+    "default_kernel",
     "Colony",
     "ColonySnapshot",
     "run_colony",
@@ -82,6 +90,18 @@ DRAW_CHUNK = 8192
 # distances, pheromone, weights, sampling rows): 8 M edges is about 1.2 GB (the paper route at
 # --grid 1001 is 7 M). Beyond that a run is refused instead of exhausting the machine.
 MAX_EDGES = 8_000_000
+
+
+KERNELS = ("c", "numpy")
+"""The iteration loops: the compiled one (planner/_kernel.c) and the numpy reference."""
+
+
+def default_kernel() -> str:
+    """The kernel a colony uses unless told: ``c`` when it is built, else ``numpy``;
+    the environment variable ``ANTLINK_KERNEL=numpy`` forces the reference."""
+    if os.environ.get("ANTLINK_KERNEL", "").strip().lower() == "numpy" or _compiled is None:
+        return "numpy"
+    return "c"
 
 
 class ColonyTooLarge(SceneError):
@@ -257,6 +277,8 @@ class Colony:
             ``n`` may be 0 (S and T in one cell: the path is S -> T).
         obstacles: shapely Polygons, for the improved variant's obstacle factor d(j, b).
         params: the colony parameters.
+        kernel: ``"c"`` (the compiled loop) or ``"numpy"`` (the reference); both give the
+            same run. Default: :func:`default_kernel`.
 
     ``step()`` advances one iteration and returns a :class:`ColonySnapshot`; ``run()`` goes to
     the end. ``set_params(**changes)`` changes parameters between steps (structural ones restart).
@@ -269,7 +291,14 @@ class Colony:
         portals: np.ndarray,
         obstacles: Sequence[Any] = (),
         params: ColonyParams | None = None,
+        kernel: str | None = None,
     ) -> None:
+        kernel = default_kernel() if kernel is None else kernel
+        if kernel not in KERNELS:
+            raise ValueError(f"kernel {kernel!r}: one of {', '.join(KERNELS)}")
+        if kernel == "c" and _compiled is None:
+            raise ValueError("kernel 'c': planner._kernel is not built (reinstall antlink)")
+        self._kernel = kernel
         self._start = np.asarray(start, dtype=float).reshape(2)
         self._target = np.asarray(target, dtype=float).reshape(2)
         portals = np.asarray(portals, dtype=float)
@@ -314,7 +343,7 @@ class Colony:
     def step(self) -> ColonySnapshot:
         """Advance one iteration and return its snapshot (no-op once done)."""
         if not self.done:
-            self._iterate()
+            self._advance(self._iteration + 1)
         snap = self.snapshot
         if snap is None:  # Nc == 0 cannot happen (params range), kept for type checkers
             raise RuntimeError("colony has no iterations")
@@ -322,8 +351,7 @@ class Colony:
 
     def run(self) -> ColonySnapshot:
         """Run the remaining iterations and return the final snapshot."""
-        while not self.done:
-            self._iterate()
+        self._advance(self._params.iterations)
         return self.step()
 
     def set_params(self, **changes: Any) -> bool:
@@ -455,6 +483,7 @@ class Colony:
         self._draw_count = 0
         self._queries = self._query_buf[:0]
         self._query_delta = None
+        self._kbuf: tuple | None = None  # the compiled loop's buffers, made when first needed
         self._update_geometry()
         self._mid_edges = self._initial_path_edges()
 
@@ -472,6 +501,7 @@ class Colony:
         diff = X[1:, None, :, :] - X[:-1, :, None, :]  # (n+1, G, G, 2)
         self._D = np.sqrt((diff**2).sum(axis=-1))  # (n+1, G, G)
         self._Dflat = self._D.reshape(-1)
+        self._ls_cache.clear()  # cached descents were on the old grid's distances
         self._D_rows: list | None = None  # the local search's lists, made when first needed
         self._D_cols: list | None = None
         # target-side quantities of the n choice blocks (block p lands on layer p+1 = link p)
@@ -531,6 +561,88 @@ class Colony:
 
 
     # ------------------------------------------------------------------ one iteration
+
+    def _advance(self, until: int) -> None:
+        """Run iterations up to ``until`` (1-based, inclusive) with this colony's kernel."""
+        if self._kernel == "numpy" or self._n == 0:
+            while self._iteration < until:
+                self._iterate()
+            return
+        while self._iteration < until:
+            self._run_compiled(self._iteration + 1, until + 1)
+
+    def _run_compiled(self, it_from: int, it_to: int) -> None:
+        """Iterations ``it_from .. it_to - 1`` in planner/_kernel.c (it stops early for a
+        refine): the same phases and float operations as :meth:`_iterate` (the reference),
+        the uniforms drawn from the same generator in the same order, then the Python-side
+        bookkeeping."""
+        p = self._params
+        n, G, m = self._n, self._G, p.ants
+        improved = self._nd == 2
+        if improved and self._keep_key != (p.local_rate, p.rho):
+            self._keep = (1.0 - p.rho) * (1.0 - p.local_rate) ** self._counts
+            self._keep_key = (p.local_rate, p.rho)
+        if self._kbuf is None:
+            c, ne = p.iterations, self._tau_flat.size
+            i64 = np.int64
+            self._kbuf = {
+                "iter_best": np.empty(c), "stag": np.empty(c),
+                "best_rows": np.zeros((c, n + 2), dtype=i64),
+                "new_best": np.zeros(c, dtype=np.int8), "restarted": np.zeros(c, dtype=np.int8),
+                "best_idx": np.zeros(n + 2, dtype=i64), "ls_idx": np.zeros(n + 2, dtype=i64),
+                "ls_c": np.empty(G), "ls_pre": np.empty(max(n, 1)), "ls_cur": np.empty(n + 1),
+                "ls_sh": np.zeros(n + 2, dtype=i64), "cnt": np.zeros(ne, dtype=i64),
+                "clog": np.empty(ne), "draws": np.empty(self._nd * n * m),
+                "stamp": np.zeros(n * G, dtype=i64),
+            }
+        b = self._kbuf
+        mode = {"floor": 0, "classic": 1}.get(p.global_update, 2)
+        ds = np.array([p.alpha, p.rho, p.tau0, p.q, p.delta, p.global_floor, LS_WINDOW,
+                       self._h_log, self._h_max, RESTART_STAGNATION, self._p_dec, self._avg1,
+                       self._best_length, self._rb_length, self._tau_max, self._dep_max,
+                       self._tau_min, TAU_MIN_REL * p.tau0])
+        ints = np.array([p.iterations, improved, p.mmas == "on", p.restart == "on",
+                         p.local_search == "on", mode, INITIAL_PATH_ANT, RESTART_PATIENCE,
+                         RESTART_IDLE, LS_MAX_SWEEPS, bool(p.refine), REFINE_PATIENCE,
+                         self._best_iteration, self._rb_iteration, self._last_restart,
+                         self._restarts, self._last_refine], dtype=np.int64)
+        rb = np.array(self._rb_edges, dtype=np.int64)
+        mid = np.asarray(self._mid_edges, dtype=np.int64)
+        bitgen = self._rng.bit_generator
+        with bitgen.lock:
+            nxt, ib, iw, q0, refine = _compiled.run_iterations(
+                n, G, m, it_from, it_to, bitgen.ctypes.bit_generator.value,
+                self._tau_flat, self._H, self._W, self._table, self._Dflat, b["draws"],
+                self._E, self._lengths, b["cnt"], self._keep, self._clogc, b["clog"], mid,
+                b["best_idx"], rb, b["iter_best"], b["stag"], b["best_rows"], b["new_best"],
+                b["restarted"], b["ls_idx"], b["ls_c"], b["ls_pre"], b["ls_cur"], b["ls_sh"],
+                ds, ints, b["stamp"])
+        self._best_length, self._rb_length = float(ds[12]), float(ds[13])
+        self._tau_max, self._dep_max, self._tau_min = float(ds[14]), float(ds[15]), float(ds[16])
+        (self._best_iteration, self._rb_iteration, self._last_restart,
+         self._restarts) = (int(v) for v in ints[12:16])
+        self._rb_edges = rb
+        # per-iteration records: the best tour's exact length where it changed
+        r0 = 0
+        rows = nxt - it_from
+        self._iter_hist[it_from - 1 : nxt - 1] = b["iter_best"][r0 : r0 + rows]
+        self._stag_hist[it_from - 1 : nxt - 1] = b["stag"][r0 : r0 + rows]
+        new_best, best_rows = b["new_best"], b["best_rows"]
+        hist = self._history
+        exact = self._best_exact
+        for r in range(rows):
+            if new_best[r0 + r]:
+                self._best_idx = best_rows[r0 + r].astype(np.intp)
+                self._best_path = self._X[self._layer_idx, self._best_idx]
+                self._best_lambdas = self._grid[self._layer_idx[1:-1] - 1, self._best_idx[1:-1]]
+                exact = self._best_exact = path_length(self._best_path)
+            hist[it_from - 1 + r] = exact
+        self._iteration = it = nxt - 1
+        self._last = (self._E, self._lengths, int(ib), int(iw), float(q0), self._grid, self._X)
+        self._restarted = bool(b["restarted"][r0 + rows - 1])
+        if refine:
+            self._last_refine = it
+            self._refine()
 
     def _fill_queries(self, i0: int) -> None:
         """Queries of iterations ``i0 + 1 ..`` (0-based ``i0``): the layer offset ``k G + 1``
