@@ -1,0 +1,153 @@
+"""The compiled iteration loop (planner/_kernel.c) against the numpy reference (planner/aco.py).
+
+Both kernels must give the same run, bit for bit: the same tours, lengths, pheromone, best,
+histories and restarts, whatever the variant, parameters, grid, colony size or route length,
+and however the run is driven (``run()``, ``step()``, parameters changed between steps).
+"""
+
+from __future__ import annotations
+
+import os
+from functools import cache
+
+import numpy as np
+import pytest
+
+from planner import aco
+from planner.aco import Colony
+from planner.params import ColonyParams
+from planner.problem import problem_for
+from planner.route import plan_route
+from planner.scene import list_scenes
+
+needs_c = pytest.mark.skipif(aco._compiled is None and not os.environ.get("CI"),
+                             reason="planner._kernel is not built")
+
+
+def test_the_compiled_kernel_is_built_in_ci() -> None:
+    """CI installs with a C compiler: a silent fall-back to numpy must not pass there."""
+    if os.environ.get("CI"):
+        assert aco._compiled is not None
+        assert aco.default_kernel() == "c"
+
+
+def test_environment_forces_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ANTLINK_KERNEL", "numpy")
+    assert aco.default_kernel() == "numpy"
+
+
+def test_unknown_kernel_is_refused() -> None:
+    with pytest.raises(ValueError, match="kernel 'fortran'"):
+        Colony([0, 0], [1, 1], np.zeros((0, 2, 2)), (), ColonyParams(), kernel="fortran")
+
+
+@cache
+def scene_route(name: str):
+    prob = problem_for(name)
+    scene = prob.scene
+    route = plan_route(prob.free_space, scene.start, scene.target)
+    return (np.asarray(scene.start, float), np.asarray(scene.target, float),
+            np.asarray(route.portals, float), tuple(scene.obstacles))
+
+
+def zigzag(n: int):
+    portals = np.array([[(10.0 * (k + 1), 0.0 if k % 2 else 10.0),
+                         (10.0 * (k + 1), 20.0 if k % 2 else 30.0)] for k in range(n)])
+    return np.array([0.0, 10.0]), np.array([10.0 * (n + 1), 15.0]), portals, ()
+
+
+def assert_same(a, b) -> None:
+    assert a.iteration == b.iteration
+    assert a.best_length == b.best_length
+    assert a.best_iteration == b.best_iteration
+    assert a.restarts == b.restarts
+    assert a.restarted == b.restarted
+    for field in ("history", "iter_best_history", "stagnation_history", "pheromone", "tours",
+                  "lengths", "best_path", "best_lambdas", "grid_values", "lambdas"):
+        x, y = getattr(a, field), getattr(b, field)
+        assert np.array_equal(x, y, equal_nan=True), field
+    assert (a.iter_best, a.iter_worst, a.q0) == (b.iter_best, b.iter_worst, b.q0)
+
+
+def both(route, **changes):
+    s, t, portals, obstacles = route
+    p = ColonyParams().replace(**changes)
+    return (Colony(s, t, portals, obstacles, p, kernel="numpy"),
+            Colony(s, t, portals, obstacles, p, kernel="c"))
+
+
+CASES = [
+    {},
+    {"grid": "paper"},
+    {"variant": "classic"},
+    {"ants": 1},
+    {"ants": 7, "iterations": 300},
+    {"alpha": 1.0},
+    {"alpha": 0.0},
+    {"alpha": 5.0, "beta": 0.0},
+    {"refine": True},
+    {"restart": "off", "mmas": "off", "local_search": "off"},
+    {"mmas": "off"},
+    {"global_update": "paper"},
+    {"global_update": "classic"},
+    {"delta": 0.0},
+    {"delta": 1.0, "rho": 0.05},
+    {"grid": 41},
+    {"variant": "classic", "grid": 41, "refine": True},
+]
+
+
+@needs_c
+@pytest.mark.parametrize("changes", CASES, ids=lambda c: ",".join(f"{k}={v}" for k, v in
+                                                                 c.items()) or "defaults")
+def test_paper_route_same_run(changes: dict) -> None:
+    changes = dict(changes)
+    ref, fast = both(scene_route("paper"), iterations=changes.pop("iterations", 200), **changes)
+    assert_same(ref.run(), fast.run())
+
+
+@needs_c
+@pytest.mark.parametrize("name", sorted(p.stem for p in list_scenes()))
+@pytest.mark.parametrize("seed", [0, 1])
+def test_every_shipped_scene_same_run(name: str, seed: int) -> None:
+    ref, fast = both(scene_route(name), iterations=150, seed=seed, refine=seed == 1)
+    assert_same(ref.run(), fast.run())
+
+
+@needs_c
+@pytest.mark.parametrize("n", [1, 2, 30, 60])
+def test_long_and_short_routes_same_run(n: int) -> None:
+    """Beyond 24 links the reference descends with numpy (_descend), below with lists."""
+    ref, fast = both(zigzag(n), iterations=60, ants=20)
+    assert_same(ref.run(), fast.run())
+
+
+@needs_c
+def test_step_by_step_with_live_changes_same_run() -> None:
+    """The viewer's way: one step at a time, parameters changed between steps."""
+    ref, fast = both(scene_route("paper"), iterations=120)
+    plan = {10: {"alpha": 3.0}, 20: {"beta": 0.0}, 35: {"rho": 0.05, "delta": 0.9},
+            50: {"local_search": "off"}, 70: {"mmas": "off", "restart": "off"},
+            90: {"local_rate": 0.1, "epsilon": 2.0}}
+    for it in range(1, 121):
+        if it in plan:
+            assert ref.set_params(**plan[it]) == fast.set_params(**plan[it])
+        assert_same(ref.step(), fast.step())
+
+
+@needs_c
+def test_structural_change_restarts_both_the_same() -> None:
+    ref, fast = both(scene_route("forest"), iterations=80)
+    for _ in range(30):
+        ref.step()
+        fast.step()
+    assert ref.set_params(ants=12, seed=5) and fast.set_params(ants=12, seed=5)
+    assert_same(ref.run(), fast.run())
+
+
+def test_degenerate_routes_run_on_either_kernel() -> None:
+    """No links (S and T in one cell) and S == T are handled before any kernel."""
+    for kernel in aco.KERNELS if aco._compiled is not None else ("numpy",):
+        c = Colony([0, 0], [3, 4], np.zeros((0, 2, 2)), (), ColonyParams(iterations=5),
+                   kernel=kernel)
+        assert c.run().best_length == 5.0
