@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aco_loop_baseline import run_loop_colony  # noqa: E402
 
-from planner.aco import run_colony  # noqa: E402
+from planner.aco import Colony, default_kernel, run_colony  # noqa: E402
 from planner.params import ColonyParams  # noqa: E402
 
 PAPER_DYNAMICS = {"restart": "off", "mmas": "off", "local_search": "off"}
@@ -121,18 +121,23 @@ def cli_cpu_times(runs: int) -> list[float]:
 def headline(repeats: int, cli_runs: int) -> list[str]:
     """The issue's two figures: the paper run's colony CPU time and the whole CLI process."""
     s, t, portals, obstacles = paper_route()
-    lines = [f"load average at start {os.getloadavg()[0]:.2f}"]
-    for grid, label, extra in ((11, "default", {}), ("paper", "default", {}),
-                               (11, "paper's dynamics", PAPER_DYNAMICS),
-                               ("paper", "paper's dynamics", PAPER_DYNAMICS)):
+    lines = [f"load average at start {os.getloadavg()[0]:.2f}; default kernel: "
+             f"{default_kernel()}"]
+    kernels = [default_kernel()] + (["numpy"] if default_kernel() != "numpy" else [])
+    for kernel, grid, label, extra in (
+            *((k, 11, "default", {}) for k in kernels), (kernels[0], "paper", "default", {}),
+            (kernels[0], 11, "paper's dynamics", PAPER_DYNAMICS),
+            (kernels[0], "paper", "paper's dynamics", PAPER_DYNAMICS)):
         p = ColonyParams(grid=grid, iterations=500, **extra)
         runs, cpu = [], []
         for k in range(max(repeats, 10)):
-            c0 = time.process_time()
-            runs.append(run_colony(s, t, portals, obstacles, p.replace(seed=k))["elapsed_s"])
+            c0, w0 = time.process_time(), time.perf_counter()
+            Colony(s, t, portals, obstacles, p.replace(seed=k), kernel=kernel).run()
+            runs.append(time.perf_counter() - w0)
             cpu.append(time.process_time() - c0)
         lines.append(
-            f"paper run ({label}, m 40, Nc 500, grid {grid}), {len(runs)} seeds: wall best "
+            f"paper run ({label}, {kernel} kernel, m 40, Nc 500, grid {grid}), {len(runs)} "
+            f"seeds: wall best "
             f"{1000 * min(runs):.1f} ms, median {1000 * statistics.median(runs):.1f} ms; "
             f"process time best {1000 * min(cpu):.1f} ms, median "
             f"{1000 * statistics.median(cpu):.1f} ms"

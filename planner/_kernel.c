@@ -270,18 +270,23 @@ static PyObject *run_iterations(PyObject *self, PyObject *args)
     enum { NB = 28 };
     Py_buffer b[NB];
     i64 n, G, m, it_from, it_to;
-    unsigned long long bitgen_addr;
+    PyObject *capsule;
     PyObject *ret = NULL;
     memset(b, 0, sizeof(b));
     /* see planner/aco.py, Colony._run_compiled, for the order of the buffers */
-    if (!PyArg_ParseTuple(args, "LLLLLK"
+    if (!PyArg_ParseTuple(args, "LLLLLO"
                           "w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*",
-                          &n, &G, &m, &it_from, &it_to, &bitgen_addr,
+                          &n, &G, &m, &it_from, &it_to, &capsule,
                           &b[0], &b[1], &b[2], &b[3], &b[4], &b[5], &b[6], &b[7], &b[8], &b[9],
                           &b[10], &b[11], &b[12], &b[13], &b[14], &b[15], &b[16], &b[17], &b[18],
                           &b[19], &b[20], &b[21], &b[22], &b[23], &b[24], &b[25], &b[26], &b[27]))
         return NULL;
-    bitgen_t *bg = (bitgen_t *)(uintptr_t)bitgen_addr;
+    /* the generator's capsule (BitGenerator.capsule): numpy's documented C access */
+    bitgen_t *bg = PyCapsule_GetPointer(capsule, "BitGenerator");
+    if (bg == NULL) {
+        for (int i = 0; i < NB; i++) PyBuffer_Release(&b[i]);
+        return NULL;
+    }
     K k;
     k.n = n; k.G = G; k.m = m;
     k.tau = b[0].buf; k.H = b[1].buf; k.W = b[2].buf; k.table = b[3].buf; k.D = b[4].buf;

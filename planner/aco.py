@@ -18,7 +18,13 @@ Array layout (documented contract, used by the viewer):
 * Internally a tour is its ``n + 1`` flat edge ids ``k G^2 + i G + j`` (an ``(n + 1, m)``
   array for the colony); lengths, local update and deposits all work on these ids.
 
-All ants of an iteration are computed together with numpy: there is no Python loop over ants.
+Two kernels run the same iterations: the numpy code below (the reference) and a compiled loop,
+``planner/_kernel.c``, built at install and used when present (``kernel="c"``, the default;
+``ANTLINK_KERNEL=numpy`` forces the reference). The compiled loop does the same float
+operations in the same order and draws the same uniforms from the same generator, so the runs
+are identical bit for bit (tests/test_kernel.py); it only avoids numpy's per-call overhead.
+
+In the reference all ants of an iteration are computed together: there is no Python loop over ants.
 The only Python loop inside an iteration is over the ``n`` layers, three numpy calls each: the
 roulette wheel and the greedy rule of every ant are one ``searchsorted`` into a table of
 per-row cumulative weights (see ``docs/algorithm.md``, "The sampling kernel"). The random
@@ -336,6 +342,11 @@ class Colony:
         return self._snap
 
     @property
+    def kernel(self) -> str:
+        """The iteration loop this colony runs: ``"c"`` or ``"numpy"`` (the same runs)."""
+        return self._kernel
+
+    @property
     def n_links(self) -> int:
         """Number of link lines ``n`` the route crosses."""
         return self._n
@@ -611,7 +622,7 @@ class Colony:
         bitgen = self._rng.bit_generator
         with bitgen.lock:
             nxt, ib, iw, q0, refine = _compiled.run_iterations(
-                n, G, m, it_from, it_to, bitgen.ctypes.bit_generator.value,
+                n, G, m, it_from, it_to, bitgen.capsule,
                 self._tau_flat, self._H, self._W, self._table, self._Dflat, b["draws"],
                 self._E, self._lengths, b["cnt"], self._keep, self._clogc, b["clog"], mid,
                 b["best_idx"], rb, b["iter_best"], b["stag"], b["best_rows"], b["new_best"],
@@ -1173,7 +1184,7 @@ def run_colony(
     """Run a colony to the end and return the CLI's ``"aco"`` JSON object.
 
     Keys: ``variant, grid, length, path, lambdas, history, best_iteration, iterations, seed,
-    restarts, stagnation_history, elapsed_s`` (plain lists and floats). ``elapsed_s`` is the
+    restarts, stagnation_history, kernel, elapsed_s`` (plain lists and floats). ``elapsed_s`` is the
     colony's own time: set-up of the grids and obstacle distances plus all iterations,
     excluding imports.
     """
@@ -1194,5 +1205,6 @@ def run_colony(
         "seed": params.seed,
         "restarts": int(snap.restarts),
         "stagnation_history": snap.stagnation_history.tolist(),
+        "kernel": colony.kernel,
         "elapsed_s": elapsed,
     }
