@@ -150,6 +150,34 @@ def headline(repeats: int, cli_runs: int) -> list[str]:
     return lines
 
 
+def scenes_table(repeats: int) -> list[str]:
+    """Every shipped scene, default colony: colony CPU time per kernel (median / best)."""
+    from planner.problem import problem_for
+    from planner.route import plan_route
+    from planner.scene import list_scenes
+
+    lines = [f"load average at start {os.getloadavg()[0]:.2f}", "",
+             "| scene | links n | c kernel median / best (ms) | numpy kernel median / best (ms) "
+             "| speed-up (median) |", "|---|---|---|---|---|"]
+    for path in sorted(list_scenes()):
+        prob = problem_for(path.stem)
+        sc = prob.scene
+        route = plan_route(prob.free_space, sc.start, sc.target)
+        cpu: dict[str, list[float]] = {"c": [], "numpy": []}
+        for k in range(repeats):
+            for kernel in cpu:
+                c0 = time.process_time()
+                Colony(sc.start, sc.target, route.portals, sc.obstacles,
+                       ColonyParams(seed=k), kernel=kernel).run()
+                cpu[kernel].append(1000 * (time.process_time() - c0))
+        med = {k: statistics.median(v) for k, v in cpu.items()}
+        lines.append(f"| {path.stem} | {len(route.portals)} | {med['c']:.1f} / {min(cpu['c']):.1f}"
+                     f" | {med['numpy']:.0f} / {min(cpu['numpy']):.0f} | "
+                     f"{med['numpy'] / med['c']:.1f} x |")
+    lines.append(f"\nload average at end {os.getloadavg()[0]:.2f}")
+    return lines
+
+
 def time_runs(fn, repeats: int) -> list[float]:
     return [fn()["elapsed_s"] for _ in range(repeats)]
 
@@ -162,11 +190,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="also write the markdown here")
     ap.add_argument("--compare", type=Path, default=None,
                     help="another planner/aco.py: interleaved paper runs, old vs new")
+    ap.add_argument("--scenes", action="store_true",
+                    help="every shipped scene: colony CPU time of both kernels")
     ap.add_argument("--headline", action="store_true",
                     help="only the issue's figures: paper run CPU time and the CLI process")
     ap.add_argument("--cli-runs", type=int, default=10,
                     help="whole 'antlink solve paper' processes to time (0: none)")
     ns = ap.parse_args(argv)
+    if ns.scenes:
+        print("\n".join(scenes_table(max(ns.repeats, 3))))
+        return 0
     if ns.headline:
         text = "\n".join(headline(ns.repeats, ns.cli_runs))
         print(text)
