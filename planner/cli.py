@@ -188,6 +188,9 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
                        help="start point (default: the scene's)")
     solve.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"),
                        help="target point (default: the scene's)")
+    solve.add_argument("--radius", type=float, metavar="R",
+                       help="robot radius: plan with R clearance from obstacles and walls "
+                            "(overrides the scene file's 'radius'; default: the file's, or 0)")
     solve.add_argument("--json", action="store_true", help="print one JSON object")
     solve.add_argument("--no-colony", dest="colony", action="store_false",
                        help="skip the ant colony (Dijkstra and optima only)")
@@ -238,15 +241,14 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 
 
 def _solve(args: argparse.Namespace) -> int:
+    from planner.cspace import configuration_scene
     from planner.freespace import build_free_space
     from planner.params import colony_params_from_args
     from planner.route import plan_route
 
-    scene = load_scene(args.scene)
-    start = tuple(args.start) if args.start else scene.start
-    target = tuple(args.target) if args.target else scene.target
-    fs = build_free_space(scene)
-    route = plan_route(fs, start, target)
+    scene = load_scene(args.scene, radius=args.radius, start=args.start, target=args.target)
+    fs = build_free_space(configuration_scene(scene))  # the scene itself for radius 0
+    route = plan_route(fs, scene.start, scene.target)
     result = solve_result(scene, fs, route)
     if route.reachable:
         params = colony_params_from_args(args)
@@ -255,7 +257,7 @@ def _solve(args: argparse.Namespace) -> int:
             from planner.aco import run_colony
 
             result["aco"] = run_colony(route.start, route.target, route.portals,
-                                       scene.obstacles, params)
+                                       fs.scene.obstacles, params)
         result["gaps"] = _gaps(result)
     if args.json:
         print(json.dumps(result))
@@ -274,6 +276,7 @@ def solve_result(scene: Any, fs: Any, route: Any) -> dict[str, Any]:
     out: dict[str, Any] = {
         "scene": scene.name,
         "source": scene.source,
+        "radius": scene.radius,
         "start": list(route.start),
         "target": list(route.target),
         "links": fs.links.tolist(),
@@ -326,7 +329,8 @@ def _table(r: dict[str, Any], fs: Any) -> str:
     links = f"{len(r['links'])} ({'automatic' if r['automatic_links'] else 'from the file'})"
     lines = [
         f"scene      {r['scene']}  ({r['source']})",
-        f"start      {_pt(r['start'])}    target {_pt(r['target'])}",
+        f"start      {_pt(r['start'])}    target {_pt(r['target'])}"
+        + (f"    robot radius {r['radius']:g}" if r.get("radius") else ""),
         f"links      {links}    cells {r['cells']}",
         "",
     ]

@@ -14,6 +14,7 @@ import logging
 import threading
 from dataclasses import dataclass
 
+from planner.cspace import configuration_scene
 from planner.freespace import FreeSpace, build_free_space
 from planner.scene import Scene, list_scenes, load_scene
 
@@ -26,7 +27,9 @@ MAX_CACHED = 16
 @dataclass(frozen=True)
 class Problem:
     """A scene and its MAKLINK free space (both immutable). ``scene.start``/``target`` are
-    those of the first scene that built it: a query brings its own S and T."""
+    those of the first scene that built it: a query brings its own S and T. The free space
+    is built on ``planner.cspace.configuration_scene(scene)`` (the same object for radius
+    0): ``free_space.scene`` is the configuration scene, ``scene`` the user's."""
 
     scene: Scene
     free_space: FreeSpace
@@ -60,7 +63,7 @@ def problem_for(scene: Scene | str) -> Problem:
     with _LOCK:
         hit = _CACHE.get(content)  # the same scene reached by name and by object
     if hit is None:
-        hit = Problem(loaded, build_free_space(loaded))
+        hit = Problem(loaded, build_free_space(configuration_scene(loaded)))
     with _LOCK:
         if len(_CACHE) >= 2 * MAX_CACHED:
             _CACHE.clear()

@@ -27,7 +27,7 @@ import shapely
 from shapely.geometry import Point, Polygon, box
 
 from planner.geometry import CLEAR_OF, ENDS_ONLY, tolerance
-from planner.jsonfile import HugeNumber, JSONFileError, number_text, quote, read_json_file
+from planner.jsonfile import HugeNumber, number_text, quote
 
 XY = tuple[float, float]
 Link = tuple[XY, XY]
@@ -59,7 +59,7 @@ MIN_SIZE = 1e-100
 MAX_OFFSET = 1e9
 """A field may lie at most this many times its size (longest side) from the origin."""
 
-_KEYS = {"name", "description", "bounds", "obstacles", "start", "target", "links"}
+_KEYS = {"name", "description", "bounds", "obstacles", "start", "target", "links", "radius"}
 _IGNORED = {"results"}  # the viewer's export stores its run here; the loader ignores it
 _NUMBER = (int, float)
 
@@ -73,7 +73,9 @@ class Scene:
     """A bounded field with polygon obstacles, a start and a target.
 
     ``obstacles`` are counter-clockwise shapely polygons; ``links`` holds explicit free link
-    lines from the file (``None`` means they are built automatically).
+    lines from the file (``None`` means they are built automatically). ``radius`` is the
+    robot's radius R: the planners work on :func:`planner.cspace.configuration_scene` (the
+    obstacles inflated by R, the walls moved in by R), so every path keeps R clearance.
     """
 
     name: str
@@ -84,17 +86,49 @@ class Scene:
     target: XY
     links: tuple[Link, ...] | None = None
     source: str = "<memory>"
+    radius: float = 0.0
 
     @property
     def field(self) -> Polygon:
         """The field's rectangle."""
         return box(*self.bounds)
 
+    @property
+    def inflated_from(self) -> Scene | None:
+        """For a configuration scene (:func:`planner.cspace.configuration_scene`), the user's
+        scene it was built from, so that its S/T checks can speak of the robot radius; else
+        None. Kept outside the dataclass fields: a copy made with ``replace`` (a new S/T, the
+        normalised frame) is no longer that configuration scene and forgets it."""
+        return self.__dict__.get("_inflated_from")
+
     def with_endpoints(self, start: Sequence[float], target: Sequence[float]) -> Scene:
-        """A copy with another start and target, validated like the file's."""
+        """A copy with another start and target, validated like the file's (including the
+        robot radius's clearance from obstacles and walls)."""
+        real = self.inflated_from
+        if real is not None:  # one-line messages about R and the real obstacle first
+            real.with_endpoints(start, target)
         s = _check_point(self.source, "start", start, self.bounds, self.obstacles)
         t = _check_point(self.source, "target", target, self.bounds, self.obstacles)
-        return replace(self, start=s, target=t)
+        out = replace(self, start=s, target=t)
+        if self.radius:
+            from planner.cspace import check_clearance
+
+            check_clearance(self, "start", s)
+            check_clearance(self, "target", t)
+        return out
+
+    def with_radius(self, radius: float) -> Scene:
+        """A copy with another robot radius, validated like the file's ``radius``: finite,
+        >= 0, smaller than half the field's shorter side, and S and T at least ``radius``
+        from every obstacle and wall."""
+        r = _radius(self.source, radius, self.bounds)
+        out = replace(self, radius=r)
+        if r:
+            from planner.cspace import check_clearance
+
+            check_clearance(out, "start", self.start)
+            check_clearance(out, "target", self.target)
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """The scene in the JSON file format (obstacles in counter-clockwise order)."""
@@ -108,6 +142,8 @@ class Scene:
         }
         if self.links is not None:
             data["links"] = [[list(a), list(b)] for a, b in self.links]
+        if self.radius:  # absent means 0: scenes without a robot radius keep their files
+            data["radius"] = self.radius
         return data
 
 
@@ -139,25 +175,35 @@ def _odd(text: str) -> bool:
     return len(text) > 60 or not text.isprintable()
 
 
-def load_scene(name_or_path: str | Path) -> Scene:
+def load_scene(name_or_path: str | Path, *, radius: float | None = None,
+               start: Sequence[float] | None = None,
+               target: Sequence[float] | None = None) -> Scene:
     """Load and validate a scene from a file path or a shipped scene's name.
 
     The file is read with the limits of :mod:`planner.jsonfile` (regular files only, at most
-    ``MAX_FILE_BYTES``, UTF-8, nesting at most ``MAX_DEPTH``, no duplicate keys).
+    ``MAX_FILE_BYTES``, UTF-8, nesting at most ``MAX_DEPTH``, no duplicate keys). ``radius``,
+    ``start`` and ``target`` override the file's (``antlink solve --radius/--start/--target``)
+    before it is validated, so a file's S too close for its radius can still be moved.
+    Other formats (GeoJSON, WKT, ROS maps) are recognised by :mod:`planner.formats`.
     """
     path = scene_path(str(name_or_path))
-    try:
-        data = read_json_file(path, max_bytes=MAX_FILE_BYTES, max_depth=MAX_DEPTH,
-                              max_values=MAX_VALUES)
-    except JSONFileError as exc:
-        raise SceneError(str(exc)) from None
-    return scene_from_dict(data, source=str(path))
+    from planner.formats import read_scene_data
+
+    data = read_scene_data(path)
+    return scene_from_dict(data, source=str(path), radius=radius, start=start, target=target)
 
 
-def scene_from_dict(data: Any, source: str = "<memory>") -> Scene:
-    """Validate a decoded JSON scene and build a :class:`Scene`."""
+def scene_from_dict(data: Any, source: str = "<memory>", *, radius: float | None = None,
+                    start: Sequence[float] | None = None,
+                    target: Sequence[float] | None = None) -> Scene:
+    """Validate a decoded JSON scene and build a :class:`Scene` (``radius``, ``start`` and
+    ``target`` replace the data's when given)."""
     if not isinstance(data, dict):
         raise SceneError(f"{source}: the scene must be a JSON object, got {_kind(data)}")
+    overrides = {k: v for k, v in (("radius", radius), ("start", start), ("target", target))
+                 if v is not None}
+    if overrides:
+        data = {**data, **{k: list(v) if k != "radius" else v for k, v in overrides.items()}}
     unknown = sorted(str(k) for k in set(data) - _KEYS - _IGNORED)
     if unknown:
         shown = ", ".join(quote(k) for k in unknown[:5]) + (", ..." if len(unknown) > 5 else "")
@@ -197,8 +243,41 @@ def scene_from_dict(data: Any, source: str = "<memory>") -> Scene:
     # Whether explicit links cut the free space into convex cells is checked where the cells
     # are built (planner.freespace.build_free_space raises the same one-line SceneError), so
     # the loader does not depend on the free-space model.
-    return Scene(name=name, description=description, bounds=bounds, obstacles=obstacles,
-                 start=start, target=target, links=links, source=source)
+    scene = Scene(name=name, description=description, bounds=bounds, obstacles=obstacles,
+                  start=start, target=target, links=links, source=source)
+    if "radius" in data:
+        scene = scene.with_radius(data["radius"])
+    return scene
+
+
+def check_obstacles(source: str, bounds: tuple[float, float, float, float],
+                    rings: list[list[list[float]]]) -> tuple[Polygon, ...]:
+    """Validate obstacle vertex lists inside ``bounds`` exactly as the loader does (simple,
+    non-degenerate, inside the field, pairwise disjoint or sharing edges) and return them as
+    counter-clockwise polygons; for geometry made by the program (inflated obstacles, maps)."""
+    frame = _Frame(_bounds(source, list(bounds)))
+    obstacles = _obstacles(source, rings, frame)
+    _check_disjoint(source, obstacles)
+    return obstacles
+
+
+def _radius(source: str, value: Any, bounds: tuple[float, ...]) -> float:
+    """The robot radius: a finite number >= 0 that leaves room in the field."""
+    if isinstance(value, bool) or not isinstance(value, _NUMBER):
+        raise SceneError(f"{source}: the robot radius ('radius') must be a number >= 0, got "
+                         f"{json.dumps(value) if _short(value) else _kind(value)}")
+    if isinstance(value, HugeNumber) or not math.isfinite(value):
+        raise SceneError(f"{source}: the robot radius ('radius') must be a finite number >= 0, "
+                         f"got {number_text(value)}")
+    r = float(value)
+    if r < 0:
+        raise SceneError(f"{source}: the robot radius ('radius') must be >= 0, got {_num(r)}")
+    side = min(bounds[2] - bounds[0], bounds[3] - bounds[1])
+    if 2 * r >= side:
+        raise SceneError(f"{source}: robot radius {_num(r)} is too large for the field "
+                         f"{_fmt_list(bounds)}: it must be below half its shorter side "
+                         f"({_num(side / 2)})")
+    return r + 0.0  # -0.0 is 0
 
 
 def _kind(value: Any) -> str:

@@ -1,0 +1,240 @@
+"""The configuration space of a round robot: obstacles inflated by its radius, walls moved in.
+
+A disc of radius R fits where its centre keeps R clearance from every obstacle and wall, so
+planning for it is planning for a point in the *configuration scene*: every obstacle grown by R
+(shapely ``buffer``), overlapping grown obstacles merged (``unary_union``), the field shrunk by
+R on every side, and the grown obstacles clipped to the shrunk field (the loader wants
+obstacles inside the bounds). Every consumer of :func:`planner.problem.problem_for` plans on it;
+``Problem.scene`` stays the user's scene.
+
+Join style: **mitre** (``MITRE_LIMIT`` 2). Along each edge the mitred outline is exactly the
+edge moved out by R; at a convex corner of interior angle theta the two moved edges meet at
+R / sin(theta / 2) from the vertex, and corners sharper than 60 degrees (where that exceeds
+2 R) are bevelled. So every point of the outline keeps *at least* R from the real obstacle
+(the guarantee the tests check with shapely distances), and a convex corner adds no vertex
+(a bevelled one adds one): the free-space model, whose cost grows with the vertex count, sees
+about as many vertices as the user drew. The price is an overestimate near convex corners (up
+to 2 R instead of R), so a gap between two sharp corners slightly wider than 2 R may be
+closed. A round join would be tighter but is no guarantee as shapely draws it: its vertices
+lie on the arc and its chords cut R (1 - cos(pi / (4 q))) inside it (q = ``quad_segs``), so it
+would need the radius R / cos(pi / (4 q)) and adds about q vertices per quarter turn at every
+corner (docs/free-space.md, "Robot radius", measures both).
+
+Degenerate leftovers are handled so the configuration scene always passes the loader's
+checks: holes of merged obstacles (pockets enclosed by grown obstacles, unreachable from
+outside) are filled; grown obstacles that touch at a single point are joined by growing them
+by the tolerance once more; slivers thinner than the tolerance left by the clipping are
+dropped.
+
+Radius 0 returns the scene itself (same object), so scenes without a radius are bit-identical.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon, box
+
+from planner.geometry import tolerance
+from planner.scene import Scene, SceneError, _fmt, _num, check_obstacles
+
+__all__ = ["JOIN_STYLE", "MITRE_LIMIT", "configuration_scene", "inflated_outlines",
+           "check_clearance", "clearance"]
+
+JOIN_STYLE = "mitre"
+MITRE_LIMIT = 2.0
+"""Largest mitre length / R before a corner is bevelled (corners sharper than 60 degrees)."""
+
+_POINT_TOUCH_ROUNDS = 4
+"""Times grown obstacles touching at a point are joined (each round can only join more)."""
+
+
+@dataclass(frozen=True)
+class _Inflated:
+    """The configuration geometry of one (obstacles, bounds, radius): S/T do not matter."""
+
+    bounds: tuple[float, float, float, float]
+    obstacles: tuple[Polygon, ...]
+    grown: tuple[Polygon, ...]  # each real obstacle's own buffer, for messages
+    tree: shapely.STRtree | None
+
+
+_CACHE: dict[tuple[int, tuple[float, ...], float], tuple[tuple[Polygon, ...], _Inflated]] = {}
+_LOCK = threading.Lock()
+_MAX_CACHED = 64
+
+
+def configuration_scene(scene: Scene) -> Scene:
+    """The scene a point robot sees for a disc robot of radius ``scene.radius``.
+
+    Obstacles inflated by R (mitre joins, merged where they overlap, holes filled), bounds
+    moved in by R, no explicit links (the file's links were drawn for the real obstacles and
+    cross the grown ones: the configuration scene builds its own), radius 0. S and T are the
+    scene's, checked for clearance. Radius 0 returns ``scene`` itself. The result remembers
+    the real scene (``Scene.inflated_from``) for its S/T messages, and repeated calls on one
+    scene object return one object.
+
+    Raises:
+        SceneError: S or T closer than R to an obstacle or a wall (one line naming it, R and
+            the obstacle), or an inflated geometry the loader refuses (a bug or a degenerate
+            corner case; one line).
+    """
+    if not scene.radius:
+        return scene
+    memo = scene.__dict__.get("_configuration_scene")
+    if memo is not None:
+        return memo
+    inf = _inflated(scene)
+    check_clearance(scene, "start", scene.start)
+    check_clearance(scene, "target", scene.target)
+    base = Scene(name=scene.name, description=scene.description, bounds=inf.bounds,
+                 obstacles=inf.obstacles, start=scene.start, target=scene.target, links=None,
+                 source=scene.source)
+    out = base.with_endpoints(scene.start, scene.target)  # snaps S/T onto grown vertices
+    object.__setattr__(out, "_inflated_from", scene)
+    object.__setattr__(scene, "_configuration_scene", out)
+    return out
+
+
+def inflated_outlines(scene: Scene) -> tuple[Polygon, ...]:
+    """The obstacles of :func:`configuration_scene`, to draw around the real ones (merged
+    where grown obstacles overlap, clipped to the moved-in walls ``configuration_scene(scene)
+    .bounds``); empty for radius 0."""
+    if not scene.radius:
+        return ()
+    return _inflated(scene).obstacles
+
+
+def check_clearance(scene: Scene, what: str, point: Sequence[float]) -> None:
+    """Refuse a start/target closer than ``scene.radius`` to a wall or an obstacle (more
+    exactly: inside the configuration scene's obstacles; on their outline is allowed).
+
+    Raises:
+        SceneError: one line naming the point, R, and the wall or real obstacle.
+    """
+    r = scene.radius
+    if not r:
+        return
+    inf = _inflated(scene)
+    x, y = float(point[0]), float(point[1])
+    label = {"start": "start S", "target": "target T"}.get(what, what)
+    where = f"{scene.source}: {label} {_fmt((x, y))}"
+    tol = tolerance(scene.bounds)
+    xmin, ymin, xmax, ymax = scene.bounds
+    gap, wall = min((x - xmin, "left"), (xmax - x, "right"), (y - ymin, "bottom"),
+                    (ymax - y, "top"))
+    if gap < r - tol:
+        raise SceneError(f"{where} is {gap:.6g} from the {wall} wall, closer than the robot "
+                         f"radius {_num(r)}")
+    if inf.tree is None:
+        return
+    pt = Point(x, y)
+    hits = inf.tree.query(pt, predicate="intersects")
+    if not any(inf.obstacles[i].exterior.distance(pt) > tol for i in hits.tolist()):
+        return
+    real = np.array(scene.obstacles, dtype=object)
+    dist = shapely.distance(real, pt)
+    i = int(np.argmin(dist))
+    d = float(dist[i])
+    if d < r:
+        raise SceneError(f"{where} is {d:.6g} from obstacle {i + 1}, closer than the robot "
+                         f"radius {_num(r)}")
+    if inf.grown[i].contains(pt):
+        raise SceneError(f"{where} is {d:.6g} from obstacle {i + 1}, inside its outline "
+                         f"inflated by the robot radius {_num(r)} (mitred corners reach up to "
+                         f"{_num(MITRE_LIMIT * r)} out)")
+    raise SceneError(f"{where} lies in a pocket closed off by the obstacles inflated by the "
+                     f"robot radius {_num(r)} (nearest: obstacle {i + 1}, {d:.6g} away)")
+
+
+def _inflated(scene: Scene) -> _Inflated:
+    """The cached configuration geometry; keyed by the obstacles tuple's identity (copies
+    with another S/T share it) and checked against it, as planner.frame does."""
+    key = (id(scene.obstacles), tuple(scene.bounds), float(scene.radius))
+    with _LOCK:
+        hit = _CACHE.get(key)
+    if hit is not None and hit[0] is scene.obstacles:
+        return hit[1]
+    out = _build(scene)
+    with _LOCK:
+        if len(_CACHE) >= _MAX_CACHED:
+            _CACHE.clear()
+        _CACHE[key] = (scene.obstacles, out)
+    return out
+
+
+def _build(scene: Scene) -> _Inflated:
+    r = scene.radius
+    xmin, ymin, xmax, ymax = scene.bounds
+    inner = (xmin + r, ymin + r, xmax - r, ymax - r)
+    if not scene.obstacles:
+        return _Inflated(inner, (), (), None)
+    tol = tolerance(scene.bounds)
+    grown = shapely.buffer(np.array(scene.obstacles, dtype=object), r, join_style=JOIN_STYLE,
+                           mitre_limit=MITRE_LIMIT)
+    field = box(*inner)
+    parts = _filled(shapely.intersection(shapely.union_all(grown), field), tol)
+    for _ in range(_POINT_TOUCH_ROUNDS):
+        touching = _touching(parts)
+        if not touching.any():
+            break
+        # Two grown obstacles meeting at one point leave a zero-width gap the loader refuses:
+        # grow those a tolerance more (only ever larger, so the clearance still holds).
+        bigger = shapely.buffer(parts[touching], 2 * tol, join_style=JOIN_STYLE,
+                                mitre_limit=MITRE_LIMIT)
+        joined = shapely.union_all(np.concatenate([bigger, parts[~touching]]))
+        parts = _filled(shapely.intersection(joined, field), tol)
+    rings = [[list(p) for p in shapely.get_coordinates(shapely.get_exterior_ring(g))[:-1]
+              .tolist()] for g in parts.tolist()]
+    source = f"{scene.source} (robot radius {_num(r)}, configuration space)"
+    obstacles = check_obstacles(source, inner, rings)
+    tree = shapely.STRtree(np.array(obstacles, dtype=object)) if obstacles else None
+    return _Inflated(inner, obstacles, tuple(grown.tolist()), tree)
+
+
+def _filled(geom: shapely.Geometry, tol: float) -> np.ndarray:
+    """The polygons of ``geom`` without their holes, merged again (a filled pocket may hold
+    another grown obstacle), minus slivers thinner than ``tol`` (mean width 2 A / P)."""
+    for _ in range(2):
+        polys = [g for g in shapely.get_parts(geom).tolist() if g.geom_type == "Polygon"
+                 and not g.is_empty]
+        shells = shapely.polygons(shapely.get_exterior_ring(np.array(polys, dtype=object))) \
+            if polys else np.array([], dtype=object)
+        geom = shapely.union_all(shells) if len(shells) else shapely.Polygon()
+    parts = np.array([g for g in shapely.get_parts(geom).tolist()
+                      if g.geom_type == "Polygon" and not g.is_empty], dtype=object)
+    if not len(parts):
+        return parts
+    parts = shapely.polygons(shapely.get_exterior_ring(parts))
+    wide = 2 * shapely.area(parts) >= tol * shapely.length(parts)
+    return parts[wide]
+
+
+def _touching(parts: np.ndarray) -> np.ndarray:
+    """Which of the (interior-disjoint) parts meet another one."""
+    out = np.zeros(len(parts), dtype=bool)
+    if len(parts) < 2:
+        return out
+    left, right = shapely.STRtree(parts).query(parts, predicate="intersects")
+    other = left != right
+    out[left[other]] = True
+    return out
+
+
+def clearance(scene: Scene, path: Sequence[Sequence[float]] | np.ndarray) -> float:
+    """The smallest distance from a polyline to the scene's real obstacles and walls (for
+    tests and reports: at least ``scene.radius`` for every planned path)."""
+    pts = np.asarray(path, dtype=float).reshape(-1, 2)
+    line = shapely.LineString(pts) if len(pts) > 1 else Point(pts[0])
+    best = math.inf
+    if scene.obstacles:
+        best = float(shapely.distance(np.array(scene.obstacles, dtype=object), line).min())
+    xmin, ymin, xmax, ymax = scene.bounds
+    walls = min(pts[:, 0].min() - xmin, xmax - pts[:, 0].max(), pts[:, 1].min() - ymin,
+                ymax - pts[:, 1].max())
+    return min(best, float(walls))
