@@ -93,10 +93,12 @@ def _scene_for(task: dict[str, Any]) -> tuple[Any, Any]:
     if h not in _SCENES:
         import numpy as np
 
+        from planner.cspace import configuration_scene
         from planner.scene import scene_from_dict
 
         # The parent planned the route; the worker needs only the obstacles and the portals.
         scene = scene_from_dict(task["scene"], source=task["scene"].get("name", "scene"))
+        scene = configuration_scene(scene)  # a robot radius: the colony sees grown obstacles
         _SCENES[h] = (scene, np.asarray(task["portals"], dtype=float).reshape(-1, 2, 2))
     return _SCENES[h]
 
@@ -283,6 +285,7 @@ def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
     Raises:
         SceneError: for a scene that does not load (a ValueError, one line).
     """
+    from planner.cspace import configuration_scene
     from planner.freespace import build_free_space
     from planner.route import plan_route
     from planner.scene import list_scenes, load_scene
@@ -296,7 +299,8 @@ def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
         if h in seen:
             continue  # the same scene twice would only repeat its runs
         seen.add(h)
-        route = plan_route(build_free_space(scene), scene.start, scene.target)
+        route = plan_route(build_free_space(configuration_scene(scene)), scene.start,
+                           scene.target)
         nan = float("nan")
         out.append(SceneInfo(
             name=scene.name, hash=h, data=data, links=len(route.portals),
