@@ -175,7 +175,8 @@ def test_run_colony_json_object() -> None:
     out = run_colony(S, T, PORTALS, OBSTACLES, small(grid="paper", seed=4))
     assert set(out) == {"variant", "grid", "length", "path", "lambdas", "history",
                         "best_iteration", "iterations", "seed", "elapsed_s", "restarts",
-                        "stagnation_history"}
+                        "stagnation_history", "kernel"}
+    assert out["kernel"] in ("c", "numpy")
     json.dumps(out)
     assert out["variant"] == "improved" and out["grid"] == "paper" and out["seed"] == 4
     assert out["iterations"] == 30 and len(out["history"]) == 30
