@@ -250,5 +250,7 @@ def test_start_field_and_replay_in_the_browser(browser_page):
     x = _inputs_of(page, "S (x, y)").first
     x.fill("30")
     x.press("Tab")
-    wait_for(lambda: session.endpoints["S"][0] == 30.0, timeout=60)
-    assert session.endpoints["S"][1] == 180.0 and session.route.start == (30.0, 180.0)
+    # the field's value is recorded first; the session's worker then re-plans the route
+    wait_for(lambda: session.endpoints["S"][0] == 30.0
+             and session.route.start == (30.0, 180.0), timeout=60)
+    assert session.endpoints["S"][1] == 180.0
