@@ -151,3 +151,33 @@ def test_degenerate_routes_run_on_either_kernel() -> None:
         c = Colony([0, 0], [3, 4], np.zeros((0, 2, 2)), (), ColonyParams(iterations=5),
                    kernel=kernel)
         assert c.run().best_length == 5.0
+
+
+@pytest.mark.parametrize("make,seed", [("star", 0), ("star", 1), ("forest", 0), ("forest", 2),
+                                       ("shipped", 0)])
+def test_obstacle_distance_tree_equals_shapely(make: str, seed: int,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """The segment tree gives shapely.distance's values exactly, for points outside, on
+    vertices, on edges and inside obstacles."""
+    import shapely
+
+    from planner.scene import scene_from_dict
+    from tests.big_scenes import grid_forest_scene, star_polygon_scene
+
+    if make == "shipped":
+        polys = [o for p in list_scenes() for o in problem_for(p.stem).scene.obstacles]
+    else:
+        data = star_polygon_scene(400, seed) if make == "star" else grid_forest_scene(60, seed)
+        polys = list(scene_from_dict(data).obstacles)
+    union = shapely.union_all(polys)
+    rng = np.random.default_rng(seed)
+    xmin, ymin, xmax, ymax = union.bounds
+    coords = shapely.get_coordinates(union)
+    edge_pts = coords[:-1] + (coords[1:] - coords[:-1]) * rng.random((len(coords) - 1, 1))
+    pts = np.vstack([rng.uniform((xmin - 5, ymin - 5), (xmax + 5, ymax + 5), (3000, 2)),
+                     coords, edge_pts])
+    monkeypatch.setattr(aco, "DISTANCE_BRUTE_MAX", 0)
+    got = aco.obstacle_distance(pts, union)
+    want = np.asarray(shapely.distance(shapely.points(pts), union), dtype=float)
+    assert np.array_equal(got, want)
+    assert (got == 0).sum() >= len(coords)  # the vertices at least
