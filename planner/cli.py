@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from planner.scene import SceneError, list_scenes, load_scene
+from planner.scene import SceneError, load_scene
 
 EXIT_OK = 0
 EXIT_BUG = 1
@@ -171,6 +171,7 @@ def _wants(command: str, argv: Sequence[str] | None) -> bool:
 
 def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     from planner.params import add_colony_arguments
+    from planner.scene_cli import add_convert_arguments, add_map_arguments, add_scenes_arguments
 
     parser = _OneLineParser(
         prog="antlink",
@@ -191,6 +192,7 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     solve.add_argument("--radius", type=float, metavar="R",
                        help="robot radius: plan with R clearance from obstacles and walls "
                             "(overrides the scene file's 'radius'; default: the file's, or 0)")
+    add_map_arguments(solve)
     solve.add_argument("--json", action="store_true", help="print one JSON object")
     solve.add_argument("--no-colony", dest="colony", action="store_false",
                        help="skip the ant colony (Dijkstra and optima only)")
@@ -232,7 +234,15 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
                        help="target point T (default: the scene's)")
     serve.set_defaults(func=_serve, subparser=serve)
 
-    scenes = sub.add_parser("scenes", help="list the shipped scenes")
+    convert = sub.add_parser("convert", help="convert a scene between JSON, GeoJSON and WKT "
+                             "(or from a ROS map)", description="Read a scene in any format "
+                             "(docs/scene-format.md) and write it as JSON, GeoJSON or WKT.")
+    add_convert_arguments(convert)
+    convert.set_defaults(func=_convert, subparser=convert)
+
+    scenes = sub.add_parser("scenes", help="list the shipped scenes, or make a random one "
+                            "('scenes new --random N --seed S')")
+    add_scenes_arguments(scenes)
     scenes.set_defaults(func=_scenes, subparser=scenes)
     for command in sub.choices.values():  # --debug also after the command's name
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -246,7 +256,8 @@ def _solve(args: argparse.Namespace) -> int:
     from planner.params import colony_params_from_args
     from planner.route import plan_route
 
-    scene = load_scene(args.scene, radius=args.radius, start=args.start, target=args.target)
+    scene = load_scene(args.scene, radius=args.radius, start=args.start, target=args.target,
+                       unknown=args.unknown)
     fs = build_free_space(configuration_scene(scene))  # the scene itself for radius 0
     route = plan_route(fs, scene.start, scene.target)
     result = solve_result(scene, fs, route)
@@ -394,13 +405,15 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _scenes(args: argparse.Namespace) -> int:
-    for path in list_scenes():
-        try:
-            s = load_scene(path)
-            print(f"{path.stem:16s} {len(s.obstacles):4d} obstacles  {s.description}")
-        except SceneError as exc:
-            print(f"{path.stem:16s} invalid: {exc}")
-    return EXIT_OK
+    from planner.scene_cli import run_scenes
+
+    return int(run_scenes(args))
+
+
+def _convert(args: argparse.Namespace) -> int:
+    from planner.scene_cli import run_convert
+
+    return int(run_convert(args))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -34,8 +34,8 @@ import stat
 from pathlib import Path
 from typing import Any
 
-__all__ = ["JSONFileError", "HugeNumber", "read_json_file", "MAX_BYTES", "MAX_DEPTH",
-           "MAX_VALUES", "number_text", "quote"]
+__all__ = ["JSONFileError", "HugeNumber", "read_json_file", "read_limited", "MAX_BYTES",
+           "MAX_DEPTH", "MAX_VALUES", "number_text", "quote"]
 
 MAX_BYTES = 16 * 1024 * 1024
 """Default size limit of a JSON file (16 MiB: a 10 000-obstacle scene takes about 1.5 MB)."""
@@ -147,7 +147,18 @@ def read_json_file(path: str | Path, *, max_bytes: int = MAX_BYTES,
     return value
 
 
-def _read_limited(src: str, max_bytes: int) -> bytes:
+def read_limited(path: str | Path, max_bytes: int, kind: str = "JSON file") -> bytes:
+    """The bytes of a regular file of at most ``max_bytes``, read with the checks above
+    (for the other scene formats: WKT text, a map's YAML and image); ``kind`` names what a
+    directory is not in the message.
+
+    Raises:
+        JSONFileError: one line naming the file and the problem.
+    """
+    return _read_limited(str(path), max_bytes, kind)
+
+
+def _read_limited(src: str, max_bytes: int, kind: str = "JSON file") -> bytes:
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) \
         | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0)
     try:
@@ -163,7 +174,7 @@ def _read_limited(src: str, max_bytes: int) -> bytes:
     try:
         info = os.fstat(fd)
         if stat.S_ISDIR(info.st_mode):
-            raise JSONFileError(f"{src}: is a directory, not a JSON file")
+            raise JSONFileError(f"{src}: is a directory, not a {kind}")
         if not stat.S_ISREG(info.st_mode):
             kind = ("a FIFO" if stat.S_ISFIFO(info.st_mode) else
                     "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode) else

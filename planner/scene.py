@@ -147,20 +147,29 @@ class Scene:
         return data
 
 
+SCENE_SUFFIXES = (".json", ".geojson", ".wkt", ".yaml")
+"""Suffixes of shipped scene files (a ROS map is its ``.yaml``; the image lies beside it)."""
+
+
 def list_scenes() -> list[Path]:
     """The shipped scene files, sorted by name (from a checkout or an installed package)."""
-    return sorted(_scene_dir().glob("*.json"))
+    d = _scene_dir()
+    return sorted((p for p in d.iterdir() if p.suffix in SCENE_SUFFIXES and p.is_file()),
+                  key=lambda p: (p.stem, p.suffix))
 
 
 def scene_path(name: str) -> Path:
     """Resolve a scene given as a file path or as the name of a shipped scene (``paper``)."""
     p = Path(name)
     try:
-        if p.suffix == ".json" and p.exists():
+        if p.suffix in SCENE_SUFFIXES and p.exists():
             return p
-        shipped = _scene_dir() / f"{p.stem if p.suffix == '.json' else name}.json"
-        if "/" not in name and "\\" not in name and shipped.exists():
-            return shipped
+        if "/" not in name and "\\" not in name:
+            named = p.suffix in SCENE_SUFFIXES  # "paper.json": that file of the shipped ones
+            for suffix in (p.suffix,) if named else SCENE_SUFFIXES:
+                shipped = _scene_dir() / f"{p.stem if named else name}{suffix}"
+                if shipped.exists():
+                    return shipped
         if p.exists() or p.is_symlink():
             return p
     except (OSError, ValueError) as exc:  # a name too long, a NUL byte
@@ -176,21 +185,32 @@ def _odd(text: str) -> bool:
 
 
 def load_scene(name_or_path: str | Path, *, radius: float | None = None,
-               start: Sequence[float] | None = None,
-               target: Sequence[float] | None = None) -> Scene:
+               start: Sequence[float] | None = None, target: Sequence[float] | None = None,
+               unknown: str | None = None) -> Scene:
     """Load and validate a scene from a file path or a shipped scene's name.
 
     The file is read with the limits of :mod:`planner.jsonfile` (regular files only, at most
     ``MAX_FILE_BYTES``, UTF-8, nesting at most ``MAX_DEPTH``, no duplicate keys). ``radius``,
     ``start`` and ``target`` override the file's (``antlink solve --radius/--start/--target``)
     before it is validated, so a file's S too close for its radius can still be moved.
-    Other formats (GeoJSON, WKT, ROS maps) are recognised by :mod:`planner.formats`.
+    GeoJSON, WKT and ROS map_server maps (``.yaml``) are read too (:mod:`planner.formats`);
+    ``unknown`` (``"occupied"``/``"free"``) is what a map's unknown cells are.
     """
-    path = scene_path(str(name_or_path))
-    from planner.formats import read_scene_data
+    from planner.formats import read_scene_data, relabel
 
-    data = read_scene_data(path)
-    return scene_from_dict(data, source=str(path), radius=radius, start=start, target=target)
+    path = scene_path(str(name_or_path))
+    found = read_scene_data(path, unknown=unknown)
+    if found.format == "rosmap" and "start" not in found.data and start is None:
+        raise SceneError(f"{path}: the map has no start: add 'start: [x, y]' to its YAML or "
+                         f"give --start X Y")
+    if found.format == "rosmap" and "target" not in found.data and target is None:
+        raise SceneError(f"{path}: the map has no target: add 'target: [x, y]' to its YAML "
+                         f"or give --target X Y")
+    try:
+        return scene_from_dict(found.data, source=str(path), radius=radius, start=start,
+                               target=target)
+    except SceneError as exc:
+        raise SceneError(relabel(str(exc), found)) from None
 
 
 def scene_from_dict(data: Any, source: str = "<memory>", *, radius: float | None = None,

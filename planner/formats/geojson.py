@@ -1,0 +1,189 @@
+"""GeoJSON scenes (RFC 7946 FeatureCollection) <-> the antlink JSON form.
+
+Convention (docs/scene-format.md, "GeoJSON"): Polygon features are obstacles (a MultiPolygon
+is split into one obstacle per polygon; holes are refused), Point features with the property
+``role: start`` / ``role: target`` are S and T, an optional Polygon with ``role: bounds`` (an
+axis-aligned rectangle) is the field, LineString features with ``role: link`` are explicit
+link lines in order. The collection's foreign members ``name``, ``description`` and
+``radius`` carry the rest. Without bounds the field is the box around everything, grown by 5 %.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import shapely
+from shapely.geometry import box, mapping
+
+from planner.formats import SceneData, default_bounds
+
+__all__ = ["is_geojson", "scene_data_from_geojson", "geojson_from_scene"]
+
+_GEOJSON_TYPES = {"FeatureCollection", "Feature", "Polygon", "MultiPolygon", "Point",
+                  "LineString", "MultiPoint", "MultiLineString", "GeometryCollection"}
+
+
+def is_geojson(data: Any) -> bool:
+    """True for a decoded JSON object that is GeoJSON (it has a GeoJSON ``type``)."""
+    return isinstance(data, dict) and data.get("type") in _GEOJSON_TYPES
+
+
+def _error(msg: str) -> Exception:
+    from planner.scene import SceneError
+
+    return SceneError(msg)
+
+
+def _kind(value: Any) -> str:
+    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
+            type(None): "null"}.get(type(value), "a number")
+
+
+def _ring(src: str, where: str, ring: Any) -> list:
+    """A closed GeoJSON ring as the loader's open vertex list (z dropped)."""
+    if not isinstance(ring, list) or len(ring) < 4:
+        raise _error(f"{src}: {where}: a polygon ring must be a list of at least 4 positions "
+                     f"(closed: the last repeats the first), got "
+                     f"{len(ring) if isinstance(ring, list) else _kind(ring)}"
+                     f"{' positions' if isinstance(ring, list) else ''}")
+    out = []
+    for j, p in enumerate(ring, 1):
+        if not isinstance(p, list) or len(p) not in (2, 3):
+            raise _error(f"{src}: {where}, position {j}: must be [x, y] (or [x, y, z]), got "
+                         f"{_kind(p)}")
+        out.append(p[:2])
+    if out[0] != out[-1]:
+        raise _error(f"{src}: {where}: the ring is not closed (GeoJSON repeats the first "
+                     f"position at the end)")
+    return out[:-1]
+
+
+def _polygons(src: str, where: str, geom: dict) -> list[list]:
+    coords = geom.get("coordinates")
+    polys = [coords] if geom["type"] == "Polygon" else coords
+    if not isinstance(polys, list) or (geom["type"] == "MultiPolygon" and not polys):
+        raise _error(f"{src}: {where}: 'coordinates' must be a non-empty list, got "
+                     f"{_kind(polys)}")
+    out = []
+    for k, rings in enumerate(polys, 1):
+        at = where if geom["type"] == "Polygon" else f"{where}, polygon {k}"
+        if not isinstance(rings, list) or not rings:
+            raise _error(f"{src}: {at}: a polygon must be a non-empty list of rings")
+        if len(rings) > 1:
+            raise _error(f"{src}: {at}: has {len(rings) - 1} hole(s); obstacles with holes "
+                         f"are not supported (draw the inside as free space around separate "
+                         f"obstacles)")
+        out.append((at, _ring(src, at, rings[0])))
+    return out
+
+
+def scene_data_from_geojson(data: dict, src: str) -> SceneData:
+    """The JSON form of a GeoJSON FeatureCollection (raises SceneError, one line)."""
+    from planner.scene import MAX_OBSTACLES
+
+    if data.get("type") != "FeatureCollection":
+        raise _error(f"{src}: GeoJSON of type {data.get('type')!r}: a scene is a "
+                     f"FeatureCollection (obstacle Polygons, start/target Points)")
+    features = data.get("features")
+    if not isinstance(features, list):
+        raise _error(f"{src}: GeoJSON 'features' must be a list, got {_kind(features)}")
+    out: dict[str, Any] = {"name": data.get("name", Path(src).stem or "scene")}
+    for key in ("description", "radius"):
+        if key in data:
+            out[key] = data[key]
+    obstacles: list = []
+    labels: list[str] = []
+    links: list = []
+    link_labels: list[str] = []
+    points: list = []
+    for i, f in enumerate(features, 1):
+        where = f"feature {i}"
+        if not isinstance(f, dict) or f.get("type") != "Feature":
+            raise _error(f"{src}: {where}: must be an object with \"type\": \"Feature\"")
+        props = f.get("properties") or {}
+        geom = f.get("geometry")
+        if not isinstance(props, dict):
+            raise _error(f"{src}: {where}: 'properties' must be an object or null")
+        if not isinstance(geom, dict) or not isinstance(geom.get("type"), str):
+            raise _error(f"{src}: {where}: needs a geometry object with a 'type', got "
+                         f"{_kind(geom)}")
+        role = props.get("role", "obstacle")
+        kind = geom["type"]
+        where = f"{where} ({kind}{'' if role == 'obstacle' else ', role ' + repr(role)})"
+        if kind in ("Polygon", "MultiPolygon") and role == "obstacle":
+            for at, ring in _polygons(src, where, geom):
+                obstacles.append(ring)
+                labels.append(at)
+                points.extend(ring)
+            if len(obstacles) > MAX_OBSTACLES:
+                raise _error(f"{src}: more than {MAX_OBSTACLES} obstacles (the limit)")
+        elif kind == "Polygon" and role == "bounds":
+            if "bounds" in out:
+                raise _error(f"{src}: {where}: a second bounds polygon")
+            out["bounds"] = _bounds(src, where, _polygons(src, where, geom)[0][1])
+        elif kind == "Point" and role in ("start", "target"):
+            if role in out:
+                raise _error(f"{src}: {where}: a second {role} point")
+            p = geom.get("coordinates")
+            if not isinstance(p, list) or len(p) not in (2, 3):
+                raise _error(f"{src}: {where}: 'coordinates' must be [x, y], got {_kind(p)}")
+            out[role] = p[:2]
+            points.append(p[:2])
+        elif kind == "LineString" and role == "link":
+            line = geom.get("coordinates")
+            if not isinstance(line, list) or len(line) != 2:
+                raise _error(f"{src}: {where}: a link is a LineString of 2 positions")
+            links.append([p[:2] if isinstance(p, list) else p for p in line])
+            link_labels.append(where)
+        else:
+            expected = {"Point": "a Point needs role 'start' or 'target'",
+                        "LineString": "a LineString is a link: role 'link'",
+                        "Polygon": "a Polygon is an obstacle (no role, or 'obstacle') or "
+                                   "the field (role 'bounds')",
+                        "MultiPolygon": "a MultiPolygon is obstacles (no role)"}
+            raise _error(f"{src}: {where}: not part of a scene ("
+                         f"{expected.get(kind, 'use Polygon, MultiPolygon, Point, LineString')})")
+    for role in ("start", "target"):
+        if role not in out:
+            raise _error(f"{src}: no Point feature with \"role\": \"{role}\"")
+    if "bounds" not in out:
+        found = default_bounds(points)
+        if found is not None:
+            out["bounds"] = found
+    out["obstacles"] = obstacles
+    if links:
+        out["links"] = links
+    return SceneData(out, "geojson", labels, link_labels)
+
+
+def _bounds(src: str, where: str, ring: list) -> Any:
+    try:
+        poly = shapely.Polygon([(float(x), float(y)) for x, y in ring])
+    except (TypeError, ValueError):
+        raise _error(f"{src}: {where}: positions must be numbers") from None
+    rect = box(*poly.bounds)
+    if not (poly.is_valid and poly.area > 0 and poly.equals(rect)):
+        raise _error(f"{src}: {where}: the bounds must be an axis-aligned rectangle")
+    return list(poly.bounds)
+
+
+def _feature(geom: Any, **props: Any) -> dict[str, Any]:
+    return {"type": "Feature", "properties": props, "geometry": mapping(geom)}
+
+
+def geojson_from_scene(scene: Any) -> dict[str, Any]:
+    """A scene as a GeoJSON FeatureCollection (exact coordinates; reads back equal)."""
+    features = [_feature(box(*scene.bounds, ccw=True), role="bounds")]
+    features += [_feature(o, role="obstacle") for o in scene.obstacles]
+    features += [_feature(shapely.Point(scene.start), role="start"),
+                 _feature(shapely.Point(scene.target), role="target")]
+    if scene.links is not None:
+        features += [_feature(shapely.LineString(link), role="link") for link in scene.links]
+    out: dict[str, Any] = {"type": "FeatureCollection", "name": scene.name}
+    if scene.description:
+        out["description"] = scene.description
+    if scene.radius:
+        out["radius"] = scene.radius
+    out["features"] = features
+    return out

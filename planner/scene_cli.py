@@ -1,0 +1,126 @@
+"""``antlink convert`` and ``antlink scenes [list|new]``: scene files in and out.
+
+Kept out of ``planner/cli.py`` (shared by every command) so that its edits stay small.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from planner.formats import WRITABLE, format_of, scene_text
+from planner.scene import Scene, SceneError, list_scenes, load_scene
+
+__all__ = ["add_map_arguments", "add_convert_arguments", "add_scenes_arguments",
+           "run_convert", "run_scenes"]
+
+
+def add_map_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--unknown``: what a ROS map's unknown cells are (solve, convert)."""
+    parser.add_argument("--unknown", choices=("occupied", "free"),
+                        help="a ROS map's unknown cells (default: the YAML's 'unknown', else "
+                             "occupied)")
+
+
+def add_convert_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("input", help="scene file (JSON, GeoJSON, WKT, ROS map YAML) or "
+                                      "shipped scene name")
+    parser.add_argument("output", help="file to write ('-': standard output)")
+    parser.add_argument("--format", choices=WRITABLE,
+                        help="output format (default: by the output's extension: .json, "
+                             ".geojson, .wkt)")
+    parser.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
+                        help="start point (replaces the input's)")
+    parser.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"),
+                        help="target point (replaces the input's)")
+    parser.add_argument("--radius", type=float, metavar="R",
+                        help="robot radius (replaces the input's)")
+    add_map_arguments(parser)
+
+
+def add_scenes_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("action", nargs="?", choices=("list", "new"), default="list",
+                        help="list the shipped scenes (default) or make a new one")
+    parser.add_argument("--random", type=int, metavar="N",
+                        help="new: a random scene of N convex obstacles")
+    parser.add_argument("--seed", type=int, default=0, metavar="S",
+                        help="new: seed of the random scene (default 0; same seed, same scene)")
+    parser.add_argument("--out", metavar="FILE",
+                        help="new: write the scene here (default: print it)")
+    parser.add_argument("--format", choices=WRITABLE,
+                        help="new: format (default: by --out's extension, else JSON)")
+
+
+def _output_format(out: str, given: str | None) -> str:
+    if given is not None:
+        return given
+    fmt = format_of(out) if out != "-" else "json"
+    if fmt is None:
+        raise SceneError(f"{out}: cannot tell the output format from the extension (use "
+                         f".json, .geojson or .wkt, or --format)")
+    if fmt not in WRITABLE:
+        raise SceneError(f"{out}: writing a ROS map is not supported (writable: "
+                         f"{', '.join(WRITABLE)})")
+    return fmt
+
+
+def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
+    text = scene_text(scene, fmt)
+    if out == "-":
+        sys.stdout.write(text)
+        return
+    target = Path(out)
+    if source is not None and target.exists() and os.path.samefile(target, source):
+        raise SceneError(f"{out}: is the input file; write to another file")
+    if target.is_dir():
+        raise SceneError(f"{out}: is a directory")
+    try:
+        target.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise SceneError(f"{out}: cannot write: {exc.strerror or exc}") from None
+
+
+def run_convert(args: argparse.Namespace) -> int:
+    fmt = _output_format(args.output, args.format)
+    scene = load_scene(args.input, radius=args.radius, start=args.start, target=args.target,
+                       unknown=args.unknown)
+    _write(scene, args.output, fmt, source=scene.source)
+    if args.output != "-":
+        print(f"wrote {args.output} ({fmt}): {len(scene.obstacles)} obstacles", file=sys.stderr)
+    return 0
+
+
+def run_scenes(args: argparse.Namespace) -> int:
+    if args.action == "new":
+        return _new(args)
+    given = [flag for flag, value in (("--random", args.random), ("--out", args.out),
+                                      ("--format", args.format)) if value is not None]
+    if given:
+        raise SceneError(f"antlink scenes: {given[0]} belongs to 'antlink scenes new'")
+    for path in list_scenes():
+        try:
+            s = load_scene(path)
+            kind = "" if path.suffix == ".json" else f" [{path.suffix[1:]}]"
+            print(f"{path.stem:16s} {len(s.obstacles):4d} obstacles  {s.description}{kind}")
+        except SceneError as exc:
+            print(f"{path.stem:16s} invalid: {exc}")
+    return 0
+
+
+def _new(args: argparse.Namespace) -> int:
+    from planner.randomscene import random_scene
+
+    if args.random is None:
+        raise SceneError("antlink scenes new: give --random N (a random scene of N "
+                         "obstacles; --seed S, --out FILE)")
+    if args.seed < 0:
+        raise SceneError(f"antlink scenes new: --seed must be >= 0, got {args.seed}")
+    fmt = _output_format(args.out or "-", args.format)
+    scene = random_scene(args.random, args.seed)
+    _write(scene, args.out or "-", fmt)
+    if args.out:
+        print(f"wrote {args.out} ({fmt}): {scene.name}, {len(scene.obstacles)} obstacles",
+              file=sys.stderr)
+    return 0
