@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aco_loop_baseline import run_loop_colony  # noqa: E402
 
-from planner.aco import run_colony  # noqa: E402
+from planner.aco import Colony, default_kernel, run_colony  # noqa: E402
 from planner.params import ColonyParams  # noqa: E402
 
 PAPER_DYNAMICS = {"restart": "off", "mmas": "off", "local_search": "off"}
@@ -121,18 +121,23 @@ def cli_cpu_times(runs: int) -> list[float]:
 def headline(repeats: int, cli_runs: int) -> list[str]:
     """The issue's two figures: the paper run's colony CPU time and the whole CLI process."""
     s, t, portals, obstacles = paper_route()
-    lines = [f"load average at start {os.getloadavg()[0]:.2f}"]
-    for grid, label, extra in ((11, "default", {}), ("paper", "default", {}),
-                               (11, "paper's dynamics", PAPER_DYNAMICS),
-                               ("paper", "paper's dynamics", PAPER_DYNAMICS)):
+    lines = [f"load average at start {os.getloadavg()[0]:.2f}; default kernel: "
+             f"{default_kernel()}"]
+    kernels = [default_kernel()] + (["numpy"] if default_kernel() != "numpy" else [])
+    for kernel, grid, label, extra in (
+            *((k, 11, "default", {}) for k in kernels), (kernels[0], "paper", "default", {}),
+            (kernels[0], 11, "paper's dynamics", PAPER_DYNAMICS),
+            (kernels[0], "paper", "paper's dynamics", PAPER_DYNAMICS)):
         p = ColonyParams(grid=grid, iterations=500, **extra)
         runs, cpu = [], []
         for k in range(max(repeats, 10)):
-            c0 = time.process_time()
-            runs.append(run_colony(s, t, portals, obstacles, p.replace(seed=k))["elapsed_s"])
+            c0, w0 = time.process_time(), time.perf_counter()
+            Colony(s, t, portals, obstacles, p.replace(seed=k), kernel=kernel).run()
+            runs.append(time.perf_counter() - w0)
             cpu.append(time.process_time() - c0)
         lines.append(
-            f"paper run ({label}, m 40, Nc 500, grid {grid}), {len(runs)} seeds: wall best "
+            f"paper run ({label}, {kernel} kernel, m 40, Nc 500, grid {grid}), {len(runs)} "
+            f"seeds: wall best "
             f"{1000 * min(runs):.1f} ms, median {1000 * statistics.median(runs):.1f} ms; "
             f"process time best {1000 * min(cpu):.1f} ms, median "
             f"{1000 * statistics.median(cpu):.1f} ms"
@@ -142,6 +147,34 @@ def headline(repeats: int, cli_runs: int) -> list[str]:
         lines.append(f"antlink solve paper, whole process, {len(cli)} runs: CPU (user + system) "
                      f"best {min(cli):.3f} s, median {statistics.median(cli):.3f} s")
     lines.append(f"load average at end {os.getloadavg()[0]:.2f}")
+    return lines
+
+
+def scenes_table(repeats: int) -> list[str]:
+    """Every shipped scene, default colony: colony CPU time per kernel (median / best)."""
+    from planner.problem import problem_for
+    from planner.route import plan_route
+    from planner.scene import list_scenes
+
+    lines = [f"load average at start {os.getloadavg()[0]:.2f}", "",
+             "| scene | links n | c kernel median / best (ms) | numpy kernel median / best (ms) "
+             "| speed-up (median) |", "|---|---|---|---|---|"]
+    for path in sorted(list_scenes()):
+        prob = problem_for(path.stem)
+        sc = prob.scene
+        route = plan_route(prob.free_space, sc.start, sc.target)
+        cpu: dict[str, list[float]] = {"c": [], "numpy": []}
+        for k in range(repeats):
+            for kernel in cpu:
+                c0 = time.process_time()
+                Colony(sc.start, sc.target, route.portals, sc.obstacles,
+                       ColonyParams(seed=k), kernel=kernel).run()
+                cpu[kernel].append(1000 * (time.process_time() - c0))
+        med = {k: statistics.median(v) for k, v in cpu.items()}
+        lines.append(f"| {path.stem} | {len(route.portals)} | {med['c']:.1f} / {min(cpu['c']):.1f}"
+                     f" | {med['numpy']:.0f} / {min(cpu['numpy']):.0f} | "
+                     f"{med['numpy'] / med['c']:.1f} x |")
+    lines.append(f"\nload average at end {os.getloadavg()[0]:.2f}")
     return lines
 
 
@@ -157,11 +190,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="also write the markdown here")
     ap.add_argument("--compare", type=Path, default=None,
                     help="another planner/aco.py: interleaved paper runs, old vs new")
+    ap.add_argument("--scenes", action="store_true",
+                    help="every shipped scene: colony CPU time of both kernels")
     ap.add_argument("--headline", action="store_true",
                     help="only the issue's figures: paper run CPU time and the CLI process")
     ap.add_argument("--cli-runs", type=int, default=10,
                     help="whole 'antlink solve paper' processes to time (0: none)")
     ns = ap.parse_args(argv)
+    if ns.scenes:
+        print("\n".join(scenes_table(max(ns.repeats, 3))))
+        return 0
     if ns.headline:
         text = "\n".join(headline(ns.repeats, ns.cli_runs))
         print(text)
