@@ -21,10 +21,10 @@ would need the radius R / cos(pi / (4 q)) and adds about q vertices per quarter 
 corner (docs/free-space.md, "Robot radius", measures both).
 
 Degenerate leftovers are handled so the configuration scene always passes the loader's
-checks: holes of merged obstacles (pockets enclosed by grown obstacles, unreachable from
-outside) are filled; grown obstacles that touch at a single point are joined by growing them
-by the tolerance once more; slivers thinner than the tolerance left by the clipping are
-dropped.
+checks: merged obstacles with holes (grown walls around a room, a ring of obstacles around S)
+are cut into hole-free pieces that share edges (:func:`cut_holes`), so the free space inside
+stays free; grown obstacles that touch at a single point are joined by growing them by the
+tolerance once more; slivers thinner than the tolerance left by the clipping are dropped.
 
 Radius 0 returns the scene itself (same object), so scenes without a radius are bit-identical.
 """
@@ -44,7 +44,7 @@ from planner.geometry import tolerance
 from planner.scene import Scene, SceneError, _fmt, _num, check_obstacles
 
 __all__ = ["JOIN_STYLE", "MITRE_LIMIT", "configuration_scene", "inflated_outlines",
-           "check_clearance", "clearance"]
+           "check_clearance", "clearance", "cut_holes"]
 
 JOIN_STYLE = "mitre"
 MITRE_LIMIT = 2.0
@@ -72,7 +72,7 @@ _MAX_CACHED = 64
 def configuration_scene(scene: Scene) -> Scene:
     """The scene a point robot sees for a disc robot of radius ``scene.radius``.
 
-    Obstacles inflated by R (mitre joins, merged where they overlap, holes filled), bounds
+    Obstacles inflated by R (mitre joins, merged where they overlap, holes cut open), bounds
     moved in by R, no explicit links (the file's links were drawn for the real obstacles and
     cross the grown ones: the configuration scene builds its own), radius 0. S and T are the
     scene's, checked for clearance. Radius 0 returns ``scene`` itself. The result remembers
@@ -148,8 +148,9 @@ def check_clearance(scene: Scene, what: str, point: Sequence[float]) -> None:
         raise SceneError(f"{where} is {d:.6g} from obstacle {i + 1}, inside its outline "
                          f"inflated by the robot radius {_num(r)} (mitred corners reach up to "
                          f"{_num(MITRE_LIMIT * r)} out)")
-    raise SceneError(f"{where} lies in a pocket closed off by the obstacles inflated by the "
-                     f"robot radius {_num(r)} (nearest: obstacle {i + 1}, {d:.6g} away)")
+    # only where grown obstacles meeting at a point were joined by a tolerance more
+    raise SceneError(f"{where} lies where the obstacles inflated by the robot radius "
+                     f"{_num(r)} meet (nearest: obstacle {i + 1}, {d:.6g} away)")
 
 
 def _inflated(scene: Scene) -> _Inflated:
@@ -198,21 +199,41 @@ def _build(scene: Scene) -> _Inflated:
 
 
 def _filled(geom: shapely.Geometry, tol: float) -> np.ndarray:
-    """The polygons of ``geom`` without their holes, merged again (a filled pocket may hold
-    another grown obstacle), minus slivers thinner than ``tol`` (mean width 2 A / P)."""
-    for _ in range(2):
-        polys = [g for g in shapely.get_parts(geom).tolist() if g.geom_type == "Polygon"
-                 and not g.is_empty]
-        shells = shapely.polygons(shapely.get_exterior_ring(np.array(polys, dtype=object))) \
-            if polys else np.array([], dtype=object)
-        geom = shapely.union_all(shells) if len(shells) else shapely.Polygon()
-    parts = np.array([g for g in shapely.get_parts(geom).tolist()
-                      if g.geom_type == "Polygon" and not g.is_empty], dtype=object)
+    """The polygons of ``geom`` cut into hole-free pieces (:func:`cut_holes`), minus slivers
+    thinner than ``tol`` (mean width 2 A / P)."""
+    pieces = [piece for g in shapely.get_parts(geom).tolist()
+              if g.geom_type == "Polygon" and not g.is_empty for piece in cut_holes(g)]
+    parts = np.array(pieces, dtype=object)
     if not len(parts):
         return parts
-    parts = shapely.polygons(shapely.get_exterior_ring(parts))
     wide = 2 * shapely.area(parts) >= tol * shapely.length(parts)
     return parts[wide]
+
+
+def cut_holes(poly: Polygon) -> list[Polygon]:
+    """A polygon with holes as hole-free pieces that share edges (scenes have no holes).
+
+    Each hole is cut by a vertical line through it, placed in the middle of the widest gap
+    between the polygon's vertices' x over the hole, so that no piece meets another at a
+    single vertex (which the loader refuses as a zero-width gap). Grown obstacles around a
+    room, or a ring of obstacles around S, keep the free space inside them this way.
+    """
+    if not poly.interiors:
+        return [poly]
+    hole = poly.interiors[0]
+    hx0, _, hx1, _ = hole.bounds
+    xs = np.unique(np.concatenate([np.asarray(r.coords)[:, 0]
+                                   for r in (poly.exterior, *poly.interiors)]))
+    xs = np.concatenate([[hx0], xs[(xs > hx0) & (xs < hx1)], [hx1]])
+    k = int(np.argmax(np.diff(xs)))
+    x = 0.5 * (xs[k] + xs[k + 1])
+    xmin, ymin, xmax, ymax = poly.bounds
+    out: list[Polygon] = []
+    for side in (box(xmin - 1, ymin - 1, x, ymax + 1), box(x, ymin - 1, xmax + 1, ymax + 1)):
+        for g in shapely.get_parts(poly.intersection(side)).tolist():
+            if g.geom_type == "Polygon" and g.area > 0:
+                out.extend(cut_holes(g))
+    return out
 
 
 def _touching(parts: np.ndarray) -> np.ndarray:

@@ -199,7 +199,7 @@ def load_scene(name_or_path: str | Path, *, radius: float | None = None,
     from planner.formats import read_scene_data, relabel
 
     path = scene_path(str(name_or_path))
-    found = read_scene_data(path, unknown=unknown)
+    found = read_scene_data(path, unknown=unknown, start=start, target=target)
     if found.format == "rosmap" and "start" not in found.data and start is None:
         raise SceneError(f"{path}: the map has no start: add 'start: [x, y]' to its YAML or "
                          f"give --start X Y")

@@ -134,14 +134,21 @@ def test_start_and_target_inside_the_inflated_space_are_refused():
         plan_route(fs, (38, 140), scene.target)
 
 
-def test_pocket_closed_by_grown_obstacles_is_refused():
-    # four bars around the centre with gaps of 1: a radius 1 closes the gaps
+def test_ring_closed_by_grown_obstacles_keeps_its_inside_free():
+    # four bars around the centre with gaps of 1: a radius 1 closes the gaps into one ring,
+    # whose hole is cut into pieces (scenes have no holes) so the inside stays free space
     bars = [[[3, 3], [7, 3], [7, 3.5], [3, 3.5]], [[7.5, 3], [8, 3], [8, 7], [7.5, 7]],
             [[3, 7.5], [7, 7.5], [7, 8], [3, 8]], [[2, 4], [2.5, 4], [2.5, 7], [2, 7]]]
     scene = make_scene(bars, start=(5, 5.5), target=(9, 9), bounds=(0, 0, 12, 12))
     assert plan_route(problem_for(scene).free_space, scene.start, scene.target).reachable
-    with pytest.raises(SceneError, match="pocket closed off by the obstacles inflated"):
-        scene.with_radius(1.0)
+    grown = scene.with_radius(1.0)
+    cs = configuration_scene(grown)
+    assert len(cs.obstacles) >= 2 and all(not o.interiors for o in cs.obstacles)
+    assert shapely.union_all(cs.obstacles).interiors  # together they enclose S
+    assert not plan_route(problem_for(grown).free_space, grown.start, grown.target).reachable
+    inside = grown.with_endpoints((5, 5.5), (4.5, 5))  # both inside the ring: a path
+    route = plan_route(problem_for(inside).free_space, inside.start, inside.target)
+    assert route.reachable and clearance(scene, route.global_opt.path) >= 1.0 - SLACK
 
 
 def test_grown_obstacles_touching_at_a_point_are_joined():

@@ -52,11 +52,14 @@ def format_of(path: str | Path, head: bytes | None = None) -> str | None:
     return "wkt"
 
 
-def read_scene_data(path: str | Path, *, unknown: str | None = None) -> SceneData:
+def read_scene_data(path: str | Path, *, unknown: str | None = None,
+                    start: Sequence[float] | None = None,
+                    target: Sequence[float] | None = None) -> SceneData:
     """Read a scene file of any supported format into the JSON form.
 
     ``unknown`` (``"occupied"``, the default, or ``"free"``) says what a ROS map's unknown
-    cells are.
+    cells are; ``start``/``target`` (the caller's, replacing the file's) are kept out of a
+    map's simplified outlines.
 
     Raises:
         SceneError: one line naming the file and the problem.
@@ -71,7 +74,7 @@ def read_scene_data(path: str | Path, *, unknown: str | None = None) -> SceneDat
         if fmt == "rosmap":
             from planner.formats.rosmap import read_map
 
-            return read_map(path, unknown=unknown)
+            return read_map(path, unknown=unknown, start=start, target=target)
         if unknown is not None:
             raise SceneError(f"{src}: unknown cells are a ROS map's ('--unknown'); this is "
                              f"a {fmt.upper() if fmt == 'wkt' else 'JSON'} scene")
