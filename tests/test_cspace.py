@@ -7,17 +7,20 @@ import json
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planner.aco import run_colony
 from planner.cli import main
 from planner.cspace import clearance, configuration_scene, inflated_outlines
 from planner.params import ColonyParams
 from planner.problem import problem_for
+from planner.randomscene import random_scene
 from planner.route import plan_route
 from planner.scene import SceneError, list_scenes, load_scene, scene_from_dict
 from tests.helpers import make_scene, paper_dict
 
-SCENES = [p.stem for p in list_scenes() if p.suffix == ".json"]
+SCENES = [p.stem for p in list_scenes()]
 SLACK = 1e-9
 
 
@@ -27,11 +30,10 @@ def _radii(scene) -> tuple[float, float]:
     return min(1.0, 0.15 * room), 0.45 * room
 
 
-@pytest.mark.parametrize("name", SCENES)
-def test_every_path_keeps_the_radius(name):
-    scene = load_scene(name)
+def _check_paths(name, scene, radii):
+    """Plan with each radius; every path keeps it from the real obstacles and walls."""
     reached = []
-    for r in _radii(scene):
+    for r in radii:
         sr = scene.with_radius(r)
         problem = problem_for(sr)
         assert problem.scene is sr  # the user's scene; the free space is the inflated one
@@ -52,7 +54,26 @@ def test_every_path_keeps_the_radius(name):
             line = shapely.LineString(path)
             for o in cs.obstacles:
                 assert not line.relate_pattern(o.buffer(-1e-7), "T********"), (name, r, what)
+    return reached
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_every_path_keeps_the_radius(name):
+    scene = load_scene(name)
+    reached = _check_paths(name, scene, _radii(scene))
     assert reached[0], f"{name}: no path for the small radius {_radii(scene)[0]}"
+
+
+@settings(max_examples=12, deadline=None)
+@given(n=st.integers(0, 25), seed=st.integers(0, 2**32 - 1), share=st.floats(0.05, 0.45))
+def test_random_scenes_keep_the_radius(n, seed, share):
+    scene = random_scene(n, seed)
+    room = min(clearance(scene, [scene.start]), clearance(scene, [scene.target]))
+    gap = min(0.02 * 200, 0.6 * (0.25 * 200 * 200 / (max(n, 1) * 3.14159 * 0.6)) ** 0.5)
+    # grown corners reach up to 2 R (mitre limit 2): with 4 R below the random scene's
+    # clearance every gap stays open, so a path must exist
+    r = min(share * room, 0.24 * gap)
+    assert _check_paths(f"random-{n}-{seed}", scene, [r]) == [True]
 
 
 def test_radius_zero_is_the_same_scene_and_the_paper_numbers():
