@@ -227,6 +227,9 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
                        help="start point S (default: the scene's)")
     serve.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"),
                        help="target point T (default: the scene's)")
+    serve.add_argument("--scenes-dir", metavar="DIR", default=None,
+                       help="where edited, saved and uploaded scenes are kept (default: "
+                            "<user data dir>/antlink/scenes)")
     serve.set_defaults(func=_serve, subparser=serve)
 
     scenes = sub.add_parser("scenes", help="list the shipped scenes")
@@ -386,7 +389,8 @@ def _serve(args: argparse.Namespace) -> int:
 
     return int(run_server(args.scene, host=args.host, port=args.port, shared=args.shared,
                           start=tuple(args.start) if args.start else None,
-                          target=tuple(args.target) if args.target else None))
+                          target=tuple(args.target) if args.target else None,
+                          scenes_dir=args.scenes_dir))
 
 
 def _scenes(args: argparse.Namespace) -> int:

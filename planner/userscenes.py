@@ -10,6 +10,8 @@ on Linux):
   ``MAX_AUTOSAVES`` are kept;
 - ``<name>.json``: "Save as" and uploads.
 
+``$ANTLINK_SCENES_DIR`` overrides the default (the test suite points it at a temporary one).
+
 Every file is a plain scene file (``antlink solve DIR/x.json`` opens it), written atomically
 (a temporary file in the same directory, flushed, then ``os.replace``), so a crash mid-write
 leaves the previous version, never half a file. The viewer lists them as ``user/<stem>``.
@@ -41,7 +43,11 @@ _AUTOSAVE = "autosave-"
 
 
 def default_dir() -> Path:
-    """Where user scenes go unless ``--scenes-dir`` says otherwise."""
+    """Where user scenes go unless ``--scenes-dir`` says otherwise: ``$ANTLINK_SCENES_DIR``
+    if set, else the user data directory's ``antlink/scenes``."""
+    env = os.environ.get("ANTLINK_SCENES_DIR")
+    if env:
+        return Path(env)
     import platformdirs
 
     return Path(platformdirs.user_data_dir("antlink", appauthor=False)) / "scenes"

@@ -2,17 +2,25 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import pytest
 
 from tests.viewer_fixtures import connect
 
+# Servers started without a scenes_dir (and their subprocesses) must not read or write the
+# user's real scene directory.
+os.environ["ANTLINK_SCENES_DIR"] = tempfile.mkdtemp(prefix="antlink-test-scenes-")
+
 
 @pytest.fixture(scope="module")
-def app():
-    """A real viser server on a free loopback port, serving the paper scene."""
+def app(tmp_path_factory):
+    """A real viser server on a free loopback port, serving the paper scene (its user scene
+    directory a temporary one)."""
     from viewer.app import start_server
 
-    a = start_server("paper", port=0)
+    a = start_server("paper", port=0, scenes_dir=tmp_path_factory.mktemp("userscenes"))
     yield a
     a.stop()
 

@@ -20,10 +20,13 @@ def edited():
     return add_obstacle(load_scene("paper"), [(90.0, 90.0), (110.0, 90.0), (100.0, 110.0)])
 
 
-def test_default_dir_is_the_users_data_dir():
+def test_default_dir_is_the_users_data_dir(monkeypatch, tmp_path):
+    monkeypatch.delenv("ANTLINK_SCENES_DIR", raising=False)
     d = default_dir()
     assert d.name == "scenes" and "antlink" in str(d)
     assert UserScenes().dir == d
+    monkeypatch.setenv("ANTLINK_SCENES_DIR", str(tmp_path))
+    assert UserScenes().dir == tmp_path
 
 
 @pytest.mark.parametrize("name, stem", [

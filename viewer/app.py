@@ -26,6 +26,7 @@ from typing import Any
 import viser
 
 from planner.scene import Scene, SceneError, load_scene
+from planner.userscenes import UserScenes
 from viewer.camera import camera_preset, set_view
 from viewer.session import Session
 
@@ -43,18 +44,21 @@ class ViewerApp:
         shared: one session for every tab when True.
         sessions: live sessions by client id (per-tab mode).
         shared_session: the session of shared mode (None otherwise).
+        store: the user scene directory (autosaves, Save as, uploads).
     """
 
     def __init__(self, scene: Scene, host: str = "127.0.0.1", port: int = 0,
                  shared: bool = False, verbose: bool = False,
                  start: tuple[float, float] | None = None,
-                 target: tuple[float, float] | None = None) -> None:
+                 target: tuple[float, float] | None = None,
+                 scenes_dir: str | Path | None = None) -> None:
         if start is not None or target is not None:  # checked here: SceneError, one line
             scene = scene.with_endpoints(start if start is not None else scene.start,
                                          target if target is not None else scene.target)
         self.scene = scene
         self.shared = shared
         self.host = host
+        self.store = UserScenes(scenes_dir)
         self._lock = threading.Lock()
         self.sessions: dict[int, Session] = {}
         self.shared_session: Session | None = None
@@ -80,7 +84,8 @@ class ViewerApp:
             self.shared_session = Session(
                 self.server.scene, self.server.gui, scene,
                 clients=lambda: list(self.server.get_clients().values()),
-                atomic=self.server.atomic, name="shared", shared=True).start()
+                atomic=self.server.atomic, name="shared", shared=True,
+                store=self.store).start()
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
 
@@ -107,7 +112,7 @@ class ViewerApp:
                 return
             session = Session(client.scene, client.gui, self.scene,
                               clients=lambda: [client], atomic=client.atomic,
-                              name=f"client-{client.client_id}")
+                              name=f"client-{client.client_id}", store=self.store)
             with self._lock:
                 self.sessions[client.client_id] = session
             session.start()
@@ -234,20 +239,23 @@ def _load(scene: Scene | str | Path) -> Scene:
 def start_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", port: int = 0,
                  shared: bool = False, verbose: bool = False,
                  start: tuple[float, float] | None = None,
-                 target: tuple[float, float] | None = None) -> ViewerApp:
-    """Start the viewer without blocking (tests, benchmarks). ``port=0`` picks a free port.
+                 target: tuple[float, float] | None = None,
+                 scenes_dir: str | Path | None = None) -> ViewerApp:
+    """Start the viewer without blocking (tests, benchmarks). ``port=0`` picks a free port;
+    ``scenes_dir`` None is the user's scene directory (tests pass a temporary one).
 
     Raises:
         SceneError: if the scene cannot be loaded, or S/T is not in free space.
         OSError: if ``host`` cannot be listened on.
     """
     return ViewerApp(_load(scene), host=host, port=port, shared=shared, verbose=verbose,
-                     start=start, target=target)
+                     start=start, target=target, scenes_dir=scenes_dir)
 
 
 def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", port: int = 8080,
                shared: bool = False, start: tuple[float, float] | None = None,
-               target: tuple[float, float] | None = None) -> int:
+               target: tuple[float, float] | None = None,
+               scenes_dir: str | Path | None = None) -> int:
     """Serve until Ctrl-C; prints the URL. Returns a process exit code (2: bad scene or S/T,
     1: cannot listen)."""
     try:
@@ -266,14 +274,15 @@ def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", por
     if warning:
         print(f"antlink serve: {warning}", file=sys.stderr)
     try:
-        app = ViewerApp(loaded, host=host, port=port, shared=shared)
+        app = ViewerApp(loaded, host=host, port=port, shared=shared, scenes_dir=scenes_dir)
     except OSError as exc:
         print(f"antlink serve: {exc}".replace("\n", " "), file=sys.stderr)
         return 1
     if app.port != port and port != 0:
         print(f"antlink serve: port {port} is busy, using {app.port}", file=sys.stderr)
     mode = "one shared session" if shared else "one session per browser tab"
-    print(f"antlink serve: scene {loaded.name!r}, {mode}", flush=True)
+    print(f"antlink serve: scene {loaded.name!r}, {mode}; your scenes in {app.store.dir}",
+          flush=True)
     print(f"antlink serve: open {app.url}  (Ctrl-C to stop)", flush=True)
     try:
         while True:

@@ -47,6 +47,13 @@ CORRIDOR_GHOST: Rgb = (185, 185, 215)
 GRID_OPT: Rgb = (170, 120, 20)
 RACE_B: Rgb = (0, 150, 200)
 RACE_B_ITER: Rgb = (120, 200, 230)
+# Editing (viewer/edit_view.py): the polygon being drawn, the selection, a drag's ghost, the
+# robot's inflated obstacles (translucent, around the real ones).
+DRAFT: Rgb = (255, 140, 0)
+DRAFT_REFUSED: Rgb = INVALID
+SELECTED: Rgb = (250, 190, 0)
+GHOST: Rgb = (110, 110, 110)
+INFLATED: Rgb = (120, 150, 200)
 
 # (position in [0, 1], colour) stops of the pheromone scale ("YlOrRd"-like): little pheromone
 # is pale and fades into the light ground, much is dark red, so the trail stands out.

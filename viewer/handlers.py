@@ -21,6 +21,7 @@ from planner.params import PARAMS_BY_NAME, validate_viewer_value
 from planner.problem import problem_for, scene_names
 from planner.run import Phase
 from planner.scene import SceneError
+from planner.userscenes import PREFIX as USER_PREFIX
 from viewer.camera import set_view
 from viewer.panels import control_value
 
@@ -35,9 +36,10 @@ SNAP_BACK_S = 0.6
 
 def serve(s: Session, kind: str, value: Any, client: Any) -> None:
     """Run the handler of one request; failures become notifications, never crashes."""
+    from viewer.edit_handlers import EDITING
     from viewer.teaching import TEACHING
 
-    handler = HANDLERS.get(kind) or TEACHING.get(kind)
+    handler = HANDLERS.get(kind) or TEACHING.get(kind) or EDITING.get(kind)
     if handler is None:
         log.warning("%s: unknown request %.40r", s.name, kind)
         return
@@ -73,15 +75,20 @@ def advance(s: Session) -> None:
 
 def on_scene(s: Session, name: Any, client: Any) -> None:
     name = str(name)
-    if name not in scene_names():
+    user = s.store is not None and name.startswith(USER_PREFIX)
+    if not user and name not in scene_names():
         raise SceneError(f"unknown scene {name[:60]!r}")
-    if name == s.scene.name:
+    if name == s.entry:
         return
     s.playing = False
     try:
-        s.load(problem_for(name))
+        if user:  # the user's saved, uploaded or autosaved scene, with its own S and T
+            scene = s.store.load(name)
+            s.load(problem_for(scene), start=scene.start, target=scene.target, entry=name)
+        else:
+            s.load(problem_for(name))
     except SceneError:
-        s.panels.scene.value = s.scene.name
+        s.panels.scene.value = s.entry
         raise
     if client is not None:
         on_view(s, "3D", None)

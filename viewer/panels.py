@@ -19,6 +19,7 @@ from planner.lessons import LESSONS
 from planner.params import COLONY_PARAMS, Param
 from viewer import colors, stats
 from viewer.drawing import LAYERS
+from viewer.edit_panel import EditPanel
 
 GRID_OPTIONS: tuple[str, ...] = ("paper", "5", "11", "21", "41", "101")
 """Lambda grids offered in the dropdown ("paper" = {0.1, ..., 1.0}, N = N evenly spaced)."""
@@ -160,6 +161,8 @@ class Panels:
                 gui.add_markdown(help_markdown())
         with tabs.add_tab("Scene", viser.Icon.MAP):
             self._scene_tab(scene_names, scene_name, visible_layers, shared, bounds)
+        with tabs.add_tab("Edit", viser.Icon.PENCIL):
+            self.edit = EditPanel(gui, session)
         self._wire()
 
     def _run_tab(self, speed: int, params: Any) -> None:
@@ -336,10 +339,21 @@ class Panels:
             if tuple(self.ends[key].value) != value:
                 self.ends[key].value = value
 
-    def show_scene(self, scene: Any, visible: dict[str, bool]) -> None:
-        """A new scene: its description, the S/T fields' range, the layer boxes."""
-        if self.scene.value != scene.name:
-            self.scene.value = scene.name
+    def show_choices(self, choices: list[str], value: str) -> None:
+        """The scene picker's entries (user scenes come and go) and the one shown."""
+        options = tuple(choices) if value in choices else (*choices, value)
+        if tuple(self.scene.options) != options:
+            self.scene.options = options
+        if self.scene.value != value:
+            self.scene.value = value
+
+    def show_scene(self, scene: Any, visible: dict[str, bool], entry: str | None = None) -> None:
+        """A new scene: its picker entry, description, the S/T fields' range, the layer boxes."""
+        label = entry or scene.name
+        if label not in self.scene.options:
+            self.scene.options = (*self.scene.options, label)
+        if self.scene.value != label:
+            self.scene.value = label
         self.description.content = f"*{scene.description}*" if scene.description else ""
         xmin, ymin, xmax, ymax = (float(v) for v in scene.bounds)
         for field in self.ends.values():

@@ -12,13 +12,17 @@ import threading
 from typing import Any
 
 LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "click",
-                        "lesson_prev", "lesson_next"})
+                        "lesson_prev", "lesson_next", "edit_click", "edit_drag", "undo", "redo",
+                        "download"})
 """Kinds whose requests accumulate instead of the latest one winning."""
 
-ORDER = ("lesson", "lesson_prev", "lesson_next", "scene", "reset", "race", "lane", "place",
+ORDER = ("lesson", "lesson_prev", "lesson_next", "scene", "restore", "upload", "random",
+         "edit_mode", "draw", "cancel", "edit_click", "close", "edit_drag", "delete", "undo",
+         "redo", "radius", "save_as", "download", "autosave", "reset", "race", "lane", "place",
          "click", "move", "param", "speed", "unlimited", "animate", "layer", "reveal", "inspect",
          "pause", "play", "step", "seek", "view", "export")
-"""The order a batch is served in: a scene change invalidates moves; parameters before a step."""
+"""The order a batch is served in: a scene change invalidates moves; parameters before a step;
+edits in the order a user makes them (draw, its clicks, close; a drag before a delete)."""
 
 
 class RequestQueue:

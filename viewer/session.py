@@ -29,8 +29,10 @@ from planner.problem import Problem, problem_for, scene_names
 from planner.route import Route
 from planner.run import Phase, Run, RunState
 from planner.scene import Scene
+from planner.userscenes import UserScenes
 from viewer import handlers, render
 from viewer.drawing import Drawing
+from viewer.editor import Editor
 from viewer.pacing import PLAYING, Pacer, frame_rates, step_interval
 from viewer.panels import Panels
 from viewer.requests import RequestQueue
@@ -57,6 +59,7 @@ class Session:
         atomic: context manager factory grouping a frame's assignments.
         name: for log messages.
         start, target: S and T instead of the scene's (``serve --start/--target``).
+        store: the user scene directory (autosaves, Save as, uploads; None: none).
     """
 
     def __init__(self, scene_api: Any, gui_api: Any, scene: Scene, *,
@@ -64,8 +67,11 @@ class Session:
                  name: str = "session", shared: bool = False,
                  params: ColonyParams | None = None,
                  start: tuple[float, float] | None = None,
-                 target: tuple[float, float] | None = None) -> None:
+                 target: tuple[float, float] | None = None,
+                 store: UserScenes | None = None) -> None:
         self.name = name
+        self.store = store
+        self.entry = scene.name  # what the scene picker shows (a user scene: user/<stem>)
         self.shared = shared
         self.clients = clients
         self.atomic = atomic
@@ -103,10 +109,11 @@ class Session:
         self.problem: Problem = problem_for(scene)
         self.run: Run | None = None
         self.drawing = Drawing(scene_api)
-        self.panels = Panels(gui_api, self, scene_names=scene_names() or [scene.name],
+        self.panels = Panels(gui_api, self, scene_names=self.scene_choices(),
                              scene_name=scene.name, params=params or ColonyParams(),
                              speed=DEFAULT_SPEED, visible_layers=self.drawing.visible,
                              shared=shared, bounds=scene.bounds)
+        self.editor = Editor(self, scene_api, store)
         scene_api.on_click()(self._click_cb)
         self.view = StatsView(self.panels.status, self.panels.stats, self.panels.legends,
                               self.panels.plot, self.panels.sets)
@@ -188,6 +195,7 @@ class Session:
         PLAYING.set(id(self), False)
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
+        self.editor.flush()  # an edit made just before the tab closed is not lost
 
     @property
     def alive(self) -> bool:
@@ -233,9 +241,15 @@ class Session:
             except Exception:  # the client may just have gone
                 log.debug("notification to a closed client dropped", exc_info=True)
 
+    def scene_choices(self) -> list[str]:
+        """The scene picker's entries: shipped scenes, then the user's (``user/<stem>``)."""
+        names = scene_names() + (self.store.entries() if self.store is not None else [])
+        return names if self.entry in names else [*names, self.entry]
+
     def load(self, problem: Problem, start: tuple[float, float] | None = None,
-             target: tuple[float, float] | None = None) -> None:
-        """Adopt a scene: drawing, a new run (S/T from the scene unless given)."""
+             target: tuple[float, float] | None = None, entry: str | None = None) -> None:
+        """Adopt a scene: drawing, a new run (S/T from the scene unless given); ``entry`` is
+        its scene picker entry (default: its name)."""
         scene = problem.scene
         s = tuple(map(float, start if start is not None else scene.start))
         t = tuple(map(float, target if target is not None else scene.target))
@@ -247,7 +261,9 @@ class Session:
         for key, gizmo in self.drawing.gizmos.items():
             gizmo.on_update(self._gizmo_cb(key))
         self.run = run
-        self.panels.show_scene(scene, self.drawing.visible)
+        self.entry = entry or scene.name
+        self.panels.show_scene(scene, self.drawing.visible, self.entry)
+        self.editor.scene_loaded(scene)
         self.after_plan()
         if self.drawing.visible["visibility"]:
             handlers.show_visibility(self)
@@ -283,6 +299,9 @@ class Session:
     def _click_cb(self, event: Any) -> None:
         if self.placing is not None:  # clicks only matter while click-to-place is armed
             self.request("click", (event.ray_origin, event.ray_direction), event.client)
+        elif self.editor.wants_clicks:  # or while editing (the time tells a double click)
+            self.request("edit_click", (event.ray_origin, event.ray_direction,
+                                        time.monotonic()), event.client)
 
     def _gizmo_cb(self, key: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:

@@ -1,0 +1,228 @@
+"""Handlers of the edit requests: clicks, drags and buttons turned into :mod:`planner.edit`
+edits (run by the session's worker through :func:`viewer.handlers.serve`).
+
+Clicks arrive as rays (``scene.on_click``): in edit mode a click selects the obstacle whose top
+face or footprint the ray meets, or a corner of the selected obstacle when it lands near one;
+while drawing it adds a corner where the ray meets the ground. The selected obstacle (or
+corner) carries a gizmo; its drag end is the move. A refused edit is a one-line warning and a
+notification, and the scene stays as it was.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from planner.edit import (
+    MAX_DRAWN_VERTICES,
+    add_obstacle,
+    delete_obstacle,
+    move_obstacle,
+    move_vertex,
+)
+from planner.scene import Scene, SceneError
+from viewer import edit_files
+from viewer.editor import PICK_UNITS, _obstacle_at
+
+if TYPE_CHECKING:
+    from viewer.session import Session
+
+DOUBLE_CLICK_S = 0.45
+"""Two clicks on one spot within this long close the polygon being drawn."""
+
+
+def on_edit_mode(s: Session, value: Any, client: Any) -> None:
+    ed = s.editor
+    ed.enabled = bool(value)
+    if client is None:
+        s.panels.edit.mode.value = ed.enabled
+    if not ed.enabled:
+        ed.select(None)
+    ed.show("Edit mode on: click an obstacle." if ed.enabled else "")
+
+
+def on_draw(s: Session, _value: Any, client: Any) -> None:
+    ed = s.editor
+    ed.select(None)
+    ed.draft = []
+    ed.view.show_draft(np.zeros((0, 2)))
+    ed.show("**Drawing:** click the corners on the ground; click the first corner, "
+            "double-click or *Close polygon* to finish.")
+    s.notify(client, "Draw an obstacle", "Click its corners on the ground; click the first "
+             "corner again or double-click to close it.", color="blue")
+
+
+def on_cancel(s: Session, _value: Any, _client: Any) -> None:
+    ed = s.editor
+    if ed.draft is None:
+        return
+    ed.draft = None
+    ed.view.show_draft(np.zeros((0, 2)))
+    ed.show("Drawing cancelled.")
+
+
+def on_edit_click(s: Session, value: Any, client: Any) -> None:
+    ed = s.editor
+    origin, direction, when = value
+    o = np.asarray(origin, dtype=np.float64).reshape(3)
+    d = np.asarray(direction, dtype=np.float64).reshape(3)
+    when = float(when)
+    if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d)) and math.isfinite(when)):
+        raise ValueError("click ray is not finite")
+    if d[2] >= -1e-12:
+        raise ValueError("the click did not hit the ground (look down at the field)")
+    ground = _on_plane(o, d, 0.0)
+    if ed.draft is not None:
+        _draw_click(s, ground, when, client)
+    elif ed.enabled:
+        ed.pick(_on_plane(o, d, ed.view.wall), ground)
+
+
+def _draw_click(s: Session, p: np.ndarray, when: float, client: Any) -> None:
+    ed = s.editor
+    draft = ed.draft
+    assert draft is not None
+    xmin, ymin, xmax, ymax = s.scene.bounds
+    if not (xmin <= p[0] <= xmax and ymin <= p[1] <= ymax):
+        ed.refuse(client, f"the click at ({p[0]:.4g}, {p[1]:.4g}) lies outside the field")
+        return
+    r = PICK_UNITS * ed.view.unit
+    last_t, last_p = ed.last_click
+    ed.last_click = (when, p)
+    near_first = len(draft) >= 3 and math.dist(p, draft[0]) <= r
+    double = (len(draft) >= 3 and 0 <= when - last_t <= DOUBLE_CLICK_S
+              and math.dist(p, last_p) <= r)
+    if near_first or double:
+        on_close(s, None, client)
+        return
+    if draft and math.dist(p, draft[-1]) <= 1e-9 * r:
+        return  # the same point twice (the second click of a double click on 2 corners)
+    if len(draft) >= MAX_DRAWN_VERTICES:
+        ed.refuse(client, f"an obstacle has at most {MAX_DRAWN_VERTICES} corners")
+        return
+    draft.append((float(p[0]), float(p[1])))
+    ed.view.show_draft(np.array(draft))
+    ed.show(f"**Drawing:** {len(draft)} corner{'s' if len(draft) != 1 else ''}; click the "
+            "first corner, double-click or *Close polygon* to finish.")
+
+
+def on_close(s: Session, _value: Any, client: Any) -> None:
+    ed = s.editor
+    if ed.draft is None:
+        raise SceneError("nothing is being drawn: press Draw obstacle first")
+    if len(ed.draft) < 3:
+        raise SceneError(f"a polygon needs at least 3 corners, {len(ed.draft)} clicked so far")
+    ring, ed.draft = np.array(ed.draft), None
+    try:
+        new = add_obstacle(ed.scene, ring)
+    except SceneError as exc:
+        ed.view.show_draft(ring, refused=True)
+        ed.refuse(client, str(exc))
+        return
+    ed.view.show_draft(np.zeros((0, 2)))
+    ed.commit(new, f"obstacle {_which(new, ring)} added", client)
+
+
+def on_edit_drag(s: Session, value: Any, client: Any) -> None:
+    ed = s.editor
+    pos, phase = value
+    i, j = ed.selected, ed.vertex
+    if i is None or ed.anchor is None or ed.stack is None:
+        return  # a drag of a gizmo whose selection has gone
+    p = np.asarray(pos, dtype=np.float64).reshape(2)
+    if not np.all(np.isfinite(p)):
+        raise ValueError("gizmo position is not finite")
+    ring = np.asarray(ed.stack.current.obstacles[i].exterior.coords[:-1], dtype=np.float64)
+    if str(phase) != "end":
+        moved = ring + (p - ed.anchor) if j is None else _with_vertex(ring, j, p)
+        ed.view.show_ghost(moved)
+        return
+    ed.view.show_ghost(None)
+    delta = p - ed.anchor
+    if float(np.hypot(*delta)) <= 1e-9 * ed.view.unit:
+        return
+    try:
+        if j is None:
+            new = move_obstacle(ed.scene, i, float(delta[0]), float(delta[1]))
+            what = f"obstacle {i + 1} moved by ({delta[0]:.3g}, {delta[1]:.3g})"
+        else:
+            new = move_vertex(ed.scene, i, j, p)
+            what = f"corner {j + 1} of obstacle {i + 1} moved"
+    except SceneError as exc:
+        ed.view.place_gizmo(ed.anchor)  # back where it was
+        ed.refuse(client, str(exc))
+        return
+    before = len(ed.stack.current.obstacles)
+    ed.commit(new, what, client)
+    if len(new.obstacles) == before:
+        ed.select(i, j)  # keep working on it (unless a merge renumbered the obstacles)
+
+
+def on_delete(s: Session, _value: Any, client: Any) -> None:
+    ed = s.editor
+    if ed.selected is None:
+        raise SceneError("select an obstacle first (edit mode on, then click it)")
+    i = ed.selected
+    new = delete_obstacle(ed.scene, i)
+    ed.commit(new, f"obstacle {i + 1} deleted", client)
+
+
+def on_undo(s: Session, _value: Any, client: Any) -> None:
+    ed = s.editor
+    assert ed.stack is not None
+    ed.adopt(ed.stack.undo(), f"undone ({ed.stack.depth} more to undo)", client)
+
+
+def on_redo(s: Session, _value: Any, client: Any) -> None:
+    ed = s.editor
+    assert ed.stack is not None
+    ed.adopt(ed.stack.redo(), "redone", client)
+
+
+def on_radius(s: Session, value: Any, client: Any) -> None:
+    ed = s.editor
+    r = float(value)
+    slider = s.panels.edit.radius
+    current = float(getattr(ed.stack.current, "radius", 0.0)) if ed.stack else 0.0
+    if slider is None:
+        raise ValueError("this version has no robot radius")
+    if not (math.isfinite(r) and 0.0 <= r <= float(slider.max)):
+        slider.value = current
+        raise ValueError(f"robot radius must be in 0..{slider.max:g}, got {r}")
+    if abs(r - current) <= 1e-12:
+        return
+    try:
+        new = ed.scene.with_radius(r)  # type: ignore[attr-defined]
+    except SceneError as exc:
+        slider.value = current
+        ed.refuse(client, str(exc))
+        return
+    ed.commit(new, f"robot radius {r:g}", client)
+
+
+EDITING = {
+    "edit_mode": on_edit_mode, "draw": on_draw, "cancel": on_cancel,
+    "edit_click": on_edit_click, "close": on_close, "edit_drag": on_edit_drag,
+    "delete": on_delete, "undo": on_undo, "redo": on_redo, "radius": on_radius,
+    **edit_files.FILES,
+}
+"""Handlers of the edit requests (looked up by :func:`viewer.handlers.serve`)."""
+
+
+def _on_plane(o: np.ndarray, d: np.ndarray, z: float) -> np.ndarray:
+    t = (z - o[2]) / d[2]
+    return (o + t * d)[:2]
+
+
+def _with_vertex(ring: np.ndarray, j: int, p: np.ndarray) -> np.ndarray:
+    out = ring.copy()
+    out[j] = p
+    return out
+
+
+def _which(scene: Scene, ring: np.ndarray) -> int:
+    """1-based number of the obstacle that now covers the drawn ring's first corner."""
+    hit = _obstacle_at(scene, ring[0])
+    return (hit if hit is not None else len(scene.obstacles) - 1) + 1

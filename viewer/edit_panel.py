@@ -1,0 +1,145 @@
+"""The Edit tab: draw, select, move and delete obstacles, undo/redo, robot radius, random
+scenes, save/download/upload.
+
+Like every panel, its callbacks only record a request for the session's worker
+(:mod:`viewer.editor` serves them); writes made by the worker itself do not come back.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import viser
+
+from planner.edit import MAX_DRAWN_VERTICES
+
+RANDOM_OBSTACLES = (3, 40, 12)
+"""Range and default of the Random button's obstacle count."""
+
+
+def radius_supported() -> bool:
+    """True once scenes carry a robot radius (``Scene.with_radius``)."""
+    from planner.scene import Scene
+
+    return hasattr(Scene, "with_radius")
+
+
+def random_supported() -> bool:
+    """True once ``planner.randomscene.random_scene`` exists."""
+    try:
+        from planner.randomscene import random_scene  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class EditPanel:
+    """Handles of the Edit tab's controls (built inside the tab's context)."""
+
+    def __init__(self, gui: Any, session: Any) -> None:
+        self.gui = gui
+        self.session = session
+        gui.add_markdown("Turn on **edit mode**, then click an obstacle to select it: drag "
+                         "its gizmo to move it, click one of its corners to move that "
+                         "corner. **Draw obstacle**: click its corners on the ground, then "
+                         "click the first corner, double-click, or *Close polygon*.")
+        self.mode = gui.add_checkbox("edit mode (click to select)", False,
+                                     hint="clicks on the field select obstacles and corners")
+        self.draw = gui.add_button("Draw obstacle", icon=viser.Icon.POLYGON, color="orange",
+                                   hint=f"click up to {MAX_DRAWN_VERTICES} corners on the "
+                                        "ground")
+        self.close = gui.add_button("Close polygon", icon=viser.Icon.CHECK, disabled=True,
+                                    hint="finish the polygon being drawn")
+        self.cancel = gui.add_button("Cancel drawing", icon=viser.Icon.X, disabled=True,
+                                     hint="drop the polygon being drawn (viser passes no "
+                                          "keys, so Esc cannot do it)")
+        self.delete = gui.add_button("Delete selected", icon=viser.Icon.TRASH, color="red",
+                                     disabled=True, hint="remove the selected obstacle")
+        self.undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP, disabled=True)
+        self.redo = gui.add_button("Redo", icon=viser.Icon.ARROW_FORWARD_UP, disabled=True)
+        self.status = gui.add_markdown("")
+        self.radius = None
+        if radius_supported():
+            with gui.add_folder("Robot radius"):
+                self.radius = gui.add_slider(
+                    "robot radius R", 0.0, 10.0, 0.1, 0.0,
+                    hint="plan for a round robot: obstacles grow by R (drawn translucent), "
+                         "walls move in by R")
+        self.random = self.random_n = self.random_seed = None
+        if random_supported():
+            with gui.add_folder("Random scene", expand_by_default=False):
+                lo, hi, n = RANDOM_OBSTACLES
+                self.random_n = gui.add_slider("obstacles", lo, hi, 1, n)
+                self.random_seed = gui.add_number("seed", 1, min=0, max=2**31 - 1, step=1,
+                                                  hint="same seed, same scene")
+                self.random = gui.add_button("Random", icon=viser.Icon.DICE,
+                                             hint="a new random scene (the seed then moves on)")
+        with gui.add_folder("Save and load"):
+            self.name = gui.add_text("name", "", hint="letters, digits, space, _ . + -")
+            self.save_as = gui.add_button("Save as", icon=viser.Icon.DEVICE_FLOPPY,
+                                          hint="keep this scene in your scene directory "
+                                               "(listed in the scene picker as user/<name>)")
+            self.download = gui.add_button("Download scene", icon=viser.Icon.DOWNLOAD,
+                                           hint="this scene as a scene file")
+            self.upload = gui.add_upload_button("Upload scene", icon=viser.Icon.UPLOAD,
+                                                hint="open a scene file from your computer")
+            self.restore = gui.add_button("Reopen my last autosave", icon=viser.Icon.HISTORY,
+                                          hint="the newest autosaved edit (also in the scene "
+                                               "picker as user/autosave-...)")
+            self.where = gui.add_markdown("")
+        self._wire()
+
+    def _wire(self) -> None:
+        for handle, kind in ((self.draw, "draw"), (self.close, "close"),
+                             (self.cancel, "cancel"), (self.delete, "delete"),
+                             (self.undo, "undo"), (self.redo, "redo"),
+                             (self.download, "download"), (self.restore, "restore"),
+                             (self.random, "random")):
+            if handle is not None:
+                handle.on_click(self._simple(kind))
+        self.save_as.on_click(self._read(self.name, "save_as"))
+        self.mode.on_update(self._value("edit_mode"))
+        self.upload.on_upload(self._value("upload"))
+        if self.radius is not None:
+            self.radius.on_update(self._value("radius"))
+
+    def _simple(self, kind: str):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request(kind, None, event.client)
+        return cb
+
+    def _value(self, kind: str):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request(kind, event.target.value, event.client)
+        return cb
+
+    def _read(self, field: Any, kind: str):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request(kind, field.value, event.client)
+        return cb
+
+    # Writes from the worker.
+    def show_state(self, *, drawing: bool, selected: bool, can_undo: bool,
+                   can_redo: bool) -> None:
+        """Enable what can be done now."""
+        for handle, enabled in ((self.close, drawing), (self.cancel, drawing),
+                                (self.delete, selected), (self.undo, can_undo),
+                                (self.redo, can_redo)):
+            if handle.disabled == enabled:
+                handle.disabled = not enabled
+
+    def show_radius(self, radius: float, extent: float) -> None:
+        """The slider's range follows the field (0 .. 5 % of its size) and shows ``radius``."""
+        if self.radius is None:
+            return
+        hi = float(f"{0.05 * extent:.3g}")
+        step = float(f"{hi / 200:.2g}")
+        if self.radius.max != hi:
+            self.radius.max = hi
+            self.radius.step = step
+        shown = min(float(radius), hi)
+        if self.radius.value != shown:
+            self.radius.value = shown

@@ -1,0 +1,279 @@
+"""Edit mode of one session: the edit stack, the polygon being drawn, the selection, autosave.
+
+The geometry is :mod:`planner.edit` (pure, validated like a scene file); this module keeps the
+:class:`~planner.edit.EditStack`, rebuilds the problem and restarts the run after every edit,
+and autosaves the edited scene into the user scene directory (:mod:`planner.userscenes`) once
+the user pauses. The handlers that turn clicks and drags into edits are in
+:mod:`viewer.edit_handlers`, those of files (save, download, upload, random) in
+:mod:`viewer.edit_files`. Everything here runs in the session's worker (one writer), except
+:meth:`Editor.flush` when a tab closes (its worker has stopped by then).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import shapely
+
+from planner.edit import EditStack
+from planner.problem import Problem, problem_for
+from planner.scene import Scene, SceneError
+from planner.userscenes import UserScenes
+from viewer.edit_view import EditView
+
+if TYPE_CHECKING:
+    from viewer.session import Session
+
+log = logging.getLogger("antlink.viewer")
+
+QUIET_S = 1.5
+"""Autosave once no edit came for this long (a burst of edits is written once)."""
+PICK_UNITS = 3.0
+"""Click radius (in the drawing's unit, 1/200 of the field) for corners and closing."""
+
+
+class Editor:
+    """Edit state of one session: the stack, the polygon being drawn, the selection."""
+
+    def __init__(self, session: Session, api: Any, store: UserScenes | None) -> None:
+        self.s = session
+        self.view = EditView(api)
+        self.store = store
+        self.stack: EditStack | None = None
+        self.enabled = False
+        self.draft: list[tuple[float, float]] | None = None  # corners while drawing
+        self.selected: int | None = None
+        self.vertex: int | None = None
+        self.anchor: np.ndarray | None = None  # where the gizmo was put on selection
+        self.last_click = (-math.inf, np.zeros(2))
+        self.entry: str | None = None  # this session's autosave entry
+        self.due = False  # an edit not yet autosaved
+        self.edits = 0
+        self.last_edit_s = math.nan  # handler time of the last edit (edit -> new route)
+        self.committing = False
+        self._timer: threading.Timer | None = None
+
+    # ------------------------------------------------------------------ hooks
+    @property
+    def wants_clicks(self) -> bool:
+        return self.enabled or self.draft is not None
+
+    @property
+    def scene(self) -> Scene:
+        """The scene being edited, with the run's S and T."""
+        assert self.stack is not None
+        s = self.s
+        ends = s.endpoints
+        return replace(self.stack.current, start=ends["S"], target=ends["T"])
+
+    def scene_loaded(self, scene: Scene) -> None:
+        """Session.load built a scene: new nodes; a new stack unless an edit loaded it."""
+        d = self.s.drawing
+        self.view.build(scene.bounds, d.unit, d.wall)
+        self.view.gizmo.on_update(self._gizmo_cb)
+        if not self.committing:
+            self.flush()
+            self.stack = EditStack(scene)
+            self.entry = None
+            self.draft = None
+        self.selected = self.vertex = None
+        self.view.show_inflated(_inflated(scene))
+        panel = self.s.panels.edit
+        b = scene.bounds
+        panel.show_radius(getattr(scene, "radius", 0.0), max(b[2] - b[0], b[3] - b[1]))
+        self.show()
+
+    def _gizmo_cb(self, event: Any) -> None:
+        if not self.s.is_worker():
+            pos = tuple(float(v) for v in list(event.target.position)[:2])
+            self.s.request("edit_drag", (pos, str(event.phase)), event.client)
+
+    def show(self, status: str | None = None) -> None:
+        """Buttons enabled for what can be done; the status line."""
+        panel = self.s.panels.edit
+        stack = self.stack
+        panel.show_state(drawing=self.draft is not None, selected=self.selected is not None,
+                         can_undo=bool(stack and stack.can_undo),
+                         can_redo=bool(stack and stack.can_redo))
+        if status is not None:
+            panel.status.content = status
+
+    # ------------------------------------------------------------------ edits
+    def commit(self, new: Scene, what: str, client: Any) -> None:
+        """Record an edit and show it: new links, cells, route, a restarted colony."""
+        assert self.stack is not None
+        self.stack.apply(new)
+        self.adopt(new, what, client)
+
+    def adopt(self, scene: Scene, what: str, client: Any) -> None:
+        """Make ``scene`` (the stack's current one) the session's scene."""
+        s = self.s
+        t0 = time.perf_counter()
+        ends = s.endpoints
+        try:  # S/T are a query: keep the user's unless the scene refuses them (an undo)
+            scene.with_endpoints(ends["S"], ends["T"])
+            start, target = ends["S"], ends["T"]
+        except SceneError:
+            start, target = scene.start, scene.target
+        problem = _problem(scene, s.problem)
+        if self.store is not None and self.entry is None:
+            self.entry = self.store.new_autosave(scene.name)
+        self.committing = True
+        try:
+            s.load(problem, start=start, target=target,
+                   entry=self.entry or f"{scene.name} (edited)")
+        finally:
+            self.committing = False
+        run = s.run
+        assert run is not None
+        run.skip_dijkstra()  # the new route at once; the colony starts on it
+        self.last_edit_s = time.perf_counter() - t0
+        self.edits += 1
+        route = run.route
+        length = (f"route {route.dijkstra.length:.1f}" if route is not None and route.reachable
+                  else "no path")
+        links = len(problem.free_space.links)
+        self.show(f"**Scene edited: colony restarted.** {what}: {links} link lines, {length} "
+                  f"({1000 * self.last_edit_s:.0f} ms)")
+        s.notify(client, "Scene edited: colony restarted",
+                 f"{what}; link lines, cells, route and colony rebuilt.", color="blue")
+        self.schedule()
+
+    def refuse(self, client: Any, why: str) -> None:
+        """A refused edit: one line in the log, a notification; the scene is unchanged."""
+        log.warning("%s: edit refused: %.200s", self.s.name, why)
+        self.s.notify(client, "Edit refused", why)
+        self.show(f"*Refused:* {why}")
+
+    # ------------------------------------------------------------------ selection
+    def select(self, i: int | None, vertex: int | None = None) -> None:
+        scene = self.stack.current if self.stack is not None else None
+        if scene is None or i is None or not 0 <= i < len(scene.obstacles):
+            self.selected = self.vertex = self.anchor = None
+            self.view.show_selection(None)
+            self.view.place_gizmo(None)
+            self.show()
+            return
+        poly = scene.obstacles[i]
+        ring = np.asarray(poly.exterior.coords[:-1], dtype=np.float64)
+        if vertex is not None and not 0 <= vertex < len(ring):
+            vertex = None
+        self.selected, self.vertex = i, vertex
+        if vertex is None:
+            c = poly.centroid
+            if not poly.contains(c):  # a concave obstacle: keep the gizmo on it
+                c = poly.representative_point()
+            self.anchor = np.array([c.x, c.y])
+            what = f"obstacle {i + 1} selected: drag the gizmo to move it, click a corner"
+        else:
+            self.anchor = ring[vertex].copy()
+            what = f"corner {vertex + 1} of obstacle {i + 1}: drag the gizmo to move it"
+        self.view.show_selection(ring, vertex)
+        self.view.place_gizmo(self.anchor)
+        self.show(what)
+
+    def pick(self, top: np.ndarray, ground: np.ndarray) -> None:
+        """A click in edit mode: a corner of the selection, else an obstacle, else nothing."""
+        scene = self.stack.current if self.stack is not None else None
+        if scene is None:
+            return
+        r = PICK_UNITS * self.view.unit
+        if self.selected is not None and self.selected < len(scene.obstacles):
+            ring = np.asarray(scene.obstacles[self.selected].exterior.coords[:-1])
+            d = np.minimum(np.hypot(*(ring - top).T), np.hypot(*(ring - ground).T))
+            j = int(np.argmin(d))
+            if d[j] <= r:
+                self.select(self.selected, j)
+                return
+        for p in (top, ground):
+            hit = _obstacle_at(scene, p)
+            if hit is not None:
+                self.select(hit)
+                return
+        self.select(None)
+
+    # ------------------------------------------------------------------ autosave
+    def schedule(self) -> None:
+        """Autosave after QUIET_S without another edit (a burst of edits is written once)."""
+        self.due = True
+        if self._timer is not None:
+            self._timer.cancel()
+        self._timer = threading.Timer(QUIET_S, self.s.request, ("autosave",))
+        self._timer.daemon = True
+        self._timer.start()
+
+    def write(self) -> None:
+        """Write the autosave now if an edit is pending."""
+        if not self.due or self.store is None or self.entry is None or self.stack is None:
+            return
+        self.due = False
+        try:
+            self.store.autosave(self.scene, self.entry)
+        except OSError as exc:
+            log.warning("%s: autosave failed: %s", self.s.name, exc)
+            self.s.notify(None, "Autosave failed", f"{self.store.dir}: {exc}")
+            return
+        if self.s.is_worker():
+            show_choices(self.s)
+
+    def flush(self) -> None:
+        """Write a pending autosave at once (the tab closes, another scene loads)."""
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+        self.write()
+
+
+def show_choices(s: Session) -> None:
+    s.panels.show_choices(s.scene_choices(), s.entry)
+
+
+def open_scene(s: Session, scene: Scene, entry: str | None, client: Any, what: str) -> None:
+    """A new base scene (upload, random): a fresh run and edit stack."""
+    s.playing = False
+    s.load(problem_for(scene), start=scene.start, target=scene.target,
+           entry=entry or scene.name)
+    show_choices(s)
+    s.notify(client, "Scene opened", f"{what}" + (f": {entry}" if entry else ""),
+             color="blue")
+    s.editor.show(f"Opened {what}.")
+
+
+def _obstacle_at(scene: Scene, p: np.ndarray) -> int | None:
+    if not scene.obstacles:
+        return None
+    hits = shapely.STRtree(np.array(scene.obstacles, dtype=object)).query(
+        shapely.points(p), predicate="intersects")
+    return int(min(hits)) if len(hits) else None
+
+
+def _inflated(scene: Scene) -> list[Any]:
+    if float(getattr(scene, "radius", 0.0) or 0.0) <= 0.0:
+        return []
+    try:
+        from planner.cspace import inflated_outlines
+    except ImportError:
+        return []
+    return list(inflated_outlines(scene))
+
+
+def _problem(scene: Scene, base: Problem) -> Problem:
+    """The problem of an edited scene, rebuilt incrementally where ``problem_for`` can."""
+    if _INCREMENTAL:
+        return problem_for(scene, base=base)  # type: ignore[call-arg]
+    return problem_for(scene)
+
+
+def _incremental() -> bool:
+    import inspect
+
+    return "base" in inspect.signature(problem_for).parameters
+
+
+_INCREMENTAL = _incremental()
