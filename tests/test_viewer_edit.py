@@ -1,0 +1,335 @@
+"""Edit mode through a real server and a websocket "browser" (issue 10, viewer side).
+
+Every edit operation as a browser sends it (scene clicks as rays, gizmo drags, buttons,
+uploads), the refusals (invalid polygons, forged values), the user scene directory (autosave
+restored after a server restart, save as, upload) and the server surviving all of it with
+one-line warnings.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import uuid
+
+import numpy as np
+import pytest
+
+from planner.scene import load_scene
+from tests.viewer_fixtures import connect, wait_for
+
+EYE = np.array([100.0, -150.0, 250.0])
+SQUARE = [(90.0, 90.0), (110.0, 90.0), (110.0, 110.0), (90.0, 110.0)]
+
+
+def ground_click(browser, x: float, y: float, z: float = 0.0) -> None:
+    """A click whose ray from EYE meets the point (x, y, z), as viser's client sends it."""
+    d = np.array([x, y, z]) - EYE
+    d /= np.linalg.norm(d)
+    browser.send("ScenePointerMessage", event_type="click", ray_origin=tuple(map(float, EYE)),
+                 ray_direction=tuple(map(float, d)), screen_pos=((0.5, 0.5),), modifier=None)
+
+
+def upload(browser, handle, name: str, content: bytes, parts: int = 1) -> None:
+    """Send a file to an upload button as viser's client does (start, then parts)."""
+    tid = uuid.uuid4().hex
+    src = handle._impl.uuid
+    size = max(1, -(-len(content) // parts))
+    chunks = [content[i * size:(i + 1) * size] for i in range(parts)]
+    browser.send("FileTransferStartUpload", source_component_uuid=src, transfer_uuid=tid,
+                 filename=name, mime_type="application/json", part_count=len(chunks),
+                 size_bytes=len(content))
+    for k, c in enumerate(chunks):
+        browser.send("FileTransferPart", source_component_uuid=src, transfer_uuid=tid,
+                     part_index=k, content=c)
+
+
+def settle(s) -> None:
+    assert s.wait_idle(30)
+
+
+def draw(browser, s, corners, close: str = "first") -> None:
+    """Draw Obstacle, click the corners, close it (first corner, double click or button)."""
+    browser.click(s.panels.edit.draw)
+    wait_for(lambda: s.editor.draft == [])
+    for x, y in corners:
+        ground_click(browser, x, y)
+    wait_for(lambda: s.editor.draft is None or len(s.editor.draft) == len(corners))
+    if close == "first":
+        ground_click(browser, corners[0][0] + 0.3, corners[0][1] + 0.2)
+    elif close == "double":
+        ground_click(browser, *corners[-1])
+    else:
+        browser.click(s.panels.edit.close)
+    wait_for(lambda: s.editor.draft is None)
+    settle(s)
+
+
+def n_obstacles(s) -> int:
+    return len(s.scene.obstacles)
+
+
+def test_draw_a_polygon_by_clicks(tab):
+    browser, s, _ = tab
+    settle(s)
+    links0, route0 = len(s.problem.free_space.links), s.route.dijkstra.length
+    draw(browser, s, SQUARE)
+    assert n_obstacles(s) == 5
+    assert s.scene.obstacles[4].equals(load_scene("paper").obstacles[0].__class__(SQUARE))
+    assert len(s.problem.free_space.links) != links0  # links rebuilt around it
+    assert s.route.dijkstra.length != pytest.approx(route0)  # a new route
+    assert s.phase in ("colony", "done")  # the colony restarted on it at once
+    assert s.iteration <= 1
+    wait_for(lambda: "Scene edited: colony restarted" in browser.notifications())
+    assert "colony restarted" in s.panels.edit.status.content
+    assert s.entry.startswith("user/autosave-paper-")
+    assert s.panels.scene.value == s.entry and s.entry in s.panels.scene.options
+    assert s.editor.stack.can_undo and not s.panels.edit.undo.disabled
+
+
+def test_close_by_double_click_and_button_and_cancel(tab):
+    browser, s, _ = tab
+    settle(s)
+    draw(browser, s, [(90.0, 90.0), (110.0, 90.0), (100.0, 105.0)], close="double")
+    assert n_obstacles(s) == 5
+    draw(browser, s, [(15.0, 95.0), (30.0, 95.0), (22.0, 108.0)], close="button")
+    assert n_obstacles(s) == 6
+    browser.click(s.panels.edit.draw)
+    wait_for(lambda: s.editor.draft == [])
+    ground_click(browser, 20.0, 60.0)
+    wait_for(lambda: s.editor.draft == [(pytest.approx(20.0), pytest.approx(60.0))])
+    assert len(s.editor.view.draft_points.points) == 1  # the preview shows the corner
+    browser.click(s.panels.edit.cancel)
+    wait_for(lambda: s.editor.draft is None)
+    settle(s)
+    assert n_obstacles(s) == 6 and len(s.editor.view.draft_points.points) == 0
+
+
+@pytest.mark.parametrize("corners, words", [
+    ([(90.0, 90.0), (110.0, 110.0), (110.0, 90.0), (90.0, 110.0)], "not a simple polygon"),
+    ([(10.0, 170.0), (30.0, 170.0), (30.0, 190.0), (10.0, 190.0)], "start"),
+    ([(130.0, 95.0), (150.0, 95.0), (140.0, 80.0)], "single point"),
+])
+def test_invalid_polygon_refused_scene_unchanged(tab, corners, words, caplog):
+    browser, s, _ = tab
+    settle(s)
+    before = s.scene.to_dict()
+    route = s.route.dijkstra.length
+    with caplog.at_level(logging.WARNING, logger="antlink.viewer"):
+        draw(browser, s, corners, close="button")
+        wait_for(lambda: "Edit refused" in browser.notifications())
+    assert s.scene.to_dict() == before and s.route.dijkstra.length == route
+    assert words in s.panels.edit.status.content
+    assert any(words in r.getMessage() for r in caplog.records)
+    assert not any(r.exc_info for r in caplog.records)  # one line, no traceback
+    assert len(s.editor.view.draft.points) == len(corners)  # the refused outline stays shown
+
+
+def test_click_outside_the_field_and_too_few_corners(tab):
+    browser, s, _ = tab
+    browser.click(s.panels.edit.draw)
+    wait_for(lambda: s.editor.draft == [])
+    ground_click(browser, 250.0, 100.0)
+    wait_for(lambda: "Edit refused" in browser.notifications())
+    ground_click(browser, 50.0, 100.0)
+    wait_for(lambda: len(s.editor.draft or ()) == 1)
+    browser.click(s.panels.edit.close)
+    wait_for(lambda: "Not possible" in browser.notifications())
+    assert n_obstacles(s) == 4
+    assert s.editor.draft == [(pytest.approx(50.0), pytest.approx(100.0))]  # still drawing
+
+
+def select(browser, s, xy, expect: tuple[int | None, int | None]) -> None:
+    """Click in edit mode and wait until (obstacle, corner) ``expect`` is selected."""
+    if not s.editor.enabled:
+        browser.set_value(s.panels.edit.mode, True)
+        wait_for(lambda: s.editor.enabled)
+    if expect != (None, None) and (s.editor.selected, s.editor.vertex) == expect:
+        select(browser, s, (1.0, 1.0), (None, None))
+    ground_click(browser, *xy)
+    wait_for(lambda: (s.editor.selected, s.editor.vertex) == expect)
+    settle(s)
+
+
+def test_select_move_vertex_delete_undo_redo(tab):
+    browser, s, cid = tab
+    settle(s)
+    paper = load_scene("paper")
+    select(browser, s, (140.0, 55.0), (3, None))  # inside obstacle 4 (a triangle)
+    assert s.editor.view.gizmo.visible and not s.panels.edit.delete.disabled
+    c = paper.obstacles[3].centroid
+    np.testing.assert_allclose(s.editor.view.gizmo.position[:2], (c.x, c.y))
+    # move it: drag its gizmo 10 down
+    browser.drag("/edit/gizmo", [(c.x, c.y - 5.0), (c.x, c.y - 10.0)], owner=str(cid))
+    wait_for(lambda: s.scene.obstacles[3].bounds[1] == pytest.approx(30.0))
+    settle(s)
+    assert s.editor.selected == 3  # still selected, gizmo at the new centroid
+    np.testing.assert_allclose(s.editor.view.gizmo.position[:2], (c.x, c.y - 10.0))
+    # a corner: click near the apex (140, 70 now), drag it up
+    select(browser, s, (140.5, 70.5), (3, 2))
+    browser.drag("/edit/gizmo", [(140.0, 75.0)], owner=str(cid))
+    wait_for(lambda: tuple(s.scene.obstacles[3].exterior.coords[2]) == (140.0, 75.0))
+    # a move into S's way is refused, the gizmo goes back
+    select(browser, s, (60.0, 140.0), (0, None))  # obstacle 1
+    anchor = tuple(s.editor.anchor)
+    browser.drag("/edit/gizmo", [(anchor[0] - 40.0, anchor[1] + 40.0)], owner=str(cid))
+    wait_for(lambda: "Edit refused" in browser.notifications())
+    settle(s)
+    np.testing.assert_allclose(s.editor.view.gizmo.position[:2], anchor)
+    assert s.scene.obstacles[0].equals(paper.obstacles[0])
+    # delete it
+    browser.click(s.panels.edit.delete)
+    wait_for(lambda: n_obstacles(s) == 3)
+    settle(s)
+    assert s.editor.selected is None and s.panels.edit.delete.disabled
+    # undo all three edits, redo one
+    for _ in range(3):
+        browser.click(s.panels.edit.undo)
+    wait_for(lambda: not s.editor.stack.can_undo)
+    settle(s)
+    assert s.scene.to_dict()["obstacles"] == paper.to_dict()["obstacles"]
+    assert s.route.dijkstra.length == pytest.approx(229.0611, abs=1e-4)  # the paper again
+    assert s.panels.edit.undo.disabled and not s.panels.edit.redo.disabled
+    browser.click(s.panels.edit.redo)
+    wait_for(lambda: s.scene.obstacles[3].bounds[1] == pytest.approx(30.0))
+    # a click on empty ground deselects
+    select(browser, s, (100.0, 100.0), (None, None))
+    assert not s.editor.view.gizmo.visible
+
+
+def test_forged_and_invalid_edit_requests(tab, caplog):
+    """What a browser may send: nothing kills the worker, refusals are one line."""
+    browser, s, cid = tab
+    settle(s)
+    with caplog.at_level(logging.WARNING):
+        browser.click(s.panels.edit.delete)  # nothing selected
+        browser.click(s.panels.edit.undo)  # nothing to undo
+        browser.click(s.panels.edit.close)  # nothing drawn
+        browser.set_value(s.panels.edit.mode, True)
+        wait_for(lambda: s.editor.enabled)
+        browser.send("ScenePointerMessage", event_type="click", ray_origin=(0.0, 0.0, 1.0),
+                     ray_direction=(0.0, 0.0, 1.0), screen_pos=((0.5, 0.5),), modifier=None)
+        browser.send("ScenePointerMessage", event_type="click",
+                     ray_origin=(float("nan"), 0.0, 1.0), ray_direction=(0.0, 0.0, -1.0),
+                     screen_pos=((0.5, 0.5),), modifier=None)
+        browser.drag("/edit/gizmo", [(1e300, -1e300)], owner=str(cid))  # nothing selected
+        for kind, value in (("edit_drag", ("x", "end")), ("edit_drag", None),
+                            ("edit_click", (1, 2)), ("radius", "wide"), ("save_as", None),
+                            ("upload", None), ("draw", {"a": 1}), ("close", 3)):
+            s.request(kind, value, None)
+        s.request("cancel", None, None)  # the forged "draw" did start a drawing
+        select(browser, s, (140.0, 55.0), (3, None))
+        s.request("edit_drag", ((float("nan"), 0.0), "end"), None)
+        s.request("edit_drag", ((1e308, 1e308), "end"), None)
+        settle(s)
+    assert s.alive and s.errors == 0
+    assert n_obstacles(s) == 4
+    assert not any(r.exc_info for r in caplog.records)
+    assert all("\n" not in r.getMessage() for r in caplog.records)
+    # and it still edits
+    draw(browser, s, SQUARE)
+    assert n_obstacles(s) == 5
+
+
+def test_autosave_restored_after_server_restart(tmp_path):
+    from viewer.app import start_server
+
+    app = start_server("paper", port=0, scenes_dir=tmp_path)
+    try:
+        browser, s, _ = connect(app)
+        settle(s)
+        draw(browser, s, SQUARE)
+        edited, entry = s.scene.to_dict(), s.entry
+        length = s.route.dijkstra.length
+        wait_for(lambda: (tmp_path / (entry.removeprefix("user/") + ".json")).exists(), 10)
+        browser.close()
+    finally:
+        app.stop()
+    app = start_server("paper", port=0, scenes_dir=tmp_path)  # a new server, same directory
+    try:
+        browser, s, _ = connect(app)
+        settle(s)
+        assert entry in s.panels.scene.options  # offered again
+        browser.set_value(s.panels.scene, entry)
+        wait_for(lambda: s.entry == entry)
+        settle(s)
+        assert s.scene.to_dict() == edited  # loads identically
+        assert s.route.dijkstra.length == length
+        browser.close()
+        # "Reopen my last autosave" after a reload finds it too
+        browser, s, _ = connect(app)
+        browser.click(s.panels.edit.restore)
+        wait_for(lambda: s.entry == entry)
+        browser.close()
+    finally:
+        app.stop()
+
+
+def test_edit_just_before_the_tab_closes_is_autosaved(tmp_path):
+    from viewer.app import start_server
+
+    app = start_server("paper", port=0, scenes_dir=tmp_path)
+    try:
+        browser, s, _ = connect(app)
+        settle(s)
+        draw(browser, s, SQUARE)
+        browser.close()  # well within the quiet interval
+        wait_for(lambda: list(tmp_path.glob("autosave-*.json")), 10)
+        (path,) = tmp_path.glob("autosave-*.json")
+        assert len(load_scene(path).obstacles) == 5
+    finally:
+        app.stop()
+
+
+def test_save_as_and_download(tab, app):
+    browser, s, _ = tab
+    settle(s)
+    browser.set_value(s.panels.edit.name, "../../etc/x")
+    wait_for(lambda: s.panels.edit.name.value == "../../etc/x")
+    browser.click(s.panels.edit.save_as)
+    wait_for(lambda: "Not possible" in browser.notifications())
+    browser.set_value(s.panels.edit.name, "my room")
+    wait_for(lambda: s.panels.edit.name.value == "my room")
+    browser.click(s.panels.edit.save_as)
+    wait_for(lambda: s.entry == "user/my room")
+    path = app.store.dir / "my room.json"
+    assert load_scene(path).name == "my room" and "user/my room" in s.panels.scene.options
+    browser.click(s.panels.edit.download)
+    start = wait_for(lambda: browser.of_type("FileTransferStartDownload"))
+    assert start[-1]["filename"] == "my_room.json"
+    parts = wait_for(lambda: browser.of_type("FileTransferPart"))
+    data = json.loads(b"".join(p["content"] for p in parts
+                               if p["transfer_uuid"] == start[-1]["transfer_uuid"]))
+    assert data == json.loads(path.read_text())
+
+
+def test_upload(tab, app):
+    browser, s, _ = tab
+    settle(s)
+    maze = load_scene("maze").to_dict()
+    upload(browser, s.panels.edit.upload, "my maze.json", json.dumps(maze).encode(), parts=3)
+    wait_for(lambda: s.scene.name == "maze")
+    settle(s)
+    assert s.entry == "user/my maze" and (app.store.dir / "my maze.json").exists()
+    assert s.scene.to_dict()["obstacles"] == maze["obstacles"]
+
+
+@pytest.mark.parametrize("name, content, words", [
+    ("big.json", b" " * (2 * 1024 * 1024 + 1), "upload limit"),
+    ("scene.exe", b"{}", "not a scene file"),
+    ("bad.json", b"{not json", "bad.json"),
+    ("bad.json", b'{"name": "x"}', "missing field"),
+    ("in.json", json.dumps({**load_scene("paper").to_dict(), "start": [145, 60]}).encode(),
+     "inside obstacle"),
+])
+def test_upload_refusals(tab, name, content, words, caplog):
+    browser, s, _ = tab
+    settle(s)
+    with caplog.at_level(logging.WARNING):
+        upload(browser, s.panels.edit.upload, name, content)
+        wait_for(lambda: any(words in r.getMessage() for r in caplog.records))
+        settle(s)
+    assert s.scene.name == "paper" and s.alive and s.errors == 0
+    assert not any(r.exc_info for r in caplog.records)
+    wait_for(lambda: "Not possible" in browser.notifications())
+    assert "/tmp" not in " ".join(r.getMessage() for r in caplog.records)  # the user's name
