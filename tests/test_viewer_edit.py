@@ -333,3 +333,36 @@ def test_upload_refusals(tab, name, content, words, caplog):
     assert not any(r.exc_info for r in caplog.records)
     wait_for(lambda: "Not possible" in browser.notifications())
     assert "/tmp" not in " ".join(r.getMessage() for r in caplog.records)  # the user's name
+
+
+def test_incremental_redraw_matches_a_full_build(app):
+    """An edit redraws in place (build_scene(keep=True)); the nodes equal a fresh build's."""
+    b1, s1, _ = connect(app)
+    b2, s2, _ = connect(app)
+    try:
+        settle(s1)
+        ground = s1.drawing.nodes["ground"]
+        draw(b1, s1, SQUARE)  # an obstacle more, links and labels change
+        s1.request("delete", None, None)  # nothing selected: refused, nothing changes
+        select(b1, s1, (60.0, 140.0), (0, None))
+        s1.request("edit_drag", ((70.0, 150.0), "end"), None)  # wherever the anchor was
+        wait_for(lambda: s1.editor.edits == 2)
+        settle(s1)
+        assert s1.drawing.nodes["ground"] is ground  # kept, not re-added
+        wait_for(lambda: (app.store.dir / (s1.entry.removeprefix("user/") + ".json")).exists())
+        b2.set_value(s2.panels.scene, s1.entry)  # a full build of the same scene
+        wait_for(lambda: s2.entry == s1.entry)
+        settle(s2)
+        d1, d2 = s1.drawing, s2.drawing
+        assert sorted(d1.nodes) == sorted(d2.nodes)
+        for key in ("links", "midpoints", "cells", "graph"):  # (the runs' phases differ)
+            np.testing.assert_array_equal(d1.nodes[key].points, d2.nodes[key].points)
+        for key in [k for k in d1.nodes if k.startswith(("labels/", "obstacles/"))]:
+            np.testing.assert_allclose(d1.nodes[key].position, d2.nodes[key].position)
+            assert d1.nodes[key].visible == d2.nodes[key].visible, key
+        for key in [k for k in d1.nodes if k.startswith("obstacles/")]:
+            np.testing.assert_array_equal(d1.nodes[key].vertices, d2.nodes[key].vertices)
+        assert d1.marker == d2.marker and d1.visible == d2.visible
+    finally:
+        b1.close()
+        b2.close()

@@ -132,8 +132,17 @@ class Drawing:
             self._const_colors.pop(key, None)
 
     # ------------------------------------------------------------------ static scene
-    def build_scene(self, scene: Any, free_space: Any) -> None:
-        """(Re)create every node for a scene. Called at start and when the scene changes."""
+    def build_scene(self, scene: Any, free_space: Any, keep: bool = False) -> bool:
+        """(Re)create every node for a scene. Called at start and when the scene changes.
+
+        With ``keep`` (an edit: same field) the nodes stay and only what the obstacles change is
+        redrawn (:mod:`viewer.edit_redraw`). Returns True when every node was created anew.
+        """
+        from viewer.edit_redraw import update_obstacles  # (it imports this module)
+
+        if (keep and self.nodes and tuple(float(v) for v in scene.bounds) == self.bounds
+                and update_obstacles(self, scene, free_space)):
+            return False
         if self.nodes:
             self.api.remove_by_name(ROOT)
         self.layers = {k: [] for k in LAYERS}
@@ -161,6 +170,7 @@ class Drawing:
         # the 3D view's height would hide the links, labels and T behind them.
         height = WALL_HEIGHT * extent
         self.wall = height
+        self._obstacles = tuple(scene.obstacles)
         for i, poly in enumerate(scene.obstacles):
             mesh = trimesh.creation.extrude_polygon(poly, height)
             self._add("obstacles", f"obstacles/{i}", api.add_mesh_simple(
@@ -172,17 +182,14 @@ class Drawing:
         mids = np.asarray(free_space.midpoints, dtype=np.float64).reshape(-1, 2)
         # Markers must stay smaller than the gaps between links: on a dense scene (forest)
         # field-sized markers would bury it. Cap them by the median link length.
-        if len(links):
-            med = float(np.median(np.hypot(*(links[:, 1] - links[:, 0]).T)))
-            self.marker = min(1.0, max(med, 1e-9) / (20.0 * u))
-        else:
-            self.marker = 1.0
+        self.marker = self._marker(links)
         mk = self.marker * u
         self._segments("links", "links", dash_segments(links, 2.5 * u, 1.8 * u),
                        colors.LINK, 0.4 * u, 2.0)
         self._add("links", "midpoints", api.add_point_cloud(
             f"{ROOT}/midpoints", lift(mids, 1.2 * mk + 0.1 * u), colors.MIDPOINT,
             point_size=2.2 * mk, point_shape="circle", precision="float32"))
+        self.label_points = mids  # where the V labels are (an edit moves only those that moved)
         if not self._labels_chosen:  # hundreds of labels hide a scene: opt in there
             self.visible["labels"] = len(mids) <= MAX_AUTO_LABELS
         for k, m in enumerate(mids):
@@ -244,8 +251,15 @@ class Drawing:
             self.nodes[f"{key}/label"] = api.add_label(
                 f"{ROOT}/{key}/label", key, position=(0.0, 0.0, height + 3.0 * u),
                 anchor="bottom-center")
+        return True
 
-    # ------------------------------------------------------------------ per route
+    def _marker(self, links: np.ndarray) -> float:
+        """Marker scale: markers stay smaller than the gaps between links (dense scenes)."""
+        if not len(links):
+            return 1.0
+        med = float(np.median(np.hypot(*(links[:, 1] - links[:, 0]).T)))
+        return min(1.0, max(med, 1e-9) / (20.0 * self.unit))
+
     def set_visibility_edges(self, edges: np.ndarray) -> None:
         """Draw the visibility graph's corner-to-corner edges (a per-scene layer)."""
         self.set_segments("visibility/edges", edges, colors.VISIBILITY, 0.25 * self.unit)
@@ -270,18 +284,28 @@ class Drawing:
     def _distance_labels(self, graph: Any, pts: np.ndarray) -> None:
         """One label per graph node for Dijkstra's tentative distance (small graphs only:
         hundreds of labels would bury a scene like forest)."""
-        for key in [k for k in self.nodes if k.startswith("dist/")]:
+        n = len(pts) if len(pts) <= MAX_AUTO_LABELS else 0
+        # Labels already there are moved, not re-added (a label costs ~2 ms to create).
+        for key in [k for k in self.nodes if k.startswith("dist/") and int(k[5:]) >= n]:
             self.nodes.pop(key).remove()
-        self.layer_keys["dijkstra"] = [k for k in self.layer_keys["dijkstra"]
-                                       if not k.startswith("dist/")]
+        keep = [k for k in self.layer_keys["dijkstra"] if not k.startswith("dist/")]
+        self.layer_keys["dijkstra"] = keep
+        self.layers["dijkstra"] = [self.nodes[k] for k in keep]
         self.dist_labels = []
-        if len(pts) > MAX_AUTO_LABELS:
-            return
         z = self.wall + 0.5 * self.unit
-        for i, p in enumerate(pts):
-            h = self.api.add_label(f"{ROOT}/dist/{i}", "", position=tuple(lift(p, z)),
-                                   anchor="top-center", font_screen_scale=0.7)
-            self._add("dijkstra", f"dist/{i}", h)
+        for i, p in enumerate(pts[:n]):
+            key = f"dist/{i}"
+            if key in self.nodes:
+                h = self.nodes[key]
+                h.position = tuple(lift(p, z))
+                self.layers["dijkstra"].append(h)
+                self.layer_keys["dijkstra"].append(key)
+                if h.text:
+                    h.text = ""
+            else:
+                h = self._add("dijkstra", key, self.api.add_label(
+                    f"{ROOT}/{key}", "", position=tuple(lift(p, z)), anchor="top-center",
+                    font_screen_scale=0.7))
             self.dist_labels.append(h)
 
     def set_dijkstra(self, route: Any, step: Any | None, finished: bool) -> None:

@@ -1,0 +1,87 @@
+"""Redrawing a scene after an edit without re-adding its nodes (``Drawing.build_scene(keep=True)``).
+
+An edit changes the obstacles, the link lines, their midpoints and labels and the cells; the
+ground, the border, the S/T gizmos and every route and colony node stay. Re-adding all of a
+scene's nodes costs about 0.1 s on the paper scene (viser validates every prop of a new node),
+so an edit only replaces the meshes of obstacles that changed and assigns the rest in place.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import shapely
+import trimesh
+
+from viewer import colors
+from viewer.drawing import MAX_AUTO_LABELS, ROOT
+from viewer.primitives import dash_segments, lift, polygon_edges
+
+
+def update_obstacles(d: Any, scene: Any, free_space: Any) -> bool:
+    """Redraw what depends on the obstacles of ``d`` (a Drawing) in place; True when done."""
+    u, api = d.unit, d.api
+    links = np.asarray(free_space.links, dtype=np.float64).reshape(-1, 2, 2)
+    mids = np.asarray(free_space.midpoints, dtype=np.float64).reshape(-1, 2)
+    marker = d._marker(links)
+    if marker != d.marker:  # the markers' sizes follow the links' median length
+        d.marker = marker
+        for key, size in (("midpoints", 2.2), ("dijkstra/nodes", 2.4), ("pheromone", 1.6),
+                          ("ant_heads", 2.4)):
+            d.nodes[key].point_size = size * marker * u
+    old, new = getattr(d, "_obstacles", ()), tuple(scene.obstacles)
+    for i, poly in enumerate(new):
+        key = f"obstacles/{i}"
+        if i < len(old) and shapely.equals_exact(old[i], poly, 0.0):
+            continue
+        if key in d.nodes:
+            d.nodes.pop(key).remove()
+        mesh = trimesh.creation.extrude_polygon(poly, d.wall)
+        d.nodes[key] = api.add_mesh_simple(
+            f"{ROOT}/{key}", np.asarray(mesh.vertices, np.float32),
+            np.asarray(mesh.faces, np.uint32), color=colors.OBSTACLE, flat_shading=True,
+            visible=d._shown("obstacles", key))
+    for i in range(len(new), len(old)):
+        d.nodes.pop(f"obstacles/{i}").remove()
+    d._obstacles = new
+    _relist(d, "obstacles", [f"obstacles/{i}" for i in range(len(new))])
+    mk = d.marker * u
+    d.set_segments("links", dash_segments(links, 2.5 * u, 1.8 * u), colors.LINK, 0.4 * u)
+    d.nodes["midpoints"].points = lift(mids, 1.2 * mk + 0.1 * u)
+    if not d._labels_chosen:
+        d.visible["labels"] = len(mids) <= MAX_AUTO_LABELS
+    z = d.wall + 0.5 * u
+    # Only labels whose midpoint moved are assigned (forest has 464; most stay put).
+    before = np.asarray(getattr(d, "label_points", np.zeros((0, 2))))
+    same = np.zeros(len(mids), dtype=bool)
+    n = min(len(before), len(mids))
+    same[:n] = (before[:n] == mids[:n]).all(axis=1)
+    for k in np.flatnonzero(~same).tolist():
+        key, m = f"labels/V{k + 1}", mids[k]
+        if key in d.nodes:
+            d.nodes[key].position = tuple(lift(m, z))
+        else:
+            d.nodes[key] = api.add_label(f"{ROOT}/{key}", f"V{k + 1}",
+                                         position=tuple(lift(m, z)),
+                                         anchor="bottom-center", font_screen_scale=0.75)
+    d.label_points = mids
+    k = len(mids) + 1
+    while f"labels/V{k}" in d.nodes:
+        d.nodes.pop(f"labels/V{k}").remove()
+        k += 1
+    _relist(d, "labels", [f"labels/V{k + 1}" for k in range(len(mids))])
+    shown = d._shown("labels", "labels")
+    for h in d.layers["labels"]:
+        if h.visible != shown:
+            h.visible = shown
+    d.set_segments("cells", polygon_edges(getattr(free_space, "cells", ())),
+                   colors.CELL_EDGE, 0.2 * u)
+    d.set_segments("visibility/edges", np.zeros((0, 2, 2)), colors.VISIBILITY, 0.25 * u)
+    return True
+
+
+def _relist(d: Any, layer: str, keys: list[str]) -> None:
+    """A layer's nodes are now ``keys`` (after nodes of it were added or removed)."""
+    d.layer_keys[layer] = keys
+    d.layers[layer] = [d.nodes[k] for k in keys]
