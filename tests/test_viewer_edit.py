@@ -366,3 +366,37 @@ def test_incremental_redraw_matches_a_full_build(app):
     finally:
         b1.close()
         b2.close()
+
+
+def test_robot_radius_slider(tab, caplog):
+    """The radius is a scene edit: inflated outlines drawn, undoable, refused near S/T."""
+    browser, s, _ = tab
+    settle(s)
+    slider = s.panels.edit.radius
+    assert slider is not None and slider.max == pytest.approx(10.0)  # 5 % of the paper field
+    browser.set_value(slider, 4.0)
+    wait_for(lambda: s.scene.radius == 4.0)
+    settle(s)
+    assert s.editor.view.inflated is not None and s.editor.view.inflated.opacity < 1
+    from planner.cspace import inflated_outlines
+
+    outlines = inflated_outlines(s.scene)
+    for real in s.scene.obstacles:  # drawn around the real ones
+        assert any(o.contains(real) for o in outlines)
+    browser.click(s.panels.edit.undo)
+    wait_for(lambda: s.scene.radius == 0.0)
+    settle(s)
+    assert s.editor.view.inflated is None and slider.value == 0.0
+    # S 5 from obstacle 1's corner (40, 140): a radius of 6 is refused, the slider goes back
+    s.request("move", ("S", (35.0, 140.0), True), None)
+    wait_for(lambda: s.endpoints["S"] == (35.0, 140.0))
+    with caplog.at_level(logging.WARNING):
+        browser.set_value(slider, 6.0)
+        wait_for(lambda: "Edit refused" in browser.notifications())
+    settle(s)
+    assert s.scene.radius == 0.0 and slider.value == 0.0
+    assert not any(r.exc_info for r in caplog.records)
+    s.request("radius", 1e9, None)  # forged: beyond the slider
+    s.request("radius", float("nan"), None)
+    settle(s)
+    assert s.scene.radius == 0.0 and s.alive and s.errors == 0
