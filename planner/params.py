@@ -121,6 +121,9 @@ COLONY_PARAMS: tuple[Param, ...] = (
     Param("refine", "--refine", False, None, None, None,
           "shrink each link's grid around the best lambdas as the colony converges",
           "bool", (), True, "refine"),
+    Param("corridors", "--corridors", 1, 1, 16, 1,
+          "corridors explored: K distinct link sequences, one colony each under one budget "
+          "(1 = the paper's Dijkstra corridor; docs/algorithm.md)", "int", (), True, "K"),
     Param("seed", "--seed", 0, 0, 2**32 - 1, 1,
           "random seed (one numpy Generator per colony)", "int", (), True, "seed"),
 )
@@ -227,6 +230,7 @@ class ColonyParams:
     local_search: str = "on"
     grid: GridValue = 11
     refine: bool = False
+    corridors: int = 1
     seed: int = 0
 
     def __post_init__(self) -> None:

@@ -58,7 +58,8 @@ def test_defaults_follow_table_one() -> None:
 
 
 def test_structural_set() -> None:
-    assert STRUCTURAL == {"variant", "ants", "iterations", "grid", "refine", "seed"}
+    assert STRUCTURAL == {"variant", "ants", "iterations", "grid", "refine", "corridors",
+                          "seed"}
 
 
 def test_replace_validates_and_names_the_parameter() -> None:

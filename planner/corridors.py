@@ -1,0 +1,436 @@
+"""Beyond the Dijkstra corridor: colonies on K distinct corridors (issue 11).
+
+The paper's colony can at best reach the *corridor optimum* of the link lines Dijkstra's
+route crosses. Here the colony explores up to K distinct corridors (distinct link sequences
+from S to T) and returns the best path over all of them:
+
+1. **Candidates** (:func:`candidate_corridors`): corridor 0 is always the Dijkstra corridor
+   (the paper's). The others are the next shortest link sequences of a *finer* MAKLINK graph
+   (Yen's K shortest simple paths, identity = the link sequence): every link line carries
+   ``POSITIONS`` points (its two ends and its midpoint) instead of its midpoint only, and two
+   points are joined when their links bound a common convex cell. Link ends are obstacle
+   vertices, so a path of this graph can hug the corners the way a shortest path does; on the
+   midpoint graph of a forest of obstacles the K shortest paths are near copies of one
+   another (docs/algorithm.md, "Corridors", has the measurements).
+2. **Budget** (:class:`CorridorSearch`): successive halving, so K corridors cost about twice
+   one colony, not K times. Every corridor gets a colony with the run's parameters; all step
+   in lockstep until iteration ``pilot``; then the better half (by the colony's own best
+   length) goes on to ``2 pilot``, the better half of those to ``4 pilot``, and so on until
+   one is left, which runs to the budget Nc. Colonies are never restarted, so the survivor's
+   run is exactly the run a lone colony with its seed would make.
+3. **Winner**: the shortest path any colony found.
+
+Nothing here reads the corridor or global optimum (they are yardsticks, reported beside the
+result): the candidates come from the finer graph's lengths, the selection from the colonies'
+own results.
+
+Seeds: corridor 0 uses the run's seed itself, so K = 1 is the plain colony bit for bit and,
+for any K, corridor 0's colony is the one K = 1 would run. Corridor k >= 1 uses the k-th child
+of ``numpy.random.SeedSequence(seed).spawn(K)``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
+
+from planner.aco import Colony, ColonySnapshot
+from planner.params import ColonyParams
+
+__all__ = ["Corridor", "CorridorSnapshot", "CorridorSearch", "candidate_corridors",
+           "corridor_seed", "pilot_iterations", "run_corridors", "POSITIONS"]
+
+POSITIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
+"""Points per link line of the finer graph: both ends (obstacle vertices) and the midpoint."""
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """A candidate corridor: the 0-based ``link_ids`` it crosses in order, their ``portals``
+    ``(n, 2, 2)``, its ``rank`` (0 = the Dijkstra corridor) and ``estimate``, the length of
+    its shortest path on the finer graph (what ranked it)."""
+
+    rank: int
+    link_ids: tuple[int, ...]
+    portals: np.ndarray
+    estimate: float
+
+
+def corridor_seed(seed: int, index: int, count: int) -> int:
+    """Corridor ``index``'s colony seed: the run's own for 0, else a spawned child's."""
+    if index == 0:
+        return int(seed)
+    child = np.random.SeedSequence(int(seed)).spawn(count)[index]
+    return int(child.generate_state(1, dtype=np.uint32)[0])
+
+
+def pilot_iterations(iterations: int, count: int) -> int:
+    """The first elimination's iteration: Nc / (2 K), at least 1 (see CorridorSearch)."""
+    return max(1, iterations // (2 * count))
+
+
+# ---------------------------------------------------------------- candidates (finer graph)
+
+
+class _FineGraph:
+    """The midpoint graph with ``len(POSITIONS)`` points per link, as edge arrays.
+
+    Product node ``i P + p`` is position p of link i; S is ``n P``, T is ``n P + 1``. Each
+    product edge remembers the pair of link-level nodes (the midpoint graph's indices: links
+    0..n-1, S = n, T = n + 1) it belongs to, so Yen can remove link-level nodes and edges.
+    """
+
+    def __init__(self, links: np.ndarray, graph: Any, start: Sequence[float],
+                 target: Sequence[float]) -> None:
+        n = len(links)
+        P = len(POSITIONS)
+        lam = np.asarray(POSITIONS)
+        pts = links[:, 0, None, :] + (links[:, 1] - links[:, 0])[:, None, :] * lam[None, :, None]
+        self.points = np.vstack([pts.reshape(-1, 2), [start], [target]])
+        self.n, self.P = n, P
+        self.s, self.t = n * P, n * P + 1
+        e = np.asarray(graph.edges, dtype=np.intp).reshape(-1, 2)
+        e.sort(axis=1)  # links (< n) first, then S (n), then T (n + 1)
+        ar = np.arange(P)
+        groups = []
+        both = e[e[:, 1] < n]  # link - link: P x P product edges
+        groups.append((both[:, None, None, 0], both[:, None, None, 1],
+                       both[:, 0, None, None] * P + ar[None, :, None],
+                       both[:, 1, None, None] * P + ar[None, None, :]))
+        one = e[(e[:, 0] < n) & (e[:, 1] >= n)]  # link - S/T: P product edges
+        groups.append((one[:, 0, None], one[:, 1, None], one[:, 0, None] * P + ar[None, :],
+                       one[:, 1, None] - n + self.s))
+        st = e[e[:, 0] >= n]  # S - T (one cell holds both)
+        groups.append((st[:, 0], st[:, 1], st[:, 0] - n + self.s, st[:, 1] - n + self.s))
+        flat = [[np.broadcast_to(a, np.broadcast_shapes(*(x.shape for x in g))).ravel()
+                 for a in g] for g in groups]
+        self.lu, self.lv, self.eu, self.ev = (np.concatenate([f[k] for f in flat])
+                                              for k in range(4))
+        d = self.points[self.eu] - self.points[self.ev]
+        # a zero-length edge (two links sharing a vertex) must stay an edge for csgraph
+        w = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
+        self.size = n * P + 2
+        # one CSR layout for every search; a removed edge gets weight inf (csgraph then
+        # never relaxes it), so a spur search costs one data copy, not a matrix build
+        order = np.lexsort((self.ev, self.eu))
+        self.eu, self.ev, self.lu, self.lv, self.w = (
+            a[order] for a in (self.eu, self.ev, self.lu, self.lv, w))
+        self._indptr = np.searchsorted(self.eu, np.arange(self.size + 1)).astype(np.int32)
+        self._indices = self.ev.astype(np.int32)
+
+    def link_of(self, node: int) -> int:
+        """Link-level node of a product node."""
+        if node == self.s:
+            return self.n
+        if node == self.t:
+            return self.n + 1
+        return node // self.P
+
+    def shortest(self, source: int, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distances and predecessors from ``source`` over the edges where ``keep``."""
+        data = np.where(keep, self.w, np.inf)
+        m = csr_matrix((data, self._indices, self._indptr), shape=(self.size, self.size))
+        return csgraph_dijkstra(m, directed=False, indices=source, return_predecessors=True)
+
+
+def _path_to(pred: np.ndarray, source: int, node: int) -> list[int]:
+    out = [node]
+    while node != source:
+        node = int(pred[node])
+        if node < 0:
+            return []
+        out.append(node)
+    return out[::-1]
+
+
+def _sequence_length(points: np.ndarray, path: Sequence[int]) -> float:
+    p = points[list(path)]
+    return float(np.hypot(*np.diff(p, axis=0).T).sum())
+
+
+def _estimate(fine: _FineGraph, link_ids: Sequence[int]) -> float:
+    """Shortest path of the finer graph through exactly these links (a layered DP)."""
+    P = fine.P
+    prev_pts = fine.points[[fine.s]]
+    cost = np.zeros(1)
+    for i in link_ids:
+        pts = fine.points[i * P: (i + 1) * P]
+        d = np.hypot(*(pts[None, :, :] - prev_pts[:, None, :]).transpose(2, 0, 1))
+        cost = (cost[:, None] + d).min(axis=0)
+        prev_pts = pts
+    d = np.hypot(*(fine.points[fine.t] - prev_pts).T)
+    return float((cost + d).min())
+
+
+def candidate_corridors(links: np.ndarray, graph: Any, start: Sequence[float],
+                        target: Sequence[float], dijkstra_links: Sequence[int],
+                        count: int) -> tuple[Corridor, ...]:
+    """Up to ``count`` distinct corridors: the Dijkstra one first, then Yen's order.
+
+    Args:
+        links: the free space's link lines ``(L, 2, 2)``.
+        graph: the route's :class:`~planner.graph.MidpointGraph` (S and T attached).
+        start, target: S and T.
+        dijkstra_links: the Dijkstra route's 0-based links (corridor 0).
+        count: K >= 1.
+
+    Fewer come back when S and T are joined by fewer simple link sequences.
+    """
+    links = np.asarray(links, dtype=float).reshape(-1, 2, 2)
+    fine = _FineGraph(links, graph, start, target)
+
+    def make(rank: int, ids: Sequence[int]) -> Corridor:
+        portals = links[list(ids)].copy() if len(ids) else np.zeros((0, 2, 2))
+        portals.setflags(write=False)
+        return Corridor(rank, tuple(int(i) for i in ids), portals, _estimate(fine, ids))
+
+    out = [make(0, tuple(dijkstra_links))]
+    if count <= 1:
+        return tuple(out)
+    seen = {out[0].link_ids}
+    for ids in _yen(fine, count + 1):
+        if ids not in seen:
+            seen.add(ids)
+            out.append(make(len(out), ids))
+            if len(out) >= count:
+                break
+    return tuple(out)
+
+
+def _yen(fine: _FineGraph, count: int):
+    """Yen's K shortest simple paths of the finer graph, distinct as link sequences.
+
+    Yields link-id tuples (S and T stripped) in order of their finer-graph length. A path's
+    identity is its link sequence: the spur step removes link-level nodes and edges, so two
+    paths that differ only in where they cross the same links count once.
+    """
+    n = fine.n
+    all_edges = np.ones(len(fine.w), dtype=bool)
+    dist, pred = fine.shortest(fine.s, all_edges)
+    if not math.isfinite(dist[fine.t]):
+        return
+    first = _path_to(pred, fine.s, fine.t)
+    accepted: list[list[int]] = []  # product paths
+    # (length, tie, link sequence, product path, index where it left its parent)
+    heap: list[tuple[float, int, tuple[int, ...], list[int], int]] = []
+    pushed: set[tuple[int, ...]] = set()
+    tie = 0
+
+    def links_of(path: list[int]) -> tuple[int, ...]:
+        return tuple(fine.link_of(v) for v in path)
+
+    def simple(lk: tuple[int, ...]) -> bool:
+        return len(set(lk)) == len(lk)
+
+    candidate, deviation = first, 0
+    while len(accepted) < count:
+        lk = links_of(candidate)
+        accepted.append(candidate)
+        if simple(lk):
+            yield tuple(i for i in lk if i < n)
+        # spur from every node of the newest path but T, from where it left its parent on
+        # (Lawler's rule: the spurs before that were tried with the parent)
+        acc_links = [links_of(p) for p in accepted]
+        for i in range(deviation, len(candidate) - 1):
+            root = candidate[: i + 1]
+            root_links = lk[: i + 1]
+            keep = all_edges.copy()
+            # links of the root (except the spur node's) are used up: simple paths
+            gone = np.zeros(n + 2, dtype=bool)
+            gone[list(root_links[:-1])] = True
+            keep &= ~(gone[fine.lu] | gone[fine.lv])
+            spur_link = root_links[-1]
+            for p in acc_links:
+                if len(p) > i + 1 and p[: i + 1] == root_links:
+                    nxt = p[i + 1]
+                    keep &= ~(((fine.lu == spur_link) & (fine.lv == nxt))
+                              | ((fine.lu == nxt) & (fine.lv == spur_link)))
+            d, pr = fine.shortest(root[-1], keep)
+            if not math.isfinite(d[fine.t]):
+                continue
+            spur = _path_to(pr, root[-1], fine.t)
+            path = root[:-1] + spur
+            key = links_of(path)
+            if key in pushed or not simple(key):
+                continue
+            pushed.add(key)
+            tie += 1
+            heapq.heappush(heap, (_sequence_length(fine.points, path), tie, key, path, i))
+        if not heap:
+            return
+        candidate, deviation = heapq.heappop(heap)[3:]
+
+
+# ---------------------------------------------------------------- the search (budget)
+
+
+@dataclass(frozen=True)
+class CorridorSnapshot:
+    """The corridor search after one step (immutable).
+
+    Attributes:
+        iteration: steps done (the survivors' colony iteration).
+        corridors: the candidates, in rank order.
+        snapshots: each corridor's latest colony snapshot (None before its first step).
+        alive: which corridors are still stepping.
+        leader: index of the corridor with the best length so far (lowest index on ties).
+        best_length: the best length over all corridors.
+        done: True when the survivor has spent the budget.
+    """
+
+    iteration: int
+    corridors: tuple[Corridor, ...]
+    snapshots: tuple[ColonySnapshot | None, ...]
+    alive: tuple[bool, ...]
+    leader: int
+    best_length: float
+    done: bool
+
+    @property
+    def best(self) -> ColonySnapshot | None:
+        """The leading corridor's colony snapshot."""
+        return self.snapshots[self.leader]
+
+
+class CorridorSearch:
+    """Colonies on K candidate corridors under one budget (successive halving).
+
+    Args:
+        start, target: S and T.
+        corridors: from :func:`candidate_corridors` (corridor 0 first).
+        obstacles: for the improved variant's obstacle factor.
+        params: the run's colony parameters (its ``iterations`` is the budget Nc).
+
+    With one corridor this is exactly one :class:`~planner.aco.Colony` with ``params``.
+    """
+
+    def __init__(self, start: Sequence[float], target: Sequence[float],
+                 corridors: Sequence[Corridor], obstacles: Sequence[Any] = (),
+                 params: ColonyParams | None = None) -> None:
+        self._params = params if params is not None else ColonyParams()
+        self.corridors = tuple(corridors)
+        if not self.corridors:
+            raise ValueError("a corridor search needs at least one corridor")
+        k = len(self.corridors)
+        self.colonies = [
+            Colony(start, target, c.portals, obstacles,
+                   self._params.replace(seed=corridor_seed(self._params.seed, i, k)))
+            for i, c in enumerate(self.corridors)]
+        self._alive = [True] * k
+        self._snaps: list[ColonySnapshot | None] = [None] * k
+        self._next_cut = pilot_iterations(self._params.iterations, k)
+        self._iteration = 0
+
+    @property
+    def done(self) -> bool:
+        """True once the surviving colony has spent the budget."""
+        return all(c.done for c, a in zip(self.colonies, self._alive) if a)
+
+    @property
+    def alive(self) -> tuple[bool, ...]:
+        """Which corridors still step."""
+        return tuple(self._alive)
+
+    def step(self) -> CorridorSnapshot:
+        """One iteration of every surviving colony, then the elimination if it is due."""
+        for i, colony in enumerate(self.colonies):
+            if self._alive[i] and not colony.done:
+                self._snaps[i] = colony.step()
+        self._iteration = max(s.iteration for s, a in zip(self._snaps, self._alive)
+                              if a and s is not None)
+        if self._iteration >= self._next_cut and sum(self._alive) > 1:
+            self._eliminate()
+        return self.snapshot
+
+    def run(self) -> CorridorSnapshot:
+        """Step to the end and return the final snapshot."""
+        snap = self.step()
+        while not self.done:
+            snap = self.step()
+        return snap
+
+    def set_params(self, **changes: Any) -> bool:
+        """Apply live changes to every colony; True if any restarted (then all did).
+
+        A structural change (grid, seed, ...) is the caller's to handle by building a new
+        search: this method refuses it with ValueError, so colonies never fall out of step.
+        """
+        new = self._params.replace(**changes)
+        if self._params.changed_structural(new):
+            raise ValueError("structural change: start a new corridor search")
+        self._params = new
+        for colony in self.colonies:
+            colony.set_params(**changes)
+        return False
+
+    @property
+    def snapshot(self) -> CorridorSnapshot:
+        """The search now."""
+        lengths = [s.best_length if s is not None else math.inf for s in self._snaps]
+        leader = int(np.argmin(lengths))
+        return CorridorSnapshot(self._iteration, self.corridors, tuple(self._snaps),
+                                tuple(self._alive), leader, float(lengths[leader]), self.done)
+
+    def _eliminate(self) -> None:
+        alive = [i for i, a in enumerate(self._alive) if a]
+        # the colonies' own best lengths; ties keep the lower rank (the Dijkstra corridor)
+        ranked = sorted(alive, key=lambda i: (self._snaps[i].best_length, i))  # type: ignore
+        for i in ranked[(len(alive) + 1) // 2:]:
+            self._alive[i] = False
+        self._next_cut *= 2
+
+
+def run_corridors(start: Sequence[float], target: Sequence[float],
+                  corridors: Sequence[Corridor], obstacles: Sequence[Any] = (),
+                  params: ColonyParams | None = None) -> tuple[dict[str, Any], list[dict]]:
+    """Run a corridor search to the end: the CLI's ``"aco"`` object and its corridors.
+
+    ``"aco"`` has the keys of :func:`planner.aco.run_colony` for the winning corridor's colony
+    (its seed, its history, which ends where it was eliminated if it was), plus ``corridor``
+    (the winner's rank) and ``iterations_total`` (colony iterations over all corridors: the
+    budget spent); ``elapsed_s`` is the whole search's time (colonies' set-up and
+    iterations). Each corridor's entry: ``rank, links`` (1-based link numbers),
+    ``estimate, colony_length, iterations, seed``.
+    """
+    params = params if params is not None else ColonyParams()
+    t0 = time.perf_counter()
+    search = CorridorSearch(start, target, corridors, obstacles, params)
+    final = search.run()
+    elapsed = time.perf_counter() - t0
+    win = final.leader
+    snap = final.snapshots[win]
+    assert snap is not None
+    seeds = [c.params.seed for c in search.colonies]
+    aco = {
+        "variant": params.variant,
+        "grid": params.grid,
+        "length": float(snap.best_length),
+        "path": snap.best_path.tolist(),
+        "lambdas": snap.best_lambdas.tolist(),
+        "history": snap.history.tolist(),
+        "best_iteration": int(snap.best_iteration),
+        "iterations": int(snap.iteration),
+        "seed": seeds[win],
+        "restarts": int(snap.restarts),
+        "stagnation_history": snap.stagnation_history.tolist(),
+        "elapsed_s": elapsed,
+        "corridor": win,
+        "iterations_total": int(sum(s.iteration for s in final.snapshots if s is not None)),
+    }
+    rows = [{
+        "rank": c.rank,
+        "links": [i + 1 for i in c.link_ids],
+        "estimate": c.estimate,
+        "colony_length": float(s.best_length) if s is not None else None,
+        "iterations": int(s.iteration) if s is not None else 0,
+        "seed": seeds[k],
+    } for k, (c, s) in enumerate(zip(final.corridors, final.snapshots))]
+    return aco, rows
