@@ -251,11 +251,7 @@ def _solve(args: argparse.Namespace) -> int:
     if route.reachable:
         params = colony_params_from_args(args)
         _add_grid_optimum(result, route, params)
-        if args.colony:
-            from planner.aco import run_colony
-
-            result["aco"] = run_colony(route.start, route.target, route.portals,
-                                       scene.obstacles, params)
+        _add_corridors(result, fs, route, scene.obstacles, params, args.colony)
         result["gaps"] = _gaps(result)
     if args.json:
         print(json.dumps(result))
@@ -309,13 +305,37 @@ def _add_grid_optimum(result: dict[str, Any], route: Any, params: Any) -> None:
                              grid_lambdas=g.lambdas.tolist())
 
 
+def _add_corridors(result: dict[str, Any], fs: Any, route: Any, obstacles: Any, params: Any,
+                   colony: bool) -> None:
+    """``corridors`` (the K tried, planner/corridors), ``winner``, ``aco`` (the winner's
+    colony; with K = 1 the paper's single colony) and ``optimum.best_corridor_length``."""
+    from planner.corridors import candidate_corridors, run_corridors
+    from planner.optimum import corridor_optimum
+
+    cands = candidate_corridors(fs.links, route.graph, route.start, route.target,
+                                route.link_ids, params.corridors)
+    if colony:
+        result["aco"], rows = run_corridors(route.start, route.target, cands, obstacles, params)
+    else:
+        rows = [{"rank": c.rank, "links": [i + 1 for i in c.link_ids], "estimate": c.estimate,
+                 "colony_length": None, "iterations": 0, "seed": None} for c in cands]
+    for c, row in zip(cands, rows):  # the yardstick of each corridor, reported beside it
+        opt = route.corridor if c.rank == 0 else corridor_optimum(
+            route.start, route.target, c.portals, fs.local.frame)
+        row["corridor_optimum"] = opt.length
+    result["corridors"] = rows
+    result["winner"] = result["aco"]["corridor"] if colony else None
+    result["optimum"]["best_corridor_length"] = min(r["corridor_optimum"] for r in rows)
+
+
 def _gaps(r: dict[str, Any]) -> dict[str, Any]:
     from planner.grid_optimum import gap_decomposition
 
     opt = r["optimum"]
     colony = r["aco"]["length"] if "aco" in r else None
     return gap_decomposition(r["dijkstra"]["length"], opt["grid_length"],
-                             opt["corridor_length"], opt["global_length"], colony)
+                             opt["corridor_length"], opt["global_length"], colony,
+                             opt.get("best_corridor_length"))
 
 
 def _pt(p: Sequence[float]) -> str:
@@ -345,6 +365,9 @@ def _table(r: dict[str, Any], fs: Any) -> str:
     rows.append(("grid optimum", opt["grid_length"],
                  f"exact, best path on the colony's grid ({opt['grid']})"))
     rows.append(("corridor optimum", opt["corridor_length"], "exact, same link lines"))
+    if len(r.get("corridors", ())) > 1:
+        rows.append(("best corridor", opt["best_corridor_length"],
+                     f"exact, best of the {len(r['corridors'])} corridors tried"))
     rows.append(("global optimum", opt["global_length"], "exact, visibility graph"))
     lines.append(f"{'':18s}{'length':>12s}   ")
     for name, length, note in rows:
@@ -356,6 +379,23 @@ def _table(r: dict[str, Any], fs: Any) -> str:
             ("dijkstra_to_grid", "Dijkstra->grid"), ("grid_to_corridor", "grid->corridor"),
             ("corridor_to_global", "corridor->global"), ("colony_to_grid", "colony->grid"))
         if key in g))
+    if len(r.get("corridors", ())) > 1:
+        lines += ["", _corridor_table(r)]
+    return "\n".join(lines)
+
+
+def _corridor_table(r: dict[str, Any]) -> str:
+    """The corridors tried: links crossed, finer-graph estimate, exact optimum, colony."""
+    win = r.get("winner")
+    head = f"corridors  {len(r['corridors'])} tried" + (
+        f", winner #{win}" if win is not None else "") + "  (* = winner)"
+    lines = [head, f"  {'#':>3s} {'links':>5s} {'estimate':>10s} {'optimum':>10s} "
+             f"{'colony':>10s} {'iter':>6s}"]
+    for c in r["corridors"]:
+        mark = "*" if c["rank"] == win else " "
+        colony = "-" if c["colony_length"] is None else f"{c['colony_length']:.4f}"
+        lines.append(f"  {c['rank']:>2d}{mark} {len(c['links']):5d} {c['estimate']:10.4f} "
+                     f"{c['corridor_optimum']:10.4f} {colony:>10s} {c['iterations']:6d}")
     return "\n".join(lines)
 
 

@@ -103,7 +103,8 @@ def _pct(a: float | None, b: float | None) -> float | None:
 
 
 def gap_decomposition(dijkstra: float, grid: float, corridor: float, global_: float,
-                      colony: float | None = None) -> dict[str, Any]:
+                      colony: float | None = None,
+                      best_corridor: float | None = None) -> dict[str, Any]:
     """Where the distance from the Dijkstra path to the global optimum goes (all in %).
 
     * ``dijkstra_to_grid``: what the colony's grid can gain over the Dijkstra path;
@@ -111,7 +112,10 @@ def gap_decomposition(dijkstra: float, grid: float, corridor: float, global_: fl
     * ``corridor_to_global``: what the link lines cost (any path among the obstacles);
     * ``dijkstra_to_global``: all of it;
     * ``colony_to_grid``: how far the colony ended above the best path of its own grid
-      (only with a colony result).
+      (only with a colony result);
+    * ``corridor_to_best_corridor`` and ``best_corridor_to_global`` (only with
+      ``best_corridor``, the best corridor optimum of the corridors tried, planner/corridors):
+      ``corridor_to_global`` split at it.
 
     Each gap is ``100 (longer / shorter - 1)`` with the longer one first, so they chain
     multiplicatively: ``(1 + d_dg)(1 + d_gc)(1 + d_cG) = 1 + d_dG`` (as fractions).
@@ -124,4 +128,7 @@ def gap_decomposition(dijkstra: float, grid: float, corridor: float, global_: fl
     }
     if colony is not None:
         out["colony_to_grid"] = _pct(colony, grid)
+    if best_corridor is not None:
+        out["corridor_to_best_corridor"] = _pct(corridor, best_corridor)
+        out["best_corridor_to_global"] = _pct(best_corridor, global_)
     return out

@@ -108,7 +108,8 @@ def test_solve_json_grid_optimum_is_an_independent_dp(capsys, name: str, grid: s
         assert opt["grid_length"] <= r["dijkstra"]["length"] + 1e-9
     gaps = r["gaps"]
     assert set(gaps) == {"dijkstra_to_grid", "grid_to_corridor", "corridor_to_global",
-                         "dijkstra_to_global"}
+                         "dijkstra_to_global", "corridor_to_best_corridor",
+                         "best_corridor_to_global"}
 
 
 def test_solve_gaps_with_colony(capsys) -> None:
