@@ -15,6 +15,12 @@ With ``animate`` off a run starts (and restarts) in COLONY. :attr:`Run.history` 
 frames of colony A's iterations (bounded, see :mod:`planner.history`) for a replay. An
 optional second colony B (``params_b``) steps in lockstep with A on the same route: the race
 of two parameter sets.
+
+With ``params.corridors`` K > 1, lane A is a :class:`~planner.corridors.CorridorSearch`: K
+corridors, one colony each, under one budget (:attr:`RunState.corridors`). Colony A (the
+snapshot, the history, the inspector) stays the one on the Dijkstra corridor, the paper's;
+once it is eliminated its last snapshot stays while the others go on. Colony B of a race
+always runs on the Dijkstra corridor.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.aco import Colony, ColonySnapshot
+from planner.corridors import CorridorSearch, CorridorSnapshot, candidate_corridors
 from planner.dijkstra import dijkstra_steps
 from planner.freespace import FreeSpace
 from planner.graph import MidpointGraph
@@ -141,6 +148,8 @@ class RunState:
     params_b: ColonyParams | None
     route_version: int
     colony_version: int
+    corridors: CorridorSnapshot | None = None
+    """The corridor search (K > 1 corridors), None with the paper's single corridor."""
 
     @property
     def iteration(self) -> int:
@@ -197,6 +206,8 @@ class Run:
         self.trace: DijkstraTrace | None = None
         self.colony: Colony | None = None
         self.colony_b: Colony | None = None
+        self.search: CorridorSearch | None = None
+        self.corridor_snapshot: CorridorSnapshot | None = None
         self.snapshot: ColonySnapshot | None = None
         self.snapshot_b: ColonySnapshot | None = None
         self.phase = Phase.DIJKSTRA
@@ -220,7 +231,8 @@ class Run:
             dijkstra_index=index, dijkstra_steps=steps,
             snapshot=self.snapshot, snapshot_b=self.snapshot_b,
             params=self.params, params_b=self.params_b,
-            route_version=self.route_version, colony_version=self.colony_version)
+            route_version=self.route_version, colony_version=self.colony_version,
+            corridors=self.corridor_snapshot)
 
     @property
     def iteration(self) -> int:
@@ -282,12 +294,21 @@ class Run:
             if self.trace is None or self.dijkstra_index >= self.trace.steps:
                 self._start_colonies()
         elif self.phase is Phase.COLONY and self.colony is not None:
-            self.snapshot = self.colony.step()
-            self.history.record(self.snapshot)
+            if self.search is not None:
+                self.corridor_snapshot = self.search.step()
+                snap = self.corridor_snapshot.snapshots[0]
+                if snap is not None and snap is not self.snapshot:  # still stepping
+                    self.snapshot = snap
+                    self.history.record(snap)
+                done_a = self.corridor_snapshot.done
+            else:
+                self.snapshot = self.colony.step()
+                self.history.record(self.snapshot)
+                done_a = self.snapshot.done
             if self.colony_b is not None:
                 self.snapshot_b = self.colony_b.step()
             self.iterations_done += 1
-            if self.snapshot.done and (self.snapshot_b is None or self.snapshot_b.done):
+            if done_a and (self.snapshot_b is None or self.snapshot_b.done):
                 self.phase = Phase.DONE
         return self.state
 
@@ -321,6 +342,17 @@ class Run:
             colony, which = self.colony, "a"
         if colony is None:
             return False
+        if which == "a" and self.search is not None:
+            # one budget over K colonies: a structural change starts a new search
+            try:
+                self.search.set_params(**changes)
+                return False
+            except ValueError:
+                self._start_colonies()
+                return True
+        if which == "a" and self.params.corridors > 1:  # K changed from 1: a search now
+            self._start_colonies()
+            return True
         restarted = colony.set_params(**changes)
         if restarted:
             self._restart_lane(which)
@@ -355,6 +387,8 @@ class Run:
     # ------------------------------------------------------------------ internals
     def _drop_colonies(self) -> None:
         self.colony = self.colony_b = None
+        self.search = None
+        self.corridor_snapshot = None
         self.snapshot = self.snapshot_b = None
         self.history.clear()
         self.colony_version += 1
@@ -367,7 +401,15 @@ class Run:
 
     def _start_colonies(self) -> None:
         self._drop_colonies()
-        self.colony = self._new_colony(self.params)
+        route = self.route
+        if self.params.corridors > 1 and route is not None:
+            cands = candidate_corridors(self.free_space.links, route.graph, route.start,
+                                        route.target, route.link_ids, self.params.corridors)
+            self.search = CorridorSearch(route.start, route.target, cands,
+                                         self.free_space.scene.obstacles, self.params)
+            self.colony = self.search.colonies[0]
+        else:
+            self.colony = self._new_colony(self.params)
         if self.params_b is not None:
             self.colony_b = self._new_colony(self.params_b)
         self.phase = Phase.COLONY

@@ -47,6 +47,7 @@ LAYERS: dict[str, str] = {
     "pheromone": "pheromone",
     "best": "best path",
     "corridor": "corridor optimum (ghost, once revealed)",
+    "corridors": "competing corridors (K > 1)",
 }
 HIDDEN_UNTIL_REVEALED = frozenset({"corridor", "visibility/path"})
 """Nodes that give the answer away: shown only after "Reveal optimum"."""

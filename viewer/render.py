@@ -17,6 +17,7 @@ import numpy as np
 from planner.aco import ColonySnapshot
 from planner.grid_optimum import grid_optimum
 from planner.run import Phase, RunState
+from viewer.corridors import draw_corridors
 from viewer.pacing import PLOT_HZ
 from viewer.stats import inspector_markdown
 
@@ -33,8 +34,9 @@ def draw_frame(s: Session) -> None:
         return
     searching = state.phase is Phase.DIJKSTRA
     dj_key = (state.route_version, state.dijkstra_index, searching)
+    corridors = state.corridors.iteration if state.corridors is not None else -1
     colony_key = (state.colony_version, state.iteration, state.snapshot_b is not None,
-                  s.cursor)
+                  s.cursor, corridors)
     with s.atomic():
         if dj_key != s.drawn_dj:
             s.drawing.set_dijkstra(state.route, state.dijkstra, finished=not searching)
@@ -52,6 +54,7 @@ def draw_frame(s: Session) -> None:
             else:
                 s.drawing.clear_colony()
                 s.heat = (math.nan, math.nan)
+            draw_corridors(s.drawing, state)
             s.drawn_colony = colony_key
     s.dirty = s.walk is not None
     s.draw_count += 1

@@ -1,0 +1,159 @@
+"""The competing corridors of a K > 1 run (issue 11): drawn and labelled, the winner marked.
+
+With ``corridors`` K > 1 the run's colonies race on K distinct corridors (planner/corridors).
+Each corridor is drawn as its colony's best path so far (before its first iteration: the
+corridor's link midpoints), in its own colour, with a label ``#k length  tau`` (the best length
+and the mean pheromone on the edges of that best tour); eliminated corridors turn dashed and
+pale, and the leader (the winner at the end) is drawn thick in gold. So a class sees the
+paper's corridor (#0) lose to one around an obstacle on the other side.
+
+Nodes are made once per scene (K at most the declared maximum) and afterwards only assigned,
+like every other layer (viewer/drawing.py).
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from typing import Any
+
+import numpy as np
+
+from planner.params import PARAMS_BY_NAME
+from viewer import colors
+from viewer.drawing import ROOT, Drawing
+from viewer.primitives import dash_segments, lift, polyline_segments
+
+LAYER = "corridors"
+MAX_K = int(PARAMS_BY_NAME["corridors"].hi)
+WINNER: colors.Rgb = (240, 180, 0)
+PALETTE: tuple[colors.Rgb, ...] = (
+    (30, 90, 230), (200, 40, 160), (0, 150, 140), (150, 90, 30), (110, 60, 200),
+    (0, 120, 60), (210, 70, 70), (90, 110, 130),
+)
+"""Corridor colours (#0, the Dijkstra corridor, in the initial path's blue)."""
+
+
+def _pale(rgb: colors.Rgb) -> colors.Rgb:
+    return tuple(int(c + 0.6 * (235 - c)) for c in rgb)  # type: ignore[return-value]
+
+
+def best_tour_pheromone(snap: Any) -> float:
+    """Mean pheromone on the edges of ``snap``'s best-so-far tour (NaN if it is off-grid)."""
+    tau = np.asarray(snap.pheromone)
+    grid = np.asarray(snap.grid_values)
+    best = np.asarray(snap.best_lambdas)
+    n = len(best)
+    if n == 0:
+        return float(tau[0, 0, 0])
+    if not np.all(np.isfinite(best)):
+        return math.nan
+    idx = np.abs(grid - best[:, None]).argmin(axis=1)
+    rows = np.concatenate([[0], idx])
+    cols = np.concatenate([idx, [0]])
+    return float(tau[np.arange(n + 1), rows, cols].mean())
+
+
+def corridor_label(k: int, snap: Any, alive: bool, leader: bool, done: bool) -> str:
+    """``#k 261.38  τ 0.42``, with the winner / eliminated mark."""
+    if snap is None:
+        return f"#{k}"
+    text = f"#{k} {snap.best_length:.2f}  τ {best_tour_pheromone(snap):.3g}"
+    if leader:
+        text += "  ★ winner" if done else "  ★"
+    elif not alive:
+        text += "  (out)"
+    return text
+
+
+class CorridorsView:
+    """The corridors layer of one :class:`~viewer.drawing.Drawing` (same worker thread)."""
+
+    def __init__(self, drawing: Drawing) -> None:
+        self.d = drawing
+        self._made_for: int | None = None  # id of the nodes dict the layer was made in
+
+    def _ensure(self) -> None:
+        d = self.d
+        if self._made_for == id(d.nodes) and f"{LAYER}/0" in d.nodes:
+            return
+        u = d.unit
+        for k in range(MAX_K):
+            d._segments(LAYER, f"{LAYER}/{k}", np.zeros((0, 2, 2)),
+                        PALETTE[k % len(PALETTE)], 1.25 * u, 2.5)
+            d._add(LAYER, f"{LAYER}/{k}/label", d.api.add_label(
+                f"{ROOT}/{LAYER}/{k}/label", "", position=(0.0, 0.0, 0.0),
+                anchor="bottom-center", font_screen_scale=0.8))
+            d.nodes[f"{LAYER}/{k}/label"].visible = False
+        d._segments(LAYER, f"{LAYER}/winner", np.zeros((0, 2, 2)), WINNER, 1.3 * u, 6.0)
+        self._made_for = id(d.nodes)
+
+    def clear(self) -> None:
+        """No corridors (K = 1, a new route, or no path)."""
+        if self._made_for != id(self.d.nodes):
+            return  # never drawn in this scene: nothing to clear
+        for k in range(MAX_K):
+            self._hide(k)
+        self.d.set_segments(f"{LAYER}/winner", np.zeros((0, 2, 2)), WINNER, 1.3 * self.d.unit)
+
+    def _hide(self, k: int) -> None:
+        d = self.d
+        key = f"{LAYER}/{k}"
+        if len(d.nodes[key].points):
+            d.set_segments(key, np.zeros((0, 2, 2)), PALETTE[k % len(PALETTE)], 1.25 * d.unit)
+        d.nodes[f"{key}/label"].visible = False
+
+    def show(self, search: Any, start: Any, target: Any) -> None:
+        """Draw a :class:`~planner.corridors.CorridorSnapshot`."""
+        self._ensure()
+        d = self.d
+        u = d.unit
+        shown = d.visible.get(LAYER, True)
+        for k in range(MAX_K):
+            if k >= len(search.corridors):
+                self._hide(k)
+                continue
+            c = search.corridors[k]
+            snap = search.snapshots[k]
+            if snap is not None:
+                path = np.asarray(snap.best_path)
+            else:
+                mids = np.asarray(c.portals).mean(axis=1).reshape(-1, 2)
+                path = np.vstack([start, mids, target])
+            segs = polyline_segments(path)
+            alive = search.alive[k]
+            rgb = PALETTE[k % len(PALETTE)]
+            if not alive:
+                segs = dash_segments(segs, 2.0 * u, 1.5 * u)
+                rgb = _pale(rgb)
+            # lifted apart by rank so overlapping corridors do not z-fight
+            d.set_segments(f"{LAYER}/{k}", segs, rgb, (1.25 + 0.01 * k) * u)
+            label = d.nodes[f"{LAYER}/{k}/label"]
+            label.text = corridor_label(k, snap, alive, k == search.leader, search.done)
+            mid = path[len(path) // 2] if len(path) > 2 else path.mean(axis=0)
+            label.position = tuple(float(v) for v in lift(mid, d.wall + 1.5 * u))
+            label.visible = shown
+        best = search.snapshots[search.leader]
+        winner = polyline_segments(best.best_path) if best is not None else np.zeros((0, 2, 2))
+        d.set_segments(f"{LAYER}/winner", winner, WINNER, 1.3 * u)
+
+
+_VIEWS: weakref.WeakKeyDictionary[Drawing, CorridorsView] = weakref.WeakKeyDictionary()
+
+
+def view_for(drawing: Drawing) -> CorridorsView:
+    """The corridors layer of ``drawing`` (made on first use)."""
+    view = _VIEWS.get(drawing)
+    if view is None:
+        view = _VIEWS[drawing] = CorridorsView(drawing)
+    return view
+
+
+def draw_corridors(drawing: Drawing, state: Any) -> None:
+    """Draw ``state.corridors`` (a run with K > 1), or clear the layer."""
+    search = getattr(state, "corridors", None)
+    view = view_for(drawing)
+    if search is None or state.route is None:
+        view.clear()
+    else:
+        view.show(search, state.route.start, state.route.target)
