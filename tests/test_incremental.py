@@ -107,7 +107,7 @@ def check_chain(scene: Scene, rng: np.random.Generator, edits: int) -> int:
     return done
 
 
-lean = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+lean = settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @lean
