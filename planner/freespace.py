@@ -213,7 +213,7 @@ def automatic_links(loc: LocalScene, memo: LinkMemo | None = None) -> np.ndarray
     tree = cKDTree(verts)
     obstacles = _Obstacles(scene, loc, verts, memo)
     cands = _candidates(scene, verts, tree, _NEAREST, tol, obstacles)
-    maximal = _greedy(cands, tol)
+    maximal = _greedy(cands, tol, memo=memo)
     kept = _prune(maximal, corners)
     missing = corners.violations(kept)
     nearest = _NEAREST
@@ -416,12 +416,15 @@ def _free(scene: Scene, segs: np.ndarray, tol: float, obstacles: _Obstacles) -> 
     return ok
 
 
-def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None) -> np.ndarray:
+def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None,
+            memo: LinkMemo | None = None) -> np.ndarray:
     """Keep candidates in order unless they cross an already kept segment (``kept`` first).
 
     The pairs that could conflict (padded bounding boxes overlap: an STRtree query) are
     tested all at once, vectorised; only the keep-or-drop pass over the candidates, in
-    order, is a Python loop, and it reads booleans.
+    order, is a Python loop, and it reads booleans. The first round (no ``kept``) records its
+    conflicts in ``memo``, and takes those of a base scene's first round from it: whether two
+    segments conflict depends on nothing but their coordinates.
     """
     first = 0 if kept is None else len(kept)
     segs = cands if kept is None else np.concatenate([kept.reshape(-1, 2, 2), cands])
@@ -434,18 +437,15 @@ def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None) -> np
                         np.maximum(flat[:, 0], flat[:, 2]) + pad,
                         np.maximum(flat[:, 1], flat[:, 3]) + pad)
     tree = shapely.STRtree(boxes)
-    earlier: list[np.ndarray] = []
-    later: list[np.ndarray] = []
-    step = 1 << 16
-    for lo in range(0, len(segs), step):
-        qi, qj = tree.query(boxes[lo:lo + step])  # boxes: the envelope test is exact
-        qi = qi + lo
-        keep = (qj < qi) & (qi >= first)  # a candidate against anything before it
-        qi, qj = qi[keep], qj[keep]
-        hit = _conflicts(flat[qi], flat[qj], tol)
-        later.append(qi[hit])
-        earlier.append(qj[hit])
-    li, ej = np.concatenate(later), np.concatenate(earlier)
+    known = memo.known_conflicts(flat) if memo is not None and kept is None else None
+    if known is None:
+        li, ej = _pairs(flat, boxes, tree, tol, np.arange(first, len(segs)), first)
+    else:
+        (kl, ke), fresh = known
+        fl, fe = _pairs(flat, boxes, tree, tol, fresh, 0, skip=fresh)
+        li, ej = np.concatenate([kl, fl]), np.concatenate([ke, fe])
+    if memo is not None and kept is None:
+        memo.record_conflicts(flat, li, ej)
     order = np.argsort(li, kind="stable")
     li, ej = li[order], ej[order]
     starts = np.searchsorted(li, np.arange(len(segs) + 1)).tolist()
@@ -455,6 +455,39 @@ def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None) -> np
         a, b = starts[k], starts[k + 1]
         alive[k] = a == b or not any([alive[j] for j in earlier_of[a:b]])
     return segs[np.array(alive, dtype=bool)]
+
+
+def _pairs(flat: np.ndarray, boxes: np.ndarray, tree: shapely.STRtree, tol: float,
+           rows: np.ndarray, first: int, skip: np.ndarray | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Conflicting pairs (later, earlier) among the segments with one of them in ``rows``
+    (and the later one at ``first`` or beyond). ``skip``: rows whose pairs with each other
+    are found from the later side only (the rows queried are all of them)."""
+    earlier: list[np.ndarray] = []
+    later: list[np.ndarray] = []
+    in_skip = np.zeros(len(flat), dtype=bool)
+    if skip is not None:
+        in_skip[skip] = True
+    step = 1 << 16
+    for lo in range(0, len(rows), step):
+        part = rows[lo:lo + step]
+        qi, qj = tree.query(boxes[part])  # boxes: the envelope test is exact
+        qi = part[qi]
+        if skip is None:
+            keep = qj < qi  # a candidate against anything before it
+        else:
+            # Either order, but a pair of two queried rows only once (from its later one).
+            keep = (qj != qi) & (~in_skip[qj] | (qj < qi))
+        qi, qj = qi[keep], qj[keep]
+        hi, lo_ = np.maximum(qi, qj), np.minimum(qi, qj)
+        keep = hi >= first
+        hi, lo_ = hi[keep], lo_[keep]
+        hit = _conflicts(flat[hi], flat[lo_], tol)
+        later.append(hi[hit])
+        earlier.append(lo_[hit])
+    if not later:
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+    return np.concatenate(later), np.concatenate(earlier)
 
 
 def _conflicts(s1: np.ndarray, s2: np.ndarray, tol: float) -> np.ndarray:

@@ -49,6 +49,9 @@ class LinkMemo:
         self._segs: list[np.ndarray] = []
         self._ok: list[np.ndarray] = []
         self._sorted: tuple[np.ndarray, np.ndarray] | None = None
+        # The greedy's first round: its segments' keys (sorted), their rows, and its
+        # conflicting pairs (later row, earlier row).
+        self._conflicts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # -- segments ----------------------------------------------------------------------------
 
@@ -78,6 +81,47 @@ class LinkMemo:
         self._segs.append(np.array(segs, dtype=float).reshape(-1, 4))
         self._ok.append(np.array(ok, dtype=bool))
         self._sorted = None
+
+    # -- conflicts between candidates (pure: they depend on the two segments alone) ----------
+
+    def record_conflicts(self, segs: np.ndarray, later: np.ndarray, earlier: np.ndarray
+                         ) -> None:
+        """Remember the first greedy round's segments and conflicting pairs (row numbers)."""
+        keys = _keys(segs)
+        order = np.argsort(keys, kind="stable")
+        ks = keys[order]
+        if len(ks) > 1 and (ks[1:] == ks[:-1]).any():
+            self._conflicts = None  # a segment twice: rows would be ambiguous
+            return
+        self._conflicts = (ks, order, np.array(later), np.array(earlier))
+
+    def known_conflicts(self, segs: np.ndarray
+                        ) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray] | None:
+        """For a first greedy round over ``segs``: the conflicting pairs (later, earlier rows)
+        among the segments the recorded round also had, and the rows of the others (whose
+        pairs are still to test); None when nothing is recorded or the rows are ambiguous.
+
+        Two segments of both rounds were tested in the recorded one exactly when their boxes
+        overlap, as now, so its answer for them is complete.
+        """
+        if self._conflicts is None:
+            return None
+        ks, order, later, earlier = self._conflicts
+        q = _keys(segs)
+        pos = np.minimum(np.searchsorted(ks, q), len(ks) - 1)
+        match = ks[pos] == q
+        rows = np.flatnonzero(match)
+        old = order[pos[match]]
+        if len(np.unique(old)) != len(old):
+            return None  # a segment twice in this round
+        inv = np.full(len(ks), -1)
+        inv[old] = rows
+        li, ej = inv[later], inv[earlier]
+        both = (li >= 0) & (ej >= 0)
+        li, ej = li[both], ej[both]
+        if (li <= ej).any():
+            return None  # the common segments' order changed: cannot happen, stay safe
+        return (li, ej), np.flatnonzero(~match)
 
     @property
     def segment_count(self) -> int:
@@ -115,6 +159,7 @@ class LinkMemo:
         if len(segs):
             out._segs.append(segs)
             out._ok.append(ok)
+        out._conflicts = self._conflicts  # no edit changes whether two segments conflict
         for p in points:
             out.sectors[p] = self.sectors[p]
             if p in self.reach:
