@@ -10,6 +10,7 @@ no cell wrapping an obstacle, which the same rule excludes) each cell is convex.
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -22,7 +23,7 @@ from shapely.geometry import Point, Polygon
 
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
-from planner.linkmemo import R0, LinkMemo
+from planner.linkmemo import R0, LinkMemo, segment_keys
 from planner.scene import Scene, SceneError
 
 if TYPE_CHECKING:
@@ -214,16 +215,18 @@ def automatic_links(loc: LocalScene, memo: LinkMemo | None = None) -> np.ndarray
     obstacles = _Obstacles(scene, loc, verts, memo)
     cands = _candidates(scene, verts, tree, _NEAREST, tol, obstacles)
     maximal = _greedy(cands, tol, memo=memo)
-    kept = _prune(maximal, corners)
+    kept = _prune(maximal, corners, memo, 0)
     missing = corners.violations(kept)
     nearest = _NEAREST
+    rounds = 0
     while missing and nearest < len(verts):
         # The nearest-neighbour shortlist missed a needed line: widen it for those vertices
         # and carry on from the same maximal set (it stays free of crossings).
         nearest = min(nearest * 4, len(verts))
         extra = _candidates(scene, verts, tree, nearest, tol, obstacles, only=missing)
         maximal = _greedy(extra, tol, kept=maximal)
-        kept = _prune(maximal, corners)
+        rounds += 1
+        kept = _prune(maximal, corners, memo, rounds)
         missing = corners.violations(kept)
     order = np.lexsort((_key(kept[:, 0, 1]), _key(kept[:, 0, 0]),
                         _key(np.hypot(*(kept[:, 1] - kept[:, 0]).T))))
@@ -711,21 +714,90 @@ def _angles_at(links: np.ndarray) -> dict[tuple[float, float], dict[int, float]]
     return at
 
 
-def _prune(links: np.ndarray, corners: _Corners) -> np.ndarray:
-    """Drop links, longest first, while every end keeps all free angles within 180 degrees."""
+def _prune(links: np.ndarray, corners: _Corners, memo: LinkMemo | None = None,
+           rnd: int = 0) -> np.ndarray:
+    """Drop links, longest first, while every end keeps all free angles within 180 degrees.
+
+    With ``memo`` holding a base scene's prune of the same round, only the links whose
+    decision the edit can change are decided again (``_prune_again``); the result is the same.
+    """
     if len(links) == 0:
         return links
     lengths = np.hypot(*(links[:, 1] - links[:, 0]).T)
-    alive = np.ones(len(links), dtype=bool)
     ends = [(tuple(a), tuple(b)) for a, b in links.tolist()]
     at = _angles_at(links)
     corners.prepare(list(at))
-    for k in np.argsort(-_key(lengths), kind="stable"):
+    order = np.argsort(-_key(lengths), kind="stable")
+    removed = None
+    base = memo.base_prune(rnd) if memo is not None else None
+    if base is not None:
+        removed = _prune_again(links, ends, at, order, corners, memo, base)
+    if removed is None:
+        removed = np.zeros(len(links), dtype=bool)
+        for k in order.tolist():
+            a, b = ends[k]
+            rest_a = [ang for j, ang in at[a].items() if j != k]
+            rest_b = [ang for j, ang in at[b].items() if j != k]
+            if corners.ok(a, rest_a) and corners.ok(b, rest_b):
+                removed[k] = True
+                del at[a][k]
+                del at[b][k]
+    if memo is not None:
+        memo.record_prune(rnd, links, order, removed)
+    return links[~removed]
+
+
+def _prune_again(links: np.ndarray, ends: list, at: dict, order: np.ndarray,
+                 corners: _Corners, memo: LinkMemo, base: tuple) -> np.ndarray | None:
+    """The prune's decisions from a base scene's, re-deciding only what may differ.
+
+    A link's decision depends on its two ends' sectors and on the links at its ends not yet
+    removed when its turn comes. Links of both scenes take the base's decision unless one of
+    their ends is dirty (its sectors were recomputed, or a link there is new or gone) or a
+    link at one of their ends, earlier in the order, was decided otherwise; those are decided
+    again in order (a heap), and a changed decision queues the later links at its ends. None
+    (decide everything) when the two scenes order their common links differently.
+    """
+    b_links, b_rank, b_removed, b_keys, b_rows = base
+    keys = segment_keys(links)
+    pos = np.minimum(np.searchsorted(b_keys, keys), len(b_keys) - 1)
+    match = b_keys[pos] == keys
+    brow = np.where(match, b_rows[pos], -1)
+    matched = brow[match]
+    if len(np.unique(matched)) != len(matched):
+        return None
+    in_order = order[match[order]]
+    if len(in_order) > 1 and not (np.diff(b_rank[brow[in_order]]) > 0).all():
+        return None
+    rank = np.empty(len(links), dtype=int)
+    rank[order] = np.arange(len(links))
+    removed = np.zeros(len(links), dtype=bool)
+    removed[match] = b_removed[matched]
+    dirty = set(memo.dirty)
+    gone = np.ones(len(b_links), dtype=bool)
+    gone[matched] = False
+    for a, b in b_links[gone].tolist():
+        dirty.add(tuple(a))
+        dirty.add(tuple(b))
+    fresh = np.flatnonzero(~match).tolist()
+    for k in fresh:
+        dirty.update(ends[k])
+    seeds = set(fresh)
+    seeds.update(k for k, (a, b) in enumerate(ends) if a in dirty or b in dirty)
+    heap = [int(rank[k]) for k in seeds]
+    heapq.heapify(heap)
+    queued = set(seeds)
+    while heap:
+        r = heapq.heappop(heap)
+        k = int(order[r])
         a, b = ends[k]
-        rest_a = [ang for j, ang in at[a].items() if j != k]
-        rest_b = [ang for j, ang in at[b].items() if j != k]
-        if corners.ok(a, rest_a) and corners.ok(b, rest_b):
-            alive[k] = False
-            del at[a][k]
-            del at[b][k]
-    return links[alive]
+        rest_a = [ang for j, ang in at[a].items() if j != k and not (removed[j] and rank[j] < r)]
+        rest_b = [ang for j, ang in at[b].items() if j != k and not (removed[j] and rank[j] < r)]
+        dec = corners.ok(a, rest_a) and corners.ok(b, rest_b)
+        if dec != removed[k]:
+            removed[k] = dec
+            for j in (*at[a], *at[b]):
+                if rank[j] > r and j not in queued:
+                    queued.add(j)
+                    heapq.heappush(heap, int(rank[j]))
+    return removed

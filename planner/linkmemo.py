@@ -52,13 +52,18 @@ class LinkMemo:
         # The greedy's first round: its segments' keys (sorted), their rows, and its
         # conflicting pairs (later row, earlier row).
         self._conflicts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        # The prune of every round: this build's, and the base scene's (by round number), and
+        # the points whose sectors the edit may have changed.
+        self._prunes: dict[int, tuple] = {}
+        self._base_prunes: dict[int, tuple] = {}
+        self.dirty: set[tuple[float, float]] = set()
 
     # -- segments ----------------------------------------------------------------------------
 
     def _table(self) -> tuple[np.ndarray, np.ndarray]:
         """Every held segment as one 32-byte key, sorted, and its answer (made when needed)."""
         if self._sorted is None:
-            keys = _keys(np.concatenate(self._segs))
+            keys = segment_keys(np.concatenate(self._segs))
             vals = np.concatenate(self._ok)
             order = np.argsort(keys, kind="stable")
             self._sorted = keys[order], vals[order]
@@ -70,7 +75,7 @@ class LinkMemo:
         if not self._segs:
             return every[:0], every
         keys, vals = self._table()
-        q = _keys(segs)
+        q = segment_keys(segs)
         pos = np.minimum(np.searchsorted(keys, q), len(keys) - 1)
         known = keys[pos] == q  # the bytes, so -0.0 and 0.0 differ: a miss, never wrong
         ok[known] = vals[pos[known]]
@@ -87,7 +92,7 @@ class LinkMemo:
     def record_conflicts(self, segs: np.ndarray, later: np.ndarray, earlier: np.ndarray
                          ) -> None:
         """Remember the first greedy round's segments and conflicting pairs (row numbers)."""
-        keys = _keys(segs)
+        keys = segment_keys(segs)
         order = np.argsort(keys, kind="stable")
         ks = keys[order]
         if len(ks) > 1 and (ks[1:] == ks[:-1]).any():
@@ -107,7 +112,7 @@ class LinkMemo:
         if self._conflicts is None:
             return None
         ks, order, later, earlier = self._conflicts
-        q = _keys(segs)
+        q = segment_keys(segs)
         pos = np.minimum(np.searchsorted(ks, q), len(ks) - 1)
         match = ks[pos] == q
         rows = np.flatnonzero(match)
@@ -122,6 +127,21 @@ class LinkMemo:
         if (li <= ej).any():
             return None  # the common segments' order changed: cannot happen, stay safe
         return (li, ej), np.flatnonzero(~match)
+
+    # -- prune decisions -----------------------------------------------------------------------
+
+    def record_prune(self, rnd: int, links: np.ndarray, order: np.ndarray,
+                     removed: np.ndarray) -> None:
+        """Remember round ``rnd``'s prune: its links, their order and which were removed."""
+        rank = np.empty(len(links), dtype=int)
+        rank[order] = np.arange(len(links))
+        keys = segment_keys(links)
+        rows = np.argsort(keys, kind="stable")
+        self._prunes[rnd] = (np.array(links), rank, np.array(removed), keys[rows], rows)
+
+    def base_prune(self, rnd: int) -> tuple | None:
+        """The base scene's prune of round ``rnd`` (for ``freespace._prune_again``), or None."""
+        return self._base_prunes.get(rnd)
 
     @property
     def segment_count(self) -> int:
@@ -155,11 +175,13 @@ class LinkMemo:
             if points:
                 xy = np.array(points, dtype=float)
                 near = _meets(xy, xy, boxes, R0 * self.extent + 4 * self.tol)
+                out.dirty = {p for p, n in zip(points, near.tolist()) if n}
                 points = [p for p, n in zip(points, near.tolist()) if not n]
         if len(segs):
             out._segs.append(segs)
             out._ok.append(ok)
         out._conflicts = self._conflicts  # no edit changes whether two segments conflict
+        out._base_prunes = self._prunes
         for p in points:
             out.sectors[p] = self.sectors[p]
             if p in self.reach:
@@ -177,7 +199,7 @@ def _by_wkb(polygons: tuple[Polygon, ...]) -> dict[bytes, Polygon]:
     return dict(zip(shapely.to_wkb(arr).tolist(), polygons))
 
 
-def _keys(segs: np.ndarray) -> np.ndarray:
+def segment_keys(segs: np.ndarray) -> np.ndarray:
     """Segments (x0, y0, x1, y1) as 32-byte keys (their exact bits), for sorting and search."""
     flat = np.ascontiguousarray(np.asarray(segs, dtype=np.float64).reshape(-1, 4))
     return flat.view(np.dtype((np.void, 32))).ravel()
