@@ -159,3 +159,16 @@ def test_problem_for_with_a_base_equals_a_fresh_problem():
     # The same content again (S and T are a query): the cached problem, whatever the base.
     moved = replace(new_scene, start=(9.0, 9.0))
     assert problem_for(moved, base=base) is inc
+
+
+def test_route_optima_are_computed_on_first_read_and_kept():
+    scene = load_scene("paper")
+    fs = build_free_space(scene)
+    route = plan_route(fs, scene.start, scene.target)
+    assert "corridor" not in vars(route) and "global_opt" not in vars(route)
+    assert round(route.dijkstra.length, 4) == 229.0611
+    assert round(route.global_opt.length, 4) == 168.3719  # needs the corridor as its bound
+    assert route.corridor is route.corridor  # kept, not recomputed
+    assert round(route.corridor.length, 4) == 168.3719
+    same = plan_route(fs, scene.start, scene.start)  # S == T: zero lengths
+    assert same.reachable and same.corridor.length == 0.0 == same.global_opt.length
