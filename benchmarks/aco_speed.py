@@ -218,9 +218,10 @@ def main(argv: list[str] | None = None) -> int:
         f"python {platform.python_version()}, numpy {np.__version__}; "
         f"load average at start {os.getloadavg()[0]:.2f}",
         "",
-        "| route | links n | ants m | vectorised, paper's dynamics: it/s (best / median) "
+        f"| route | links n | ants m | colony ({default_kernel()} kernel), paper's dynamics: "
+        "it/s (best / median) "
         "| ant-steps/s (best) | loop baseline it/s (best) | speed-up (best / median) "
-        "| vectorised, default (MMAS + restart + local search): it/s (best / median) |",
+        "| colony, default (MMAS + restart + local search): it/s (best / median) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     paper = paper_route()
