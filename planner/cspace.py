@@ -7,18 +7,18 @@ R on every side, and the grown obstacles clipped to the shrunk field (the loader
 obstacles inside the bounds). Every consumer of :func:`planner.problem.problem_for` plans on it;
 ``Problem.scene`` stays the user's scene.
 
-Join style: **mitre** (``MITRE_LIMIT`` 2). Along each edge the mitred outline is exactly the
-edge moved out by R; at a convex corner of interior angle theta the two moved edges meet at
-R / sin(theta / 2) from the vertex, and corners sharper than 60 degrees (where that exceeds
-2 R) are bevelled. So every point of the outline keeps *at least* R from the real obstacle
-(the guarantee the tests check with shapely distances), and a convex corner adds no vertex
-(a bevelled one adds one): the free-space model, whose cost grows with the vertex count, sees
-about as many vertices as the user drew. The price is an overestimate near convex corners (up
-to 2 R instead of R), so a gap between two sharp corners slightly wider than 2 R may be
-closed. A round join would be tighter but is no guarantee as shapely draws it: its vertices
-lie on the arc and its chords cut R (1 - cos(pi / (4 q))) inside it (q = ``quad_segs``), so it
-would need the radius R / cos(pi / (4 q)) and adds about q vertices per quarter turn at every
-corner (docs/free-space.md, "Robot radius", measures both).
+Join style: **round, 3 segments per quarter turn, circumscribed**. shapely draws a round join
+with its vertices on the arc, so its chords cut into the clearance. GEOS splits a corner's
+turn into round(turn / quantum) equal segments (quantum = pi / (2 q), q = ``QUAD_SEGS``), so a
+segment spans up to 1.5 quanta and its chord sags to R cos(0.75 quantum) from the vertex;
+growing by R / cos(0.75 quantum) instead puts every chord outside the arc of radius R. So every
+point of the outline keeps *at least* R from the real obstacle (the guarantee the tests check
+with shapely distances) and at most ``GROWTH`` R = 1 / cos(pi / 8) R = 1.082 R (an 8 %
+overestimate). q = 3 adds about 12 vertices per convex obstacle. A mitre join adds no vertex
+at a convex corner but reaches up to R / sin(theta / 2) out (2 R at the mitre limit 2): on
+``concave`` with R = 5 it closes a passage that a disc passes, and the global optimum grows by
+more than half; q = 8 is a few tenths of a percent shorter than q = 3 for about twice the
+vertices (docs/free-space.md, "Robot radius", measures all three: benchmarks/radius_cost.py).
 
 Degenerate leftovers are handled so the configuration scene always passes the loader's
 checks: merged obstacles with holes (grown walls around a room, a ring of obstacles around S)
@@ -43,12 +43,23 @@ from shapely.geometry import Point, Polygon, box
 from planner.geometry import tolerance
 from planner.scene import Scene, SceneError, _fmt, _num, check_obstacles
 
-__all__ = ["JOIN_STYLE", "MITRE_LIMIT", "configuration_scene", "inflated_outlines",
+__all__ = ["JOIN_STYLE", "QUAD_SEGS", "GROWTH", "configuration_scene", "inflated_outlines",
            "check_clearance", "clearance", "cut_holes"]
 
-JOIN_STYLE = "mitre"
-MITRE_LIMIT = 2.0
-"""Largest mitre length / R before a corner is bevelled (corners sharper than 60 degrees)."""
+JOIN_STYLE = "round"
+QUAD_SEGS = 3
+"""Segments of a quarter turn of a grown corner."""
+
+
+def _growth(quad_segs: int) -> float:
+    """Growth factor so that a round join's chords keep R: GEOS's segments span up to 1.5
+    quanta of pi / (2 q), a chord's middle lies cos(half its span) in from the arc."""
+    return 1.0 / math.cos(0.75 * math.pi / (2 * quad_segs))
+
+
+GROWTH = _growth(QUAD_SEGS)
+"""Obstacles grow by GROWTH * R (1.0824 for q = 3): every chord of a corner keeps R."""
+_MITRE_LIMIT = 2.0
 
 _POINT_TOUCH_ROUNDS = 4
 """Times grown obstacles touching at a point are joined (each round can only join more)."""
@@ -72,7 +83,8 @@ _MAX_CACHED = 64
 def configuration_scene(scene: Scene) -> Scene:
     """The scene a point robot sees for a disc robot of radius ``scene.radius``.
 
-    Obstacles inflated by R (mitre joins, merged where they overlap, holes cut open), bounds
+    Obstacles inflated by R (round joins outside the arc, merged where they overlap, holes
+    cut open), bounds
     moved in by R, no explicit links (the file's links were drawn for the real obstacles and
     cross the grown ones: the configuration scene builds its own), radius 0. S and T are the
     scene's, checked for clearance. Radius 0 returns ``scene`` itself. The result remembers
@@ -146,8 +158,8 @@ def check_clearance(scene: Scene, what: str, point: Sequence[float]) -> None:
                          f"radius {_num(r)}")
     if inf.grown[i].contains(pt):
         raise SceneError(f"{where} is {d:.6g} from obstacle {i + 1}, inside its outline "
-                         f"inflated by the robot radius {_num(r)} (mitred corners reach up to "
-                         f"{_num(MITRE_LIMIT * r)} out)")
+                         f"grown by the robot radius {_num(r)} (its rounded corners are "
+                         f"polygons around the arc, up to {GROWTH * r:.6g} out)")
     # only where grown obstacles meeting at a point were joined by a tolerance more
     raise SceneError(f"{where} lies where the obstacles inflated by the robot radius "
                      f"{_num(r)} meet (nearest: obstacle {i + 1}, {d:.6g} away)")
@@ -169,15 +181,18 @@ def _inflated(scene: Scene) -> _Inflated:
     return out
 
 
-def _build(scene: Scene) -> _Inflated:
+def _build(scene: Scene, join: str = JOIN_STYLE, quad_segs: int = QUAD_SEGS) -> _Inflated:
+    """The configuration geometry (``join``/``quad_segs`` other than the defaults only for
+    benchmarks/radius_cost.py, which compares them)."""
     r = scene.radius
     xmin, ymin, xmax, ymax = scene.bounds
     inner = (xmin + r, ymin + r, xmax - r, ymax - r)
     if not scene.obstacles:
         return _Inflated(inner, (), (), None)
     tol = tolerance(scene.bounds)
-    grown = shapely.buffer(np.array(scene.obstacles, dtype=object), r, join_style=JOIN_STYLE,
-                           mitre_limit=MITRE_LIMIT)
+    grow = r if join == "mitre" else r * _growth(quad_segs)  # chords outside the R arc
+    grown = shapely.buffer(np.array(scene.obstacles, dtype=object), grow, join_style=join,
+                           mitre_limit=_MITRE_LIMIT, quad_segs=quad_segs)
     field = box(*inner)
     parts = _filled(shapely.intersection(shapely.union_all(grown), field), tol)
     for _ in range(_POINT_TOUCH_ROUNDS):
@@ -186,8 +201,8 @@ def _build(scene: Scene) -> _Inflated:
             break
         # Two grown obstacles meeting at one point leave a zero-width gap the loader refuses:
         # grow those a tolerance more (only ever larger, so the clearance still holds).
-        bigger = shapely.buffer(parts[touching], 2 * tol, join_style=JOIN_STYLE,
-                                mitre_limit=MITRE_LIMIT)
+        bigger = shapely.buffer(parts[touching], 2 * tol, join_style="mitre",
+                                mitre_limit=_MITRE_LIMIT)
         joined = shapely.union_all(np.concatenate([bigger, parts[~touching]]))
         parts = _filled(shapely.intersection(joined, field), tol)
     rings = [[list(p) for p in shapely.get_coordinates(shapely.get_exterior_ring(g))[:-1]

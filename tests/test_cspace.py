@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from planner.aco import run_colony
 from planner.cli import main
-from planner.cspace import clearance, configuration_scene, inflated_outlines
+from planner.cspace import GROWTH, clearance, configuration_scene, inflated_outlines
 from planner.params import ColonyParams
 from planner.problem import problem_for
 from planner.randomscene import random_scene
@@ -143,9 +143,16 @@ def test_start_and_target_inside_the_inflated_space_are_refused():
         scene.with_endpoints((38, 140), scene.target)
     with pytest.raises(SceneError, match=r"target T \(197, 90\) is 3 from the right wall"):
         scene.with_endpoints(scene.start, (197, 90))
-    # 6 from the corner (40, 140), beyond R but inside the mitred corner
-    with pytest.raises(SceneError, match=r"is 6 from obstacle 1, inside its outline inflated"):
-        scene.with_endpoints((34, 140), scene.target)
+    # beyond R from the corner (40, 140) but inside its grown outline (whose rounded corner is
+    # a polygon around the arc, at most GROWTH R out)
+    grown = configuration_scene(scene).obstacles
+    near = [(40 + d * np.cos(a), 140 + d * np.sin(a))
+            for a in np.linspace(0.75 * np.pi, 1.25 * np.pi, 91) for d in (5.05, 5.2, 5.35)]
+    inside = [p for p in near if any(o.contains(shapely.Point(p)) for o in grown)]
+    assert inside and all(5.0 < np.hypot(p[0] - 40, p[1] - 140) < GROWTH * 5 for p in inside)
+    with pytest.raises(SceneError, match=r"from obstacle 1, inside its outline grown by the "
+                                         r"robot radius 5 \(its rounded corners"):
+        scene.with_endpoints(inside[0], scene.target)
     # exactly R from an edge is allowed (on the configuration obstacle's outline)
     ok = scene.with_endpoints((20, 180), (160, 100 - 5))
     assert ok.target == (160, 95)
@@ -172,14 +179,16 @@ def test_ring_closed_by_grown_obstacles_keeps_its_inside_free():
     assert route.reachable and clearance(scene, route.global_opt.path) >= 1.0 - SLACK
 
 
-def test_grown_obstacles_touching_at_a_point_are_joined():
+@pytest.mark.parametrize("r", [1.0, 2 * 2 ** 0.5 / 2 / GROWTH, 1.2])
+def test_grown_obstacles_meeting_near_a_corner_are_valid(r):
+    # diagonal squares whose grown corners pass, (nearly) touch, or overlap
     squares = [[[1, 1], [3, 1], [3, 3], [1, 3]], [[5, 5], [7, 5], [7, 7], [5, 7]]]
-    scene = make_scene(squares, start=(8.5, 1.5), target=(1.5, 8.5)).with_radius(1.0)
+    scene = make_scene(squares, start=(8.5, 1.5), target=(1.5, 8.5)).with_radius(r)
     cs = configuration_scene(scene)
-    assert len(cs.obstacles) == 1 and cs.bounds == (1.0, 1.0, 9.0, 9.0)
+    assert len(cs.obstacles) in (1, 2) and cs.bounds == (r, r, 10 - r, 10 - r)
     route = plan_route(problem_for(scene).free_space, scene.start, scene.target)
     assert route.reachable
-    assert clearance(scene, route.global_opt.path) >= 1.0 - SLACK
+    assert clearance(scene, route.global_opt.path) >= r - SLACK
 
 
 def test_overlapping_grown_obstacles_merge_and_clip_to_the_moved_in_walls():
