@@ -52,18 +52,20 @@ class EditView:
         self.api = api
         self.unit = 1.0
         self.wall = 0.0
-        z = np.zeros((0, 2, 3), np.float32)
-        self.draft = api.add_line_segments(f"{ROOT}/draft", z, colors.DRAFT, thickness=4.0,
+        # Empty nodes get per-segment colour arrays, as Drawing's do: created with a single
+        # colour, a line-segments node ignored the colours assigned later (drawn pale grey).
+        z, c = np.zeros((0, 2, 3), np.float32), np.zeros((0, 2, 3), np.uint8)
+        self.draft = api.add_line_segments(f"{ROOT}/draft", z, c, thickness=4.0,
                                            thickness_units="screen")
         self.draft_points = api.add_point_cloud(
             f"{ROOT}/draft_points", np.zeros((0, 3), np.float32), colors.DRAFT,
             point_size=1.0, point_shape="circle", precision="float32")
-        self.selected = api.add_line_segments(f"{ROOT}/selected", z, colors.SELECTED,
-                                              thickness=5.0, thickness_units="screen")
+        self.selected = api.add_line_segments(f"{ROOT}/selected", z, c, thickness=5.0,
+                                              thickness_units="screen")
         self.corners = api.add_point_cloud(
             f"{ROOT}/corners", np.zeros((0, 3), np.float32), colors.SELECTED,
             point_size=1.0, point_shape="circle", precision="float32")
-        self.ghost = api.add_line_segments(f"{ROOT}/ghost", z, colors.GHOST, thickness=3.0,
+        self.ghost = api.add_line_segments(f"{ROOT}/ghost", z, c, thickness=3.0,
                                            thickness_units="screen")
         self.inflated: Any = None
         self.gizmo: Any = None
@@ -101,7 +103,8 @@ class EditView:
         cols = np.broadcast_to(np.asarray(rgb, np.uint8), (len(ring), 3)).copy()
         if len(ring):
             cols[0] = colors.SELECTED  # the first vertex: click it to close
-        set_cloud(self.draft_points, lift(ring, z + 0.5 * self.unit), cols)
+        # Raised by their radius: camera-facing discs half under the ground read as domes.
+        set_cloud(self.draft_points, lift(ring, z + 1.3 * self.unit), cols)
 
     def show_selection(self, ring: np.ndarray | None, vertex: int | None = None) -> None:
         """Outline and corners of the selected obstacle (``vertex``: the one being moved)."""
@@ -114,7 +117,7 @@ class EditView:
         cols = np.broadcast_to(np.asarray(colors.SELECTED, np.uint8), (len(ring), 3)).copy()
         if vertex is not None and 0 <= vertex < len(ring):
             cols[vertex] = colors.DRAFT
-        set_cloud(self.corners, lift(ring, z + 0.3 * self.unit), cols)
+        set_cloud(self.corners, lift(ring, z + 1.1 * self.unit), cols)
 
     def show_ghost(self, ring: np.ndarray | None) -> None:
         """Where a dragged obstacle would go (None: no drag)."""

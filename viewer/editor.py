@@ -170,7 +170,8 @@ class Editor:
             if not poly.contains(c):  # a concave obstacle: keep the gizmo on it
                 c = poly.representative_point()
             self.anchor = np.array([c.x, c.y])
-            what = f"obstacle {i + 1} selected: drag the gizmo to move it, click a corner"
+            what = (f"obstacle {i + 1} selected: drag the gizmo to move it, or click a corner "
+                    "to move that corner")
         else:
             self.anchor = ring[vertex].copy()
             what = f"corner {vertex + 1} of obstacle {i + 1}: drag the gizmo to move it"
