@@ -400,3 +400,37 @@ def test_robot_radius_slider(tab, caplog):
     s.request("radius", float("nan"), None)
     settle(s)
     assert s.scene.radius == 0.0 and s.alive and s.errors == 0
+
+
+def test_cli_serve_scenes_dir_reaches_the_server(monkeypatch, tmp_path):
+    import viewer.app
+    from planner.cli import main
+
+    seen = {}
+
+    def fake_run_server(scene, **kw):
+        seen.update(kw, scene=scene)
+        return 0
+
+    monkeypatch.setattr(viewer.app, "run_server", fake_run_server)
+    assert main(["serve", "paper", "--port", "0", "--scenes-dir", str(tmp_path)]) == 0
+    assert seen["scenes_dir"] == str(tmp_path)
+
+
+def test_shared_session_edits(tmp_path):
+    """--shared: one tab's edit is every tab's scene."""
+    from viewer.app import start_server
+
+    app = start_server("paper", port=0, shared=True, scenes_dir=tmp_path)
+    try:
+        b1, s, _ = connect(app)
+        b2, s2, _ = connect(app)
+        assert s is s2
+        settle(s)
+        draw(b1, s, SQUARE)
+        assert n_obstacles(s) == 5
+        wait_for(lambda: b2.has_node("/antlink/obstacles/4"))  # the other tab sees it
+        b1.close()
+        b2.close()
+    finally:
+        app.stop()
