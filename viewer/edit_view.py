@@ -69,12 +69,19 @@ class EditView:
                                            thickness_units="screen")
         self.inflated: Any = None
         self.gizmo: Any = None
+        self._bounds: tuple[float, ...] = ()
 
-    def build(self, bounds: Sequence[float], unit: float, wall: float) -> None:
-        """A new scene: sizes follow its extent; the gizmo gets the field's limits."""
+    def build(self, bounds: Sequence[float], unit: float, wall: float) -> bool:
+        """A new scene: sizes follow its extent; the gizmo gets the field's limits. True when
+        the gizmo was created anew (its callback must be registered again)."""
         self.unit, self.wall = float(unit), float(wall)
         xmin, ymin, xmax, ymax = (float(v) for v in bounds)
         extent = max(xmax - xmin, ymax - ymin)
+        if self.gizmo is not None and self._bounds == (xmin, ymin, xmax, ymax):
+            self.clear()  # an edit of the same field: the nodes fit as they are
+            self.place_gizmo(None)
+            return False
+        self._bounds = (xmin, ymin, xmax, ymax)
         self.draft_points.point_size = 2.4 * self.unit
         self.corners.point_size = 2.0 * self.unit
         if self.gizmo is not None:
@@ -85,6 +92,7 @@ class EditView:
             translation_limits=((xmin, xmax), (ymin, ymax), (0.0, 0.0)), depth_test=False,
             visible=False)
         self.clear()
+        return True
 
     def clear(self) -> None:
         """Nothing drawn, nothing selected."""

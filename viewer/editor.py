@@ -75,8 +75,8 @@ class Editor:
     def scene_loaded(self, scene: Scene) -> None:
         """Session.load built a scene: new nodes; a new stack unless an edit loaded it."""
         d = self.s.drawing
-        self.view.build(scene.bounds, d.unit, d.wall)
-        self.view.gizmo.on_update(self._gizmo_cb)
+        if self.view.build(scene.bounds, d.unit, d.wall):
+            self.view.gizmo.on_update(self._gizmo_cb)
         if not self.committing:
             self.flush()
             self.stack = EditStack(scene)
