@@ -113,11 +113,10 @@ def main(argv: list[str] | None = None) -> int:
             wait_for(lambda: ed.selected == 4, 60)
             shot("viewer-edit-selected.png")
             # 5. a robot radius: the inflated obstacles, translucent, around the real ones
-            if s.panels.edit.radius is not None:
-                s.request("radius", 5.0, client)
-                wait_for(lambda: getattr(s.scene, "radius", 0.0) == 5.0, 60)
-                time.sleep(6.0)  # past the edit's notification
-                shot("viewer-edit-radius.png")
+            s.request("radius", 5.0, client)
+            wait_for(lambda: s.scene.radius == 5.0, 60)
+            time.sleep(6.0)  # past the edit's notification
+            shot("viewer-edit-radius.png")
             ctx.close()
     finally:
         app.stop()

@@ -434,3 +434,27 @@ def test_shared_session_edits(tmp_path):
         b2.close()
     finally:
         app.stop()
+
+
+def test_random_button(tab, app):
+    browser, s, _ = tab
+    settle(s)
+    panel = s.panels.edit
+    browser.set_value(panel.random_n, 8)
+    wait_for(lambda: panel.random_n.value == 8)
+    browser.click(panel.random)
+    wait_for(lambda: s.entry.startswith("user/autosave-random-8-1-"))
+    settle(s)
+    from planner.randomscene import random_scene
+
+    want = random_scene(8, 1)
+    assert s.scene.to_dict()["obstacles"] == want.to_dict()["obstacles"]  # same seed, same
+    assert panel.random_seed.value == 2  # the next click gives another scene
+    assert s.entry in s.panels.scene.options
+    assert (app.store.dir / (s.entry.removeprefix("user/") + ".json")).exists()
+    browser.click(panel.random)
+    wait_for(lambda: s.entry.startswith("user/autosave-random-8-2-"))
+    settle(s)
+    assert s.scene.to_dict()["obstacles"] != want.to_dict()["obstacles"]
+    draw(browser, s, [(1.0, 1.0), (3.0, 1.0), (2.0, 3.0)], close="button")  # editable too
+    wait_for(lambda: s.editor.edits == 1 or "Edit refused" in browser.notifications())

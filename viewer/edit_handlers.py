@@ -185,16 +185,14 @@ def on_radius(s: Session, value: Any, client: Any) -> None:
     ed = s.editor
     r = float(value)
     slider = s.panels.edit.radius
-    current = float(getattr(ed.stack.current, "radius", 0.0)) if ed.stack else 0.0
-    if slider is None:
-        raise ValueError("this version has no robot radius")
+    current = float(ed.stack.current.radius) if ed.stack else 0.0
     if not (math.isfinite(r) and 0.0 <= r <= float(slider.max)):
         slider.value = current
         raise ValueError(f"robot radius must be in 0..{slider.max:g}, got {r}")
     if abs(r - current) <= 1e-12:
         return
     try:
-        new = ed.scene.with_radius(r)  # type: ignore[attr-defined]
+        new = ed.scene.with_radius(r)
     except SceneError as exc:
         slider.value = current
         ed.refuse(client, str(exc))

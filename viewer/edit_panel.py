@@ -17,22 +17,6 @@ RANDOM_OBSTACLES = (3, 40, 12)
 """Range and default of the Random button's obstacle count."""
 
 
-def radius_supported() -> bool:
-    """True once scenes carry a robot radius (``Scene.with_radius``)."""
-    from planner.scene import Scene
-
-    return hasattr(Scene, "with_radius")
-
-
-def random_supported() -> bool:
-    """True once ``planner.randomscene.random_scene`` exists."""
-    try:
-        from planner.randomscene import random_scene  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 class EditPanel:
     """Handles of the Edit tab's controls (built inside the tab's context)."""
 
@@ -58,22 +42,18 @@ class EditPanel:
         self.undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP, disabled=True)
         self.redo = gui.add_button("Redo", icon=viser.Icon.ARROW_FORWARD_UP, disabled=True)
         self.status = gui.add_markdown("")
-        self.radius = None
-        if radius_supported():
-            with gui.add_folder("Robot radius"):
-                self.radius = gui.add_slider(
-                    "robot radius R", 0.0, 10.0, 0.1, 0.0,
-                    hint="plan for a round robot: obstacles grow by R (drawn translucent), "
-                         "walls move in by R")
-        self.random = self.random_n = self.random_seed = None
-        if random_supported():
-            with gui.add_folder("Random scene", expand_by_default=False):
-                lo, hi, n = RANDOM_OBSTACLES
-                self.random_n = gui.add_slider("obstacles", lo, hi, 1, n)
-                self.random_seed = gui.add_number("seed", 1, min=0, max=2**31 - 1, step=1,
-                                                  hint="same seed, same scene")
-                self.random = gui.add_button("Random", icon=viser.Icon.DICE,
-                                             hint="a new random scene (the seed then moves on)")
+        with gui.add_folder("Robot radius"):
+            self.radius = gui.add_slider(
+                "robot radius R", 0.0, 10.0, 0.1, 0.0,
+                hint="plan for a round robot: obstacles grow by R (drawn translucent), walls "
+                     "move in by R")
+        with gui.add_folder("Random scene", expand_by_default=False):
+            lo, hi, n = RANDOM_OBSTACLES
+            self.random_n = gui.add_slider("obstacles", lo, hi, 1, n)
+            self.random_seed = gui.add_number("seed", 1, min=0, max=2**31 - 1, step=1,
+                                              hint="same seed, same scene")
+            self.random = gui.add_button("Random", icon=viser.Icon.DICE,
+                                         hint="a new random scene (the seed then moves on)")
         with gui.add_folder("Save and load"):
             self.name = gui.add_text("name", "", hint="letters, digits, space, _ . + -")
             self.save_as = gui.add_button("Save as", icon=viser.Icon.DEVICE_FLOPPY,
@@ -95,13 +75,11 @@ class EditPanel:
                              (self.undo, "undo"), (self.redo, "redo"),
                              (self.download, "download"), (self.restore, "restore"),
                              (self.random, "random")):
-            if handle is not None:
-                handle.on_click(self._simple(kind))
+            handle.on_click(self._simple(kind))
         self.save_as.on_click(self._read(self.name, "save_as"))
         self.mode.on_update(self._value("edit_mode"))
         self.upload.on_upload(self._value("upload"))
-        if self.radius is not None:
-            self.radius.on_update(self._value("radius"))
+        self.radius.on_update(self._value("radius"))
 
     def _simple(self, kind: str):
         def cb(event: Any) -> None:
@@ -133,8 +111,6 @@ class EditPanel:
 
     def show_radius(self, radius: float, extent: float) -> None:
         """The slider's range follows the field (0 .. 5 % of its size) and shows ``radius``."""
-        if self.radius is None:
-            return
         hi = float(f"{0.05 * extent:.3g}")
         step = float(f"{hi / 200:.2g}")
         if self.radius.max != hi:

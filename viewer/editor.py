@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import shapely
 
+from planner.cspace import inflated_outlines
 from planner.edit import EditStack
 from planner.problem import Problem, problem_for
 from planner.scene import Scene, SceneError
@@ -86,7 +87,7 @@ class Editor:
         self.view.show_inflated(_inflated(scene))
         panel = self.s.panels.edit
         b = scene.bounds
-        panel.show_radius(getattr(scene, "radius", 0.0), max(b[2] - b[0], b[3] - b[1]))
+        panel.show_radius(scene.radius, max(b[2] - b[0], b[3] - b[1]))
         self.show()
 
     def _gizmo_cb(self, event: Any) -> None:
@@ -255,26 +256,9 @@ def _obstacle_at(scene: Scene, p: np.ndarray) -> int | None:
 
 
 def _inflated(scene: Scene) -> list[Any]:
-    if float(getattr(scene, "radius", 0.0) or 0.0) <= 0.0:
-        return []
-    try:
-        from planner.cspace import inflated_outlines
-    except ImportError:
-        return []
-    return list(inflated_outlines(scene))
+    return list(inflated_outlines(scene)) if scene.radius > 0.0 else []
 
 
 def _problem(scene: Scene, base: Problem) -> Problem:
-    """The problem of an edited scene, rebuilt incrementally where ``problem_for`` can."""
-    if _INCREMENTAL:
-        return problem_for(scene, base=base)  # type: ignore[call-arg]
-    return problem_for(scene)
-
-
-def _incremental() -> bool:
-    import inspect
-
-    return "base" in inspect.signature(problem_for).parameters
-
-
-_INCREMENTAL = _incremental()
+    """The problem of an edited scene: links rebuilt only around what changed."""
+    return problem_for(scene, base=base)
