@@ -458,3 +458,18 @@ def test_random_button(tab, app):
     assert s.scene.to_dict()["obstacles"] != want.to_dict()["obstacles"]
     draw(browser, s, [(1.0, 1.0), (3.0, 1.0), (2.0, 3.0)], close="button")  # editable too
     wait_for(lambda: s.editor.edits == 1 or "Edit refused" in browser.notifications())
+
+
+@pytest.mark.parametrize("fmt, name", [("geojson", "maze.geojson"), ("wkt", "maze.wkt")])
+def test_upload_other_formats(tab, app, fmt, name):
+    """Whatever load_scene reads (world's GeoJSON and WKT) uploads too, loading the same."""
+    from planner.formats import scene_text
+
+    browser, s, _ = tab
+    settle(s)
+    maze = load_scene("maze")
+    upload(browser, s.panels.edit.upload, name, scene_text(maze, fmt).encode())
+    wait_for(lambda: s.entry.startswith("user/maze"))
+    settle(s)
+    assert s.scene.to_dict()["obstacles"] == maze.to_dict()["obstacles"]
+    assert (s.scene.start, s.scene.target) == (maze.start, maze.target)
