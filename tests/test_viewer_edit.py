@@ -473,3 +473,29 @@ def test_upload_other_formats(tab, app, fmt, name):
     settle(s)
     assert s.scene.to_dict()["obstacles"] == maze.to_dict()["obstacles"]
     assert (s.scene.start, s.scene.target) == (maze.start, maze.target)
+
+
+def test_dash_segments_vectorised_equals_the_loop():
+    """The vectorised dashes (an edit re-dashes every link) are the per-link loop's, bit for bit."""
+    from viewer.primitives import dash_segments
+
+    def loop(segments, dash, gap):
+        out, period = [], dash + gap
+        for a, b in np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2):
+            d = b - a
+            length = float(np.hypot(*d))
+            if length <= 1e-12:
+                continue
+            starts = np.arange(0.0, length, period)
+            u = d / length
+            out.append(np.stack([a + starts[:, None] * u,
+                                 a + np.minimum(starts + dash, length)[:, None] * u], axis=1))
+        return np.concatenate(out) if out else np.zeros((0, 2, 2))
+
+    rng = np.random.default_rng(3)
+    for n in (0, 1, 7, 500):
+        seg = rng.uniform(-50.0, 250.0, (n, 2, 2))
+        if n > 2:
+            seg[1, 1] = seg[1, 0]  # zero length: no dash
+            seg[2, 1] = seg[2, 0] + (4.3, 0.0)  # exactly one period long
+        np.testing.assert_array_equal(dash_segments(seg, 2.5, 1.8), loop(seg, 2.5, 1.8))

@@ -40,20 +40,23 @@ def dash_segments(segments: np.ndarray, dash: float, gap: float) -> np.ndarray:
     Dashes are what the paper's figure uses for free link lines; drawing them as many short
     segments in one node is the only way viser can dash a line.
     """
-    out: list[np.ndarray] = []
+    seg = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2)
     period = dash + gap
-    for a, b in np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2):
-        d = b - a
-        length = float(np.hypot(*d))
-        if length <= 1e-12:
-            continue
-        starts = np.arange(0.0, length, period)
-        ends = np.minimum(starts + dash, length)
-        u = d / length
-        out.append(np.stack([a + starts[:, None] * u, a + ends[:, None] * u], axis=1))
-    if not out:
+    a, d = seg[:, 0], seg[:, 1] - seg[:, 0]
+    length = np.hypot(d[:, 0], d[:, 1])
+    keep = length > 1e-12
+    a, d, length = a[keep], d[keep], length[keep]
+    if not len(a):
         return np.zeros((0, 2, 2))
-    return np.concatenate(out, axis=0)
+    # All links at once (forest: 464 links, ~0.1 s in a Python loop): dash k of a link starts
+    # at k * period, as np.arange(0, length, period) would place it.
+    counts = np.ceil(length / period).astype(np.int64)
+    owner = np.repeat(np.arange(len(a)), counts)
+    k = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    starts = k * period
+    ends = np.minimum(starts + dash, length[owner])
+    u = (d / length[:, None])[owner]
+    return np.stack([a[owner] + starts[:, None] * u, a[owner] + ends[:, None] * u], axis=1)
 
 
 def polygon_edges(polygons: Iterable[Any]) -> np.ndarray:
