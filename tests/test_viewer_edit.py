@@ -85,6 +85,11 @@ def test_draw_a_polygon_by_clicks(tab):
     assert s.entry.startswith("user/autosave-paper-")
     assert s.panels.scene.value == s.entry and s.entry in s.panels.scene.options
     assert s.editor.stack.can_undo and not s.panels.edit.undo.disabled
+    assert s.animate and s.run.animate  # an S/T move after the edit animates Dijkstra again
+    s.request("move", ("S", (20.0, 150.0), True), None)
+    wait_for(lambda: s.endpoints["S"] == (20.0, 150.0))
+    settle(s)
+    assert s.phase == "dijkstra"
 
 
 def test_close_by_double_click_and_button_and_cancel(tab):

@@ -125,15 +125,18 @@ class Editor:
         problem = _problem(scene, s.problem)
         if self.store is not None and self.entry is None:
             self.entry = self.store.new_autosave(scene.name)
-        self.committing = True
+        # The new route at once, the colony starting on it: planned without the Dijkstra
+        # animation (whose recorded trace costs ~0.1 s on forest); later re-plans (S/T moves)
+        # animate again as the checkbox says.
+        self.committing, animate, s.animate = True, s.animate, False
         try:
             s.load(problem, start=start, target=target,
                    entry=self.entry or f"{scene.name} (edited)")
         finally:
-            self.committing = False
+            self.committing, s.animate = False, animate
         run = s.run
         assert run is not None
-        run.skip_dijkstra()  # the new route at once; the colony starts on it
+        run.animate = animate
         self.last_edit_s = time.perf_counter() - t0
         self.edits += 1
         route = run.route
