@@ -504,3 +504,16 @@ def test_dash_segments_vectorised_equals_the_loop():
             seg[1, 1] = seg[1, 0]  # zero length: no dash
             seg[2, 1] = seg[2, 0] + (4.3, 0.0)  # exactly one period long
         np.testing.assert_array_equal(dash_segments(seg, 2.5, 1.8), loop(seg, 2.5, 1.8))
+
+
+def test_switching_scene_right_after_an_edit_autosaves_that_edit(tab, app):
+    browser, s, _ = tab
+    settle(s)
+    draw(browser, s, SQUARE)
+    entry = s.entry
+    browser.set_value(s.panels.scene, "maze")  # within the quiet interval
+    wait_for(lambda: s.scene.name == "maze")
+    path = app.store.dir / (entry.removeprefix("user/") + ".json")
+    wait_for(path.exists)
+    saved = load_scene(path)
+    assert len(saved.obstacles) == 5 and saved.start == (20.0, 180.0)  # paper's, not maze's

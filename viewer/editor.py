@@ -55,6 +55,7 @@ class Editor:
         self.last_click = (-math.inf, np.zeros(2))
         self.entry: str | None = None  # this session's autosave entry
         self.due = False  # an edit not yet autosaved
+        self.pending: tuple[Scene | None, str | None] = (None, None)  # what to autosave
         self.edits = 0
         self.last_edit_s = math.nan  # handler time of the last edit (edit -> new route)
         self.committing = False
@@ -205,8 +206,13 @@ class Editor:
 
     # ------------------------------------------------------------------ autosave
     def schedule(self) -> None:
-        """Autosave after QUIET_S without another edit (a burst of edits is written once)."""
+        """Autosave after QUIET_S without another edit (a burst of edits is written once).
+
+        The scene to write is taken now, with S and T as they are now: by the time it is
+        written (or flushed while another scene loads) the run may be another scene's.
+        """
         self.due = True
+        self.pending = (self.scene, self.entry)
         if self._timer is not None:
             self._timer.cancel()
         self._timer = threading.Timer(QUIET_S, self.s.request, ("autosave",))
@@ -215,11 +221,12 @@ class Editor:
 
     def write(self) -> None:
         """Write the autosave now if an edit is pending."""
-        if not self.due or self.store is None or self.entry is None or self.stack is None:
+        scene, entry = self.pending
+        if not self.due or self.store is None or scene is None or entry is None:
             return
         self.due = False
         try:
-            self.store.autosave(self.scene, self.entry)
+            self.store.autosave(scene, entry)
         except OSError as exc:
             log.warning("%s: autosave failed: %s", self.s.name, exc)
             self.s.notify(None, "Autosave failed", f"{self.store.dir}: {exc}")
