@@ -54,6 +54,21 @@ def best_tour_pheromone(snap: Any) -> float:
     return float(tau[np.arange(n + 1), rows, cols].mean())
 
 
+def label_anchor(path: np.ndarray, k: int, count: int) -> np.ndarray:
+    """Where corridor ``k`` of ``count`` is labelled: at fraction (k + 1) / (count + 1) of its
+    length, so the labels of corridors that run side by side do not pile up."""
+    path = np.asarray(path, dtype=float).reshape(-1, 2)
+    seg = np.hypot(*np.diff(path, axis=0).T)
+    total = float(seg.sum())
+    if len(path) < 2 or total <= 0.0:
+        return path[0]
+    at = total * (k + 1) / (count + 1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    i = int(np.clip(np.searchsorted(cum, at) - 1, 0, len(seg) - 1))
+    f = (at - cum[i]) / seg[i] if seg[i] > 0 else 0.0
+    return path[i] + f * (path[i + 1] - path[i])
+
+
 def corridor_label(k: int, snap: Any, alive: bool, leader: bool, done: bool) -> str:
     """``#k 261.38  τ 0.42``, with the winner / eliminated mark."""
     if snap is None:
@@ -130,8 +145,8 @@ class CorridorsView:
             d.set_segments(f"{LAYER}/{k}", segs, rgb, (1.25 + 0.01 * k) * u)
             label = d.nodes[f"{LAYER}/{k}/label"]
             label.text = corridor_label(k, snap, alive, k == search.leader, search.done)
-            mid = path[len(path) // 2] if len(path) > 2 else path.mean(axis=0)
-            label.position = tuple(float(v) for v in lift(mid, d.wall + 1.5 * u))
+            label.position = tuple(float(v) for v in lift(
+                label_anchor(path, k, len(search.corridors)), d.wall + 1.5 * u))
             label.visible = shown
         best = search.snapshots[search.leader]
         winner = polyline_segments(best.best_path) if best is not None else np.zeros((0, 2, 2))
@@ -157,3 +172,24 @@ def draw_corridors(drawing: Drawing, state: Any) -> None:
         view.clear()
     else:
         view.show(search, state.route.start, state.route.target)
+
+
+def status_suffix(state: Any) -> str:
+    """`` · 4 corridors, #1 leads`` for the status line (empty with K = 1)."""
+    search = getattr(state, "corridors", None)
+    if search is None:
+        return ""
+    verb = "won" if search.done else "leads"
+    return f" · {len(search.corridors)} corridors, #{search.leader} {verb}"
+
+
+def stats_rows(state: Any) -> list[tuple[str, str]]:
+    """Stats rows of a K > 1 run: the best over the corridors and which corridor has it."""
+    search = getattr(state, "corridors", None)
+    if search is None or search.best is None:
+        return []
+    alive = sum(search.alive)
+    return [(f"best of {len(search.corridors)} corridors (#{search.leader}), m",
+             f"{search.best_length:.4f} ({alive} still running)" if not search.done
+             else f"{search.best_length:.4f}"),
+            ("colony A", "the Dijkstra corridor's (#0); the others are drawn on the field")]

@@ -23,6 +23,8 @@ import viser.uplot
 from planner.race import race_summary
 from planner.run import Phase, RunState
 from viewer import colors
+from viewer.corridors import stats_rows as corridor_stats_rows
+from viewer.corridors import status_suffix
 
 PLOT_POINTS = 300
 """The convergence plot is binned to at most this many points: it is re-sent whole."""
@@ -48,11 +50,12 @@ def status_text(state: RunState | None, playing: bool, rate: float) -> str:
     if state.phase is Phase.DIJKSTRA:
         return (f"**Dijkstra** step {state.dijkstra_index} / {state.dijkstra_steps} · "
                 + ("playing" if playing else "paused: press Play or Step"))
-    it = state.iteration
+    it = state.iteration if state.corridors is None else state.corridors.iteration
+    more = status_suffix(state)
     if state.phase is Phase.DONE:
-        return f"**Iteration** {it} / {nc} · done · Play starts a new colony"
+        return f"**Iteration** {it} / {nc}{more} · done · Play starts a new colony"
     how = f"playing · {rate:.0f} it/s" if playing else "paused"
-    return f"**Iteration** {it} / {nc} · colony · {how}"
+    return f"**Iteration** {it} / {nc}{more} · colony · {how}"
 
 
 def link_names(state: RunState) -> list[str]:
@@ -105,6 +108,7 @@ def stats_markdown(state: RunState | None, revealed: bool = False,
         who = "" if state.snapshot_b is None else f"{lane} ({_variant(state, lane)}) "
         rows.append((f"{who}best (iteration {snap.best_iteration}), m",
                      f"{_fmt(snap.best_length)} ({_fmt(imp, 1)} % shorter than Dijkstra)"))
+    rows.extend(corridor_stats_rows(state))
     rows.extend(race_markdown(state, revealed, grid_optimum, grid_b))
     if revealed:
         best = state.snapshot.best_length if state.snapshot is not None else math.nan
