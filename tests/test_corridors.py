@@ -158,3 +158,31 @@ def test_no_colony_still_lists_the_corridors(capsys) -> None:
     r = json.loads(capsys.readouterr().out)
     assert len(r["corridors"]) == 3 and r["winner"] is None
     assert all(c["colony_length"] is None for c in r["corridors"])
+
+
+def test_run_steps_k_corridors_and_colony_a_stays_the_dijkstra_corridor() -> None:
+    from planner.run import Phase, Run
+
+    pr, fs, route = _route("paper")
+    params = ColonyParams(ants=5, iterations=24, corridors=4)
+    run = Run(fs, pr.scene.start, pr.scene.target, params, animate=False)
+    plain = Run(fs, pr.scene.start, pr.scene.target, params.replace(corridors=1),
+                animate=False)
+    assert run.state.corridors is None  # before the first iteration
+    while not run.finished:
+        state = run.advance()
+    assert state.phase is Phase.DONE and state.corridors.done
+    search = state.corridors
+    assert [c.link_ids for c in search.corridors][0] == route.link_ids
+    # colony A is corridor 0's colony: the same run as K = 1 up to its elimination
+    k0 = search.snapshots[0].iteration
+    for _ in range(k0):
+        ref = plain.advance().snapshot
+    assert np.array_equal(ref.history, state.snapshot.history)
+    assert len(run.history) == k0
+    # live changes reach every colony; structural ones start a new search
+    assert run.set_params(alpha=2.0) is False
+    assert all(c.params.alpha == 2.0 for c in run.search.colonies)
+    assert run.set_params(corridors=2) is True and len(run.search.corridors) == 2
+    assert run.set_params(corridors=1) is True and run.search is None
+    assert run.advance().corridors is None
