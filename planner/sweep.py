@@ -66,6 +66,21 @@ class SceneInfo:
     corridor: float
     global_opt: float
     route: Any = field(repr=False, compare=False)
+    link_lines: Any = field(default=None, repr=False, compare=False)
+    """The free space's link lines ``(L, 2, 2)``: the candidates of ``--corridors K``."""
+    corridor_portals: dict[int, list] = field(default_factory=dict, repr=False, compare=False)
+    """K -> the K candidate corridors' portals (planner/corridors), made once per K."""
+
+    def corridors_for(self, k: int) -> list:
+        """The portals (as lists) of the ``k`` candidate corridors of this scene's route."""
+        if k not in self.corridor_portals:
+            from planner.corridors import candidate_corridors
+
+            r = self.route
+            cands = candidate_corridors(self.link_lines, r.graph, r.start, r.target,
+                                        r.link_ids, k)
+            self.corridor_portals[k] = [c.portals.tolist() for c in cands]
+        return self.corridor_portals[k]
 
 
 @dataclass
@@ -120,13 +135,30 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     for index, seed in task["runs"]:
         params = ColonyParams.from_dict({**task["params"], "seed": seed})
         c1 = time.process_time()
-        r = run_colony(task["start"], task["target"], portals, scene.obstacles, params)
+        if "corridors" in task:
+            r = _run_corridors(task, scene, params)
+        else:
+            r = run_colony(task["start"], task["target"], portals, scene.obstacles, params)
         out.append({"run_index": index, "seed": seed, "length": r["length"],
                     "best_iteration": r["best_iteration"], "iterations": r["iterations"],
                     "restarts": r["restarts"], "history": r["history"],
                     "elapsed_s": r["elapsed_s"], "cpu_s": time.process_time() - c1})
     return {"results": out, "wall_s": time.perf_counter() - t0,
             "cpu_s": time.process_time() - c0}
+
+
+def _run_corridors(task: dict[str, Any], scene: Any, params: Any) -> dict[str, Any]:
+    """One run of ``--corridors K`` on the candidates the parent made (planner/corridors)."""
+    import numpy as np
+
+    from planner.corridors import Corridor, run_corridors
+
+    cands = []
+    for rank, p in enumerate(task["corridors"]):
+        portals = np.asarray(p, dtype=float).reshape(-1, 2, 2)
+        cands.append(Corridor(rank, (), portals, float("nan")))
+    aco, _ = run_corridors(task["start"], task["target"], cands, scene.obstacles, params)
+    return aco
 
 
 def _ignore_sigint() -> None:
@@ -299,15 +331,15 @@ def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
         if h in seen:
             continue  # the same scene twice would only repeat its runs
         seen.add(h)
-        route = plan_route(build_free_space(configuration_scene(scene)), scene.start,
-                           scene.target)
+        fs = build_free_space(configuration_scene(scene))
+        route = plan_route(fs, scene.start, scene.target)
         nan = float("nan")
         out.append(SceneInfo(
             name=scene.name, hash=h, data=data, links=len(route.portals),
             dijkstra=route.dijkstra.length if route.reachable else nan,
             corridor=route.corridor.length if route.reachable and route.corridor else nan,
             global_opt=route.global_opt.length if route.reachable and route.global_opt
-            else nan, route=route))
+            else nan, route=route, link_lines=fs.links))
     return out
 
 
@@ -433,6 +465,8 @@ def _execute(work: deque, store: StudyStore, study: Study, workers: int,
                     task = {"scene": s.data, "hash": s.hash, "start": list(s.route.start),
                             "target": list(s.route.target),
                             "portals": s.route.portals.tolist(), "params": v, "runs": chunk}
+                    if v.get("corridors", 1) > 1:  # --corridors K: the K candidates' portals
+                        task["corridors"] = s.corridors_for(int(v["corridors"]))
                     try:
                         fut = backend.submit(task)
                     except BrokenProcessPool:  # the pool broke since the last wait

@@ -186,3 +186,21 @@ def test_run_steps_k_corridors_and_colony_a_stays_the_dijkstra_corridor() -> Non
     assert run.set_params(corridors=2) is True and len(run.search.corridors) == 2
     assert run.set_params(corridors=1) is True and run.search is None
     assert run.advance().corridors is None
+
+
+def test_sweep_runs_k_corridors_from_the_parents_candidates() -> None:
+    from planner.sweep import load_scenes, run_task
+
+    info = load_scenes(["paper"])[0]
+    portals = info.corridors_for(3)
+    assert len(portals) == 3 and portals[0] == info.route.portals.tolist()
+    params = ColonyParams(ants=5, iterations=30, corridors=3)
+    base = {k: v for k, v in params.to_dict().items() if k != "seed"}
+    task = {"scene": info.data, "hash": info.hash + "-k3", "start": list(info.route.start),
+            "target": list(info.route.target), "portals": portals[0], "params": base,
+            "runs": [[0, 4]], "corridors": portals}
+    got = run_task(task)["results"][0]
+    pr, fs, route = _route("paper")
+    aco, _ = run_corridors(route.start, route.target, _candidates(fs, route, 3),
+                           pr.scene.obstacles, params.replace(seed=4))
+    assert got["length"] == aco["length"] and got["history"] == aco["history"]
