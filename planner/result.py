@@ -68,5 +68,17 @@ def result_dict(scene: Scene, links: np.ndarray, state: RunState,
         res["colony"] = _colony(state.snapshot, state.params)
     if state.snapshot_b is not None and state.params_b is not None:
         res["colony_b"] = _colony(state.snapshot_b, state.params_b)
+    search = state.corridors
+    if search is not None:  # --corridors K > 1: every corridor tried and the leader
+        res["corridors"] = [{
+            "rank": c.rank,
+            "links": [int(i) + 1 for i in c.link_ids],
+            "estimate": _num(c.estimate),
+            "alive": bool(alive),
+            "colony_length": None if snap is None else _num(snap.best_length),
+            "iterations": 0 if snap is None else int(snap.iteration),
+            "best_path": None if snap is None else np.asarray(snap.best_path).tolist(),
+        } for c, snap, alive in zip(search.corridors, search.snapshots, search.alive)]
+        res["winner"] = int(search.leader)
     out["results"] = res
     return out

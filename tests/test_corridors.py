@@ -204,3 +204,25 @@ def test_sweep_runs_k_corridors_from_the_parents_candidates() -> None:
     aco, _ = run_corridors(route.start, route.target, _candidates(fs, route, 3),
                            pr.scene.obstacles, params.replace(seed=4))
     assert got["length"] == aco["length"] and got["history"] == aco["history"]
+
+
+def test_export_holds_the_corridors_of_a_k_run() -> None:
+    from planner.result import result_dict
+    from planner.run import Run
+
+    pr, fs, _ = _route("paper")
+    run = Run(fs, pr.scene.start, pr.scene.target,
+              ColonyParams(ants=5, iterations=8, corridors=3), animate=False)
+    while not run.finished:
+        run.advance()
+    data = json.loads(json.dumps(result_dict(pr.scene, fs.links, run.state, run.start,
+                                             run.target)))
+    res = data["results"]
+    assert [c["rank"] for c in res["corridors"]] == [0, 1, 2]
+    assert res["winner"] == run.state.corridors.leader
+    win = res["corridors"][res["winner"]]
+    assert win["colony_length"] == min(c["colony_length"] for c in res["corridors"])
+    assert sum(c["alive"] for c in res["corridors"]) == 1
+    assert "corridors" not in result_dict(pr.scene, fs.links, Run(
+        fs, pr.scene.start, pr.scene.target, animate=False).state, run.start,
+        run.target)["results"]
