@@ -45,8 +45,7 @@ SEEDS = (0, 1, 2)
 def solve(fs, route, params: ColonyParams) -> dict:
     """One run: candidates and colonies, with their CPU and wall times."""
     c0, w0 = time.process_time(), time.perf_counter()
-    cands = candidate_corridors(fs.links, route.graph, route.start, route.target,
-                                route.link_ids, params.corridors)
+    cands = candidate_corridors(fs, route, params.corridors)
     c1, w1 = time.process_time(), time.perf_counter()
     aco, rows = run_corridors(route.start, route.target, cands, fs.scene.obstacles, params)
     c2, w2 = time.process_time(), time.perf_counter()

@@ -329,8 +329,7 @@ def _add_corridors(result: dict[str, Any], fs: Any, route: Any, obstacles: Any, 
     from planner.corridors import candidate_corridors, run_corridors
     from planner.optimum import corridor_optimum
 
-    cands = candidate_corridors(fs.links, route.graph, route.start, route.target,
-                                route.link_ids, params.corridors)
+    cands = candidate_corridors(fs, route, params.corridors)
     if colony:
         result["aco"], rows = run_corridors(route.start, route.target, cands, obstacles, params)
     else:

@@ -81,48 +81,81 @@ def pilot_iterations(iterations: int, count: int) -> int:
 
 
 class _FineGraph:
-    """The midpoint graph with ``len(POSITIONS)`` points per link, as edge arrays.
+    """The crossing graph: ``len(POSITIONS)`` points per link and direction, as edge arrays.
 
-    Product node ``i P + p`` is position p of link i; S is ``n P``, T is ``n P + 1``. Each
-    product edge remembers the pair of link-level nodes (the midpoint graph's indices: links
-    0..n-1, S = n, T = n + 1) it belongs to, so Yen can remove link-level nodes and edges.
+    Node ``(2 l + d) P + p`` is position p of link l, crossed *into* its cell
+    ``link_cells[l][d]``; S is ``2 n P``, T is ``2 n P + 1``. From a node that entered cell c,
+    edges lead to every point of every other link of c, crossed out of c. So every path
+    crosses each link it lists (it never touches a link and turns back into the same cell,
+    which the midpoint graph allows and which is never shorter), and its length is that of a
+    free polyline through its links (each step lies in one convex cell). Each edge remembers
+    its link-level pair (links 0..n-1, S = n, T = n + 1), so Yen can remove link-level nodes
+    and edges.
     """
 
-    def __init__(self, links: np.ndarray, graph: Any, start: Sequence[float],
-                 target: Sequence[float]) -> None:
+    def __init__(self, free_space: Any, start: Sequence[float], target: Sequence[float]
+                 ) -> None:
+        links = np.asarray(free_space.links, dtype=float).reshape(-1, 2, 2)
         n = len(links)
         P = len(POSITIONS)
         lam = np.asarray(POSITIONS)
-        pts = links[:, 0, None, :] + (links[:, 1] - links[:, 0])[:, None, :] * lam[None, :, None]
-        self.points = np.vstack([pts.reshape(-1, 2), [start], [target]])
+        self.link_points = (links[:, 0, None, :]
+                            + (links[:, 1] - links[:, 0])[:, None, :] * lam[None, :, None])
+        self.start = np.asarray(start, dtype=float)
+        self.target = np.asarray(target, dtype=float)
         self.n, self.P = n, P
-        self.s, self.t = n * P, n * P + 1
-        e = np.asarray(graph.edges, dtype=np.intp).reshape(-1, 2)
-        e.sort(axis=1)  # links (< n) first, then S (n), then T (n + 1)
+        self.s, self.t = 2 * n * P, 2 * n * P + 1
+        self.size = 2 * n * P + 2
+        link_cells: list[list[int]] = [[] for _ in range(n)]
+        for c, ids in enumerate(free_space.cell_links):
+            for i in ids:
+                link_cells[i].append(c)
+        s_cells = set(free_space.cells_at(start))
+        t_cells = set(free_space.cells_at(target))
+        # link-level steps (from link, its direction, to link, its direction); -1 = S / T
+        steps: list[tuple[int, int, int, int]] = []
+        for c, ids in enumerate(free_space.cell_links):
+            out = [(j, 1 - link_cells[j].index(c)) for j in ids if len(link_cells[j]) == 2]
+            for i in ids:
+                d_in = link_cells[i].index(c)
+                steps += [(i, d_in, j, dj) for j, dj in out if j != i]
+            if c in s_cells:
+                steps += [(-1, 0, j, dj) for j, dj in out]
+            if c in t_cells:
+                steps += [(i, link_cells[i].index(c), -1, 0) for i in ids]
+        steps = sorted(set(steps))
+        st = np.asarray(steps, dtype=np.intp).reshape(-1, 4)
         ar = np.arange(P)
-        groups = []
-        both = e[e[:, 1] < n]  # link - link: P x P product edges
-        groups.append((both[:, None, None, 0], both[:, None, None, 1],
-                       both[:, 0, None, None] * P + ar[None, :, None],
-                       both[:, 1, None, None] * P + ar[None, None, :]))
-        one = e[(e[:, 0] < n) & (e[:, 1] >= n)]  # link - S/T: P product edges
-        groups.append((one[:, 0, None], one[:, 1, None], one[:, 0, None] * P + ar[None, :],
-                       one[:, 1, None] - n + self.s))
-        st = e[e[:, 0] >= n]  # S - T (one cell holds both)
-        groups.append((st[:, 0], st[:, 1], st[:, 0] - n + self.s, st[:, 1] - n + self.s))
-        flat = [[np.broadcast_to(a, np.broadcast_shapes(*(x.shape for x in g))).ravel()
-                 for a in g] for g in groups]
-        self.lu, self.lv, self.eu, self.ev = (np.concatenate([f[k] for f in flat])
-                                              for k in range(4))
-        d = self.points[self.eu] - self.points[self.ev]
+        pts = np.vstack([self.link_points.repeat(2, axis=0).reshape(-1, 2),
+                         self.start, self.target])
+        inner = st[(st[:, 0] >= 0) & (st[:, 2] >= 0)]
+        from_s = st[st[:, 0] < 0]
+        to_t = st[st[:, 2] < 0]
+        groups = [
+            (inner[:, 0, None, None], inner[:, 2, None, None],
+             (2 * inner[:, 0, None, None] + inner[:, 1, None, None]) * P + ar[None, :, None],
+             (2 * inner[:, 2, None, None] + inner[:, 3, None, None]) * P + ar[None, None, :]),
+            (np.full((len(from_s), 1), n), from_s[:, 2, None], np.full((len(from_s), 1), self.s),
+             (2 * from_s[:, 2, None] + from_s[:, 3, None]) * P + ar[None, :]),
+            (to_t[:, 0, None], np.full((len(to_t), 1), n + 1),
+             (2 * to_t[:, 0, None] + to_t[:, 1, None]) * P + ar[None, :],
+             np.full((len(to_t), 1), self.t)),
+        ]
+        flat = [[np.broadcast_to(x, np.broadcast_shapes(*(y.shape for y in g))).ravel()
+                 for x in g] for g in groups]
+        lu, lv, eu, ev = (np.concatenate([f[k] for f in flat]).astype(np.intp)
+                          for k in range(4))
+        if s_cells & t_cells:  # one cell holds both: the straight step S -> T
+            lu, lv = np.append(lu, n), np.append(lv, n + 1)
+            eu, ev = np.append(eu, self.s), np.append(ev, self.t)
+        self.points = pts
+        d = pts[eu] - pts[ev]
         # a zero-length edge (two links sharing a vertex) must stay an edge for csgraph
         w = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
-        self.size = n * P + 2
         # one CSR layout for every search; a removed edge gets weight inf (csgraph then
         # never relaxes it), so a spur search costs one data copy, not a matrix build
-        order = np.lexsort((self.ev, self.eu))
-        self.eu, self.ev, self.lu, self.lv, self.w = (
-            a[order] for a in (self.eu, self.ev, self.lu, self.lv, w))
+        order = np.lexsort((ev, eu))
+        self.eu, self.ev, self.lu, self.lv, self.w = (x[order] for x in (eu, ev, lu, lv, w))
         self._indptr = np.searchsorted(self.eu, np.arange(self.size + 1)).astype(np.int32)
         self._indices = self.ev.astype(np.int32)
 
@@ -132,13 +165,13 @@ class _FineGraph:
             return self.n
         if node == self.t:
             return self.n + 1
-        return node // self.P
+        return node // (2 * self.P)
 
     def shortest(self, source: int, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distances and predecessors from ``source`` over the edges where ``keep``."""
         data = np.where(keep, self.w, np.inf)
         m = csr_matrix((data, self._indices, self._indptr), shape=(self.size, self.size))
-        return csgraph_dijkstra(m, directed=False, indices=source, return_predecessors=True)
+        return csgraph_dijkstra(m, directed=True, indices=source, return_predecessors=True)
 
 
 def _path_to(pred: np.ndarray, source: int, node: int) -> list[int]:
@@ -157,46 +190,44 @@ def _sequence_length(points: np.ndarray, path: Sequence[int]) -> float:
 
 
 def _estimate(fine: _FineGraph, link_ids: Sequence[int]) -> float:
-    """Shortest path of the finer graph through exactly these links (a layered DP)."""
-    P = fine.P
-    prev_pts = fine.points[[fine.s]]
+    """Shortest polyline through exactly these links on the finer points (a layered DP)."""
+    prev_pts = fine.start[None, :]
     cost = np.zeros(1)
     for i in link_ids:
-        pts = fine.points[i * P: (i + 1) * P]
+        pts = fine.link_points[i]
         d = np.hypot(*(pts[None, :, :] - prev_pts[:, None, :]).transpose(2, 0, 1))
         cost = (cost[:, None] + d).min(axis=0)
         prev_pts = pts
-    d = np.hypot(*(fine.points[fine.t] - prev_pts).T)
+    d = np.hypot(*(fine.target - prev_pts).T)
     return float((cost + d).min())
 
 
-def candidate_corridors(links: np.ndarray, graph: Any, start: Sequence[float],
-                        target: Sequence[float], dijkstra_links: Sequence[int],
-                        count: int) -> tuple[Corridor, ...]:
+def candidate_corridors(free_space: Any, route: Any, count: int) -> tuple[Corridor, ...]:
     """Up to ``count`` distinct corridors: the Dijkstra one first, then Yen's order.
 
     Args:
-        links: the free space's link lines ``(L, 2, 2)``.
-        graph: the route's :class:`~planner.graph.MidpointGraph` (S and T attached).
-        start, target: S and T.
-        dijkstra_links: the Dijkstra route's 0-based links (corridor 0).
+        free_space: the scene's :class:`~planner.freespace.FreeSpace` (links and cells).
+        route: the query's :class:`~planner.route.Route` (its midpoint graph with S and T,
+            and the Dijkstra route's links: corridor 0).
         count: K >= 1.
 
-    Fewer come back when S and T are joined by fewer simple link sequences.
+    Candidates are simple (no link twice) and cross every link they list (the crossing
+    graph cannot touch a link and turn back). Fewer come back when S and T are joined by
+    fewer such link sequences.
     """
-    links = np.asarray(links, dtype=float).reshape(-1, 2, 2)
-    fine = _FineGraph(links, graph, start, target)
+    links = np.asarray(free_space.links, dtype=float).reshape(-1, 2, 2)
+    fine = _FineGraph(free_space, route.start, route.target)
 
     def make(rank: int, ids: Sequence[int]) -> Corridor:
         portals = links[list(ids)].copy() if len(ids) else np.zeros((0, 2, 2))
         portals.setflags(write=False)
         return Corridor(rank, tuple(int(i) for i in ids), portals, _estimate(fine, ids))
 
-    out = [make(0, tuple(dijkstra_links))]
+    out = [make(0, tuple(route.link_ids))]
     if count <= 1:
         return tuple(out)
     seen = {out[0].link_ids}
-    for ids in _yen(fine, count + 1):
+    for ids in _yen(fine, 2 * count + 4):
         if ids not in seen:
             seen.add(ids)
             out.append(make(len(out), ids))
@@ -208,7 +239,8 @@ def candidate_corridors(links: np.ndarray, graph: Any, start: Sequence[float],
 def _yen(fine: _FineGraph, count: int):
     """Yen's K shortest simple paths of the finer graph, distinct as link sequences.
 
-    Yields link-id tuples (S and T stripped) in order of their finer-graph length. A path's
+    Yields link-id tuples (S and T stripped) in order of their finer-graph length, at most
+    ``count`` paths accepted (the caller stops earlier when it has enough). A path's
     identity is its link sequence: the spur step removes link-level nodes and edges, so two
     paths that differ only in where they cross the same links count once.
     """

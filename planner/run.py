@@ -403,8 +403,7 @@ class Run:
         self._drop_colonies()
         route = self.route
         if self.params.corridors > 1 and route is not None:
-            cands = candidate_corridors(self.free_space.links, route.graph, route.start,
-                                        route.target, route.link_ids, self.params.corridors)
+            cands = candidate_corridors(self.free_space, route, self.params.corridors)
             self.search = CorridorSearch(route.start, route.target, cands,
                                          self.free_space.scene.obstacles, self.params)
             self.colony = self.search.colonies[0]

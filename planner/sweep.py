@@ -66,8 +66,8 @@ class SceneInfo:
     corridor: float
     global_opt: float
     route: Any = field(repr=False, compare=False)
-    link_lines: Any = field(default=None, repr=False, compare=False)
-    """The free space's link lines ``(L, 2, 2)``: the candidates of ``--corridors K``."""
+    free_space: Any = field(default=None, repr=False, compare=False)
+    """The scene's free space: the candidates of ``--corridors K`` come from it."""
     corridor_portals: dict[int, list] = field(default_factory=dict, repr=False, compare=False)
     """K -> the K candidate corridors' portals (planner/corridors), made once per K."""
 
@@ -76,9 +76,7 @@ class SceneInfo:
         if k not in self.corridor_portals:
             from planner.corridors import candidate_corridors
 
-            r = self.route
-            cands = candidate_corridors(self.link_lines, r.graph, r.start, r.target,
-                                        r.link_ids, k)
+            cands = candidate_corridors(self.free_space, self.route, k)
             self.corridor_portals[k] = [c.portals.tolist() for c in cands]
         return self.corridor_portals[k]
 
@@ -339,7 +337,7 @@ def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
             dijkstra=route.dijkstra.length if route.reachable else nan,
             corridor=route.corridor.length if route.reachable and route.corridor else nan,
             global_opt=route.global_opt.length if route.reachable and route.global_opt
-            else nan, route=route, link_lines=fs.links))
+            else nan, route=route, free_space=fs))
     return out
 
 

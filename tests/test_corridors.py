@@ -32,8 +32,7 @@ def _route(name: str):
 
 
 def _candidates(fs, route, k: int):
-    return candidate_corridors(fs.links, route.graph, route.start, route.target,
-                               route.link_ids, k)
+    return candidate_corridors(fs, route, k)
 
 
 def test_candidates_are_distinct_simple_link_sequences_of_the_cell_graph() -> None:
