@@ -7,11 +7,12 @@ from S to T) and returns the best path over all of them:
 1. **Candidates** (:func:`candidate_corridors`): corridor 0 is always the Dijkstra corridor
    (the paper's). The others are the next shortest link sequences of a *finer* MAKLINK graph
    (Yen's K shortest simple paths, identity = the link sequence): every link line carries
-   ``POSITIONS`` points (its two ends and its midpoint) instead of its midpoint only, and two
-   points are joined when their links bound a common convex cell. Link ends are obstacle
-   vertices, so a path of this graph can hug the corners the way a shortest path does; on the
-   midpoint graph of a forest of obstacles the K shortest paths are near copies of one
-   another (docs/algorithm.md, "Corridors", has the measurements).
+   ``POSITIONS`` points (its two ends and three inner points) per direction of crossing
+   instead of its midpoint only, and a point that entered a convex cell is joined to the
+   points of the cell's other links (:class:`_FineGraph`, the crossing graph). Link ends are
+   obstacle vertices, so a path of this graph can hug the corners the way a shortest path
+   does; on the midpoint graph of a forest of obstacles the K shortest paths are near copies
+   of one another (docs/algorithm.md, "Corridors", has the measurements).
 2. **Budget** (:class:`CorridorSearch`): successive halving, so K corridors cost about twice
    one colony, not K times. Every corridor gets a colony with the run's parameters; all step
    in lockstep until iteration ``pilot``; then the better half (by the colony's own best
@@ -390,10 +391,14 @@ class CorridorSearch:
         return snap
 
     def set_params(self, **changes: Any) -> bool:
-        """Apply live changes to every colony; True if any restarted (then all did).
+        """Apply live (non-structural) changes to every colony; returns False (none restarts).
 
-        A structural change (grid, seed, ...) is the caller's to handle by building a new
-        search: this method refuses it with ValueError, so colonies never fall out of step.
+        A structural change (grid, seed, corridors, ...) is the caller's to handle by building
+        a new search: this method refuses it with ValueError, so colonies never fall out of
+        step.
+
+        Raises:
+            ValueError: for a structural change, an unknown name or an out-of-range value.
         """
         new = self._params.replace(**changes)
         if self._params.changed_structural(new):
