@@ -85,6 +85,11 @@ def test_draw_a_polygon_by_clicks(tab):
     assert s.entry.startswith("user/autosave-paper-")
     assert s.panels.scene.value == s.entry and s.entry in s.panels.scene.options
     assert s.editor.stack.can_undo and not s.panels.edit.undo.disabled
+    assert s.animate and s.run.animate  # an S/T move after the edit animates Dijkstra again
+    s.request("move", ("S", (20.0, 150.0), True), None)
+    wait_for(lambda: s.endpoints["S"] == (20.0, 150.0))
+    settle(s)
+    assert s.phase == "dijkstra"
 
 
 def test_close_by_double_click_and_button_and_cancel(tab):
@@ -400,3 +405,115 @@ def test_robot_radius_slider(tab, caplog):
     s.request("radius", float("nan"), None)
     settle(s)
     assert s.scene.radius == 0.0 and s.alive and s.errors == 0
+
+
+def test_cli_serve_scenes_dir_reaches_the_server(monkeypatch, tmp_path):
+    import viewer.app
+    from planner.cli import main
+
+    seen = {}
+
+    def fake_run_server(scene, **kw):
+        seen.update(kw, scene=scene)
+        return 0
+
+    monkeypatch.setattr(viewer.app, "run_server", fake_run_server)
+    assert main(["serve", "paper", "--port", "0", "--scenes-dir", str(tmp_path)]) == 0
+    assert seen["scenes_dir"] == str(tmp_path)
+
+
+def test_shared_session_edits(tmp_path):
+    """--shared: one tab's edit is every tab's scene."""
+    from viewer.app import start_server
+
+    app = start_server("paper", port=0, shared=True, scenes_dir=tmp_path)
+    try:
+        b1, s, _ = connect(app)
+        b2, s2, _ = connect(app)
+        assert s is s2
+        settle(s)
+        draw(b1, s, SQUARE)
+        assert n_obstacles(s) == 5
+        wait_for(lambda: b2.has_node("/antlink/obstacles/4"))  # the other tab sees it
+        b1.close()
+        b2.close()
+    finally:
+        app.stop()
+
+
+def test_random_button(tab, app):
+    browser, s, _ = tab
+    settle(s)
+    panel = s.panels.edit
+    browser.set_value(panel.random_n, 8)
+    wait_for(lambda: panel.random_n.value == 8)
+    browser.click(panel.random)
+    wait_for(lambda: s.entry.startswith("user/autosave-random-8-1-"))
+    settle(s)
+    from planner.randomscene import random_scene
+
+    want = random_scene(8, 1)
+    assert s.scene.to_dict()["obstacles"] == want.to_dict()["obstacles"]  # same seed, same
+    assert panel.random_seed.value == 2  # the next click gives another scene
+    assert s.entry in s.panels.scene.options
+    assert (app.store.dir / (s.entry.removeprefix("user/") + ".json")).exists()
+    browser.click(panel.random)
+    wait_for(lambda: s.entry.startswith("user/autosave-random-8-2-"))
+    settle(s)
+    assert s.scene.to_dict()["obstacles"] != want.to_dict()["obstacles"]
+    draw(browser, s, [(1.0, 1.0), (3.0, 1.0), (2.0, 3.0)], close="button")  # editable too
+    wait_for(lambda: s.editor.edits == 1 or "Edit refused" in browser.notifications())
+
+
+@pytest.mark.parametrize("fmt, name", [("geojson", "maze.geojson"), ("wkt", "maze.wkt")])
+def test_upload_other_formats(tab, app, fmt, name):
+    """Whatever load_scene reads (world's GeoJSON and WKT) uploads too, loading the same."""
+    from planner.formats import scene_text
+
+    browser, s, _ = tab
+    settle(s)
+    maze = load_scene("maze")
+    upload(browser, s.panels.edit.upload, name, scene_text(maze, fmt).encode())
+    wait_for(lambda: s.entry.startswith("user/maze"))
+    settle(s)
+    assert s.scene.to_dict()["obstacles"] == maze.to_dict()["obstacles"]
+    assert (s.scene.start, s.scene.target) == (maze.start, maze.target)
+
+
+def test_dash_segments_vectorised_equals_the_loop():
+    """The vectorised dashes (an edit re-dashes every link) are the per-link loop's, bit for bit."""
+    from viewer.primitives import dash_segments
+
+    def loop(segments, dash, gap):
+        out, period = [], dash + gap
+        for a, b in np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2):
+            d = b - a
+            length = float(np.hypot(*d))
+            if length <= 1e-12:
+                continue
+            starts = np.arange(0.0, length, period)
+            u = d / length
+            out.append(np.stack([a + starts[:, None] * u,
+                                 a + np.minimum(starts + dash, length)[:, None] * u], axis=1))
+        return np.concatenate(out) if out else np.zeros((0, 2, 2))
+
+    rng = np.random.default_rng(3)
+    for n in (0, 1, 7, 500):
+        seg = rng.uniform(-50.0, 250.0, (n, 2, 2))
+        if n > 2:
+            seg[1, 1] = seg[1, 0]  # zero length: no dash
+            seg[2, 1] = seg[2, 0] + (4.3, 0.0)  # exactly one period long
+        np.testing.assert_array_equal(dash_segments(seg, 2.5, 1.8), loop(seg, 2.5, 1.8))
+
+
+def test_switching_scene_right_after_an_edit_autosaves_that_edit(tab, app):
+    browser, s, _ = tab
+    settle(s)
+    draw(browser, s, SQUARE)
+    entry = s.entry
+    browser.set_value(s.panels.scene, "maze")  # within the quiet interval
+    wait_for(lambda: s.scene.name == "maze")
+    path = app.store.dir / (entry.removeprefix("user/") + ".json")
+    wait_for(path.exists)
+    saved = load_scene(path)
+    assert len(saved.obstacles) == 5 and saved.start == (20.0, 180.0)  # paper's, not maze's
