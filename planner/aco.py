@@ -386,6 +386,14 @@ class Colony:
             raise RuntimeError("colony has no iterations")
         return snap
 
+    def run_until(self, iteration: int) -> ColonySnapshot:
+        """Run up to ``iteration`` (at most Nc, at least one step) and return its snapshot:
+        the same run as stepping there, without a snapshot per iteration."""
+        self._advance(min(max(iteration, self._iteration, 1), self._params.iterations))
+        snap = self.snapshot
+        assert snap is not None
+        return snap
+
     def run(self) -> ColonySnapshot:
         """Run the remaining iterations and return the final snapshot."""
         self._advance(self._params.iterations)

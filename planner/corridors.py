@@ -40,8 +40,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
 from planner.aco import Colony, ColonySnapshot
 from planner.params import ColonyParams
@@ -170,6 +168,10 @@ class _FineGraph:
 
     def shortest(self, source: int, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distances and predecessors from ``source`` over the edges where ``keep``."""
+        # scipy is imported here, not with the module: solve with K = 1 never needs it
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
+
         data = np.where(keep, self.w, np.inf)
         m = csr_matrix((data, self._indices, self._indptr), shape=(self.size, self.size))
         return csgraph_dijkstra(m, directed=True, indices=source, return_predecessors=True)
@@ -384,11 +386,19 @@ class CorridorSearch:
         return self.snapshot
 
     def run(self) -> CorridorSnapshot:
-        """Step to the end and return the final snapshot."""
-        snap = self.step()
-        while not self.done:
-            snap = self.step()
-        return snap
+        """Run to the end and return the final snapshot: the same as stepping there, but each
+        colony runs straight to the next elimination (no snapshot per iteration)."""
+        nc = self._params.iterations
+        while True:
+            alive = [i for i, a in enumerate(self._alive) if a]
+            until = nc if len(alive) == 1 else min(self._next_cut, nc)
+            for i in alive:
+                self._snaps[i] = self.colonies[i].run_until(until)
+            self._iteration = max(self._snaps[i].iteration for i in alive)  # type: ignore
+            if self._iteration >= self._next_cut and len(alive) > 1:
+                self._eliminate()
+            if self.done:
+                return self.snapshot
 
     def set_params(self, **changes: Any) -> bool:
         """Apply live (non-structural) changes to every colony; returns False (none restarts).
