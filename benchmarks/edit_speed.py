@@ -1,6 +1,6 @@
 """Speed of an edit: new link lines, cells and Dijkstra route after one change to a scene.
 
-    python benchmarks/edit_speed.py [--edits 8] [--scenes paper forest] [--seed 1]
+    python benchmarks/edit_speed.py [--edits 8] [--scenes paper forest forest-150] [--seed 1]
 
 What the viewer needs right after an edit is timed: ``problem_for(edited, base=problem)``
 (link lines rebuilt around the change, reusing the base's free space: ``planner.linkmemo``)
@@ -63,6 +63,20 @@ def edit(data: dict, kind: str, rng: np.random.Generator) -> dict:
     return out
 
 
+def _scene(name: str):  # noqa: ANN202 - a Scene
+    """A shipped scene, or ``forest-N``: ``make_forest(seed=1000 + N, count=N)`` (as in
+    core_speed.py) in the shipped forest's 200 m field."""
+    from planner.scene import load_scene, scene_from_dict
+
+    if name.startswith("forest-"):
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from make_scenes import make_forest
+
+        count = int(name.split("-", 1)[1])
+        return scene_from_dict(make_forest(seed=1000 + count, count=count), source=name)
+    return load_scene(name)
+
+
 def measure(name: str, edits: int, seed: int) -> list[dict]:
     """Time ``edits`` edits of each kind on a shipped scene."""
     import scipy.spatial  # noqa: F401 - imported once by any automatic build; not an edit's cost
@@ -71,9 +85,9 @@ def measure(name: str, edits: int, seed: int) -> list[dict]:
     from planner.freespace import build_free_space
     from planner.problem import problem_for
     from planner.route import plan_route
-    from planner.scene import SceneError, load_scene, scene_from_dict
+    from planner.scene import SceneError, scene_from_dict
 
-    shipped = load_scene(name)
+    shipped = _scene(name)
     base = problem_for(shipped)
     if shipped.links is not None:
         # The viewer's first edit of a hand-drawn scene builds automatic links from scratch;
@@ -122,7 +136,8 @@ def measure(name: str, edits: int, seed: int) -> list[dict]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--edits", type=int, default=8, help="edits of each kind per scene")
-    ap.add_argument("--scenes", nargs="*", default=["paper", "forest"])
+    ap.add_argument("--scenes", nargs="*", default=["paper", "forest", "forest-150"],
+                    help="shipped scene names, or forest-N (N random obstacles, 200 m field)")
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
     rows = []
@@ -141,12 +156,13 @@ def main() -> int:
                    (r["kind"] == kind or (kind == "all edits" and r["kind"] in KINDS))]
             cpu = [1e3 * r["cpu"] for r in sel]
             wall = [1e3 * r["wall"] for r in sel]
-            full = [1e3 * r["full_cpu"] for r in sel]
+            full = [1e3 * r["full_cpu"] for r in sel if r["full_cpu"] == r["full_cpu"]]
             links = statistics.median([r["links"] for r in sel])
+            scratch = f"{statistics.median(full):.1f}" if full else "-"
             print(f"| {name} | {kind} | {len(sel)} | {links:.0f} | "
                   f"{statistics.median(cpu):.1f} / {max(cpu):.1f} | "
                   f"{statistics.median(wall):.1f} / {max(wall):.1f} | "
-                  f"{statistics.median(full):.1f} |")
+                  f"{scratch} |")
     return 0
 
 
