@@ -35,7 +35,7 @@ PALETTE: tuple[colors.Rgb, ...] = (
 
 
 def _pale(rgb: colors.Rgb) -> colors.Rgb:
-    return tuple(int(c + 0.6 * (235 - c)) for c in rgb)  # type: ignore[return-value]
+    return tuple(int(c + 0.35 * (235 - c)) for c in rgb)  # type: ignore[return-value]
 
 
 def best_tour_pheromone(snap: Any) -> float:
