@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import shapely
 
+from planner.cspace import inflated_outlines
 from planner.edit import EditStack
 from planner.problem import Problem, problem_for
 from planner.scene import Scene, SceneError
@@ -54,6 +55,7 @@ class Editor:
         self.last_click = (-math.inf, np.zeros(2))
         self.entry: str | None = None  # this session's autosave entry
         self.due = False  # an edit not yet autosaved
+        self.pending: tuple[Scene | None, str | None] = (None, None)  # what to autosave
         self.edits = 0
         self.last_edit_s = math.nan  # handler time of the last edit (edit -> new route)
         self.committing = False
@@ -75,8 +77,8 @@ class Editor:
     def scene_loaded(self, scene: Scene) -> None:
         """Session.load built a scene: new nodes; a new stack unless an edit loaded it."""
         d = self.s.drawing
-        self.view.build(scene.bounds, d.unit, d.wall)
-        self.view.gizmo.on_update(self._gizmo_cb)
+        if self.view.build(scene.bounds, d.unit, d.wall):
+            self.view.gizmo.on_update(self._gizmo_cb)
         if not self.committing:
             self.flush()
             self.stack = EditStack(scene)
@@ -86,7 +88,7 @@ class Editor:
         self.view.show_inflated(_inflated(scene))
         panel = self.s.panels.edit
         b = scene.bounds
-        panel.show_radius(getattr(scene, "radius", 0.0), max(b[2] - b[0], b[3] - b[1]))
+        panel.show_radius(scene.radius, max(b[2] - b[0], b[3] - b[1]))
         self.show()
 
     def _gizmo_cb(self, event: Any) -> None:
@@ -124,15 +126,18 @@ class Editor:
         problem = _problem(scene, s.problem)
         if self.store is not None and self.entry is None:
             self.entry = self.store.new_autosave(scene.name)
-        self.committing = True
+        # The new route at once, the colony starting on it: planned without the Dijkstra
+        # animation (whose recorded trace costs ~0.1 s on forest); later re-plans (S/T moves)
+        # animate again as the checkbox says.
+        self.committing, animate, s.animate = True, s.animate, False
         try:
             s.load(problem, start=start, target=target,
                    entry=self.entry or f"{scene.name} (edited)")
         finally:
-            self.committing = False
+            self.committing, s.animate = False, animate
         run = s.run
         assert run is not None
-        run.skip_dijkstra()  # the new route at once; the colony starts on it
+        run.animate = animate
         self.last_edit_s = time.perf_counter() - t0
         self.edits += 1
         route = run.route
@@ -170,7 +175,8 @@ class Editor:
             if not poly.contains(c):  # a concave obstacle: keep the gizmo on it
                 c = poly.representative_point()
             self.anchor = np.array([c.x, c.y])
-            what = f"obstacle {i + 1} selected: drag the gizmo to move it, click a corner"
+            what = (f"obstacle {i + 1} selected: drag the gizmo to move it, or click a corner "
+                    "to move that corner")
         else:
             self.anchor = ring[vertex].copy()
             what = f"corner {vertex + 1} of obstacle {i + 1}: drag the gizmo to move it"
@@ -200,8 +206,13 @@ class Editor:
 
     # ------------------------------------------------------------------ autosave
     def schedule(self) -> None:
-        """Autosave after QUIET_S without another edit (a burst of edits is written once)."""
+        """Autosave after QUIET_S without another edit (a burst of edits is written once).
+
+        The scene to write is taken now, with S and T as they are now: by the time it is
+        written (or flushed while another scene loads) the run may be another scene's.
+        """
         self.due = True
+        self.pending = (self.scene, self.entry)
         if self._timer is not None:
             self._timer.cancel()
         self._timer = threading.Timer(QUIET_S, self.s.request, ("autosave",))
@@ -210,11 +221,12 @@ class Editor:
 
     def write(self) -> None:
         """Write the autosave now if an edit is pending."""
-        if not self.due or self.store is None or self.entry is None or self.stack is None:
+        scene, entry = self.pending
+        if not self.due or self.store is None or scene is None or entry is None:
             return
         self.due = False
         try:
-            self.store.autosave(self.scene, self.entry)
+            self.store.autosave(scene, entry)
         except OSError as exc:
             log.warning("%s: autosave failed: %s", self.s.name, exc)
             self.s.notify(None, "Autosave failed", f"{self.store.dir}: {exc}")
@@ -254,26 +266,9 @@ def _obstacle_at(scene: Scene, p: np.ndarray) -> int | None:
 
 
 def _inflated(scene: Scene) -> list[Any]:
-    if float(getattr(scene, "radius", 0.0) or 0.0) <= 0.0:
-        return []
-    try:
-        from planner.cspace import inflated_outlines
-    except ImportError:
-        return []
-    return list(inflated_outlines(scene))
+    return list(inflated_outlines(scene)) if scene.radius > 0.0 else []
 
 
 def _problem(scene: Scene, base: Problem) -> Problem:
-    """The problem of an edited scene, rebuilt incrementally where ``problem_for`` can."""
-    if _INCREMENTAL:
-        return problem_for(scene, base=base)  # type: ignore[call-arg]
-    return problem_for(scene)
-
-
-def _incremental() -> bool:
-    import inspect
-
-    return "base" in inspect.signature(problem_for).parameters
-
-
-_INCREMENTAL = _incremental()
+    """The problem of an edited scene: links rebuilt only around what changed."""
+    return problem_for(scene, base=base)
