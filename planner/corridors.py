@@ -44,6 +44,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
 from planner.aco import Colony, ColonySnapshot
+from planner.grid_optimum import grid_optimum
 from planner.params import ColonyParams
 
 __all__ = ["Corridor", "CorridorSnapshot", "CorridorSearch", "candidate_corridors",
@@ -100,10 +101,8 @@ class _FineGraph:
         n = len(links)
         P = len(POSITIONS)
         lam = np.asarray(POSITIONS)
-        self.link_points = (links[:, 0, None, :]
-                            + (links[:, 1] - links[:, 0])[:, None, :] * lam[None, :, None])
-        self.start = np.asarray(start, dtype=float)
-        self.target = np.asarray(target, dtype=float)
+        link_points = (links[:, 0, None, :]
+                       + (links[:, 1] - links[:, 0])[:, None, :] * lam[None, :, None])
         self.n, self.P = n, P
         self.s, self.t = 2 * n * P, 2 * n * P + 1
         self.size = 2 * n * P + 2
@@ -127,8 +126,8 @@ class _FineGraph:
         steps = sorted(set(steps))
         st = np.asarray(steps, dtype=np.intp).reshape(-1, 4)
         ar = np.arange(P)
-        pts = np.vstack([self.link_points.repeat(2, axis=0).reshape(-1, 2),
-                         self.start, self.target])
+        pts = np.vstack([link_points.repeat(2, axis=0).reshape(-1, 2),
+                         np.asarray(start, dtype=float), np.asarray(target, dtype=float)])
         inner = st[(st[:, 0] >= 0) & (st[:, 2] >= 0)]
         from_s = st[st[:, 0] < 0]
         to_t = st[st[:, 2] < 0]
@@ -190,19 +189,6 @@ def _sequence_length(points: np.ndarray, path: Sequence[int]) -> float:
     return float(np.hypot(*np.diff(p, axis=0).T).sum())
 
 
-def _estimate(fine: _FineGraph, link_ids: Sequence[int]) -> float:
-    """Shortest polyline through exactly these links on the finer points (a layered DP)."""
-    prev_pts = fine.start[None, :]
-    cost = np.zeros(1)
-    for i in link_ids:
-        pts = fine.link_points[i]
-        d = np.hypot(*(pts[None, :, :] - prev_pts[:, None, :]).transpose(2, 0, 1))
-        cost = (cost[:, None] + d).min(axis=0)
-        prev_pts = pts
-    d = np.hypot(*(fine.target - prev_pts).T)
-    return float((cost + d).min())
-
-
 def candidate_corridors(free_space: Any, route: Any, count: int) -> tuple[Corridor, ...]:
     """Up to ``count`` distinct corridors: the Dijkstra one first, then Yen's order.
 
@@ -218,11 +204,14 @@ def candidate_corridors(free_space: Any, route: Any, count: int) -> tuple[Corrid
     """
     links = np.asarray(free_space.links, dtype=float).reshape(-1, 2, 2)
     fine = _FineGraph(free_space, route.start, route.target)
+    lam = np.asarray(POSITIONS)
 
     def make(rank: int, ids: Sequence[int]) -> Corridor:
         portals = links[list(ids)].copy() if len(ids) else np.zeros((0, 2, 2))
         portals.setflags(write=False)
-        return Corridor(rank, tuple(int(i) for i in ids), portals, _estimate(fine, ids))
+        # the estimate: the shortest polyline through these links on the same 5 points
+        estimate = grid_optimum(route.start, route.target, portals, lam).length
+        return Corridor(rank, tuple(int(i) for i in ids), portals, float(estimate))
 
     out = [make(0, tuple(route.link_ids))]
     if count <= 1:
