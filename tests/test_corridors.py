@@ -225,3 +225,17 @@ def test_export_holds_the_corridors_of_a_k_run() -> None:
     assert "corridors" not in result_dict(pr.scene, fs.links, Run(
         fs, pr.scene.start, pr.scene.target, animate=False).state, run.start,
         run.target)["results"]
+
+
+def test_race_with_k_corridors_keeps_colony_b_on_the_dijkstra_corridor() -> None:
+    from planner.run import Phase, Run
+
+    pr, fs, route = _route("paper")
+    params = ColonyParams(ants=5, iterations=12, corridors=3)
+    run = Run(fs, pr.scene.start, pr.scene.target, params, animate=False)
+    run.set_race(params.replace(variant="classic", corridors=1))
+    while not run.finished:
+        state = run.advance()
+    assert state.phase is Phase.DONE and state.corridors.done
+    assert state.snapshot_b.iteration == 12
+    assert len(state.snapshot_b.best_lambdas) == len(route.link_ids)
