@@ -19,7 +19,7 @@ from planner.corridors import (
 from planner.freespace import build_free_space
 from planner.optimum import corridor_optimum
 from planner.params import ColonyParams
-from planner.problem import problem_for
+from planner.problem import problem_for, scene_names
 from planner.route import plan_route
 from planner.scene import scene_from_dict
 from tests.heldout_scenes import city_scene, queries, random_scene
@@ -104,6 +104,16 @@ def test_k8_reaches_the_global_optimum_on_forest() -> None:
     assert aco["length"] <= 1.001 * route.global_opt.length
     assert aco["length"] == pytest.approx(261.38, rel=1e-3)
     assert aco["corridor"] != 0
+
+
+@pytest.mark.parametrize("name", scene_names())
+def test_k8_ends_within_0_1_percent_of_the_global_optimum_on_every_shipped_scene(name) -> None:
+    pr, fs, route = _route(name)
+    params = ColonyParams(ants=10, iterations=80, refine=True, corridors=8)
+    aco, rows = run_corridors(route.start, route.target, _candidates(fs, route, 8),
+                              fs.scene.obstacles, params)
+    assert aco["length"] <= 1.001 * route.global_opt.length
+    assert aco["length"] == min(r["colony_length"] for r in rows)
 
 
 @pytest.mark.parametrize("make,seed", [(random_scene, 0), (city_scene, 1)])
