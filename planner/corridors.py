@@ -46,7 +46,7 @@ from planner.grid_optimum import grid_optimum
 from planner.params import ColonyParams
 
 __all__ = ["Corridor", "CorridorSnapshot", "CorridorSearch", "candidate_corridors",
-           "corridor_seed", "pilot_iterations", "run_corridors", "POSITIONS"]
+           "corridor_seeds", "pilot_iterations", "run_corridors", "POSITIONS"]
 
 POSITIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 """Points per link line of the finer graph: both ends (obstacle vertices) and the midpoint."""
@@ -64,12 +64,12 @@ class Corridor:
     estimate: float
 
 
-def corridor_seed(seed: int, index: int, count: int) -> int:
-    """Corridor ``index``'s colony seed: the run's own for 0, else a spawned child's."""
-    if index == 0:
-        return int(seed)
-    child = np.random.SeedSequence(int(seed)).spawn(count)[index]
-    return int(child.generate_state(1, dtype=np.uint32)[0])
+def corridor_seeds(seed: int, count: int) -> tuple[int, ...]:
+    """The ``count`` corridors' colony seeds: the run's own for corridor 0, then the first
+    32-bit word of each of ``SeedSequence(seed).spawn(count)[1:]``."""
+    children = np.random.SeedSequence(int(seed)).spawn(count)[1:]
+    return (int(seed),) + tuple(int(c.generate_state(1, dtype=np.uint32)[0])
+                                for c in children)
 
 
 def pilot_iterations(iterations: int, count: int) -> int:
@@ -344,9 +344,9 @@ class CorridorSearch:
         if not self.corridors:
             raise ValueError("a corridor search needs at least one corridor")
         k = len(self.corridors)
+        seeds = corridor_seeds(self._params.seed, k)
         self.colonies = [
-            Colony(start, target, c.portals, obstacles,
-                   self._params.replace(seed=corridor_seed(self._params.seed, i, k)))
+            Colony(start, target, c.portals, obstacles, self._params.replace(seed=seeds[i]))
             for i, c in enumerate(self.corridors)]
         self._alive = [True] * k
         self._snaps: list[ColonySnapshot | None] = [None] * k

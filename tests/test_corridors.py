@@ -12,7 +12,7 @@ from planner.cli import main
 from planner.corridors import (
     CorridorSearch,
     candidate_corridors,
-    corridor_seed,
+    corridor_seeds,
     pilot_iterations,
     run_corridors,
 )
@@ -73,10 +73,11 @@ def test_k1_is_the_plain_colony_bit_for_bit() -> None:
 
 
 def test_corridor_zero_keeps_the_run_seed_and_the_others_get_children() -> None:
-    assert corridor_seed(5, 0, 8) == 5
-    seeds = [corridor_seed(5, i, 8) for i in range(8)]
-    assert len(set(seeds)) == 8
-    assert seeds == [corridor_seed(5, i, 8) for i in range(8)]  # deterministic
+    seeds = corridor_seeds(5, 8)
+    assert seeds[0] == 5 and len(set(seeds)) == 8
+    assert seeds == corridor_seeds(5, 8)  # deterministic
+    assert corridor_seeds(5, 3) == seeds[:3]  # spawn(K)'s children do not depend on K
+    assert corridor_seeds(5, 1) == (5,)
 
 
 def test_budget_is_shared_by_successive_halving() -> None:
