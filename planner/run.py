@@ -338,21 +338,19 @@ class Run:
             self.params_b = self.params_b.replace(**changes)
             colony, which = self.colony_b, "b"
         else:
+            old = self.params
             self.params = self.params.replace(**changes)
             colony, which = self.colony, "a"
         if colony is None:
             return False
-        if which == "a" and self.search is not None:
-            # one budget over K colonies: a structural change starts a new search
-            try:
-                self.search.set_params(**changes)
-                return False
-            except ValueError:
+        if which == "a" and (self.search is not None or self.params.corridors > 1):
+            # one budget over K colonies: a structural change (K itself too) starts a new
+            # search, in a race both lanes afresh (they stay in lockstep)
+            if self.search is None or old.changed_structural(self.params):
                 self._start_colonies()
                 return True
-        if which == "a" and self.params.corridors > 1:  # K changed from 1: a search now
-            self._start_colonies()
-            return True
+            self.search.set_params(**changes)
+            return False
         restarted = colony.set_params(**changes)
         if restarted:
             self._restart_lane(which)
