@@ -58,3 +58,24 @@ def test_out_of_range_k_is_refused(tab):
 
 def test_corridor_label_texts():
     assert corridor_label(2, None, True, False, False) == "#2"
+
+
+def test_corridors_survive_a_scene_change(tab):
+    browser, s, _ = tab
+    browser.set_value(s.panels.animate, False)
+    wait_for(lambda: s.phase == "colony")
+    browser.set_value(s.panels.params["ants"], 5)
+    browser.set_value(s.panels.params["corridors"], 3)
+    wait_for(lambda: s.run.search is not None)
+    browser.click(s.panels.step)
+    wait_for(lambda: s.state.corridors is not None and s.state.corridors.iteration == 1)
+    browser.set_value(s.panels.scene, "maze")  # a new scene: every node is made again
+    wait_for(lambda: s.scene.name == "maze", 60)
+    wait_for(lambda: s.phase == "colony", 60)
+    browser.click(s.panels.step)
+    wait_for(lambda: s.state.corridors is not None and s.state.corridors.iteration == 1, 60)
+    assert s.wait_idle(30)
+    nodes = s.drawing.nodes
+    assert all(len(nodes[f"{LAYER}/{k}"].points) > 0 for k in range(3))
+    assert len(nodes[f"{LAYER}/winner"].points) > 0
+    assert s.errors == 0

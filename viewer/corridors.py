@@ -86,11 +86,14 @@ class CorridorsView:
 
     def __init__(self, drawing: Drawing) -> None:
         self.d = drawing
-        self._made_for: int | None = None  # id of the nodes dict the layer was made in
+
+    def _made(self) -> bool:
+        # build_scene starts a new nodes dict (and removes every node under ROOT)
+        return f"{LAYER}/winner" in self.d.nodes
 
     def _ensure(self) -> None:
         d = self.d
-        if self._made_for == id(d.nodes) and f"{LAYER}/0" in d.nodes:
+        if self._made():
             return
         u = d.unit
         for k in range(MAX_K):
@@ -101,11 +104,10 @@ class CorridorsView:
                 anchor="bottom-center", font_screen_scale=0.8))
             d.nodes[f"{LAYER}/{k}/label"].visible = False
         d._segments(LAYER, f"{LAYER}/winner", np.zeros((0, 2, 2)), WINNER, 1.3 * u, 6.0)
-        self._made_for = id(d.nodes)
 
     def clear(self) -> None:
         """No corridors (K = 1, a new route, or no path)."""
-        if self._made_for != id(self.d.nodes):
+        if not self._made():
             return  # never drawn in this scene: nothing to clear
         for k in range(MAX_K):
             self._hide(k)
