@@ -376,9 +376,11 @@ def _table(r: dict[str, Any], fs: Any) -> str:
     if "aco" in r:
         a = r["aco"]
         gain = 100 * (1 - a["length"] / dj["length"]) if dj["length"] else 0.0
+        where = (f" on corridor #{a['corridor']} of {len(r['corridors'])}"
+                 if len(r.get("corridors", ())) > 1 else "")
         rows.append((f"ACO {a['variant']}", a["length"],
                      f"{gain:.2f} % shorter; best at iteration {a['best_iteration']} of "
-                     f"{a['iterations']}, {a['elapsed_s'] * 1e3:.1f} ms"))
+                     f"{a['iterations']}{where}, {a['elapsed_s'] * 1e3:.1f} ms"))
     rows.append(("grid optimum", opt["grid_length"],
                  f"exact, best path on the colony's grid ({opt['grid']})"))
     rows.append(("corridor optimum", opt["corridor_length"], "exact, same link lines"))

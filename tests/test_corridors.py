@@ -155,6 +155,7 @@ def test_solve_json_reports_the_corridors(capsys) -> None:
                  "--iterations", "40"]) == 0
     out = capsys.readouterr().out
     assert "corridors  4 tried, winner #" in out and "best corridor" in out
+    assert "of 500 on corridor #" not in out and " on corridor #" in out
 
 
 def test_solve_corridors_flag_range(capsys) -> None:
