@@ -77,14 +77,14 @@ def shipped() -> None:
                   f"| {statistics.median(r['cand_cpu'] for r in runs):.3f} |", flush=True)
 
 
-def heldout(scenes: int = 4, per_scene: int = 4) -> None:
+def heldout(scenes: range = range(4), per_scene: int = 4) -> None:
     print("| scene | query | Dijkstra corridor gap | K = 1 median gap | K = 8 median gap | "
           "winners |")
     print("|---|---|---|---|---|---|")
     within = {1: 0, 8: 0}
     total = 0
     for make in (random_scene, city_scene):
-        for seed in range(scenes):
+        for seed in scenes:
             data = make(seed)
             fs = build_free_space(scene_from_dict(data, f"{data['name']}.json"))
             for q, (s, t) in enumerate(queries(data, per_scene, seed)):
@@ -129,6 +129,8 @@ def paper_time(repeats: int = 5) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", choices=("shipped", "heldout", "time", "all"), default="all")
+    ap.add_argument("--heldout-seeds", type=int, nargs=2, default=(0, 4), metavar=("FROM", "TO"),
+                    help="scene seeds FROM..TO-1 of each held-out family (default 0 4)")
     args = ap.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} at start", flush=True)
     if args.part in ("time", "all"):
@@ -138,7 +140,7 @@ def main() -> int:
         shipped()
     if args.part in ("heldout", "all"):
         print()
-        heldout()
+        heldout(range(*args.heldout_seeds))
     print(f"\nload average {os.getloadavg()[0]:.2f} at the end")
     return 0
 
