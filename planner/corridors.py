@@ -55,8 +55,9 @@ POSITIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 @dataclass(frozen=True)
 class Corridor:
     """A candidate corridor: the 0-based ``link_ids`` it crosses in order, their ``portals``
-    ``(n, 2, 2)``, its ``rank`` (0 = the Dijkstra corridor) and ``estimate``, the length of
-    its shortest path on the finer graph (what ranked it)."""
+    ``(n, 2, 2)``, its ``rank`` (0 = the Dijkstra corridor, then Yen's order) and
+    ``estimate``, the length of its shortest polyline through the ``POSITIONS`` points of its
+    links (a free path, so an upper bound of its optimum; reported, not used to choose)."""
 
     rank: int
     link_ids: tuple[int, ...]
