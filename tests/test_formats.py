@@ -266,3 +266,13 @@ def test_shipped_ros_map_is_listed_and_solves(capsys):
     assert r["reachable"] and r["radius"] == 0.1
     with pytest.raises(SceneError, match="robot radius"):
         load_scene("warehouse", start=[0.05 + 0.1, 0.5])  # inside the wall's clearance
+
+
+def test_ros_map_yaml_alias_bomb_is_refused_without_expanding(tmp_path, capsys):
+    Image.fromarray(np.full((10, 10), 254, np.uint8), mode="L").save(tmp_path / "m.pgm")
+    levels = ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    levels += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 9)]
+    path = tmp_path / "bomb.yaml"
+    path.write_text("\n".join(levels) + "\nimage: m.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n"
+                    "start: [*a8, *a8]\ntarget: [0.5, 0.5]\n")
+    _one_line_exit_2(capsys, ["solve", str(path)], "'start' must be [x, y]", "a list")

@@ -83,7 +83,7 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
     from planner.scene import MAX_OBSTACLES
 
     if data.get("type") != "FeatureCollection":
-        raise _error(f"{src}: GeoJSON of type {data.get('type')!r}: a scene is a "
+        raise _error(f"{src}: GeoJSON of type {str(data.get('type'))[:40]!r}: a scene is a "
                      f"FeatureCollection (obstacle Polygons, start/target Points)")
     features = data.get("features")
     if not isinstance(features, list):
@@ -110,7 +110,8 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
                          f"{_kind(geom)}")
         role = props.get("role", "obstacle")
         kind = geom["type"]
-        where = f"{where} ({kind}{'' if role == 'obstacle' else ', role ' + repr(role)})"
+        shown = repr(role[:40]) if isinstance(role, str) else _kind(role)
+        where = f"{where} ({kind[:40]}{'' if role == 'obstacle' else ', role ' + shown})"
         if kind in ("Polygon", "MultiPolygon") and role == "obstacle":
             for at, ring in _polygons(src, where, geom):
                 obstacles.append(ring)

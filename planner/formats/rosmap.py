@@ -51,12 +51,20 @@ def _error(msg: str) -> Exception:
     return SceneError(msg)
 
 
+def _show(value: Any) -> str:
+    """A YAML value in a message: scalars as written, containers by kind (a YAML file can
+    alias one list into an exponentially large tree that repr would walk)."""
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return repr(value)[:60]
+    return f"a {type(value).__name__}"
+
+
 def _number(src: str, key: str, value: Any, lo: float, hi: float, open_lo: bool = False
             ) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
             value) or value < lo or value > hi or (open_lo and value == lo):
         rng = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
-        raise _error(f"{src}: '{key}' must be a number in {rng}, got {value!r}"[:300])
+        raise _error(f"{src}: '{key}' must be a number in {rng}, got {_show(value)}")
     return float(value)
 
 
@@ -206,7 +214,8 @@ def read_map(path: str | Path, *, unknown: str | None = None,
     res = _number(src, "resolution", y["resolution"], 0.0, 1e9, open_lo=True)
     origin = y["origin"]
     if not isinstance(origin, list) or len(origin) not in (2, 3):
-        raise _error(f"{src}: 'origin' must be [x, y, yaw], got {origin!r}"[:300])
+        shown = f"{len(origin)} values" if isinstance(origin, list) else _show(origin)
+        raise _error(f"{src}: 'origin' must be [x, y, yaw], got {shown}")
     ox = _number(src, "origin x", origin[0], -1e12, 1e12)
     oy = _number(src, "origin y", origin[1], -1e12, 1e12)
     if len(origin) == 3 and _number(src, "origin yaw", origin[2], -10, 10) != 0.0:
@@ -214,29 +223,41 @@ def read_map(path: str | Path, *, unknown: str | None = None,
                      f"maps, yaw 0)")
     opts = {**_DEFAULTS, **{k: y[k] for k in _DEFAULTS if k in y}}
     if opts["mode"] not in ("trinary", "scale"):
-        raise _error(f"{src}: 'mode' {opts['mode']!r} is not supported (trinary or scale)")
+        raise _error(f"{src}: 'mode' {_show(opts['mode'])} is not supported (trinary or scale)")
     if opts["negate"] not in (0, 1, True, False):
-        raise _error(f"{src}: 'negate' must be 0 or 1, got {opts['negate']!r}")
+        raise _error(f"{src}: 'negate' must be 0 or 1, got {_show(opts['negate'])}")
     occupied = _number(src, "occupied_thresh", opts["occupied_thresh"], 0.0, 1.0)
     free = _number(src, "free_thresh", opts["free_thresh"], 0.0, 1.0)
     if free > occupied:
         raise _error(f"{src}: 'free_thresh' {free:g} is above 'occupied_thresh' {occupied:g}")
     mode = unknown if unknown is not None else y.get("unknown", "occupied")
     if mode not in ("occupied", "free"):
-        raise _error(f"{src}: 'unknown' must be occupied or free, got {mode!r}"[:300])
+        raise _error(f"{src}: 'unknown' must be occupied or free, got {_show(mode)}")
     image = (path.parent / y["image"]).resolve() if not Path(y["image"]).is_absolute() \
         else Path(y["image"])
     blocked = occupancy_grid(src, image, bool(opts["negate"]), occupied, free,
                              mode == "occupied")
     h, w = blocked.shape
     out: dict[str, Any] = {
-        "name": y.get("name", path.stem),
-        "description": y.get("description", f"ROS map {y['image']}: {w} x {h} cells of "
-                                            f"{res:g} m"),
+        "name": path.stem,
+        "description": f"ROS map {y['image']}: {w} x {h} cells of {res:g} m",
         "bounds": [ox, oy, ox + w * res, oy + h * res],
     }
-    for key in ("start", "target", "radius"):
+    # Only plain values go on to the loader: a YAML alias can make one list an exponentially
+    # large tree, which the loader's messages would print.
+    for key in ("start", "target"):
         if key in y:
+            p = y[key]
+            if not (isinstance(p, list) and len(p) == 2 and all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)):
+                raise _error(f"{src}: '{key}' must be [x, y] (two numbers, metres), got "
+                             f"{_show(p)}")
+            out[key] = list(p)
+    for key, kinds in (("radius", (int, float)), ("name", (str,)), ("description", (str,))):
+        if key in y:
+            if isinstance(y[key], bool) or not isinstance(y[key], kinds):
+                raise _error(f"{src}: '{key}' must be a {'number' if key == 'radius' else 'string'}"
+                             f", got {_show(y[key])}")
             out[key] = y[key]
     clear = []
     for key, given in (("start", start), ("target", target)):
