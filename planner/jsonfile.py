@@ -34,8 +34,8 @@ import stat
 from pathlib import Path
 from typing import Any
 
-__all__ = ["JSONFileError", "HugeNumber", "read_json_file", "read_limited", "MAX_BYTES",
-           "MAX_DEPTH", "MAX_VALUES", "number_text", "quote"]
+__all__ = ["JSONFileError", "HugeNumber", "read_json_file", "read_limited", "decode_text",
+           "MAX_BYTES", "MAX_DEPTH", "MAX_VALUES", "number_text", "quote"]
 
 MAX_BYTES = 16 * 1024 * 1024
 """Default size limit of a JSON file (16 MiB: a 10 000-obstacle scene takes about 1.5 MB)."""
@@ -207,7 +207,17 @@ def _size(n: int) -> str:
     return f"{n / 2**20:.1f} MiB" if n >= 2**20 else f"{n} bytes"
 
 
-def _decode(src: str, data: bytes) -> str:
+def decode_text(src: str, data: bytes, kind: str = "JSON") -> str:
+    """A file's bytes as UTF-8 text (a BOM skipped; UTF-16/32 and NUL bytes refused with a
+    hint), for the text scene formats too; ``kind`` names the expected text.
+
+    Raises:
+        JSONFileError: one line naming the file and the offending byte.
+    """
+    return _decode(src, data, kind)
+
+
+def _decode(src: str, data: bytes, kind: str = "JSON") -> str:
     if data.startswith((codecs.BOM_UTF32_LE, codecs.BOM_UTF32_BE)):
         raise JSONFileError(f"{src}: file is UTF-32 text; save it as UTF-8")
     if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
@@ -216,7 +226,7 @@ def _decode(src: str, data: bytes) -> str:
         data = data[len(codecs.BOM_UTF8):]
     nul = data.find(b"\x00")
     if nul >= 0:
-        raise JSONFileError(f"{src}: file holds a NUL byte at offset {nul}: not UTF-8 JSON "
+        raise JSONFileError(f"{src}: file holds a NUL byte at offset {nul}: not UTF-8 {kind} "
                             f"text (UTF-16 without a byte-order mark, or binary?)")
     try:
         return data.decode("utf-8")

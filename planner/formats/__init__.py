@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from planner.jsonfile import JSONFileError, read_json_file, read_limited
+from planner.jsonfile import JSONFileError, decode_text, read_json_file, read_limited
 
 __all__ = ["FORMATS", "WRITABLE", "SceneData", "format_of", "read_scene_data", "scene_text",
            "relabel"]
@@ -82,7 +82,7 @@ def read_scene_data(path: str | Path, *, unknown: str | None = None,
             from planner.formats.wkt import scene_data_from_wkt
 
             raw = read_limited(path, MAX_FILE_BYTES, "WKT file")
-            return scene_data_from_wkt(_text(src, raw), src)
+            return scene_data_from_wkt(decode_text(src, raw, "WKT"), src)
         data = read_json_file(path, max_bytes=MAX_FILE_BYTES, max_depth=MAX_DEPTH,
                               max_values=MAX_VALUES)
     except JSONFileError as exc:
@@ -95,19 +95,6 @@ def read_scene_data(path: str | Path, *, unknown: str | None = None,
         raise SceneError(f"{src}: not GeoJSON: expected an object with \"type\": "
                          f"\"FeatureCollection\"")
     return SceneData(data, "json")
-
-
-def _text(src: str, raw: bytes) -> str:
-    from planner.scene import SceneError
-
-    if raw.startswith(b"\xef\xbb\xbf"):
-        raw = raw[3:]
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw.count(b"\n", 0, exc.start) + 1
-        raise SceneError(f"{src}: not UTF-8 text: byte 0x{raw[exc.start]:02x} at offset "
-                         f"{exc.start} (line {line})") from None
 
 
 _OBSTACLES = re.compile(r"\bobstacles (\d+) and (\d+)")
@@ -157,6 +144,20 @@ def _json_text(data: dict[str, Any]) -> str:
             text = json.dumps(value)
         lines.append(f"  {json.dumps(key)}: {text}")
     return "{\n" + ",\n".join(lines) + "\n}\n"
+
+
+def finish(out: dict[str, Any], fmt: str, points: list, obstacles: list, labels: list[str],
+           links: list, link_labels: list[str]) -> SceneData:
+    """The JSON form of a GeoJSON/WKT scene once its geometries are read: bounds around
+    everything when the file has none, obstacles and links in file order."""
+    if "bounds" not in out:
+        found = default_bounds(points)
+        if found is not None:
+            out["bounds"] = found
+    out["obstacles"] = obstacles
+    if links:
+        out["links"] = links
+    return SceneData(out, fmt, labels, link_labels)
 
 
 def default_bounds(points: Sequence[Sequence[float]]) -> list[float] | None:

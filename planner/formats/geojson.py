@@ -16,7 +16,7 @@ from typing import Any
 import shapely
 from shapely.geometry import box, mapping
 
-from planner.formats import SceneData, default_bounds
+from planner.formats import SceneData, finish
 
 __all__ = ["is_geojson", "scene_data_from_geojson", "geojson_from_scene"]
 
@@ -148,14 +148,7 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
     for role in ("start", "target"):
         if role not in out:
             raise _error(f"{src}: no Point feature with \"role\": \"{role}\"")
-    if "bounds" not in out:
-        found = default_bounds(points)
-        if found is not None:
-            out["bounds"] = found
-    out["obstacles"] = obstacles
-    if links:
-        out["links"] = links
-    return SceneData(out, "geojson", labels, link_labels)
+    return finish(out, "geojson", points, obstacles, labels, links, link_labels)
 
 
 def _bounds(src: str, where: str, ring: list) -> Any:

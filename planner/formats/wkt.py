@@ -28,7 +28,7 @@ import shapely
 from shapely.errors import GEOSException
 from shapely.geometry import box
 
-from planner.formats import SceneData, default_bounds
+from planner.formats import SceneData, finish
 
 __all__ = ["scene_data_from_wkt", "wkt_from_scene"]
 
@@ -144,14 +144,7 @@ def scene_data_from_wkt(text: str, src: str) -> SceneData:
     for word in ("START", "TARGET"):
         if word.lower() not in out:
             raise _error(f"{src}: no {word} POINT (x y) line")
-    if "bounds" not in out:
-        found = default_bounds(points)
-        if found is not None:
-            out["bounds"] = found
-    out["obstacles"] = obstacles
-    if links:
-        out["links"] = links
-    return SceneData(out, "wkt", labels, link_labels)
+    return finish(out, "wkt", points, obstacles, labels, links, link_labels)
 
 
 def _n(v: float) -> str:
