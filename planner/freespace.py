@@ -10,6 +10,7 @@ no cell wrapping an obstacle, which the same rule excludes) each cell is convex.
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ from shapely.geometry import Point, Polygon
 
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
+from planner.linkmemo import R0, LinkMemo, segment_keys
 from planner.scene import Scene, SceneError
 
 if TYPE_CHECKING:
@@ -51,6 +53,9 @@ class FreeSpace:
 
     cell_tree: shapely.STRtree = field(repr=False, compare=False)
     local: LocalScene = field(repr=False, compare=False)
+    # The automatic link build's local answers, for an edited copy of the scene
+    # (``build_free_space(edited, base=this)``); None for the file's own links.
+    memo: LinkMemo | None = field(default=None, repr=False, compare=False)
 
     def cells_at(self, point: Sequence[float]) -> tuple[int, ...]:
         """Indices of the cells whose closure holds the point (several on a shared edge)."""
@@ -59,19 +64,25 @@ class FreeSpace:
         return tuple(sorted(int(i) for i in hits))
 
 
-def build_free_space(scene: Scene) -> FreeSpace:
+def build_free_space(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
     """Build link lines (or take the scene's), the convex cells and the link adjacency.
 
     The work happens in the scene's normalised frame (``planner.frame``), where too-narrow
-    gaps are closed; the results are mapped back to world coordinates.
+    gaps are closed; the results are mapped back to world coordinates. ``base``, the free
+    space of a scene this one was edited from, lends the answers its edit cannot have changed
+    (``planner.linkmemo``): the result is the same as without it, only faster.
     """
     loc = local_scene(scene)
     ls = loc.scene
+    memo = None
     if ls.links is not None:
         links = np.array(ls.links, dtype=float).reshape(-1, 2, 2)
         automatic = False
     else:
-        links = automatic_links(loc)
+        if base is not None and base.memo is not None:
+            memo = base.memo.reuse(loc)
+        memo = memo if memo is not None else LinkMemo(loc)
+        links = automatic_links(loc, memo)
         automatic = True
     cells = decompose(ls, links)
     bad = _first_non_convex(cells, loc.tol)
@@ -82,7 +93,7 @@ def build_free_space(scene: Scene) -> FreeSpace:
                                f"near ({x:g}, {y:g})")
         raise SceneError(f"{scene.source}: the link lines leave a non-convex free cell near "
                          f"({x:g}, {y:g}); add a link line there")
-    return _assemble(scene, loc, links, cells, automatic)
+    return _assemble(scene, loc, links, cells, automatic, memo)
 
 
 def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray:
@@ -90,11 +101,12 @@ def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray
     if scene.links is not None:
         return np.array(scene.links, dtype=float).reshape(-1, 2, 2)
     out = loc.frame.world(links)
+    # Every obstacle vertex, local -> world (a later obstacle's wins a tie, as before).
+    world = [np.asarray(o.exterior.coords[:-1]) for o in scene.obstacles]
     exact: dict[tuple[float, float], tuple[float, float]] = {}
-    for o in scene.obstacles:
-        world = np.asarray(o.exterior.coords[:-1])
-        for w, q in zip(world.tolist(), loc.frame.local(world).tolist()):
-            exact[tuple(q)] = tuple(w)
+    if world:
+        w = np.concatenate(world)
+        exact = dict(zip(map(tuple, loc.frame.local(w).tolist()), map(tuple, w.tolist())))
     flat = out.reshape(-1, 2)
     for i, q in enumerate(links.reshape(-1, 2).tolist()):
         hit = exact.get(tuple(q))
@@ -109,7 +121,7 @@ def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray
 
 
 def _assemble(scene: Scene, loc: LocalScene, links: np.ndarray, cells: tuple[Polygon, ...],
-              automatic: bool) -> FreeSpace:
+              automatic: bool, memo: LinkMemo | None = None) -> FreeSpace:
     tol = loc.tol
     mids = links.mean(axis=1) if len(links) else np.zeros((0, 2))
     tree = shapely.STRtree(cells)
@@ -136,7 +148,7 @@ def _assemble(scene: Scene, loc: LocalScene, links: np.ndarray, cells: tuple[Pol
     return FreeSpace(scene=scene, links=frozen(world, float), midpoints=frozen(wmids, float),
                      cells=wcells, cell_links=tuple(tuple(ks) for ks in per_cell),
                      link_cells=tuple(link_cells), link_edges=tuple(edges),
-                     automatic=automatic, cell_tree=tree, local=loc)
+                     automatic=automatic, cell_tree=tree, local=loc, memo=memo)
 
 
 def _rings(poly: Polygon) -> list:
@@ -184,8 +196,12 @@ def _first_non_convex(cells: Sequence[Polygon], tol: float) -> int | None:
 
 # --- automatic link lines -------------------------------------------------------------------
 
-def automatic_links(loc: LocalScene) -> np.ndarray:
-    """Free link lines for a scene (in its local frame), deterministic order, shortest first."""
+def automatic_links(loc: LocalScene, memo: LinkMemo | None = None) -> np.ndarray:
+    """Free link lines for a scene (in its local frame), deterministic order, shortest first.
+
+    ``memo`` (a nearby scene's answers, ``LinkMemo.reuse``) supplies the local predicates it
+    still holds; the answers computed here are added to it. The result does not depend on it.
+    """
     scene, tol = loc.scene, loc.tol
     verts = _vertices(scene)
     if len(verts) == 0:
@@ -193,22 +209,24 @@ def automatic_links(loc: LocalScene) -> np.ndarray:
     # scipy.spatial costs ~0.2-0.4 s to import: only scenes with automatic links pay for it
     from scipy.spatial import cKDTree
 
-    corners = _Corners(scene, verts, tol)
+    corners = _Corners(scene, verts, tol, memo)
     corners.prepare([tuple(v) for v in verts.tolist()])
     tree = cKDTree(verts)
-    obstacles = _Obstacles(scene, loc)
+    obstacles = _Obstacles(scene, loc, verts, memo)
     cands = _candidates(scene, verts, tree, _NEAREST, tol, obstacles)
-    maximal = _greedy(cands, tol)
-    kept = _prune(maximal, corners)
+    maximal = _greedy(cands, tol, memo=memo)
+    kept = _prune(maximal, corners, memo, 0)
     missing = corners.violations(kept)
     nearest = _NEAREST
+    rounds = 0
     while missing and nearest < len(verts):
         # The nearest-neighbour shortlist missed a needed line: widen it for those vertices
         # and carry on from the same maximal set (it stays free of crossings).
         nearest = min(nearest * 4, len(verts))
         extra = _candidates(scene, verts, tree, nearest, tol, obstacles, only=missing)
         maximal = _greedy(extra, tol, kept=maximal)
-        kept = _prune(maximal, corners)
+        rounds += 1
+        kept = _prune(maximal, corners, memo, rounds)
         missing = corners.violations(kept)
     order = np.lexsort((_key(kept[:, 0, 1]), _key(kept[:, 0, 0]),
                         _key(np.hypot(*(kept[:, 1] - kept[:, 0]).T))))
@@ -260,40 +278,129 @@ def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, to
     arr = np.concatenate(segs).reshape(-1, 2, 2)
     if not len(arr):
         return np.zeros((0, 2, 2))
+    # Which vertex each segment leaves (and, for vertex pairs, reaches): a segment heading
+    # into an obstacle's corner at either end is blocked, whatever lies beyond.
+    ia = np.concatenate([pairs[:, 0], np.repeat(src, 4)[far.ravel()]])
+    ib = np.concatenate([pairs[:, 1], np.full(int(far.sum()), -1)])
+    into = obstacles.wedges.into(ia, arr[:, 1] - arr[:, 0])
+    pair = ib >= 0
+    into[pair] |= obstacles.wedges.into(ib[pair], arr[pair, 0] - arr[pair, 1])
+    arr = arr[~into]
     arr = arr[_free(scene, arr, tol, obstacles)]
     lengths = np.hypot(*(arr[:, 1] - arr[:, 0]).T)
     return arr[np.argsort(_key(lengths), kind="stable")]
 
 
+class _Wedges:
+    """The obstacles' interior angles at every vertex, for a vectorised first rejection: a
+    segment leaving a vertex strictly inside an obstacle's angle there enters the obstacle.
+
+    Exact but for the angular margin (far above atan2's rounding), so it never rejects a
+    segment the shapely test would accept.
+    """
+
+    MARGIN = 1e-7
+
+    def __init__(self, scene: Scene, verts: np.ndarray) -> None:
+        self.count = np.zeros(len(verts), dtype=int)
+        self.first = np.zeros(len(verts), dtype=int)
+        self.start = self.width = np.zeros(0)
+        if not scene.obstacles:
+            return
+        # Every ring at once, oriented with the obstacle on each edge's left (exteriors
+        # counter-clockwise, holes clockwise); rings are closed, so vertex k's successor is
+        # row k + 1 and the first vertex's predecessor the ring's last distinct one.
+        polys = shapely.orient_polygons(np.array(scene.obstacles, dtype=object))
+        rings = shapely.get_rings(polys)
+        xy = shapely.get_coordinates(rings)
+        size = shapely.get_num_coordinates(rings)
+        begin = np.cumsum(size) - size
+        row = np.delete(np.arange(len(xy)), begin + size - 1)  # the distinct vertices
+        ring_of = np.repeat(np.arange(len(rings)), size - 1)
+        prev_row = np.where(row == begin[ring_of], begin[ring_of] + size[ring_of] - 2, row - 1)
+        c, prev, nxt = xy[row], xy[prev_row], xy[row + 1]
+        a0 = np.arctan2(nxt[:, 1] - c[:, 1], nxt[:, 0] - c[:, 0])
+        a1 = np.arctan2(prev[:, 1] - c[:, 1], prev[:, 0] - c[:, 0])
+        # verts are sorted by (x, y), the order of complex numbers: a binary search finds each.
+        owner = np.searchsorted(verts[:, 0] + 1j * verts[:, 1], c[:, 0] + 1j * c[:, 1])
+        order = np.argsort(owner, kind="stable")
+        self.start = a0[order]
+        self.width = np.mod(a1 - a0, 2 * math.pi)[order]
+        self.count = np.bincount(owner, minlength=len(verts))
+        self.first = np.cumsum(self.count) - self.count
+
+    def into(self, at: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Mask: direction ``d[k]`` from vertex ``at[k]`` lies strictly inside an obstacle's
+        angle at that vertex (a vertex shared by touching obstacles has one angle each)."""
+        out = np.zeros(len(at), dtype=bool)
+        if not len(at) or not len(self.start):
+            return out
+        phi = np.arctan2(d[:, 1], d[:, 0])
+        cnt = self.count[at]
+        for j in range(int(cnt.max())):
+            k = np.flatnonzero(cnt > j)
+            occ = self.first[at[k]] + j
+            rel = np.mod(phi[k] - self.start[occ], 2 * math.pi)
+            out[k] |= (rel > self.MARGIN) & (rel < self.width[occ] - self.MARGIN)
+        return out
+
+
 class _Obstacles:
     """The scene's obstacles prepared for many segment tests: small pieces in a tree, and a
-    copy shrunk by tol for a cheap first rejection."""
+    copy shrunk by tol for a cheap first rejection (made on first use, for a big batch)."""
 
-    def __init__(self, scene: Scene, loc: LocalScene) -> None:
-        pieces, _ = split_polygons(scene.obstacles, 32)
-        self.pieces = np.array(pieces, dtype=object)
-        shapely.prepare(self.pieces)
-        self.tree = shapely.STRtree(self.pieces)
-        self.core = loc.shrunk()
-        self.raster = loc.raster()
+    BIG = 2048
+    """Batches at least this big first go through the raster and the shrunk copy."""
+
+    def __init__(self, scene: Scene, loc: LocalScene, verts: np.ndarray,
+                 memo: LinkMemo | None = None) -> None:
+        self.wedges = _Wedges(scene, verts)
+        self.loc = loc
+        self.memo = memo
+        self.empty = not scene.obstacles
+        self._tree: shapely.STRtree | None = None
+
+    def _exact(self) -> tuple[np.ndarray, shapely.STRtree]:
+        if self._tree is None:
+            pieces, _ = split_polygons(self.loc.scene.obstacles, 32)
+            self.pieces = np.array(pieces, dtype=object)
+            shapely.prepare(self.pieces)
+            self._tree = shapely.STRtree(self.pieces)
+        return self.pieces, self._tree
 
     def clear(self, segs: np.ndarray) -> np.ndarray:
         """Mask of segments whose interior misses every obstacle (interior and boundary)."""
         ok = np.ones(len(segs), dtype=bool)
-        if self.core is None or not len(segs):
+        if self.empty or not len(segs):
             return ok
-        ok &= ~self.raster.blocked(segs)
-        # A point deep inside an obstacle: certainly not clear (7 points: long candidates
-        # from a vertex deep in a notch of a big polygon cross its spikes).
-        for f in (0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875):
-            idx = np.flatnonzero(ok)
-            xy = segs[idx, 0] + f * (segs[idx, 1] - segs[idx, 0])
-            ok[idx] = ~shapely.contains_xy(self.core, xy[:, 0], xy[:, 1])
+        todo = np.arange(len(segs))
+        if self.memo is not None:
+            known, todo = self.memo.lookup(segs, ok)
+        if len(todo):
+            ok[todo] = self._clear(segs[todo])
+            if self.memo is not None:
+                self.memo.record(segs[todo], ok[todo])
+        return ok
+
+    def _clear(self, segs: np.ndarray) -> np.ndarray:
+        ok = np.ones(len(segs), dtype=bool)
+        if len(segs) >= self.BIG:
+            # Cheap rejections that never change an answer (what they reject, the exact test
+            # rejects too): the raster's full cells, then sample points deep inside an
+            # obstacle (7 points: long candidates from a vertex deep in a notch of a big
+            # polygon cross its spikes).
+            ok &= ~self.loc.raster().blocked(segs)
+            core = self.loc.shrunk()
+            for f in (0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875):
+                idx = np.flatnonzero(ok)
+                xy = segs[idx, 0] + f * (segs[idx, 1] - segs[idx, 0])
+                ok[idx] = ~shapely.contains_xy(core, xy[:, 0], xy[:, 1])
         rest = np.flatnonzero(ok)
+        pieces, tree = self._exact()
         lines = shapely.linestrings(segs[rest])
-        si, oi = self.tree.query(lines, predicate="intersects")
+        si, oi = tree.query(lines, predicate="intersects")
         # The polygon first, so that shapely uses its prepared form: CLEAR_OF transposed.
-        clear = shapely.relate_pattern(self.pieces[oi], lines[si], CLEAR_OF_T)
+        clear = shapely.relate_pattern(pieces[oi], lines[si], CLEAR_OF_T)
         ok[rest[si[~clear]]] = False
         return ok
 
@@ -312,12 +419,15 @@ def _free(scene: Scene, segs: np.ndarray, tol: float, obstacles: _Obstacles) -> 
     return ok
 
 
-def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None) -> np.ndarray:
+def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None,
+            memo: LinkMemo | None = None) -> np.ndarray:
     """Keep candidates in order unless they cross an already kept segment (``kept`` first).
 
     The pairs that could conflict (padded bounding boxes overlap: an STRtree query) are
     tested all at once, vectorised; only the keep-or-drop pass over the candidates, in
-    order, is a Python loop, and it reads booleans.
+    order, is a Python loop, and it reads booleans. The first round (no ``kept``) records its
+    conflicts in ``memo``, and takes those of a base scene's first round from it: whether two
+    segments conflict depends on nothing but their coordinates.
     """
     first = 0 if kept is None else len(kept)
     segs = cands if kept is None else np.concatenate([kept.reshape(-1, 2, 2), cands])
@@ -330,27 +440,57 @@ def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None) -> np
                         np.maximum(flat[:, 0], flat[:, 2]) + pad,
                         np.maximum(flat[:, 1], flat[:, 3]) + pad)
     tree = shapely.STRtree(boxes)
-    earlier: list[np.ndarray] = []
-    later: list[np.ndarray] = []
-    step = 1 << 16
-    for lo in range(0, len(segs), step):
-        qi, qj = tree.query(boxes[lo:lo + step])  # boxes: the envelope test is exact
-        qi = qi + lo
-        keep = (qj < qi) & (qi >= first)  # a candidate against anything before it
-        qi, qj = qi[keep], qj[keep]
-        hit = _conflicts(flat[qi], flat[qj], tol)
-        later.append(qi[hit])
-        earlier.append(qj[hit])
-    li, ej = np.concatenate(later), np.concatenate(earlier)
+    known = memo.known_conflicts(flat) if memo is not None and kept is None else None
+    if known is None:
+        li, ej = _pairs(flat, boxes, tree, tol, np.arange(first, len(segs)), first)
+    else:
+        (kl, ke), fresh = known
+        fl, fe = _pairs(flat, boxes, tree, tol, fresh, 0, skip=fresh)
+        li, ej = np.concatenate([kl, fl]), np.concatenate([ke, fe])
+    if memo is not None and kept is None:
+        memo.record_conflicts(flat, li, ej)
     order = np.argsort(li, kind="stable")
     li, ej = li[order], ej[order]
-    starts = np.searchsorted(li, np.arange(len(segs) + 1))
-    alive = np.zeros(len(segs), dtype=bool)
-    alive[:first] = True
+    starts = np.searchsorted(li, np.arange(len(segs) + 1)).tolist()
+    earlier_of = ej.tolist()
+    alive = [True] * first + [False] * (len(segs) - first)
     for k in range(first, len(segs)):
         a, b = starts[k], starts[k + 1]
-        alive[k] = a == b or not alive[ej[a:b]].any()
-    return segs[alive]
+        alive[k] = a == b or not any([alive[j] for j in earlier_of[a:b]])
+    return segs[np.array(alive, dtype=bool)]
+
+
+def _pairs(flat: np.ndarray, boxes: np.ndarray, tree: shapely.STRtree, tol: float,
+           rows: np.ndarray, first: int, skip: np.ndarray | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Conflicting pairs (later, earlier) among the segments with one of them in ``rows``
+    (and the later one at ``first`` or beyond). ``skip``: rows whose pairs with each other
+    are found from the later side only (the rows queried are all of them)."""
+    earlier: list[np.ndarray] = []
+    later: list[np.ndarray] = []
+    in_skip = np.zeros(len(flat), dtype=bool)
+    if skip is not None:
+        in_skip[skip] = True
+    step = 1 << 16
+    for lo in range(0, len(rows), step):
+        part = rows[lo:lo + step]
+        qi, qj = tree.query(boxes[part])  # boxes: the envelope test is exact
+        qi = part[qi]
+        if skip is None:
+            keep = qj < qi  # a candidate against anything before it
+        else:
+            # Either order, but a pair of two queried rows only once (from its later one).
+            keep = (qj != qi) & (~in_skip[qj] | (qj < qi))
+        qi, qj = qi[keep], qj[keep]
+        hi, lo_ = np.maximum(qi, qj), np.minimum(qi, qj)
+        keep = hi >= first
+        hi, lo_ = hi[keep], lo_[keep]
+        hit = _conflicts(flat[hi], flat[lo_], tol)
+        later.append(hi[hit])
+        earlier.append(lo_[hit])
+    if not later:
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+    return np.concatenate(later), np.concatenate(earlier)
 
 
 def _conflicts(s1: np.ndarray, s2: np.ndarray, tol: float) -> np.ndarray:
@@ -387,22 +527,45 @@ def _conflicts(s1: np.ndarray, s2: np.ndarray, tol: float) -> np.ndarray:
 class _Corners:
     """The free sectors around every point where a link can end, for the 180-degree rule."""
 
-    def __init__(self, scene: Scene, verts: np.ndarray, tol: float) -> None:
+    def __init__(self, scene: Scene, verts: np.ndarray, tol: float,
+                 memo: LinkMemo | None = None) -> None:
         self.scene = scene
         self.tol = tol
         self.verts = verts
         self.index = {tuple(v): i for i, v in enumerate(verts.tolist())}
-        self._sectors: dict[tuple[float, float], list[tuple[float, float]]] = {}
-        self._reach: dict[tuple[float, float], float] = {}
+        # A memo's sectors and reaches are shared (and extended) in place.
+        self._sectors: dict[tuple[float, float], list[tuple[float, float]]] = \
+            memo.sectors if memo is not None else {}
+        self._reach: dict[tuple[float, float], float] = memo.reach if memo is not None else {}
+        # ok() answers by point, then by the link angles asked about (a pure function of the
+        # point's sectors and those angles: prune and violations ask many again).
+        self._oks: dict[tuple[float, float], dict[tuple[float, ...], bool]] = \
+            memo.oks if memo is not None else {}
         # Every obstacle edge once, in a tree: the rays at a point are the edges within tol.
         edges = [np.stack([c[:-1], c[1:]], axis=1) for o in scene.obstacles for r in _rings(o)
                  for c in [np.asarray(r.coords)]]
         self._edges = np.concatenate(edges) if edges else np.zeros((0, 2, 2))
         self._lines = shapely.linestrings(self._edges) if len(self._edges) else None
         self._edge_tree = shapely.STRtree(self._lines) if len(self._edges) else None
-        self._union = shapely.unary_union(scene.obstacles) if scene.obstacles else None
-        if self._union is not None:
-            shapely.prepare(self._union)
+        self._tree: shapely.STRtree | None = None
+
+    def _inside(self, xy: np.ndarray) -> np.ndarray:
+        """Mask of probe points inside an obstacle's interior.
+
+        Tested obstacle by obstacle (an STRtree query), not against their union: a probe lies
+        closer to its corner than half the distance to any other edge and strictly between
+        the corner's boundary rays, so it is never on an obstacle's boundary, and then it is
+        inside the union exactly when it is inside one obstacle (and the union of a big scene
+        costs more than all the probes).
+        """
+        out = np.zeros(len(xy), dtype=bool)
+        if not self.scene.obstacles or not len(xy):
+            return out
+        if self._tree is None:
+            self._tree = shapely.STRtree(self.scene.obstacles)
+        hit, _ = self._tree.query(shapely.points(xy), predicate="within")
+        out[hit] = True
+        return out
 
     def sectors(self, p: tuple[float, float]) -> list[tuple[float, float]]:
         """Free angular sectors (start angle, width) at p between fixed boundary rays."""
@@ -417,7 +580,7 @@ class _Corners:
         if not todo:
             return
         xmin, ymin, xmax, ymax = self.scene.bounds
-        r0 = 1e-4 * max(xmax - xmin, ymax - ymin)
+        r0 = R0 * max(xmax - xmin, ymax - ymin)
         near: list[list[int]] = [[] for _ in todo]
         dmin = np.full(len(todo), np.inf)
         if self._edge_tree is not None:
@@ -458,8 +621,7 @@ class _Corners:
             return
         xy = np.array(probes, dtype=float).reshape(-1, 2)
         free = (xy[:, 0] > xmin) & (xy[:, 0] < xmax) & (xy[:, 1] > ymin) & (xy[:, 1] < ymax)
-        if self._union is not None:
-            free &= ~shapely.contains_xy(self._union, xy[:, 0], xy[:, 1])
+        free &= ~self._inside(xy)
         at = 0
         for p, cands in pending:
             self._sectors[p] = [c for c, f in zip(cands, free[at:at + len(cands)].tolist())
@@ -500,19 +662,37 @@ class _Corners:
 
     def ok(self, p: tuple[float, float], link_angles: Sequence[float]) -> bool:
         """True if the links at p leave no free sub-sector wider than 180 degrees."""
-        sectors = self.sectors(p)
+        known = self._oks.get(p)
+        if known is None:
+            known = self._oks[p] = {}
+        key = tuple(link_angles)
+        hit = known.get(key)
+        if hit is None:
+            hit = known[key] = self._ok(p, link_angles)
+        return hit
+
+    def _ok(self, p: tuple[float, float], link_angles: Sequence[float]) -> bool:
+        sectors = self._sectors.get(p)
+        if sectors is None:
+            sectors = self.sectors(p)
         # A free angle of pi + d between boundary rays, the shorter of them reach long, dents
         # its cell by at most d * reach: allow d only while that stays within tol, the
         # convexity check's tolerance (a fixed 1e-7 let a needle's apex dent a cell by 8 tol).
         slack = min(1e-7, self.tol / self._reach.get(p, math.inf))
+        limit = math.pi + slack
+        turn = 2 * math.pi
         for a0, width in sectors:
-            cuts = sorted(((a - a0) % (2 * math.pi)) for a in link_angles)
-            cuts = [c for c in cuts if _ANGLE_EPS < c < width - _ANGLE_EPS]
+            if width <= limit:
+                continue  # no part of it can be wider
+            hi = width - _ANGLE_EPS
             prev = 0.0
-            for c in cuts + [width]:
-                if c - prev > math.pi + slack:
+            for c in sorted([c for c in [(a - a0) % turn for a in link_angles]
+                             if _ANGLE_EPS < c < hi]):
+                if c - prev > limit:
                     return False
                 prev = c
+            if width - prev > limit:
+                return False
         return True
 
     def violations(self, links: np.ndarray) -> list[int]:
@@ -534,21 +714,90 @@ def _angles_at(links: np.ndarray) -> dict[tuple[float, float], dict[int, float]]
     return at
 
 
-def _prune(links: np.ndarray, corners: _Corners) -> np.ndarray:
-    """Drop links, longest first, while every end keeps all free angles within 180 degrees."""
+def _prune(links: np.ndarray, corners: _Corners, memo: LinkMemo | None = None,
+           rnd: int = 0) -> np.ndarray:
+    """Drop links, longest first, while every end keeps all free angles within 180 degrees.
+
+    With ``memo`` holding a base scene's prune of the same round, only the links whose
+    decision the edit can change are decided again (``_prune_again``); the result is the same.
+    """
     if len(links) == 0:
         return links
     lengths = np.hypot(*(links[:, 1] - links[:, 0]).T)
-    alive = np.ones(len(links), dtype=bool)
     ends = [(tuple(a), tuple(b)) for a, b in links.tolist()]
     at = _angles_at(links)
     corners.prepare(list(at))
-    for k in np.argsort(-_key(lengths), kind="stable"):
+    order = np.argsort(-_key(lengths), kind="stable")
+    removed = None
+    base = memo.base_prune(rnd) if memo is not None else None
+    if base is not None:
+        removed = _prune_again(links, ends, at, order, corners, memo, base)
+    if removed is None:
+        removed = np.zeros(len(links), dtype=bool)
+        for k in order.tolist():
+            a, b = ends[k]
+            rest_a = [ang for j, ang in at[a].items() if j != k]
+            rest_b = [ang for j, ang in at[b].items() if j != k]
+            if corners.ok(a, rest_a) and corners.ok(b, rest_b):
+                removed[k] = True
+                del at[a][k]
+                del at[b][k]
+    if memo is not None:
+        memo.record_prune(rnd, links, order, removed)
+    return links[~removed]
+
+
+def _prune_again(links: np.ndarray, ends: list, at: dict, order: np.ndarray,
+                 corners: _Corners, memo: LinkMemo, base: tuple) -> np.ndarray | None:
+    """The prune's decisions from a base scene's, re-deciding only what may differ.
+
+    A link's decision depends on its two ends' sectors and on the links at its ends not yet
+    removed when its turn comes. Links of both scenes take the base's decision unless one of
+    their ends is dirty (its sectors were recomputed, or a link there is new or gone) or a
+    link at one of their ends, earlier in the order, was decided otherwise; those are decided
+    again in order (a heap), and a changed decision queues the later links at its ends. None
+    (decide everything) when the two scenes order their common links differently.
+    """
+    b_links, b_rank, b_removed, b_keys, b_rows = base
+    keys = segment_keys(links)
+    pos = np.minimum(np.searchsorted(b_keys, keys), len(b_keys) - 1)
+    match = b_keys[pos] == keys
+    brow = np.where(match, b_rows[pos], -1)
+    matched = brow[match]
+    if len(np.unique(matched)) != len(matched):
+        return None
+    in_order = order[match[order]]
+    if len(in_order) > 1 and not (np.diff(b_rank[brow[in_order]]) > 0).all():
+        return None
+    rank = np.empty(len(links), dtype=int)
+    rank[order] = np.arange(len(links))
+    removed = np.zeros(len(links), dtype=bool)
+    removed[match] = b_removed[matched]
+    dirty = set(memo.dirty)
+    gone = np.ones(len(b_links), dtype=bool)
+    gone[matched] = False
+    for a, b in b_links[gone].tolist():
+        dirty.add(tuple(a))
+        dirty.add(tuple(b))
+    fresh = np.flatnonzero(~match).tolist()
+    for k in fresh:
+        dirty.update(ends[k])
+    seeds = set(fresh)
+    seeds.update(k for k, (a, b) in enumerate(ends) if a in dirty or b in dirty)
+    heap = [int(rank[k]) for k in seeds]
+    heapq.heapify(heap)
+    queued = set(seeds)
+    while heap:
+        r = heapq.heappop(heap)
+        k = int(order[r])
         a, b = ends[k]
-        rest_a = [ang for j, ang in at[a].items() if j != k]
-        rest_b = [ang for j, ang in at[b].items() if j != k]
-        if corners.ok(a, rest_a) and corners.ok(b, rest_b):
-            alive[k] = False
-            del at[a][k]
-            del at[b][k]
-    return links[alive]
+        rest_a = [ang for j, ang in at[a].items() if j != k and not (removed[j] and rank[j] < r)]
+        rest_b = [ang for j, ang in at[b].items() if j != k and not (removed[j] and rank[j] < r)]
+        dec = corners.ok(a, rest_a) and corners.ok(b, rest_b)
+        if dec != removed[k]:
+            removed[k] = dec
+            for j in (*at[a], *at[b]):
+                if rank[j] > r and j not in queued:
+                    queued.add(j)
+                    heapq.heappush(heap, int(rank[j]))
+    return removed
