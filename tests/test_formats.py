@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 import json
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from PIL import Image
 
 from planner.cli import main
 from planner.formats import scene_text
 from planner.formats.rosmap import grid_polygons
 from planner.problem import problem_for
+from planner.randomscene import random_scene
 from planner.route import plan_route
 from planner.scene import SceneError, list_scenes, load_scene
 
@@ -276,3 +281,14 @@ def test_ros_map_yaml_alias_bomb_is_refused_without_expanding(tmp_path, capsys):
     path.write_text("\n".join(levels) + "\nimage: m.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n"
                     "start: [*a8, *a8]\ntarget: [0.5, 0.5]\n")
     _one_line_exit_2(capsys, ["solve", str(path)], "'start' must be [x, y]", "a list")
+
+
+@settings(max_examples=15, deadline=None)
+@given(n=st.integers(0, 20), seed=st.integers(0, 2**32 - 1),
+       radius=st.sampled_from([0.0, 0.25, 1.5]), fmt=st.sampled_from(["geojson", "wkt"]))
+def test_random_scenes_round_trip_exactly(n, seed, radius, fmt):
+    scene = random_scene(n, seed).with_radius(radius)
+    with tempfile.TemporaryDirectory() as d:
+        mid = Path(d) / f"s.{fmt}"
+        mid.write_text(scene_text(scene, fmt))
+        assert load_scene(mid).to_dict() == scene.to_dict()
