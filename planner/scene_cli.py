@@ -28,9 +28,13 @@ def add_convert_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("input", help="scene file (JSON, GeoJSON, WKT, ROS map YAML) or "
                                       "shipped scene name")
     parser.add_argument("output", help="file to write ('-': standard output)")
-    parser.add_argument("--format", choices=WRITABLE,
+    parser.add_argument("--format", choices=(*WRITABLE, "rosmap"),
                         help="output format (default: by the output's extension: .json, "
-                             ".geojson, .wkt)")
+                             ".geojson, .wkt, or .yaml for a ROS map: the YAML and a PGM "
+                             "beside it)")
+    parser.add_argument("--resolution", type=float, metavar="M",
+                        help="ROS map output: metres per cell (default: the field's longer "
+                             "side / 400)")
     parser.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
                         help="start point (replaces the input's)")
     parser.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"),
@@ -60,9 +64,6 @@ def _output_format(out: str, given: str | None) -> str:
     if fmt is None:
         raise SceneError(f"{out}: cannot tell the output format from the extension (use "
                          f".json, .geojson or .wkt, or --format)")
-    if fmt not in WRITABLE:
-        raise SceneError(f"{out}: writing a ROS map is not supported (writable: "
-                         f"{', '.join(WRITABLE)})")
     return fmt
 
 
@@ -84,11 +85,39 @@ def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
 
 def run_convert(args: argparse.Namespace) -> int:
     fmt = _output_format(args.output, args.format)
+    if args.resolution is not None and fmt != "rosmap":
+        raise SceneError("antlink convert: --resolution is for a ROS map output (.yaml)")
     scene = load_scene(args.input, radius=args.radius, start=args.start, target=args.target,
                        unknown=args.unknown)
+    if fmt == "rosmap":
+        return _write_map(scene, args)
     _write(scene, args.output, fmt, source=scene.source)
     if args.output != "-":
         print(f"wrote {args.output} ({fmt}): {len(scene.obstacles)} obstacles", file=sys.stderr)
+    return 0
+
+
+def _write_map(scene: Scene, args: argparse.Namespace) -> int:
+    """A ROS map (YAML + PGM), then read back: S or T in a blocked cell is refused."""
+    from planner.formats.rosmap import write_map
+
+    out = Path(args.output)
+    if out == Path("-") or out.is_dir():
+        raise SceneError(f"{args.output}: a ROS map is written as FILE.yaml and FILE.pgm")
+    for target in (out, out.with_suffix(".pgm")):
+        if target.exists() and os.path.samefile(target, scene.source):
+            raise SceneError(f"{target}: is the input file; write to another file")
+    try:
+        image = write_map(scene, out, args.resolution)
+    except OSError as exc:
+        raise SceneError(f"{args.output}: cannot write: {exc.strerror or exc}") from None
+    try:
+        back = load_scene(out)
+    except SceneError as exc:
+        raise SceneError(f"{args.output}: written, but the map does not read back as a valid "
+                         f"scene at this resolution ({exc}); try a finer --resolution") from None
+    print(f"wrote {out} and {image.name} (rosmap): {len(back.obstacles)} obstacles from the "
+          f"cells", file=sys.stderr)
     return 0
 
 

@@ -65,7 +65,6 @@ def test_convert_chain_through_the_cli(tmp_path, capsys):
     assert load_scene(odd).to_dict() == load_scene("paper").to_dict()
     _one_line_exit_2(capsys, ["convert", "paper", str(tmp_path / "x.txt")], "--format")
     _one_line_exit_2(capsys, ["convert", str(j), str(j)], "is the input file")
-    _one_line_exit_2(capsys, ["convert", "paper", str(tmp_path / "m.yaml")], "ROS map")
 
 
 def test_solve_reads_geojson_with_multipolygons_and_default_bounds(tmp_path, capsys):
@@ -292,3 +291,30 @@ def test_random_scenes_round_trip_exactly(n, seed, radius, fmt):
         mid = Path(d) / f"s.{fmt}"
         mid.write_text(scene_text(scene, fmt))
         assert load_scene(mid).to_dict() == scene.to_dict()
+
+
+def test_convert_to_a_ros_map_and_back(tmp_path, capsys):
+    out = tmp_path / "paper.yaml"
+    assert main(["convert", "paper", str(out), "--resolution", "0.5"]) == 0
+    assert (tmp_path / "paper.pgm").exists()
+    back = load_scene(out)
+    paper = load_scene("paper")
+    assert back.bounds == paper.bounds and back.start == paper.start
+    # a cell is occupied when an obstacle covers part of it, and reading simplifies by one
+    # cell: the outlines agree within two cells, the areas within a cell along the outline
+    real = shapely.union_all(paper.obstacles)
+    mapped = shapely.union_all(back.obstacles)
+    assert shapely.hausdorff_distance(mapped, real, densify=0.1) <= 2 * 0.5 * 2 ** 0.5
+    assert real.difference(mapped).area <= 0.5 * real.length
+    assert mapped.difference(real).area <= 0.5 * 2 ** 0.5 * real.length
+    route = plan_route(problem_for(back).free_space, back.start, back.target)
+    assert route.global_opt.length >= 168.3719  # the map can only be longer
+    capsys.readouterr()
+    _one_line_exit_2(capsys, ["convert", "paper", str(tmp_path / "f.yaml"), "--resolution",
+                              "0.01"], "more than the limit", "--resolution")
+    _one_line_exit_2(capsys, ["convert", "paper", str(tmp_path / "p.json"), "--resolution",
+                              "1"], "--resolution is for a ROS map")
+    # S just above obstacle 1's edge lies in a cell the obstacle partly covers at 4 m a cell
+    _one_line_exit_2(capsys, ["convert", "paper", str(tmp_path / "c.yaml"), "--resolution",
+                              "4", "--start", "40.5", "143.9"], "does not read back",
+                     "finer --resolution")

@@ -21,6 +21,7 @@ checks. The bounds are the image's extent from ``origin``.
 from __future__ import annotations
 
 import io
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -33,8 +34,8 @@ from planner.cspace import cut_holes
 from planner.formats import SceneData
 from planner.jsonfile import JSONFileError, read_limited
 
-__all__ = ["read_map", "MAX_CELLS", "MAX_YAML_BYTES", "MAX_IMAGE_BYTES", "occupancy_grid",
-           "grid_polygons"]
+__all__ = ["read_map", "write_map", "MAX_CELLS", "MAX_YAML_BYTES", "MAX_IMAGE_BYTES",
+           "occupancy_grid", "grid_polygons"]
 
 MAX_YAML_BYTES = 64 * 1024
 """A map's YAML is a dozen lines."""
@@ -272,3 +273,52 @@ def read_map(path: str | Path, *, unknown: str | None = None,
         rings.append(np.column_stack([ox + c[:, 0] * res, oy + c[:, 1] * res]).tolist())
     out["obstacles"] = rings
     return SceneData(out, "rosmap", [f"occupied region {k}" for k in range(1, len(rings) + 1)])
+
+
+def write_map(scene: Any, yaml_path: str | Path, resolution: float | None = None) -> Path:
+    """Write a scene as a ROS map_server map: ``yaml_path`` and a PGM image beside it.
+
+    A cell is occupied (0) when an obstacle covers part of it (so a map planner keeps at
+    least the scene's clearance), free (254) otherwise; cells past the field's right or top
+    edge (when its size is not a whole number of cells) are occupied. ``resolution``
+    defaults to the field's longer side / 400. S, T and the radius go into antlink's keys.
+
+    Raises:
+        SceneError: a resolution out of range or a map larger than ``MAX_CELLS``.
+    """
+    from PIL import Image
+
+    yaml_path = Path(yaml_path)
+    xmin, ymin, xmax, ymax = scene.bounds
+    res = max(xmax - xmin, ymax - ymin) / 400 if resolution is None else float(resolution)
+    if not (math.isfinite(res) and res > 0):
+        raise _error(f"{yaml_path}: the map resolution must be a number > 0, got {res:g}")
+    w, h = math.ceil((xmax - xmin) / res - 1e-9), math.ceil((ymax - ymin) / res - 1e-9)
+    if w * h > MAX_CELLS:
+        raise _error(f"{yaml_path}: {w} x {h} cells at resolution {res:g}, more than the "
+                     f"limit of {MAX_CELLS} cells; use a coarser --resolution")
+    cols, rows = np.meshgrid(np.arange(w), np.arange(h))
+    x0 = xmin + cols.ravel() * res
+    y0 = ymin + (h - 1 - rows.ravel()) * res
+    cells = shapely.box(x0, y0, x0 + res, y0 + res)
+    blocked = np.zeros(w * h, dtype=bool)
+    if scene.obstacles:
+        obstacles = np.array(scene.obstacles, dtype=object)
+        ci, oi = shapely.STRtree(obstacles).query(cells, predicate="intersects")
+        # covering part of the cell, not only touching its edge or corner
+        inside = shapely.area(shapely.intersection(cells[ci], obstacles[oi])) > 0
+        blocked[ci[inside]] = True
+    blocked |= (x0 + res > xmax + 1e-9 * res) | (y0 + res > ymax + 1e-9 * res)
+    img = np.where(blocked.reshape(h, w), 0, 254).astype(np.uint8)
+    image = yaml_path.with_suffix(".pgm")
+    Image.fromarray(img, mode="L").save(image)
+    lines = [f"image: {image.name}", f"resolution: {res!r}", f"origin: [{xmin!r}, {ymin!r}, 0.0]",
+             "negate: 0", "occupied_thresh: 0.65", "free_thresh: 0.196", "mode: trinary",
+             f"name: {json.dumps(scene.name)}",
+             f"description: {json.dumps(scene.description)}",
+             f"start: [{scene.start[0]!r}, {scene.start[1]!r}]",
+             f"target: [{scene.target[0]!r}, {scene.target[1]!r}]"]
+    if scene.radius:
+        lines.append(f"radius: {scene.radius!r}")
+    yaml_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return image
