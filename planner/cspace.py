@@ -8,17 +8,18 @@ obstacles inside the bounds). Every consumer of :func:`planner.problem.problem_f
 ``Problem.scene`` stays the user's scene.
 
 Join style: **round, 3 segments per quarter turn, circumscribed**. shapely draws a round join
-with its vertices on the arc, so its chords cut into the clearance. GEOS splits a corner's
-turn into round(turn / quantum) equal segments (quantum = pi / (2 q), q = ``QUAD_SEGS``), so a
+with its vertices on the arc, so its chords cut into the clearance. GEOS splits a corner's turn
+into round(turn / quantum) equal segments (quantum = pi / (2 q), q = ``QUAD_SEGS``), so a
 segment spans up to 1.5 quanta and its chord sags to R cos(0.75 quantum) from the vertex;
 growing by R / cos(0.75 quantum) instead puts every chord outside the arc of radius R. So every
 point of the outline keeps *at least* R from the real obstacle (the guarantee the tests check
-with shapely distances) and at most ``GROWTH`` R = 1 / cos(pi / 8) R = 1.082 R (an 8 %
-overestimate). q = 3 adds about 12 vertices per convex obstacle. A mitre join adds no vertex
-at a convex corner but reaches up to R / sin(theta / 2) out (2 R at the mitre limit 2): on
-``concave`` with R = 5 it closes a passage that a disc passes, and the global optimum grows by
-more than half; q = 8 is a few tenths of a percent shorter than q = 3 for about twice the
-vertices (docs/free-space.md, "Robot radius", measures all three: benchmarks/radius_cost.py).
+with shapely distances) and at most ``GROWTH`` R = 1 / cos(pi / 8) R = 1.082 R (along the edges
+and at the corners' vertices; an 8 % overestimate). q = 3 adds about 12 vertices per convex
+obstacle. A mitre join adds no vertex at a convex corner but reaches up to R / sin(theta / 2)
+out (2 R at the mitre limit 2): on ``concave`` with R = 5 it closes a passage that a disc
+passes, and the global optimum grows by more than half; q = 8 is a few tenths of a percent
+shorter than q = 3 for about twice the vertices (docs/free-space.md, "Robot radius", measures
+all three: benchmarks/radius_cost.py).
 
 Degenerate leftovers are handled so the configuration scene always passes the loader's
 checks: merged obstacles with holes (grown walls around a room, a ring of obstacles around S)
@@ -158,8 +159,8 @@ def check_clearance(scene: Scene, what: str, point: Sequence[float]) -> None:
                          f"radius {_num(r)}")
     if inf.grown[i].contains(pt):
         raise SceneError(f"{where} is {d:.6g} from obstacle {i + 1}, inside its outline "
-                         f"grown by the robot radius {_num(r)} (its rounded corners are "
-                         f"polygons around the arc, up to {GROWTH * r:.6g} out)")
+                         f"grown by the robot radius {_num(r)} (grown by {GROWTH * r:.6g} so "
+                         f"that its rounded corners, polygons, stay outside the radius)")
     # only where grown obstacles meeting at a point were joined by a tolerance more
     raise SceneError(f"{where} lies where the obstacles inflated by the robot radius "
                      f"{_num(r)} meet (nearest: obstacle {i + 1}, {d:.6g} away)")

@@ -151,11 +151,15 @@ def test_start_and_target_inside_the_inflated_space_are_refused():
     inside = [p for p in near if any(o.contains(shapely.Point(p)) for o in grown)]
     assert inside and all(5.0 < np.hypot(p[0] - 40, p[1] - 140) < GROWTH * 5 for p in inside)
     with pytest.raises(SceneError, match=r"from obstacle 1, inside its outline grown by the "
-                                         r"robot radius 5 \(its rounded corners"):
+                                         r"robot radius 5 \(grown by 5.41196 so that"):
         scene.with_endpoints(inside[0], scene.target)
-    # exactly R from an edge is allowed (on the configuration obstacle's outline)
-    ok = scene.with_endpoints((20, 180), (160, 100 - 5))
-    assert ok.target == (160, 95)
+    # below obstacle 4's bottom edge: on the grown outline (GROWTH R out) is allowed, R out
+    # (inside the 8 % the outline adds) is refused
+    on = (145.0, 40.0 - GROWTH * 5)
+    assert scene.with_endpoints(scene.start, on).target == on
+    with pytest.raises(SceneError, match=r"target T \(145, 35\) is 5 from obstacle 4, inside "
+                                         r"its outline grown by the robot radius 5"):
+        scene.with_endpoints(scene.start, (145, 35))
     # the free space's own scene (the configuration scene) speaks of the radius too
     fs = problem_for(scene).free_space
     with pytest.raises(SceneError, match="robot radius 5"):
