@@ -42,10 +42,11 @@ from typing import Any
 import numpy as np
 
 from planner.aco import Colony, ColonySnapshot
+from planner.grid_optimum import grid_optimum
 from planner.params import ColonyParams
 
 __all__ = ["Corridor", "CorridorSnapshot", "CorridorSearch", "candidate_corridors",
-           "corridor_seed", "pilot_iterations", "run_corridors", "POSITIONS"]
+           "corridor_seeds", "pilot_iterations", "run_corridors", "POSITIONS"]
 
 POSITIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 """Points per link line of the finer graph: both ends (obstacle vertices) and the midpoint."""
@@ -54,8 +55,9 @@ POSITIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 @dataclass(frozen=True)
 class Corridor:
     """A candidate corridor: the 0-based ``link_ids`` it crosses in order, their ``portals``
-    ``(n, 2, 2)``, its ``rank`` (0 = the Dijkstra corridor) and ``estimate``, the length of
-    its shortest path on the finer graph (what ranked it)."""
+    ``(n, 2, 2)``, its ``rank`` (0 = the Dijkstra corridor, then Yen's order) and
+    ``estimate``, the length of its shortest polyline through the ``POSITIONS`` points of its
+    links (a free path, so an upper bound of its optimum; reported, not used to choose)."""
 
     rank: int
     link_ids: tuple[int, ...]
@@ -63,12 +65,12 @@ class Corridor:
     estimate: float
 
 
-def corridor_seed(seed: int, index: int, count: int) -> int:
-    """Corridor ``index``'s colony seed: the run's own for 0, else a spawned child's."""
-    if index == 0:
-        return int(seed)
-    child = np.random.SeedSequence(int(seed)).spawn(count)[index]
-    return int(child.generate_state(1, dtype=np.uint32)[0])
+def corridor_seeds(seed: int, count: int) -> tuple[int, ...]:
+    """The ``count`` corridors' colony seeds: the run's own for corridor 0, then the first
+    32-bit word of each of ``SeedSequence(seed).spawn(count)[1:]``."""
+    children = np.random.SeedSequence(int(seed)).spawn(count)[1:]
+    return (int(seed),) + tuple(int(c.generate_state(1, dtype=np.uint32)[0])
+                                for c in children)
 
 
 def pilot_iterations(iterations: int, count: int) -> int:
@@ -98,10 +100,8 @@ class _FineGraph:
         n = len(links)
         P = len(POSITIONS)
         lam = np.asarray(POSITIONS)
-        self.link_points = (links[:, 0, None, :]
-                            + (links[:, 1] - links[:, 0])[:, None, :] * lam[None, :, None])
-        self.start = np.asarray(start, dtype=float)
-        self.target = np.asarray(target, dtype=float)
+        link_points = (links[:, 0, None, :]
+                       + (links[:, 1] - links[:, 0])[:, None, :] * lam[None, :, None])
         self.n, self.P = n, P
         self.s, self.t = 2 * n * P, 2 * n * P + 1
         self.size = 2 * n * P + 2
@@ -125,8 +125,8 @@ class _FineGraph:
         steps = sorted(set(steps))
         st = np.asarray(steps, dtype=np.intp).reshape(-1, 4)
         ar = np.arange(P)
-        pts = np.vstack([self.link_points.repeat(2, axis=0).reshape(-1, 2),
-                         self.start, self.target])
+        pts = np.vstack([link_points.repeat(2, axis=0).reshape(-1, 2),
+                         np.asarray(start, dtype=float), np.asarray(target, dtype=float)])
         inner = st[(st[:, 0] >= 0) & (st[:, 2] >= 0)]
         from_s = st[st[:, 0] < 0]
         to_t = st[st[:, 2] < 0]
@@ -192,19 +192,6 @@ def _sequence_length(points: np.ndarray, path: Sequence[int]) -> float:
     return float(np.hypot(*np.diff(p, axis=0).T).sum())
 
 
-def _estimate(fine: _FineGraph, link_ids: Sequence[int]) -> float:
-    """Shortest polyline through exactly these links on the finer points (a layered DP)."""
-    prev_pts = fine.start[None, :]
-    cost = np.zeros(1)
-    for i in link_ids:
-        pts = fine.link_points[i]
-        d = np.hypot(*(pts[None, :, :] - prev_pts[:, None, :]).transpose(2, 0, 1))
-        cost = (cost[:, None] + d).min(axis=0)
-        prev_pts = pts
-    d = np.hypot(*(fine.target - prev_pts).T)
-    return float((cost + d).min())
-
-
 def candidate_corridors(free_space: Any, route: Any, count: int) -> tuple[Corridor, ...]:
     """Up to ``count`` distinct corridors: the Dijkstra one first, then Yen's order.
 
@@ -220,11 +207,14 @@ def candidate_corridors(free_space: Any, route: Any, count: int) -> tuple[Corrid
     """
     links = np.asarray(free_space.links, dtype=float).reshape(-1, 2, 2)
     fine = _FineGraph(free_space, route.start, route.target)
+    lam = np.asarray(POSITIONS)
 
     def make(rank: int, ids: Sequence[int]) -> Corridor:
         portals = links[list(ids)].copy() if len(ids) else np.zeros((0, 2, 2))
         portals.setflags(write=False)
-        return Corridor(rank, tuple(int(i) for i in ids), portals, _estimate(fine, ids))
+        # the estimate: the shortest polyline through these links on the same 5 points
+        estimate = grid_optimum(route.start, route.target, portals, lam).length
+        return Corridor(rank, tuple(int(i) for i in ids), portals, float(estimate))
 
     out = [make(0, tuple(route.link_ids))]
     if count <= 1:
@@ -355,9 +345,9 @@ class CorridorSearch:
         if not self.corridors:
             raise ValueError("a corridor search needs at least one corridor")
         k = len(self.corridors)
+        seeds = corridor_seeds(self._params.seed, k)
         self.colonies = [
-            Colony(start, target, c.portals, obstacles,
-                   self._params.replace(seed=corridor_seed(self._params.seed, i, k)))
+            Colony(start, target, c.portals, obstacles, self._params.replace(seed=seeds[i]))
             for i, c in enumerate(self.corridors)]
         self._alive = [True] * k
         self._snaps: list[ColonySnapshot | None] = [None] * k

@@ -16,7 +16,7 @@ from typing import Any
 import shapely
 from shapely.geometry import box, mapping
 
-from planner.formats import SceneData, default_bounds
+from planner.formats import SceneData, finish
 
 __all__ = ["is_geojson", "scene_data_from_geojson", "geojson_from_scene"]
 
@@ -83,7 +83,7 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
     from planner.scene import MAX_OBSTACLES
 
     if data.get("type") != "FeatureCollection":
-        raise _error(f"{src}: GeoJSON of type {data.get('type')!r}: a scene is a "
+        raise _error(f"{src}: GeoJSON of type {str(data.get('type'))[:40]!r}: a scene is a "
                      f"FeatureCollection (obstacle Polygons, start/target Points)")
     features = data.get("features")
     if not isinstance(features, list):
@@ -110,7 +110,8 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
                          f"{_kind(geom)}")
         role = props.get("role", "obstacle")
         kind = geom["type"]
-        where = f"{where} ({kind}{'' if role == 'obstacle' else ', role ' + repr(role)})"
+        shown = repr(role[:40]) if isinstance(role, str) else _kind(role)
+        where = f"{where} ({kind[:40]}{'' if role == 'obstacle' else ', role ' + shown})"
         if kind in ("Polygon", "MultiPolygon") and role == "obstacle":
             for at, ring in _polygons(src, where, geom):
                 obstacles.append(ring)
@@ -147,14 +148,7 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
     for role in ("start", "target"):
         if role not in out:
             raise _error(f"{src}: no Point feature with \"role\": \"{role}\"")
-    if "bounds" not in out:
-        found = default_bounds(points)
-        if found is not None:
-            out["bounds"] = found
-    out["obstacles"] = obstacles
-    if links:
-        out["links"] = links
-    return SceneData(out, "geojson", labels, link_labels)
+    return finish(out, "geojson", points, obstacles, labels, links, link_labels)
 
 
 def _bounds(src: str, where: str, ring: list) -> Any:

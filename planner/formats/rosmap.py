@@ -21,6 +21,7 @@ checks. The bounds are the image's extent from ``origin``.
 from __future__ import annotations
 
 import io
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -33,8 +34,8 @@ from planner.cspace import cut_holes
 from planner.formats import SceneData
 from planner.jsonfile import JSONFileError, read_limited
 
-__all__ = ["read_map", "MAX_CELLS", "MAX_YAML_BYTES", "MAX_IMAGE_BYTES", "occupancy_grid",
-           "grid_polygons"]
+__all__ = ["read_map", "write_map", "MAX_CELLS", "MAX_YAML_BYTES", "MAX_IMAGE_BYTES",
+           "occupancy_grid", "grid_polygons"]
 
 MAX_YAML_BYTES = 64 * 1024
 """A map's YAML is a dozen lines."""
@@ -51,12 +52,20 @@ def _error(msg: str) -> Exception:
     return SceneError(msg)
 
 
+def _show(value: Any) -> str:
+    """A YAML value in a message: scalars as written, containers by kind (a YAML file can
+    alias one list into an exponentially large tree that repr would walk)."""
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return repr(value)[:60]
+    return f"a {type(value).__name__}"
+
+
 def _number(src: str, key: str, value: Any, lo: float, hi: float, open_lo: bool = False
             ) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
             value) or value < lo or value > hi or (open_lo and value == lo):
         rng = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
-        raise _error(f"{src}: '{key}' must be a number in {rng}, got {value!r}"[:300])
+        raise _error(f"{src}: '{key}' must be a number in {rng}, got {_show(value)}")
     return float(value)
 
 
@@ -206,7 +215,8 @@ def read_map(path: str | Path, *, unknown: str | None = None,
     res = _number(src, "resolution", y["resolution"], 0.0, 1e9, open_lo=True)
     origin = y["origin"]
     if not isinstance(origin, list) or len(origin) not in (2, 3):
-        raise _error(f"{src}: 'origin' must be [x, y, yaw], got {origin!r}"[:300])
+        shown = f"{len(origin)} values" if isinstance(origin, list) else _show(origin)
+        raise _error(f"{src}: 'origin' must be [x, y, yaw], got {shown}")
     ox = _number(src, "origin x", origin[0], -1e12, 1e12)
     oy = _number(src, "origin y", origin[1], -1e12, 1e12)
     if len(origin) == 3 and _number(src, "origin yaw", origin[2], -10, 10) != 0.0:
@@ -214,29 +224,41 @@ def read_map(path: str | Path, *, unknown: str | None = None,
                      f"maps, yaw 0)")
     opts = {**_DEFAULTS, **{k: y[k] for k in _DEFAULTS if k in y}}
     if opts["mode"] not in ("trinary", "scale"):
-        raise _error(f"{src}: 'mode' {opts['mode']!r} is not supported (trinary or scale)")
+        raise _error(f"{src}: 'mode' {_show(opts['mode'])} is not supported (trinary or scale)")
     if opts["negate"] not in (0, 1, True, False):
-        raise _error(f"{src}: 'negate' must be 0 or 1, got {opts['negate']!r}")
+        raise _error(f"{src}: 'negate' must be 0 or 1, got {_show(opts['negate'])}")
     occupied = _number(src, "occupied_thresh", opts["occupied_thresh"], 0.0, 1.0)
     free = _number(src, "free_thresh", opts["free_thresh"], 0.0, 1.0)
     if free > occupied:
         raise _error(f"{src}: 'free_thresh' {free:g} is above 'occupied_thresh' {occupied:g}")
     mode = unknown if unknown is not None else y.get("unknown", "occupied")
     if mode not in ("occupied", "free"):
-        raise _error(f"{src}: 'unknown' must be occupied or free, got {mode!r}"[:300])
+        raise _error(f"{src}: 'unknown' must be occupied or free, got {_show(mode)}")
     image = (path.parent / y["image"]).resolve() if not Path(y["image"]).is_absolute() \
         else Path(y["image"])
     blocked = occupancy_grid(src, image, bool(opts["negate"]), occupied, free,
                              mode == "occupied")
     h, w = blocked.shape
     out: dict[str, Any] = {
-        "name": y.get("name", path.stem),
-        "description": y.get("description", f"ROS map {y['image']}: {w} x {h} cells of "
-                                            f"{res:g} m"),
+        "name": path.stem,
+        "description": f"ROS map {y['image']}: {w} x {h} cells of {res:g} m",
         "bounds": [ox, oy, ox + w * res, oy + h * res],
     }
-    for key in ("start", "target", "radius"):
+    # Only plain values go on to the loader: a YAML alias can make one list an exponentially
+    # large tree, which the loader's messages would print.
+    for key in ("start", "target"):
         if key in y:
+            p = y[key]
+            if not (isinstance(p, list) and len(p) == 2 and all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)):
+                raise _error(f"{src}: '{key}' must be [x, y] (two numbers, metres), got "
+                             f"{_show(p)}")
+            out[key] = list(p)
+    for key, kinds in (("radius", (int, float)), ("name", (str,)), ("description", (str,))):
+        if key in y:
+            if isinstance(y[key], bool) or not isinstance(y[key], kinds):
+                raise _error(f"{src}: '{key}' must be a {'number' if key == 'radius' else 'string'}"
+                             f", got {_show(y[key])}")
             out[key] = y[key]
     clear = []
     for key, given in (("start", start), ("target", target)):
@@ -251,3 +273,52 @@ def read_map(path: str | Path, *, unknown: str | None = None,
         rings.append(np.column_stack([ox + c[:, 0] * res, oy + c[:, 1] * res]).tolist())
     out["obstacles"] = rings
     return SceneData(out, "rosmap", [f"occupied region {k}" for k in range(1, len(rings) + 1)])
+
+
+def write_map(scene: Any, yaml_path: str | Path, resolution: float | None = None) -> Path:
+    """Write a scene as a ROS map_server map: ``yaml_path`` and a PGM image beside it.
+
+    A cell is occupied (0) when an obstacle covers part of it (so a map planner keeps at
+    least the scene's clearance), free (254) otherwise; cells past the field's right or top
+    edge (when its size is not a whole number of cells) are occupied. ``resolution``
+    defaults to the field's longer side / 400. S, T and the radius go into antlink's keys.
+
+    Raises:
+        SceneError: a resolution out of range or a map larger than ``MAX_CELLS``.
+    """
+    from PIL import Image
+
+    yaml_path = Path(yaml_path)
+    xmin, ymin, xmax, ymax = scene.bounds
+    res = max(xmax - xmin, ymax - ymin) / 400 if resolution is None else float(resolution)
+    if not (math.isfinite(res) and res > 0):
+        raise _error(f"{yaml_path}: the map resolution must be a number > 0, got {res:g}")
+    w, h = math.ceil((xmax - xmin) / res - 1e-9), math.ceil((ymax - ymin) / res - 1e-9)
+    if w * h > MAX_CELLS:
+        raise _error(f"{yaml_path}: {w} x {h} cells at resolution {res:g}, more than the "
+                     f"limit of {MAX_CELLS} cells; use a coarser --resolution")
+    cols, rows = np.meshgrid(np.arange(w), np.arange(h))
+    x0 = xmin + cols.ravel() * res
+    y0 = ymin + (h - 1 - rows.ravel()) * res
+    cells = shapely.box(x0, y0, x0 + res, y0 + res)
+    blocked = np.zeros(w * h, dtype=bool)
+    if scene.obstacles:
+        obstacles = np.array(scene.obstacles, dtype=object)
+        ci, oi = shapely.STRtree(obstacles).query(cells, predicate="intersects")
+        # covering part of the cell, not only touching its edge or corner
+        inside = shapely.area(shapely.intersection(cells[ci], obstacles[oi])) > 0
+        blocked[ci[inside]] = True
+    blocked |= (x0 + res > xmax + 1e-9 * res) | (y0 + res > ymax + 1e-9 * res)
+    img = np.where(blocked.reshape(h, w), 0, 254).astype(np.uint8)
+    image = yaml_path.with_suffix(".pgm")
+    Image.fromarray(img, mode="L").save(image)
+    lines = [f"image: {image.name}", f"resolution: {res!r}", f"origin: [{xmin!r}, {ymin!r}, 0.0]",
+             "negate: 0", "occupied_thresh: 0.65", "free_thresh: 0.196", "mode: trinary",
+             f"name: {json.dumps(scene.name)}",
+             f"description: {json.dumps(scene.description)}",
+             f"start: [{scene.start[0]!r}, {scene.start[1]!r}]",
+             f"target: [{scene.target[0]!r}, {scene.target[1]!r}]"]
+    if scene.radius:
+        lines.append(f"radius: {scene.radius!r}")
+    yaml_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return image
