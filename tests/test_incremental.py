@@ -191,3 +191,30 @@ def test_the_corner_angle_rejection_only_rejects_blocked_segments(seed):
     assert into.any()
     clear = _Obstacles(loc.scene, loc, verts)._clear(segs[into])
     assert not clear.any()
+
+
+def test_the_editors_edits_rebuild_like_a_fresh_build():
+    """The viewer's edit functions (``planner.edit``), merges with overlapped obstacles
+    included, chained on forest and maze through ``problem_for(edited, base=...)``."""
+    from planner import edit
+
+    for name in ("forest", "maze"):
+        scene = load_scene(name)
+        problem = problem_for(scene)
+        c = scene.obstacles[0].centroid
+        corner = np.asarray(scene.obstacles[2].exterior.coords[0]) + 0.8
+        square = [[c.x - 3, c.y - 3], [c.x + 3, c.y - 3], [c.x + 3, c.y + 3], [c.x - 3, c.y + 3]]
+        steps = [(edit.move_obstacle, (1, 2.0, -1.5)), (edit.move_vertex, (2, 0, corner)),
+                 (edit.delete_obstacle, (3,)),
+                 (edit.add_obstacle, (square,))]  # over obstacle 0: merged with it
+        done = 0
+        for fn, args in steps:
+            try:
+                new = fn(problem.scene, *args)
+            except SceneError:
+                continue
+            inc = problem_for(new, base=problem)
+            assert_same(inc.free_space, fresh(new))
+            problem = inc
+            done += 1
+        assert done >= 3
