@@ -23,9 +23,15 @@ import viser
 import websockets.sync.client
 import zstandard
 
+# A shared 2-core machine under load runs the server 5 - 10 x slower than an idle one: waits
+# are generous (a condition that holds returns at once; only a failing test waits this long).
+WAIT_SCALE = 3.0
+
 
 def wait_for(cond: Callable[[], Any], timeout: float = 30.0, interval: float = 0.01) -> Any:
-    """Poll ``cond`` until it returns something truthy; raise AssertionError on timeout."""
+    """Poll ``cond`` until it returns something truthy; raise AssertionError on timeout
+    (``timeout`` x WAIT_SCALE)."""
+    timeout *= WAIT_SCALE
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         value = cond()
