@@ -136,7 +136,9 @@ def on_edit_drag(s: Session, value: Any, client: Any) -> None:
         raise ValueError("gizmo position is not finite")
     ring = np.asarray(ed.stack.current.obstacles[i].exterior.coords[:-1], dtype=np.float64)
     if str(phase) != "end":
-        moved = ring + (p - ed.anchor) if j is None else _with_vertex(ring, j, p)
+        xmin, ymin, xmax, ymax = s.scene.bounds  # the gizmo's limits: a browser keeps to them
+        q = np.clip(p, (xmin, ymin), (xmax, ymax))
+        moved = ring + (q - ed.anchor) if j is None else _with_vertex(ring, j, q)
         ed.view.show_ghost(moved)
         return
     ed.view.show_ghost(None)
