@@ -32,8 +32,7 @@ def _route(name: str):
 
 
 def _candidates(fs, route, k: int):
-    return candidate_corridors(fs.links, route.graph, route.start, route.target,
-                               route.link_ids, k)
+    return candidate_corridors(fs, route, k)
 
 
 def test_candidates_are_distinct_simple_link_sequences_of_the_cell_graph() -> None:
@@ -158,3 +157,71 @@ def test_no_colony_still_lists_the_corridors(capsys) -> None:
     r = json.loads(capsys.readouterr().out)
     assert len(r["corridors"]) == 3 and r["winner"] is None
     assert all(c["colony_length"] is None for c in r["corridors"])
+
+
+def test_run_steps_k_corridors_and_colony_a_stays_the_dijkstra_corridor() -> None:
+    from planner.run import Phase, Run
+
+    pr, fs, route = _route("paper")
+    params = ColonyParams(ants=5, iterations=24, corridors=4)
+    run = Run(fs, pr.scene.start, pr.scene.target, params, animate=False)
+    plain = Run(fs, pr.scene.start, pr.scene.target, params.replace(corridors=1),
+                animate=False)
+    assert run.state.corridors is None  # before the first iteration
+    while not run.finished:
+        state = run.advance()
+    assert state.phase is Phase.DONE and state.corridors.done
+    search = state.corridors
+    assert [c.link_ids for c in search.corridors][0] == route.link_ids
+    # colony A is corridor 0's colony: the same run as K = 1 up to its elimination
+    k0 = search.snapshots[0].iteration
+    for _ in range(k0):
+        ref = plain.advance().snapshot
+    assert np.array_equal(ref.history, state.snapshot.history)
+    assert len(run.history) == k0
+    # live changes reach every colony; structural ones start a new search
+    assert run.set_params(alpha=2.0) is False
+    assert all(c.params.alpha == 2.0 for c in run.search.colonies)
+    assert run.set_params(corridors=2) is True and len(run.search.corridors) == 2
+    assert run.set_params(corridors=1) is True and run.search is None
+    assert run.advance().corridors is None
+
+
+def test_sweep_runs_k_corridors_from_the_parents_candidates() -> None:
+    from planner.sweep import load_scenes, run_task
+
+    info = load_scenes(["paper"])[0]
+    portals = info.corridors_for(3)
+    assert len(portals) == 3 and portals[0] == info.route.portals.tolist()
+    params = ColonyParams(ants=5, iterations=30, corridors=3)
+    base = {k: v for k, v in params.to_dict().items() if k != "seed"}
+    task = {"scene": info.data, "hash": info.hash + "-k3", "start": list(info.route.start),
+            "target": list(info.route.target), "portals": portals[0], "params": base,
+            "runs": [[0, 4]], "corridors": portals}
+    got = run_task(task)["results"][0]
+    pr, fs, route = _route("paper")
+    aco, _ = run_corridors(route.start, route.target, _candidates(fs, route, 3),
+                           pr.scene.obstacles, params.replace(seed=4))
+    assert got["length"] == aco["length"] and got["history"] == aco["history"]
+
+
+def test_export_holds_the_corridors_of_a_k_run() -> None:
+    from planner.result import result_dict
+    from planner.run import Run
+
+    pr, fs, _ = _route("paper")
+    run = Run(fs, pr.scene.start, pr.scene.target,
+              ColonyParams(ants=5, iterations=8, corridors=3), animate=False)
+    while not run.finished:
+        run.advance()
+    data = json.loads(json.dumps(result_dict(pr.scene, fs.links, run.state, run.start,
+                                             run.target)))
+    res = data["results"]
+    assert [c["rank"] for c in res["corridors"]] == [0, 1, 2]
+    assert res["winner"] == run.state.corridors.leader
+    win = res["corridors"][res["winner"]]
+    assert win["colony_length"] == min(c["colony_length"] for c in res["corridors"])
+    assert sum(c["alive"] for c in res["corridors"]) == 1
+    assert "corridors" not in result_dict(pr.scene, fs.links, Run(
+        fs, pr.scene.start, pr.scene.target, animate=False).state, run.start,
+        run.target)["results"]
