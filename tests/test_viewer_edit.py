@@ -18,6 +18,9 @@ import pytest
 from planner.scene import load_scene
 from tests.viewer_fixtures import connect, wait_for
 
+# A tab's last frame may be queued as it closes (viewer/app.py says why that is expected).
+pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+
 EYE = np.array([100.0, -150.0, 250.0])
 SQUARE = [(90.0, 90.0), (110.0, 90.0), (110.0, 110.0), (90.0, 110.0)]
 
