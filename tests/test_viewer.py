@@ -188,7 +188,12 @@ def test_layer_toggle_and_view_switch(tab):
     assert len(vis.points) == 0  # built lazily
     browser.set_value(s.panels.layers["visibility"], True)
     wait_for(lambda: vis.visible and len(vis.points) > 0)
-    assert len(s.drawing.nodes["visibility/path"].points) > 0  # global optimum
+    # The global optimum is neither computed nor sent before Reveal optimum (the browser
+    # cannot be inspected for it); revealed, its path is drawn.
+    path = s.drawing.nodes["visibility/path"]
+    assert len(path.points) == 0
+    browser.set_value(s.panels.reveal, True)
+    wait_for(lambda: len(path.points) > 0 and path.visible)
     n0 = len(browser.of_type("SetCameraFovMessage"))
     browser.send("GuiUpdateMessage", uuid=s.panels.view._impl.uuid, updates={"value": "2D"})
     wait_for(lambda: len(browser.of_type("SetCameraFovMessage")) > n0)

@@ -103,6 +103,10 @@ class Drawing:
     def set_revealed(self, revealed: bool) -> None:
         """Show or hide the optima's ghosts (their layers' checkboxes still apply)."""
         self.revealed = bool(revealed)
+        route = getattr(self, "route", None)  # its global optimum is computed when revealed
+        if self.revealed and route is not None and route.global_opt is not None:
+            self.set_segments("visibility/path", polyline_segments(route.global_opt.path),
+                              colors.GLOBAL_OPT, 1.6 * self.unit)
         for key in HIDDEN_UNTIL_REVEALED:
             layer = "corridor" if key == "corridor" else "visibility"
             if key in self.nodes:
@@ -134,13 +138,9 @@ class Drawing:
 
     # ------------------------------------------------------------------ static scene
     def build_scene(self, scene: Any, free_space: Any, keep: bool = False) -> bool:
-        """(Re)create every node for a scene. Called at start and when the scene changes.
-
-        With ``keep`` (an edit: same field) the nodes stay and only what the obstacles change is
-        redrawn (:mod:`viewer.edit_redraw`). Returns True when every node was created anew.
-        """
+        """(Re)create every node for a scene (True); with ``keep`` (an edit: same field) only
+        redraw what the obstacles change (:mod:`viewer.edit_redraw`; False)."""
         from viewer.edit_redraw import update_obstacles  # (it imports this module)
-
         if (keep and self.nodes and tuple(float(v) for v in scene.bounds) == self.bounds
                 and update_obstacles(self, scene, free_space)):
             return False
@@ -277,7 +277,8 @@ class Drawing:
                           colors.GRAPH_EDGE, 0.5 * u)
         corridor = route.corridor.path if route.corridor is not None else None
         self.set_segments("corridor", polyline_segments(corridor), colors.CORRIDOR_GHOST, 1.0 * u)
-        glob = route.global_opt.path if route.global_opt is not None else None
+        self.route = route  # the global optimum (seconds on big scenes) only once revealed
+        glob = route.global_opt.path if self.revealed and route.global_opt is not None else None
         self.set_segments("visibility/path", polyline_segments(glob), colors.GLOBAL_OPT, 1.6 * u)
         self._distance_labels(g, pts)
         self.clear_colony()

@@ -103,7 +103,8 @@ def reference_lengths(s: Session, state: RunState) -> tuple[float, float, float]
     if route is None or not route.reachable:
         return (math.nan,) * 3
     corr = route.corridor.length if route.corridor is not None else math.nan
-    glob = route.global_opt.length if route.global_opt is not None else math.nan
+    # Hidden until revealed, and computed only then (Route computes it when first read).
+    glob = route.global_opt.length if s.revealed and route.global_opt is not None else math.nan
     return (grid_length(s, state, state.snapshot), corr, glob)
 
 
