@@ -12,14 +12,14 @@ from planner.cli import main
 from planner.corridors import (
     CorridorSearch,
     candidate_corridors,
-    corridor_seed,
+    corridor_seeds,
     pilot_iterations,
     run_corridors,
 )
 from planner.freespace import build_free_space
 from planner.optimum import corridor_optimum
 from planner.params import ColonyParams
-from planner.problem import problem_for
+from planner.problem import problem_for, scene_names
 from planner.route import plan_route
 from planner.scene import scene_from_dict
 from tests.heldout_scenes import city_scene, queries, random_scene
@@ -73,10 +73,11 @@ def test_k1_is_the_plain_colony_bit_for_bit() -> None:
 
 
 def test_corridor_zero_keeps_the_run_seed_and_the_others_get_children() -> None:
-    assert corridor_seed(5, 0, 8) == 5
-    seeds = [corridor_seed(5, i, 8) for i in range(8)]
-    assert len(set(seeds)) == 8
-    assert seeds == [corridor_seed(5, i, 8) for i in range(8)]  # deterministic
+    seeds = corridor_seeds(5, 8)
+    assert seeds[0] == 5 and len(set(seeds)) == 8
+    assert seeds == corridor_seeds(5, 8)  # deterministic
+    assert corridor_seeds(5, 3) == seeds[:3]  # spawn(K)'s children do not depend on K
+    assert corridor_seeds(5, 1) == (5,)
 
 
 def test_budget_is_shared_by_successive_halving() -> None:
@@ -104,6 +105,16 @@ def test_k8_reaches_the_global_optimum_on_forest() -> None:
     assert aco["length"] <= 1.001 * route.global_opt.length
     assert aco["length"] == pytest.approx(261.38, rel=1e-3)
     assert aco["corridor"] != 0
+
+
+@pytest.mark.parametrize("name", scene_names())
+def test_k8_ends_within_0_1_percent_of_the_global_optimum_on_every_shipped_scene(name) -> None:
+    pr, fs, route = _route(name)
+    params = ColonyParams(ants=10, iterations=80, refine=True, corridors=8)
+    aco, rows = run_corridors(route.start, route.target, _candidates(fs, route, 8),
+                              fs.scene.obstacles, params)
+    assert aco["length"] <= 1.001 * route.global_opt.length
+    assert aco["length"] == min(r["colony_length"] for r in rows)
 
 
 @pytest.mark.parametrize("make,seed", [(random_scene, 0), (city_scene, 1)])
@@ -144,6 +155,7 @@ def test_solve_json_reports_the_corridors(capsys) -> None:
                  "--iterations", "40"]) == 0
     out = capsys.readouterr().out
     assert "corridors  4 tried, winner #" in out and "best corridor" in out
+    assert "of 500 on corridor #" not in out and " on corridor #" in out
 
 
 def test_solve_corridors_flag_range(capsys) -> None:
@@ -225,3 +237,17 @@ def test_export_holds_the_corridors_of_a_k_run() -> None:
     assert "corridors" not in result_dict(pr.scene, fs.links, Run(
         fs, pr.scene.start, pr.scene.target, animate=False).state, run.start,
         run.target)["results"]
+
+
+def test_race_with_k_corridors_keeps_colony_b_on_the_dijkstra_corridor() -> None:
+    from planner.run import Phase, Run
+
+    pr, fs, route = _route("paper")
+    params = ColonyParams(ants=5, iterations=12, corridors=3)
+    run = Run(fs, pr.scene.start, pr.scene.target, params, animate=False)
+    run.set_race(params.replace(variant="classic", corridors=1))
+    while not run.finished:
+        state = run.advance()
+    assert state.phase is Phase.DONE and state.corridors.done
+    assert state.snapshot_b.iteration == 12
+    assert len(state.snapshot_b.best_lambdas) == len(route.link_ids)
