@@ -154,4 +154,9 @@ def connect(app: Any, timeout: float = 15.0) -> tuple[FakeBrowser, Any, Any]:
     new = wait_for(lambda: set(app.server.get_clients()) - before, timeout)
     cid = next(iter(new))
     session = wait_for(lambda: app.session_for(cid), timeout)
+    # the tab is ready when its S/T gizmos exist (a drag sent before the server made them is
+    # dropped by viser) and the session has drawn what it was asked to
+    wait_for(lambda: browser.has_node("/antlink/S") and browser.has_node("/antlink/T"), timeout)
+    if hasattr(session, "wait_idle"):
+        session.wait_idle(timeout)
     return browser, session, cid

@@ -77,12 +77,23 @@ class RequestQueue:
 
 
 def latest_moves(items: list[tuple[Any, Any]]) -> list[tuple[Any, Any]]:
-    """Coalesce S/T moves: only the latest position of each end point is planned."""
+    """Coalesce S/T moves: only one position of each end point is planned.
+
+    viser runs a drag's callbacks on a thread pool, so its updates may be recorded after its
+    end: a drag end (``final``, read once every update was applied) wins over the updates
+    around it; without one the latest update wins.
+    """
     latest: dict[str, tuple[Any, Any]] = {}
+    ended: set[str] = set()
     for value, client in items:
         try:
             key = str(value[0])
+            final = bool(value[2])
         except (TypeError, IndexError, KeyError):
-            key = "?"
+            key, final = "?", False
+        if final:
+            ended.add(key)
+        elif key in ended:
+            continue  # an update of a drag whose end is already here
         latest[key] = (value, client)
     return list(latest.values())

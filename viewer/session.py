@@ -305,6 +305,8 @@ class Session:
 
     def _gizmo_cb(self, key: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
+            if event.phase == "start":  # no new position yet; and viser may run this last
+                return
             pos = tuple(float(v) for v in list(event.target.position)[:2])
             self.request("move", (key, pos, event.phase == "end"), event.client)
         return cb
