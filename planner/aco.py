@@ -69,6 +69,7 @@ __all__ = [
     "Colony",
     "ColonySnapshot",
     "run_colony",
+    "colony_result",
     "grid_lambdas",
     "path_length",
     "PAPER_GRID",
@@ -1218,15 +1219,20 @@ def run_colony(
     """Run a colony to the end and return the CLI's ``"aco"`` JSON object.
 
     Keys: ``variant, grid, length, path, lambdas, history, best_iteration, iterations, seed,
-    restarts, stagnation_history, kernel, elapsed_s`` (plain lists and floats). ``elapsed_s`` is the
-    colony's own time: set-up of the grids and obstacle distances plus all iterations,
-    excluding imports.
+    restarts, stagnation_history, kernel, elapsed_s`` (plain lists and floats).
+    ``elapsed_s`` is the colony's own time: set-up of the grids and obstacle distances plus
+    all iterations, excluding imports.
     """
     params = params if params is not None else ColonyParams()
     t0 = time.perf_counter()
     colony = Colony(start, target, portals, obstacles, params)
     snap = colony.run()
-    elapsed = time.perf_counter() - t0
+    return colony_result(colony, snap, time.perf_counter() - t0)
+
+
+def colony_result(colony: Colony, snap: ColonySnapshot, elapsed: float) -> dict[str, Any]:
+    """The CLI's ``"aco"`` JSON object of one colony at ``snap`` (see :func:`run_colony`)."""
+    params = colony.params
     return {
         "variant": params.variant,
         "grid": params.grid,

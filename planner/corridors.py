@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.aco import Colony, ColonySnapshot
+from planner.aco import Colony, ColonySnapshot, colony_result
 from planner.grid_optimum import grid_optimum
 from planner.params import ColonyParams
 
@@ -445,30 +445,17 @@ def run_corridors(start: Sequence[float], target: Sequence[float],
     win = final.leader
     snap = final.snapshots[win]
     assert snap is not None
-    seeds = [c.params.seed for c in search.colonies]
-    aco = {
-        "variant": params.variant,
-        "grid": params.grid,
-        "length": float(snap.best_length),
-        "path": snap.best_path.tolist(),
-        "lambdas": snap.best_lambdas.tolist(),
-        "history": snap.history.tolist(),
-        "best_iteration": int(snap.best_iteration),
-        "iterations": int(snap.iteration),
-        "seed": seeds[win],
-        "restarts": int(snap.restarts),
-        "stagnation_history": snap.stagnation_history.tolist(),
-        "kernel": search.colonies[win].kernel,
-        "elapsed_s": elapsed,
+    aco = colony_result(search.colonies[win], snap, elapsed)
+    aco.update({
         "corridor": win,
         "iterations_total": int(sum(s.iteration for s in final.snapshots if s is not None)),
-    }
+    })
     rows = [{
         "rank": c.rank,
         "links": [i + 1 for i in c.link_ids],
         "estimate": c.estimate,
         "colony_length": float(s.best_length) if s is not None else None,
         "iterations": int(s.iteration) if s is not None else 0,
-        "seed": seeds[k],
+        "seed": search.colonies[k].params.seed,
     } for k, (c, s) in enumerate(zip(final.corridors, final.snapshots))]
     return aco, rows
