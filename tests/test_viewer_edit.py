@@ -437,7 +437,8 @@ def test_shared_session_edits(tmp_path):
         settle(s)
         draw(b1, s, SQUARE)
         assert n_obstacles(s) == 5
-        wait_for(lambda: b2.has_node("/antlink/obstacles/4"))  # the other tab sees it
+        mesh = s.drawing.nodes["obstacles/4"].name  # an edit's new mesh has a fresh name
+        wait_for(lambda: b2.has_node(mesh))  # the other tab sees it
         b1.close()
         b2.close()
     finally:

@@ -31,19 +31,29 @@ def update_obstacles(d: Any, scene: Any, free_space: Any) -> bool:
                           ("ant_heads", 2.4)):
             d.nodes[key].point_size = size * marker * u
     old, new = getattr(d, "_obstacles", ()), tuple(scene.obstacles)
+    # Meshes are kept by shape, not by index: deleting obstacle 5 of 120 renumbers the 115
+    # after it but re-extrudes none of them. New meshes get fresh node names, so a kept mesh
+    # never shares a name with a new one.
+    pool: dict[bytes, list[Any]] = {}
+    for i, poly in enumerate(old):
+        handle = d.nodes.pop(f"obstacles/{i}", None)
+        if handle is not None:
+            pool.setdefault(shapely.to_wkb(poly), []).append(handle)
     for i, poly in enumerate(new):
         key = f"obstacles/{i}"
-        if i < len(old) and shapely.equals_exact(old[i], poly, 0.0):
+        kept = pool.get(shapely.to_wkb(poly))
+        if kept:
+            d.nodes[key] = kept.pop()
             continue
-        if key in d.nodes:
-            d.nodes.pop(key).remove()
         mesh = trimesh.creation.extrude_polygon(poly, d.wall)
+        d.mesh_serial = getattr(d, "mesh_serial", 0) + 1
         d.nodes[key] = api.add_mesh_simple(
-            f"{ROOT}/{key}", np.asarray(mesh.vertices, np.float32),
+            f"{ROOT}/obstacles/e{d.mesh_serial}", np.asarray(mesh.vertices, np.float32),
             np.asarray(mesh.faces, np.uint32), color=colors.OBSTACLE, flat_shading=True,
             visible=d._shown("obstacles", key))
-    for i in range(len(new), len(old)):
-        d.nodes.pop(f"obstacles/{i}").remove()
+    for handles in pool.values():
+        for handle in handles:
+            handle.remove()
     d._obstacles = new
     _relist(d, "obstacles", [f"obstacles/{i}" for i in range(len(new))])
     mk = d.marker * u
