@@ -200,10 +200,14 @@ def main(argv: list[str] | None = None) -> int:
     if ns.scenes:
         print("\n".join(scenes_table(max(ns.repeats, 3))))
         return 0
-    if ns.headline or ns.compare:
-        lines = (headline(ns.repeats, ns.cli_runs) if ns.headline
-                 else compare(ns.compare, ns.repeats))
-        text = "\n".join(lines)
+    if ns.headline:
+        text = "\n".join(headline(ns.repeats, ns.cli_runs))
+        print(text)
+        if ns.out:
+            ns.out.write_text(text + "\n")
+        return 0
+    if ns.compare:
+        text = "\n".join(compare(ns.compare, ns.repeats))
         print(text)
         if ns.out:
             ns.out.write_text(text + "\n")

@@ -8,13 +8,19 @@ generous. Skipped, with the reason, only when the browser binary is missing.
 from __future__ import annotations
 
 import re
+import shutil
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tests.chromium import CHROMIUM, viewer_page
 from tests.viewer_fixtures import wait_for
+
+CHROMIUM = Path("/usr/bin/chromium")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 pytestmark = [
     pytest.mark.skipif(not CHROMIUM.exists(),
@@ -28,15 +34,32 @@ ITERATION = re.compile(r"Iteration\s+(\d+)\s*/")
 
 @pytest.fixture(scope="module")
 def browser_page():
-    pytest.importorskip("playwright.sync_api")
+    sync_api = pytest.importorskip("playwright.sync_api")
     from viewer.app import start_server
 
     app = start_server("paper", port=0)
+    profile = tempfile.mkdtemp(prefix="antlink-chromium-")
+    pw = sync_api.sync_playwright().start()
+    ctx = None
     try:
-        with viewer_page(app, 800, 560) as page:
-            yield app, page
+        ctx = pw.chromium.launch_persistent_context(
+            profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
+            viewport={"width": 800, "height": 560})
+        page = ctx.new_page()
+        page.console_errors = []
+        page.on("console", lambda m: page.console_errors.append(m.text)
+                if m.type == "error" else None)
+        page.set_default_timeout(60_000)
+        page.goto(f"http://127.0.0.1:{app.port}")
+        page.wait_for_selector("canvas")
+        wait_for(lambda: app.sessions, timeout=60)
+        yield app, page
     finally:
+        if ctx is not None:
+            ctx.close()
+        pw.stop()
         app.stop()
+        shutil.rmtree(profile, ignore_errors=True)
 
 
 def _text(page) -> str:

@@ -9,12 +9,14 @@ the browser's camera (as it reports it to the server) projects the wanted ground
 from __future__ import annotations
 
 import math
+import shutil
+import tempfile
 import time
 
 import numpy as np
 import pytest
 
-from tests.chromium import CHROMIUM, viewer_page
+from tests.test_e2e_browser import CHROMIUM, FLAGS
 from tests.viewer_fixtures import wait_for
 
 pytestmark = [
@@ -43,37 +45,51 @@ def to_screen(camera, box, xyz) -> tuple[float, float]:
 
 
 def test_draw_a_polygon_by_clicks_in_chromium(tmp_path):
-    pytest.importorskip("playwright.sync_api")
+    sync_api = pytest.importorskip("playwright.sync_api")
     from viewer.app import start_server
 
     app = start_server("paper", port=0, scenes_dir=tmp_path)
+    profile = tempfile.mkdtemp(prefix="antlink-chromium-")
+    pw = sync_api.sync_playwright().start()
+    ctx = None
     try:
-        with viewer_page(app, 1000, 700) as page:
-            s = next(iter(app.sessions.values()))
-            client = next(iter(app.server.get_clients().values()))
-            assert s.wait_idle(60)
-            route0 = s.route.dijkstra.length
-            page.get_by_role("tab", name="Edit").click(force=True, timeout=60_000)
-            page.get_by_role("button", name="Draw obstacle").evaluate("b => b.click()")
-            wait_for(lambda: s.editor.draft == [], timeout=60)
-            time.sleep(1.0)  # the camera the browser reports settles after the first frames
-            box = page.locator("canvas").first.bounding_box()
-            corners = [(90.0, 90.0), (110.0, 90.0), (110.0, 110.0), (90.0, 110.0)]
-            for k, (x, y) in enumerate(corners):
-                px, py = to_screen(client.camera, box, (x, y, 0.0))
-                page.mouse.click(px, py)
-                wait_for(lambda k=k: len(s.editor.draft or ()) > k, timeout=60)
-                time.sleep(0.6)  # not a double click
-            drawn = np.array(s.editor.draft)
-            np.testing.assert_allclose(drawn, corners, atol=3.0)  # where the user clicked
-            px, py = to_screen(client.camera, box, (*drawn[0], 0.0))
-            page.mouse.click(px, py)  # the first corner again closes it
-            wait_for(lambda: len(s.scene.obstacles) == 5, timeout=60)
-            assert s.wait_idle(60)
-            assert s.route.dijkstra.length != pytest.approx(route0)  # the route changed
-            assert s.scene.obstacles[4].contains(s.scene.obstacles[4].centroid)
-            wait_for(lambda: "colony restarted" in page.evaluate("() => document.body.innerText"),
-                     timeout=60, interval=0.5)
-            wait_for(lambda: list(tmp_path.glob("autosave-*.json")), timeout=30)
+        ctx = pw.chromium.launch_persistent_context(
+            profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
+            viewport={"width": 1000, "height": 700})
+        page = ctx.new_page()
+        page.set_default_timeout(60_000)
+        page.goto(f"http://127.0.0.1:{app.port}")
+        page.wait_for_selector("canvas")
+        wait_for(lambda: app.sessions, timeout=60)
+        s = next(iter(app.sessions.values()))
+        client = next(iter(app.server.get_clients().values()))
+        assert s.wait_idle(60)
+        route0 = s.route.dijkstra.length
+        page.get_by_role("tab", name="Edit").click(force=True, timeout=60_000)
+        page.get_by_role("button", name="Draw obstacle").evaluate("b => b.click()")
+        wait_for(lambda: s.editor.draft == [], timeout=60)
+        time.sleep(1.0)  # the camera the browser reports settles after the first frames
+        box = page.locator("canvas").first.bounding_box()
+        corners = [(90.0, 90.0), (110.0, 90.0), (110.0, 110.0), (90.0, 110.0)]
+        for k, (x, y) in enumerate(corners):
+            px, py = to_screen(client.camera, box, (x, y, 0.0))
+            page.mouse.click(px, py)
+            wait_for(lambda k=k: len(s.editor.draft or ()) > k, timeout=60)
+            time.sleep(0.6)  # not a double click
+        drawn = np.array(s.editor.draft)
+        np.testing.assert_allclose(drawn, corners, atol=3.0)  # where the user clicked
+        px, py = to_screen(client.camera, box, (*drawn[0], 0.0))
+        page.mouse.click(px, py)  # the first corner again closes it
+        wait_for(lambda: len(s.scene.obstacles) == 5, timeout=60)
+        assert s.wait_idle(60)
+        assert s.route.dijkstra.length != pytest.approx(route0)  # the route changed
+        assert s.scene.obstacles[4].contains(s.scene.obstacles[4].centroid)
+        wait_for(lambda: "colony restarted" in page.evaluate("() => document.body.innerText"),
+                 timeout=60, interval=0.5)
+        wait_for(lambda: list(tmp_path.glob("autosave-*.json")), timeout=30)
     finally:
+        if ctx is not None:
+            ctx.close()
+        pw.stop()
         app.stop()
+        shutil.rmtree(profile, ignore_errors=True)
