@@ -521,3 +521,30 @@ def test_switching_scene_right_after_an_edit_autosaves_that_edit(tab, app):
     wait_for(path.exists)
     saved = load_scene(path)
     assert len(saved.obstacles) == 5 and saved.start == (20.0, 180.0)  # paper's, not maze's
+
+
+def test_hidden_labels_follow_edits_when_shown(tab):
+    """V labels are moved only while shown (an edit of forest renumbers most of its 464):
+    labels hidden, two edits, then shown: every label sits on its link's midpoint again."""
+    browser, s, _ = tab
+    settle(s)
+    browser.set_value(s.panels.layers["labels"], False)  # hide them
+    wait_for(lambda: not s.drawing.visible["labels"])
+    draw(browser, s, SQUARE)
+    select(browser, s, (100.0, 100.0), (4, None))
+    s.request("edit_drag", ((110.0, 100.0), "end"), None)
+    wait_for(lambda: s.editor.edits == 2)
+    settle(s)
+    d = s.drawing
+    mids = np.asarray(s.problem.free_space.midpoints)
+    assert not any(d.nodes[k].visible for k in d.layer_keys["labels"])
+    browser.set_value(s.panels.layers["labels"], True)  # show them again
+    wait_for(lambda: d.visible["labels"])
+    settle(s)
+    assert d.layer_keys["labels"] == [f"labels/V{k + 1}" for k in range(len(mids))]
+    assert not any(k.startswith("labels/V") and k not in d.layer_keys["labels"]
+                   for k in d.nodes)
+    for k, m in enumerate(mids):
+        h = d.nodes[f"labels/V{k + 1}"]
+        assert h.visible and h.text == f"V{k + 1}"
+        np.testing.assert_allclose(h.position[:2], m, rtol=0, atol=1e-4)

@@ -250,7 +250,8 @@ def test_v_labels_come_back_after_forest(tab):
     browser.set_value(s.panels.scene, "forest")
     wait_for(lambda: s.scene.name == "forest", 60)
     settled(s)
-    assert not s.drawing.visible["labels"] and not s.drawing.nodes["labels/V1"].visible
+    assert not s.drawing.visible["labels"]
+    assert "labels/V1" not in s.drawing.nodes  # made only once the layer is shown
     browser.set_value(s.panels.scene, "paper")
     wait_for(lambda: s.scene.name == "paper", 60)
     settled(s)

@@ -140,9 +140,9 @@ class Drawing:
     def build_scene(self, scene: Any, free_space: Any, keep: bool = False) -> bool:
         """(Re)create every node for a scene (True); with ``keep`` (an edit: same field) only
         redraw what the obstacles change (:mod:`viewer.edit_redraw`; False)."""
-        from viewer.edit_redraw import update_obstacles  # (it imports this module)
+        from viewer import edit_redraw, labels  # (they import this module)
         if (keep and self.nodes and tuple(float(v) for v in scene.bounds) == self.bounds
-                and update_obstacles(self, scene, free_space)):
+                and edit_redraw.update_obstacles(self, scene, free_space)):
             return False
         if self.nodes:
             self.api.remove_by_name(ROOT)
@@ -190,13 +190,10 @@ class Drawing:
         self._add("links", "midpoints", api.add_point_cloud(
             f"{ROOT}/midpoints", lift(mids, 1.2 * mk + 0.1 * u), colors.MIDPOINT,
             point_size=2.2 * mk, point_shape="circle", precision="float32"))
-        self.label_points = mids  # where the V labels are (an edit moves only those that moved)
+        self.label_points = np.zeros((0, 2))  # where the V label nodes are (none yet)
         if not self._labels_chosen:  # hundreds of labels hide a scene: opt in there
             self.visible["labels"] = len(mids) <= MAX_AUTO_LABELS
-        for k, m in enumerate(mids):
-            self._add("labels", f"labels/V{k + 1}", api.add_label(
-                f"{ROOT}/labels/V{k + 1}", f"V{k + 1}", position=tuple(lift(m, height + 0.5 * u)),
-                anchor="bottom-center", font_screen_scale=0.75))
+        labels.set_label_target(self, mids)  # made when first shown
 
         # Optional layers: convex cells (outlines) and the visibility graph (filled per route).
         self._segments("cells", "cells", polygon_edges(getattr(free_space, "cells", ())),
@@ -432,6 +429,9 @@ class Drawing:
         self.visible[layer] = bool(visible)
         if layer == "labels":
             self._labels_chosen = True
+            if visible:
+                from viewer.labels import sync_labels  # (it imports this module)
+                sync_labels(self)
         for key in self.layer_keys.get(layer, []):
             self.nodes[key].visible = self._shown(layer, key)
 

@@ -16,6 +16,7 @@ import trimesh
 
 from viewer import colors
 from viewer.drawing import MAX_AUTO_LABELS, ROOT
+from viewer.labels import set_label_target
 from viewer.primitives import dash_segments, lift, polygon_edges
 
 
@@ -35,13 +36,16 @@ def update_obstacles(d: Any, scene: Any, free_space: Any) -> bool:
     # after it but re-extrudes none of them. New meshes get fresh node names, so a kept mesh
     # never shares a name with a new one.
     pool: dict[bytes, list[Any]] = {}
-    for i, poly in enumerate(old):
+    held = getattr(d, "_obstacle_keys", None)  # (the obstacles, their keys) of the last edit
+    old_keys = held[1] if held is not None and held[0] is old else _shape_keys(old)
+    new_keys = _shape_keys(new)
+    for i, shape in enumerate(old_keys):
         handle = d.nodes.pop(f"obstacles/{i}", None)
         if handle is not None:
-            pool.setdefault(shapely.to_wkb(poly), []).append(handle)
+            pool.setdefault(shape, []).append(handle)
     for i, poly in enumerate(new):
         key = f"obstacles/{i}"
-        kept = pool.get(shapely.to_wkb(poly))
+        kept = pool.get(new_keys[i])
         if kept:
             d.nodes[key] = kept.pop()
             continue
@@ -54,41 +58,28 @@ def update_obstacles(d: Any, scene: Any, free_space: Any) -> bool:
     for handles in pool.values():
         for handle in handles:
             handle.remove()
-    d._obstacles = new
+    d._obstacles, d._obstacle_keys = new, (new, new_keys)
     _relist(d, "obstacles", [f"obstacles/{i}" for i in range(len(new))])
     mk = d.marker * u
     d.set_segments("links", dash_segments(links, 2.5 * u, 1.8 * u), colors.LINK, 0.4 * u)
     d.nodes["midpoints"].points = lift(mids, 1.2 * mk + 0.1 * u)
+    was = d._shown("labels", "labels")
     if not d._labels_chosen:
         d.visible["labels"] = len(mids) <= MAX_AUTO_LABELS
-    z = d.wall + 0.5 * u
-    # Only labels whose midpoint moved are assigned (forest has 464; most stay put).
-    before = np.asarray(getattr(d, "label_points", np.zeros((0, 2))))
-    same = np.zeros(len(mids), dtype=bool)
-    n = min(len(before), len(mids))
-    same[:n] = (before[:n] == mids[:n]).all(axis=1)
-    for k in np.flatnonzero(~same).tolist():
-        key, m = f"labels/V{k + 1}", mids[k]
-        if key in d.nodes:
-            d.nodes[key].position = tuple(lift(m, z))
-        else:
-            d.nodes[key] = api.add_label(f"{ROOT}/{key}", f"V{k + 1}",
-                                         position=tuple(lift(m, z)),
-                                         anchor="bottom-center", font_screen_scale=0.75)
-    d.label_points = mids
-    k = len(mids) + 1
-    while f"labels/V{k}" in d.nodes:
-        d.nodes.pop(f"labels/V{k}").remove()
-        k += 1
-    _relist(d, "labels", [f"labels/V{k + 1}" for k in range(len(mids))])
+    set_label_target(d, mids)  # moved now only while shown (viewer.labels)
     shown = d._shown("labels", "labels")
-    for h in d.layers["labels"]:
-        if h.visible != shown:
+    if shown != was:
+        for h in d.layers["labels"]:
             h.visible = shown
     d.set_segments("cells", polygon_edges(getattr(free_space, "cells", ())),
                    colors.CELL_EDGE, 0.2 * u)
     d.set_segments("visibility/edges", np.zeros((0, 2, 2)), colors.VISIBILITY, 0.25 * u)
     return True
+
+
+def _shape_keys(polys: tuple) -> list[bytes]:
+    """Each polygon's WKB: equal bytes, equal shape (one vectorised call for all)."""
+    return shapely.to_wkb(np.array(polys, dtype=object)).tolist() if polys else []
 
 
 def _relist(d: Any, layer: str, keys: list[str]) -> None:
