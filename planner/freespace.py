@@ -102,10 +102,9 @@ def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray
         return np.array(scene.links, dtype=float).reshape(-1, 2, 2)
     out = loc.frame.world(links)
     # Every obstacle vertex, local -> world (a later obstacle's wins a tie, as before).
-    world = [np.asarray(o.exterior.coords[:-1]) for o in scene.obstacles]
     exact: dict[tuple[float, float], tuple[float, float]] = {}
-    if world:
-        w = np.concatenate(world)
+    if scene.obstacles:
+        w = _ring_points(scene.obstacles, holes=False)
         exact = dict(zip(map(tuple, loc.frame.local(w).tolist()), map(tuple, w.tolist())))
     flat = out.reshape(-1, 2)
     for i, q in enumerate(links.reshape(-1, 2).tolist()):
@@ -156,20 +155,52 @@ def _rings(poly: Polygon) -> list:
     return [poly.exterior, *poly.interiors]
 
 
+def _ring_coords(polys: Sequence[Polygon], holes: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Every ring's closed coordinates (polygon by polygon, its exterior and then its holes,
+    as ``_rings`` lists them; only exteriors without ``holes``) in one array, and a mask of
+    the rows that close a ring (one vectorised call: a ring's ``coords`` costs ~10 us)."""
+    if not len(polys):
+        return np.zeros((0, 2)), np.zeros(0, dtype=bool)
+    arr = np.asarray(polys, dtype=object)
+    rings = shapely.get_rings(arr) if holes else shapely.get_exterior_ring(arr)
+    xy = shapely.get_coordinates(rings)
+    closing = np.zeros(len(xy), dtype=bool)
+    closing[np.cumsum(shapely.get_num_coordinates(rings)) - 1] = True
+    return xy, closing
+
+
+def _ring_points(polys: Sequence[Polygon], holes: bool = True) -> np.ndarray:
+    """The rings' vertices, closing points dropped (k, 2)."""
+    xy, closing = _ring_coords(polys, holes)
+    return xy[~closing]
+
+
+def _ring_edges(polys: Sequence[Polygon]) -> np.ndarray:
+    """Every ring's edges (k, 2, 2), in ring order."""
+    xy, closing = _ring_coords(polys)
+    start = np.flatnonzero(~closing)
+    return np.stack([xy[start], xy[start + 1]], axis=1) if len(start) else np.zeros((0, 2, 2))
+
+
 def decompose(scene: Scene, links: np.ndarray) -> tuple[Polygon, ...]:
     """The free cells cut by obstacle edges, walls and link lines (shapely polygonize)."""
-    lines = [scene.field.exterior] + [r for o in scene.obstacles for r in _rings(o)]
-    lines += list(shapely.linestrings(links)) if len(links) else []
-    noded = shapely.unary_union(lines)
+    lines = [np.array([scene.field.exterior], dtype=object)]
+    if scene.obstacles:
+        lines.append(shapely.get_rings(np.asarray(scene.obstacles, dtype=object)))
+    if len(links):
+        lines.append(shapely.linestrings(links))
+    noded = shapely.unary_union(np.concatenate(lines))
     faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
     keep = np.ones(len(faces), dtype=bool)
     if scene.obstacles and len(faces):
         reps = shapely.point_on_surface(faces)
         inside, _ = shapely.STRtree(scene.obstacles).query(reps, predicate="covered_by")
         keep[inside] = False
-    cells = [shapely.normalize(f) for f in faces[keep]]
-    cells.sort(key=lambda c: (round(c.centroid.y, 9), round(c.centroid.x, 9)))
-    return tuple(cells)
+    cells = shapely.normalize(faces[keep])
+    cxy = shapely.get_coordinates(shapely.centroid(cells)).tolist()
+    order = sorted(range(len(cells)), key=lambda i: (round(cxy[i][1], 9), round(cxy[i][0], 9)))
+    return tuple(cells[order].tolist())
 
 
 def _first_non_convex(cells: Sequence[Polygon], tol: float) -> int | None:
@@ -241,8 +272,8 @@ def _key(values: np.ndarray) -> np.ndarray:
 
 
 def _vertices(scene: Scene) -> np.ndarray:
-    pts = [np.asarray(r.coords[:-1]) for o in scene.obstacles for r in _rings(o)]
-    return np.unique(np.concatenate(pts), axis=0) if pts else np.zeros((0, 2))
+    xy = _ring_points(scene.obstacles)
+    return np.unique(xy, axis=0) if len(xy) else np.zeros((0, 2))
 
 
 def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, tol: float,
@@ -542,9 +573,7 @@ class _Corners:
         self._oks: dict[tuple[float, float], dict[tuple[float, ...], bool]] = \
             memo.oks if memo is not None else {}
         # Every obstacle edge once, in a tree: the rays at a point are the edges within tol.
-        edges = [np.stack([c[:-1], c[1:]], axis=1) for o in scene.obstacles for r in _rings(o)
-                 for c in [np.asarray(r.coords)]]
-        self._edges = np.concatenate(edges) if edges else np.zeros((0, 2, 2))
+        self._edges = _ring_edges(scene.obstacles)
         self._lines = shapely.linestrings(self._edges) if len(self._edges) else None
         self._edge_tree = shapely.STRtree(self._lines) if len(self._edges) else None
         self._tree: shapely.STRtree | None = None

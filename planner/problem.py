@@ -9,10 +9,14 @@ entry of a freed one.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import threading
 from dataclasses import dataclass
+
+import numpy as np
+import shapely
 
 from planner.cspace import configuration_scene
 from planner.freespace import FreeSpace, build_free_space
@@ -42,9 +46,16 @@ _LOCK = threading.Lock()
 def _key(scene: Scene | str) -> str:
     if isinstance(scene, str):
         return "name:" + scene
-    # S and T are a query, not the problem: the free space does not depend on them.
-    data = {k: v for k, v in scene.to_dict().items() if k not in ("start", "target")}
-    return "scene:" + json.dumps(data, sort_keys=True)
+    # The content, S and T left out (a query, not the problem: the free space does not depend
+    # on them): the obstacles as WKB (every coordinate's bits, holes too), hashed; a JSON
+    # form of forest cost ~2.5 ms an edit.
+    h = hashlib.blake2b(json.dumps([scene.name, scene.description, list(scene.bounds),
+                                    scene.links, scene.radius]).encode(), digest_size=20)
+    if scene.obstacles:
+        for wkb in shapely.to_wkb(np.asarray(scene.obstacles, dtype=object)).tolist():
+            h.update(len(wkb).to_bytes(8, "little"))
+            h.update(wkb)
+    return "scene:" + h.hexdigest()
 
 
 def problem_for(scene: Scene | str, base: Problem | None = None) -> Problem:
@@ -64,7 +75,7 @@ def problem_for(scene: Scene | str, base: Problem | None = None) -> Problem:
     if hit is not None:
         return hit
     loaded = load_scene(scene) if isinstance(scene, str) else scene
-    content = _key(loaded)
+    content = _key(loaded) if isinstance(scene, str) else key
     with _LOCK:
         hit = _CACHE.get(content)  # the same scene reached by name and by object
     if hit is None:
