@@ -255,6 +255,10 @@ def automatic_links(loc: LocalScene, memo: LinkMemo | None = None) -> np.ndarray
         # and carry on from the same maximal set (it stays free of crossings).
         nearest = min(nearest * 4, len(verts))
         extra = _candidates(scene, verts, tree, nearest, tol, obstacles, only=missing)
+        # Without the candidates kept already: a copy never crosses its twin, so the greedy
+        # kept both, and the prune's reuse of a base scene's (one decision per segment) was
+        # lost on every edit of forest.
+        extra = extra[~np.isin(segment_keys(extra), segment_keys(maximal))]
         maximal = _greedy(extra, tol, kept=maximal)
         rounds += 1
         kept = _prune(maximal, corners, memo, rounds)
@@ -295,7 +299,11 @@ def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, to
     a = np.repeat(src, near.shape[1])[within.ravel()]
     b = near.ravel()[within.ravel()]
     keep = a != b
-    pairs = np.unique(np.sort(np.stack([a[keep], b[keep]], axis=1), axis=1), axis=0)
+    # Each unordered pair once, in (low, high) order: as one int64 code, since np.unique
+    # over rows (axis=0) costs ~20x more than over numbers (forest: 4.5 ms an edit).
+    lo, hi = np.minimum(a[keep], b[keep]), np.maximum(a[keep], b[keep])
+    code = np.unique(lo.astype(np.int64) * n + hi)
+    pairs = np.stack([code // n, code % n], axis=1)
     segs = [np.stack([verts[pairs[:, 0]], verts[pairs[:, 1]]], axis=1)]
     xmin, ymin, xmax, ymax = scene.bounds
     x, y = verts[src].T
@@ -737,9 +745,14 @@ class _Corners:
 def _angles_at(links: np.ndarray) -> dict[tuple[float, float], dict[int, float]]:
     """For every link end point: link index -> direction (radians) of that link leaving it."""
     at: dict[tuple[float, float], dict[int, float]] = {}
-    for k, (a, b) in enumerate(links.tolist()):
-        at.setdefault(tuple(a), {})[k] = math.atan2(b[1] - a[1], b[0] - a[0])
-        at.setdefault(tuple(b), {})[k] = math.atan2(a[1] - b[1], a[0] - b[0])
+    flat = np.asarray(links, dtype=float).reshape(-1, 4)
+    # The differences in numpy (the same IEEE subtractions, each way: a - b is not -(b - a)
+    # when both are 0.0), math.atan2 by map: ~3x less than a loop of tuples.
+    out = map(math.atan2, (flat[:, 3] - flat[:, 1]).tolist(), (flat[:, 2] - flat[:, 0]).tolist())
+    back = map(math.atan2, (flat[:, 1] - flat[:, 3]).tolist(), (flat[:, 0] - flat[:, 2]).tolist())
+    for k, (ax, ay, bx, by), fa, fb in zip(range(len(flat)), flat.tolist(), out, back):
+        at.setdefault((ax, ay), {})[k] = fa
+        at.setdefault((bx, by), {})[k] = fb
     return at
 
 
