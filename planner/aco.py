@@ -52,9 +52,8 @@ from operator import add as _add
 from typing import Any
 
 import numpy as np
-import shapely
 
-from planner.geometry import frozen, path_length
+from planner.geometry import frozen, obstacle_distance_for, path_length
 from planner.params import ColonyParams
 from planner.scene import SceneError
 
@@ -90,8 +89,6 @@ TAU_MIN_REL = 1e-9
 
 H_MIN = 1e-200
 
-# points x union vertices above which obstacle_distance uses a tree of segments
-DISTANCE_BRUTE_MAX = 200_000
 """Floor on eta^beta gamma^epsilon: with tau >= tau_min no weight underflows to 0 (alpha <= 10)."""
 
 DRAW_CHUNK = 8192
@@ -175,29 +172,6 @@ LS_CACHE_SIZE = 4096
 
 GAMMA_FIRST_STAGE_ONLY = True
 """With refine: the obstacle factor acts on the full-link grid only (the first stage)."""
-
-
-def obstacle_distance(points: np.ndarray, union: Any) -> np.ndarray:
-    """Distance d(j, b) of each point ``(k, 2)`` to the obstacles' union, as
-    ``shapely.distance`` gives it (0 inside or on an obstacle, else the least point-segment
-    distance to its rings), with a tree of the rings' segments when the union is large: the
-    same values (the same GEOS point-segment distance of the same segments; the minimum is
-    exact), without measuring every point against every segment (a 3000-vertex obstacle and a
-    1000-link route: 0.6 s -> a few ms)."""
-    pts = shapely.points(points)
-    if shapely.get_num_coordinates(union) * len(points) <= DISTANCE_BRUTE_MAX:
-        return np.asarray(shapely.distance(pts, union), dtype=float)
-    rings = shapely.get_rings(shapely.get_parts(union))
-    segs = []
-    for ring in rings:
-        xy = shapely.get_coordinates(ring)
-        segs.append(np.stack([xy[:-1], xy[1:]], axis=1))
-    tree = shapely.STRtree(shapely.linestrings(np.concatenate(segs)))
-    _, dist = tree.query_nearest(pts, return_distance=True, all_matches=False)
-    dist = np.asarray(dist, dtype=float)
-    shapely.prepare(union)
-    dist[shapely.intersects(union, pts)] = 0.0
-    return dist
 
 
 def _max_entropy(m: int, g: int) -> float:
@@ -342,7 +316,7 @@ class Colony:
         self._portals = portals
         self._n = len(portals)
         obstacles = tuple(obstacles)
-        self._obstacle_union = shapely.union_all(obstacles) if obstacles else None
+        self._obstacles = obstacles  # d(j, b) through planner.geometry.obstacle_distance_for
         self._d_st = float(np.hypot(*(self._target - self._start))) or 1.0
         self._params = params if params is not None else ColonyParams()
         self._restart()
@@ -554,8 +528,8 @@ class Colony:
         self._dT = np.sqrt(((pts - self._target) ** 2).sum(axis=-1))  # (n, G)
         if self._refines and GAMMA_FIRST_STAGE_ONLY:
             self._dob = np.zeros((n, G))  # unused: the obstacle factor is off after refining
-        elif self._obstacle_union is not None and n:
-            dob = obstacle_distance(pts.reshape(-1, 2), self._obstacle_union)
+        elif self._obstacles and n:
+            dob = obstacle_distance_for(self._obstacles)(pts.reshape(-1, 2))
             self._dob = dob.reshape(n, G)
         else:
             self._dob = np.full((n, G), np.nan)  # no obstacles: gamma = 1

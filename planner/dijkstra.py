@@ -41,8 +41,9 @@ class DijkstraResult:
     path: np.ndarray
 
 
-def _settle(graph: MidpointGraph) -> Iterator[tuple[int, list[int], list[float], list[int]]]:
-    """Move nodes from N to M one at a time; yields the live (node, M, dist, pred) lists."""
+def settle(graph: MidpointGraph) -> Iterator[tuple[int, list[int], list[float], list[int]]]:
+    """Move nodes from N to M one at a time; yields the live (node, M, dist, pred) lists
+    (the same lists every time, updated in place: copy what must outlive the next step)."""
     n = len(graph.names)
     dist = [math.inf] * n
     pred = [-1] * n
@@ -68,7 +69,7 @@ def _settle(graph: MidpointGraph) -> Iterator[tuple[int, list[int], list[float],
 
 def dijkstra_steps(graph: MidpointGraph) -> Iterator[DijkstraStep]:
     """Settle nodes one by one from M = {S} until N holds only unreachable nodes."""
-    for u, order, dist, pred in _settle(graph):
+    for u, order, dist, pred in settle(graph):
         yield DijkstraStep(settled=u, order=tuple(order), dist=tuple(dist), pred=tuple(pred))
 
 
@@ -90,7 +91,7 @@ def route_from(graph: MidpointGraph, step: DijkstraStep | None) -> DijkstraResul
 def dijkstra(graph: MidpointGraph) -> DijkstraResult:
     """Shortest S -> T route; T unreachable gives ``reachable=False``, not an exception."""
     last = None
-    for u, order, dist, pred in _settle(graph):
+    for u, order, dist, pred in settle(graph):
         last = (u, order, dist, pred)
     if last is None:
         return route_from(graph, None)

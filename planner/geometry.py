@@ -180,3 +180,55 @@ class Raster:
             hit = self.grid[i, j]
             out[a:a + step] = np.bincount(seg_of[hit], minlength=len(c)) > 0
         return out
+
+
+class ObstacleDistance:
+    """Distances from points to the nearest of some obstacles: 0 inside or on one, else the
+    least point-segment distance to their rings (what ``shapely.distance`` gives for each
+    obstacle, the minimum taken exactly). That is the distance to their union, without
+    forming the union (forest: ~7 ms per colony, and an edit makes a new one every time).
+
+    A tree of the rings' segments answers many points at once: a 3000-vertex obstacle and a
+    1000-link route cost a few ms, not every point against every segment. Immutable; built
+    once per obstacle set (``obstacle_distance_for``) and shared by the colonies on it.
+    """
+
+    def __init__(self, obstacles: Sequence[Polygon]) -> None:
+        self.obstacles = np.asarray(tuple(obstacles), dtype=object).reshape(-1)
+        rings = shapely.get_rings(self.obstacles)
+        xy = shapely.get_coordinates(rings)
+        last = np.cumsum(shapely.get_num_coordinates(rings)) - 1  # no segment starts there
+        start = np.setdiff1d(np.arange(len(xy)), last)
+        self.segments = shapely.linestrings(np.stack([xy[start], xy[start + 1]], axis=1)) \
+            if len(start) else np.zeros(0, dtype=object)
+        self._segment_tree = shapely.STRtree(self.segments)
+        self._obstacle_tree = shapely.STRtree(self.obstacles)
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """d(p, obstacles) for each point ``(k, 2)``."""
+        pts = shapely.points(np.asarray(points, dtype=float).reshape(-1, 2))
+        if not len(self.segments) or not len(pts):
+            return np.full(len(pts), np.inf)
+        _, dist = self._segment_tree.query_nearest(pts, return_distance=True,
+                                                   all_matches=False)
+        dist = np.array(dist, dtype=float)
+        inside, _ = self._obstacle_tree.query(pts, predicate="intersects")
+        dist[inside] = 0.0
+        return dist
+
+
+_DISTANCES: dict[int, tuple[tuple, ObstacleDistance]] = {}
+
+
+def obstacle_distance_for(obstacles: tuple[Polygon, ...]) -> ObstacleDistance:
+    """The shared ``ObstacleDistance`` of an obstacle tuple (a scene's: replans after S/T
+    moves and the corridors' colonies reuse it). Keyed by the tuple's identity, which the
+    entry keeps alive, so a key is never reused by another tuple."""
+    hit = _DISTANCES.get(id(obstacles))
+    if hit is not None and hit[0] is obstacles:
+        return hit[1]
+    made = ObstacleDistance(obstacles)
+    if len(_DISTANCES) >= 64:
+        _DISTANCES.clear()
+    _DISTANCES[id(obstacles)] = (obstacles, made)
+    return made

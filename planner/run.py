@@ -34,7 +34,7 @@ import numpy as np
 
 from planner.aco import Colony, ColonySnapshot
 from planner.corridors import CorridorSearch, CorridorSnapshot, candidate_corridors
-from planner.dijkstra import dijkstra_steps
+from planner.dijkstra import settle
 from planner.freespace import FreeSpace
 from planner.graph import MidpointGraph
 from planner.history import History
@@ -93,15 +93,17 @@ class DijkstraTrace:
         dists: list[np.ndarray] = []
         preds: list[np.ndarray] = []
         last = None
-        for step in dijkstra_steps(graph):
-            order.append(int(step.settled))
-            last = step
+        # The live lists of the search (dijkstra_steps' tuple copies per step cost O(n^2):
+        # ~6 ms on forest, where only the last step is kept).
+        for u, _, dist, pred in settle(graph):
+            order.append(int(u))
+            last = (dist, pred)
             if keep_all:
-                dists.append(np.asarray(step.dist, dtype=np.float64))
-                preds.append(np.asarray(step.pred, dtype=np.int32))
+                dists.append(np.asarray(dist, dtype=np.float64))
+                preds.append(np.asarray(pred, dtype=np.int32))
         if not keep_all and last is not None:
-            dists = [np.asarray(last.dist, dtype=np.float64)]
-            preds = [np.asarray(last.pred, dtype=np.int32)]
+            dists = [np.asarray(last[0], dtype=np.float64)]
+            preds = [np.asarray(last[1], dtype=np.int32)]
         arrays = (np.asarray(order, dtype=np.int32),
                   np.asarray(dists, dtype=np.float64).reshape(-1, n),
                   np.asarray(preds, dtype=np.int32).reshape(-1, n))

@@ -155,12 +155,13 @@ def test_degenerate_routes_run_on_either_kernel() -> None:
 
 @pytest.mark.parametrize("make,seed", [("star", 0), ("star", 1), ("forest", 0), ("forest", 2),
                                        ("shipped", 0)])
-def test_obstacle_distance_tree_equals_shapely(make: str, seed: int,
-                                               monkeypatch: pytest.MonkeyPatch) -> None:
-    """The segment tree gives shapely.distance's values exactly, for points outside, on
-    vertices, on edges and inside obstacles."""
+def test_obstacle_distance_equals_shapely(make: str, seed: int) -> None:
+    """d(j, b) from the segment tree is exactly the least of shapely.distance over the
+    obstacles, for points outside, on vertices, on edges and inside obstacles; and, but for
+    rounding, the distance to their union (the shipped scenes' obstacles all at once overlap)."""
     import shapely
 
+    from planner.geometry import ObstacleDistance
     from planner.scene import scene_from_dict
     from tests.big_scenes import grid_forest_scene, star_polygon_scene
 
@@ -176,8 +177,9 @@ def test_obstacle_distance_tree_equals_shapely(make: str, seed: int,
     edge_pts = coords[:-1] + (coords[1:] - coords[:-1]) * rng.random((len(coords) - 1, 1))
     pts = np.vstack([rng.uniform((xmin - 5, ymin - 5), (xmax + 5, ymax + 5), (3000, 2)),
                      coords, edge_pts])
-    monkeypatch.setattr(aco, "DISTANCE_BRUTE_MAX", 0)
-    got = aco.obstacle_distance(pts, union)
-    want = np.asarray(shapely.distance(shapely.points(pts), union), dtype=float)
-    assert np.array_equal(got, want)
+    got = ObstacleDistance(polys)(pts)
+    each = shapely.distance(shapely.points(pts)[:, None], np.array(polys, dtype=object)[None])
+    assert np.array_equal(got, each.min(axis=1))
+    np.testing.assert_allclose(got, shapely.distance(shapely.points(pts), union), rtol=0,
+                               atol=1e-12 * max(xmax - xmin, ymax - ymin))
     assert (got == 0).sum() >= len(coords)  # the vertices at least
