@@ -5,6 +5,7 @@ Run from the repository root::
 
     python benchmarks/edit_redraw.py                      # every shipped scene, 5 edits per kind
     python benchmarks/edit_redraw.py --scenes paper forest --edits 8 --json bench-out/edit.json
+    python benchmarks/edit_redraw.py --scenes forest-150    # 150 random obstacles, 200 m field
 
 A real server on a free loopback port and a websocket client speaking viser's protocol
 (``tests/viewer_fixtures.py``). Each edit goes through the same requests the Edit tab sends:
@@ -18,8 +19,9 @@ Figures per edit kind: the handler's own time (edit validated, problem built, ru
 nodes assigned: ``Editor.last_edit_s``), the wall time from the request to the next frame
 drawn (the worker has served it and assigned the new links, route and colony; viser sends
 them within its next 1/60 s window), and this process's CPU time over the same interval
-(``time.process_time``: the server's threads plus the client's decoding thread), with the
-load average. Medians and maxima.
+(``time.process_time``: the server's threads plus the client's decoding thread), the wall
+time until the client has received and decoded the new link lines (what a browser then draws
+in its next animation frame), with the load average. Medians and maxima.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from planner.edit import add_obstacle, delete_obstacle, move_obstacle, move_vertex  # noqa: E402
 from planner.scene import SceneError, list_scenes  # noqa: E402
@@ -104,7 +107,11 @@ def select(s, i: int, j: int | None = None) -> None:
     assert s.wait_idle(60)
 
 
-def one_edit(s, kind: str, rng: np.random.Generator) -> dict | None:
+LINKS = "/antlink/links"
+"""The link lines' node (viewer.drawing: ROOT + "/links")."""
+
+
+def one_edit(s, browser, kind: str, rng: np.random.Generator) -> dict | None:
     ed = s.editor
     target = pick_edit(kind, ed.scene, rng)
     if target is None:
@@ -129,19 +136,35 @@ def one_edit(s, kind: str, rng: np.random.Generator) -> dict | None:
         select(s, target)
         last = ("delete", None)
     drawn = s.draw_count
+    seen = len(browser.messages)
     c0, t0 = time.process_time(), time.perf_counter()
     s.request(*last, None)
     # drawn: the edit served and the next frame (links, route, restarted colony) assigned
     wait_for(lambda: ed.edits > before and s.draw_count > drawn and not s.dirty, 120, 0.0005)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    # received: the browser stand-in holds the new link lines (decoded from the socket)
+    wait_for(lambda: _links_update(browser, seen), 120, 0.0005)
+    got = time.perf_counter() - t0
     assert s.wait_idle(120)
-    return {"handler_ms": 1000 * ed.last_edit_s, "wall_ms": 1000 * wall, "cpu_ms": 1000 * cpu}
+    return {"handler_ms": 1000 * ed.last_edit_s, "wall_ms": 1000 * wall, "cpu_ms": 1000 * cpu,
+            "received_ms": 1000 * got}
+
+
+def _links_update(browser, seen: int) -> bool:
+    """True once a message after the first ``seen`` updates the link lines' points."""
+    with browser._lock:
+        fresh = browser.messages[seen:]
+    return any(m.get("type") == "SceneNodeUpdateMessage" and m.get("name") == LINKS
+               and "points" in (m.get("updates") or {}) for m in fresh)
 
 
 def measure(scene: str, edits: int, seed: int) -> dict:
+    from edit_speed import _scene  # a shipped scene or forest-N
+
     from viewer.app import start_server
 
-    app = start_server(scene, port=0, scenes_dir=tempfile.mkdtemp(prefix="antlink-bench-"))
+    app = start_server(_scene(scene), port=0,
+                       scenes_dir=tempfile.mkdtemp(prefix="antlink-bench-"))
     try:
         browser, s, _ = connect(app, 120)
         assert s.wait_idle(120)
@@ -152,11 +175,11 @@ def measure(scene: str, edits: int, seed: int) -> dict:
         out: dict = {"scene": scene, "obstacles": len(s.scene.obstacles),
                      "links": len(s.problem.free_space.links)}
         for kind in KINDS:
-            rows = [r for r in (one_edit(s, kind, rng) for _ in range(edits)) if r]
+            rows = [r for r in (one_edit(s, browser, kind, rng) for _ in range(edits)) if r]
             if rows:
                 out[kind] = {k: {"median": statistics.median(r[k] for r in rows),
                                  "max": max(r[k] for r in rows)}
-                             for k in ("handler_ms", "wall_ms", "cpu_ms")}
+                             for k in ("handler_ms", "wall_ms", "cpu_ms", "received_ms")}
                 out[kind]["n"] = len(rows)
             for _ in rows:  # back to the scene as it was, for the next kind
                 s.request("undo", None, None)
@@ -170,15 +193,16 @@ def measure(scene: str, edits: int, seed: int) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", nargs="*", default=[p.stem for p in list_scenes()])
+    ap.add_argument("--scenes", nargs="*", default=[p.stem for p in list_scenes()],
+                    help="shipped scene names, or forest-N (N random obstacles, 200 m field)")
     ap.add_argument("--edits", type=int, default=5, help="edits per kind and scene")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     results = {"loadavg_before": [round(x, 2) for x in os.getloadavg()], "scenes": []}
     print("| scene | obstacles / links | edit | handler ms (median / max) | wall ms to drawn | "
-          "CPU ms |")
-    print("|---|---|---|---|---|---|")
+          "CPU ms | wall ms to received |")
+    print("|---|---|---|---|---|---|---|")
     for name in args.scenes:
         r = measure(name, args.edits, args.seed)
         results["scenes"].append(r)
@@ -189,7 +213,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {name} | {r['obstacles']} / {r['links']} | {kind} ({k['n']}) | "
                   f"{k['handler_ms']['median']:.0f} / {k['handler_ms']['max']:.0f} | "
                   f"{k['wall_ms']['median']:.0f} / {k['wall_ms']['max']:.0f} | "
-                  f"{k['cpu_ms']['median']:.0f} / {k['cpu_ms']['max']:.0f} |", flush=True)
+                  f"{k['cpu_ms']['median']:.0f} / {k['cpu_ms']['max']:.0f} | "
+                  f"{k['received_ms']['median']:.0f} / {k['received_ms']['max']:.0f} |",
+                  flush=True)
     results["loadavg_after"] = [round(x, 2) for x in os.getloadavg()]
     print(f"load average before {results['loadavg_before']}, after {results['loadavg_after']}")
     if args.json:
