@@ -88,6 +88,11 @@ class ViewerApp:
                 store=self.store).start()
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
+        # Everything imported and built so far (~100k objects: modules, viser, numpy) lives as
+        # long as the server, but every full pass of the cyclic collector scans it again: a
+        # 40-45 ms pause that hit one forest edit in five. Frozen, a full pass costs 1-5 ms.
+        # (Not collected first: that costs ~50 ms per server; stop() unfreezes.)
+        gc.freeze()
 
     @property
     def url(self) -> str:
@@ -148,6 +153,7 @@ class ViewerApp:
         for s in sessions:
             s.close()
         self.server.stop()
+        gc.unfreeze()  # what was frozen at the start can be collected again
 
 
 def host_warning(host: str) -> str | None:
