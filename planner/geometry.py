@@ -57,8 +57,15 @@ def split_polygons(blockers: Sequence[Polygon], most: int
     """
     cuts: tuple[set[float], set[float]] = (set(), set())
     pieces: list[Polygon] = []
-    for b in blockers:
-        pieces += _split(b, most, cuts, 0)
+    # Every ring's coordinates counted at once (per polygon, ~15 us each: forest's 120 small
+    # obstacles cost 2-4 ms per link build); only the big ones are cut.
+    small = (shapely.get_num_coordinates(np.asarray(tuple(blockers), dtype=object)) <= most
+             ).tolist() if len(blockers) else []
+    for b, keep in zip(blockers, small):
+        if keep:
+            pieces.append(b)
+        else:
+            pieces += _split(b, most, cuts, 0)
     return tuple(pieces), cuts
 
 
