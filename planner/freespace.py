@@ -21,6 +21,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
+from planner.cells import decompose, decompose_again
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
 from planner.linkmemo import R0, LinkMemo, segment_keys
@@ -84,7 +85,12 @@ def build_free_space(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
         memo = memo if memo is not None else LinkMemo(loc)
         links = automatic_links(loc, memo)
         automatic = True
-    cells = decompose(ls, links)
+    if memo is not None and memo.base_cells is not None:
+        cells = decompose_again(ls, links, memo.base_cells, memo.changed, loc.tol)
+    else:
+        cells = decompose(ls, links)
+    if memo is not None:
+        memo.cells = (np.array(links), cells)
     bad = _first_non_convex(cells, loc.tol)
     if bad is not None:
         x, y = loc.frame.world(cells[bad].representative_point().coords[0])
@@ -181,26 +187,6 @@ def _ring_edges(polys: Sequence[Polygon]) -> np.ndarray:
     xy, closing = _ring_coords(polys)
     start = np.flatnonzero(~closing)
     return np.stack([xy[start], xy[start + 1]], axis=1) if len(start) else np.zeros((0, 2, 2))
-
-
-def decompose(scene: Scene, links: np.ndarray) -> tuple[Polygon, ...]:
-    """The free cells cut by obstacle edges, walls and link lines (shapely polygonize)."""
-    lines = [np.array([scene.field.exterior], dtype=object)]
-    if scene.obstacles:
-        lines.append(shapely.get_rings(np.asarray(scene.obstacles, dtype=object)))
-    if len(links):
-        lines.append(shapely.linestrings(links))
-    noded = shapely.unary_union(np.concatenate(lines))
-    faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
-    keep = np.ones(len(faces), dtype=bool)
-    if scene.obstacles and len(faces):
-        reps = shapely.point_on_surface(faces)
-        inside, _ = shapely.STRtree(scene.obstacles).query(reps, predicate="covered_by")
-        keep[inside] = False
-    cells = shapely.normalize(faces[keep])
-    cxy = shapely.get_coordinates(shapely.centroid(cells)).tolist()
-    order = sorted(range(len(cells)), key=lambda i: (round(cxy[i][1], 9), round(cxy[i][0], 9)))
-    return tuple(cells[order].tolist())
 
 
 def _first_non_convex(cells: Sequence[Polygon], tol: float) -> int | None:
@@ -473,18 +459,13 @@ def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None,
     if not len(segs):
         return segs.reshape(-1, 2, 2)
     flat = segs.reshape(-1, 4)
-    pad = 10 * tol
-    boxes = shapely.box(np.minimum(flat[:, 0], flat[:, 2]) - pad,
-                        np.minimum(flat[:, 1], flat[:, 3]) - pad,
-                        np.maximum(flat[:, 0], flat[:, 2]) + pad,
-                        np.maximum(flat[:, 1], flat[:, 3]) + pad)
-    tree = shapely.STRtree(boxes)
+    boxes = _Envelopes(flat, 10 * tol)
     known = memo.known_conflicts(flat) if memo is not None and kept is None else None
     if known is None:
-        li, ej = _pairs(flat, boxes, tree, tol, np.arange(first, len(segs)), first)
+        li, ej = _pairs(flat, boxes, tol, np.arange(first, len(segs)), first)
     else:
         (kl, ke), fresh = known
-        fl, fe = _pairs(flat, boxes, tree, tol, fresh, 0, skip=fresh)
+        fl, fe = _pairs(flat, boxes, tol, fresh, 0, skip=fresh)
         li, ej = np.concatenate([kl, fl]), np.concatenate([ke, fe])
     if memo is not None and kept is None:
         memo.record_conflicts(flat, li, ej)
@@ -499,7 +480,38 @@ def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None,
     return segs[np.array(alive, dtype=bool)]
 
 
-def _pairs(flat: np.ndarray, boxes: np.ndarray, tree: shapely.STRtree, tol: float,
+class _Envelopes:
+    """The segments' bounding boxes grown by ``pad``, and which of them overlap (touching
+    edges count, as for GEOS envelopes)."""
+
+    BRUTE = 1 << 22
+    """Queries of at most this many (row, box) tests are answered by numpy at once: an edit
+    queries ~100 rows, and making ~3000 shapely boxes and their tree cost more (~3 ms)."""
+
+    def __init__(self, flat: np.ndarray, pad: float) -> None:
+        self.x0 = np.minimum(flat[:, 0], flat[:, 2]) - pad
+        self.y0 = np.minimum(flat[:, 1], flat[:, 3]) - pad
+        self.x1 = np.maximum(flat[:, 0], flat[:, 2]) + pad
+        self.y1 = np.maximum(flat[:, 1], flat[:, 3]) + pad
+        self._boxes: np.ndarray | None = None
+        self._tree: shapely.STRtree | None = None
+
+    def query(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs (position in ``rows``, box) whose boxes overlap, as ``STRtree.query``."""
+        if len(rows) * len(self.x0) <= self.BRUTE:
+            hit = ((self.x0[rows, None] <= self.x1[None, :])
+                   & (self.x1[rows, None] >= self.x0[None, :])
+                   & (self.y0[rows, None] <= self.y1[None, :])
+                   & (self.y1[rows, None] >= self.y0[None, :]))
+            return np.nonzero(hit)
+        if self._tree is None:
+            self._boxes = shapely.box(self.x0, self.y0, self.x1, self.y1)
+            self._tree = shapely.STRtree(self._boxes)
+        qi, qj = self._tree.query(self._boxes[rows])
+        return qi, qj
+
+
+def _pairs(flat: np.ndarray, boxes: _Envelopes, tol: float,
            rows: np.ndarray, first: int, skip: np.ndarray | None = None
            ) -> tuple[np.ndarray, np.ndarray]:
     """Conflicting pairs (later, earlier) among the segments with one of them in ``rows``
@@ -513,7 +525,7 @@ def _pairs(flat: np.ndarray, boxes: np.ndarray, tree: shapely.STRtree, tol: floa
     step = 1 << 16
     for lo in range(0, len(rows), step):
         part = rows[lo:lo + step]
-        qi, qj = tree.query(boxes[part])  # boxes: the envelope test is exact
+        qi, qj = boxes.query(part)  # boxes: the envelope test is exact
         qi = part[qi]
         if skip is None:
             keep = qj < qi  # a candidate against anything before it

@@ -57,6 +57,11 @@ class LinkMemo:
         self._prunes: dict[int, tuple] = {}
         self._base_prunes: dict[int, tuple] = {}
         self.dirty: set[tuple[float, float]] = set()
+        # The cells: this build's (its links, its cells), the base scene's, and the obstacles
+        # (old and new shapes) the edit changed (planner.cells.decompose_again).
+        self.cells: tuple[np.ndarray, tuple[Polygon, ...]] | None = None
+        self.base_cells: tuple[np.ndarray, tuple[Polygon, ...]] | None = None
+        self.changed: list[Polygon] = []
 
     # -- segments ----------------------------------------------------------------------------
 
@@ -181,6 +186,7 @@ class LinkMemo:
             out._segs.append(segs)
             out._ok.append(ok)
         out._conflicts = self._conflicts  # no edit changes whether two segments conflict
+        out.base_cells, out.changed = self.cells, changed
         out._base_prunes = self._prunes
         for p in points:
             out.sectors[p] = self.sectors[p]
