@@ -137,24 +137,30 @@ def one_edit(s, browser, kind: str, rng: np.random.Generator) -> dict | None:
         last = ("delete", None)
     drawn = s.draw_count
     seen = len(browser.messages)
+    links_before = np.asarray(s.problem.free_space.links)
     c0, t0 = time.process_time(), time.perf_counter()
     s.request(*last, None)
     # drawn: the edit served and the next frame (links, route, restarted colony) assigned
     wait_for(lambda: ed.edits > before and s.draw_count > drawn and not s.dirty, 120, 0.0005)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    # received: the browser stand-in holds the new link lines (decoded from the socket)
-    wait_for(lambda: _links_update(browser, seen), 120, 0.0005)
+    # received: the browser stand-in holds the new link lines (decoded from the socket); an
+    # edit that leaves them as they were (a corner no link ends at) sends other nodes only
+    same = np.array_equal(np.asarray(s.problem.free_space.links), links_before)
+    wait_for(lambda: _node_update(browser, seen, None if same else LINKS), 20, 0.0005)
     got = time.perf_counter() - t0
     assert s.wait_idle(120)
     return {"handler_ms": 1000 * ed.last_edit_s, "wall_ms": 1000 * wall, "cpu_ms": 1000 * cpu,
             "received_ms": 1000 * got}
 
 
-def _links_update(browser, seen: int) -> bool:
-    """True once a message after the first ``seen`` updates the link lines' points."""
+def _node_update(browser, seen: int, name: str | None) -> bool:
+    """True once a message after the first ``seen`` updates the points of node ``name``
+    (None: touches any of the viewer's nodes)."""
     with browser._lock:
         fresh = browser.messages[seen:]
-    return any(m.get("type") == "SceneNodeUpdateMessage" and m.get("name") == LINKS
+    if name is None:  # a mesh re-added, a node removed or updated
+        return any(str(m.get("name")).startswith("/antlink/") for m in fresh)
+    return any(m.get("type") == "SceneNodeUpdateMessage" and m.get("name") == name
                and "points" in (m.get("updates") or {}) for m in fresh)
 
 

@@ -423,6 +423,8 @@ def test_dijkstra_as_in_a_textbook(tab):
         assert names[int(i)] in m_part
     labels = s.drawing.dist_labels
     assert len(labels) == len(names)
+    pts = np.asarray(s.route.graph.points)  # placed when the animation first showed them
+    np.testing.assert_allclose([h.position[:2] for h in labels], pts, rtol=0, atol=1e-4)
     assert labels[view.settled].text.startswith("▶ ")
     assert labels[names.index("S")].text == "✓ 0.0"
     unreached = [i for i in range(len(names)) if not np.isfinite(view.dist[i])]

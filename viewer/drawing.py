@@ -12,14 +12,13 @@ never z-fight with the ground or with each other.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import trimesh
 
-from viewer import colors
+from viewer import colors, labels
 from viewer.primitives import (
     dash_segments,
     lift,
@@ -140,7 +139,7 @@ class Drawing:
     def build_scene(self, scene: Any, free_space: Any, keep: bool = False) -> bool:
         """(Re)create every node for a scene (True); with ``keep`` (an edit: same field) only
         redraw what the obstacles change (:mod:`viewer.edit_redraw`; False)."""
-        from viewer import edit_redraw, labels  # (they import this module)
+        from viewer import edit_redraw  # (it imports this module)
         if (keep and self.nodes and tuple(float(v) for v in scene.bounds) == self.bounds
                 and edit_redraw.update_obstacles(self, scene, free_space)):
             return False
@@ -277,35 +276,8 @@ class Drawing:
         self.route = route  # the global optimum (seconds on big scenes) only once revealed
         glob = route.global_opt.path if self.revealed and route.global_opt is not None else None
         self.set_segments("visibility/path", polyline_segments(glob), colors.GLOBAL_OPT, 1.6 * u)
-        self._distance_labels(g, pts)
+        labels.set_distance_labels(self, pts)
         self.clear_colony()
-
-    def _distance_labels(self, graph: Any, pts: np.ndarray) -> None:
-        """One label per graph node for Dijkstra's tentative distance (small graphs only:
-        hundreds of labels would bury a scene like forest)."""
-        n = len(pts) if len(pts) <= MAX_AUTO_LABELS else 0
-        # Labels already there are moved, not re-added (a label costs ~2 ms to create).
-        for key in [k for k in self.nodes if k.startswith("dist/") and int(k[5:]) >= n]:
-            self.nodes.pop(key).remove()
-        keep = [k for k in self.layer_keys["dijkstra"] if not k.startswith("dist/")]
-        self.layer_keys["dijkstra"] = keep
-        self.layers["dijkstra"] = [self.nodes[k] for k in keep]
-        self.dist_labels = []
-        z = self.wall + 0.5 * self.unit
-        for i, p in enumerate(pts[:n]):
-            key = f"dist/{i}"
-            if key in self.nodes:
-                h = self.nodes[key]
-                h.position = tuple(lift(p, z))
-                self.layers["dijkstra"].append(h)
-                self.layer_keys["dijkstra"].append(key)
-                if h.text:
-                    h.text = ""
-            else:
-                h = self._add("dijkstra", key, self.api.add_label(
-                    f"{ROOT}/{key}", "", position=tuple(lift(p, z)), anchor="top-center",
-                    font_screen_scale=0.7))
-            self.dist_labels.append(h)
 
     def set_dijkstra(self, route: Any, step: Any | None, finished: bool) -> None:
         """Colour the midpoint-graph nodes by Dijkstra's sets after ``step``.
@@ -335,26 +307,9 @@ class Drawing:
         if finished:
             tree = np.zeros((0, 2, 2))
         self.set_segments("dijkstra/tree", tree, colors.DIJKSTRA_TREE, 0.7 * u)
-        self._show_distances(step, finished)
+        labels.show_distances(self, step, finished)
         path = route.dijkstra.path if finished and route.dijkstra.reachable else None
         self.set_segments("dijkstra/path", polyline_segments(path), colors.INITIAL_PATH, 1.1 * u)
-
-    def _show_distances(self, step: Any | None, finished: bool) -> None:
-        """Tentative distances on the nodes: "∞" unreached, "✓ d" settled, "▶ d" current."""
-        labels = getattr(self, "dist_labels", [])
-        show = not finished and step is not None and self.visible["dijkstra"]
-        for i, h in enumerate(labels):
-            if not show:
-                if h.visible:
-                    h.visible = False
-                continue
-            d = float(step.dist[i])
-            mark = "▶ " if i == step.settled else ("✓ " if i in self._settled else "")
-            text = f"{mark}{d:.1f}" if math.isfinite(d) else "∞"
-            if h.text != text:
-                h.text = text
-            if not h.visible:
-                h.visible = True
 
     # ------------------------------------------------------------------ per iteration
     def clear_colony(self) -> None:
