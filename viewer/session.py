@@ -257,14 +257,16 @@ class Session:
         run = Run(problem.free_space, s, t, self.params, animate=self.animate, params_b=race)
         self.problem = problem
         self.snap_deadline.clear()
-        if self.drawing.build_scene(scene, problem.free_space, keep=self.editor.committing):
-            for key, gizmo in self.drawing.gizmos.items():
-                gizmo.on_update(self._gizmo_cb(key))
-        self.run = run
-        self.entry = entry or scene.name
-        self.panels.show_scene(scene, self.drawing.visible, self.entry)
-        self.editor.scene_loaded(scene)
-        self.after_plan()
+        with self.atomic():  # the browser shows the new scene whole, in one update
+            if self.drawing.build_scene(scene, problem.free_space,
+                                        keep=self.editor.committing):
+                for key, gizmo in self.drawing.gizmos.items():
+                    gizmo.on_update(self._gizmo_cb(key))
+            self.run = run
+            self.entry = entry or scene.name
+            self.panels.show_scene(scene, self.drawing.visible, self.entry)
+            self.editor.scene_loaded(scene)
+            self.after_plan()
         if self.drawing.visible["visibility"]:
             handlers.show_visibility(self)
 
