@@ -141,12 +141,12 @@ def one_edit(s, browser, kind: str, rng: np.random.Generator) -> dict | None:
     c0, t0 = time.process_time(), time.perf_counter()
     s.request(*last, None)
     # drawn: the edit served and the next frame (links, route, restarted colony) assigned
-    wait_for(lambda: ed.edits > before and s.draw_count > drawn and not s.dirty, 120, 0.0005)
+    wait_for(lambda: ed.edits > before and s.draw_count > drawn and not s.dirty, 120, 0.002)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     # received: the browser stand-in holds the new link lines (decoded from the socket); an
     # edit that leaves them as they were (a corner no link ends at) sends other nodes only
     same = np.array_equal(np.asarray(s.problem.free_space.links), links_before)
-    wait_for(lambda: _node_update(browser, seen, None if same else LINKS), 20, 0.0005)
+    wait_for(lambda: _node_update(browser, seen, None if same else LINKS), 20, 0.002)
     got = time.perf_counter() - t0
     assert s.wait_idle(120)
     return {"handler_ms": 1000 * ed.last_edit_s, "wall_ms": 1000 * wall, "cpu_ms": 1000 * cpu,
