@@ -548,3 +548,101 @@ def test_hidden_labels_follow_edits_when_shown(tab):
         h = d.nodes[f"labels/V{k + 1}"]
         assert h.visible and h.text == f"V{k + 1}"
         np.testing.assert_allclose(h.position[:2], m, rtol=0, atol=1e-4)
+
+
+def drag_mesh(browser, cid, name: str, grab, ground_points, end: bool = True,
+              start: bool = True, camera=None) -> None:
+    """Drag a scene node as viser's client does: the grab point on the node, then each pointer
+    position on the camera-facing plane (here halfway along the camera's ray to the wanted
+    ground point at the grab's height, which the server follows down)."""
+    grab = tuple(map(float, grab))
+    cam = np.asarray(camera, dtype=float)
+
+    def msg(phase: str, at) -> None:
+        p = np.array([at[0], at[1], grab[2]])
+        on_plane = cam + 0.5 * (p - cam)
+        browser.send("SceneNodeDragMessage", phase=phase, name=name, instance_index=None,
+                     start_position=grab, start_screen_pos=(0.5, 0.5),
+                     end_position=tuple(map(float, on_plane)), end_screen_pos=(0.5, 0.5),
+                     button="left", modifier=None, owner=str(cid))
+
+    if start:
+        msg("start", grab[:2])
+    for q in ground_points:
+        msg("update", q)
+    if end:
+        msg("end", ground_points[-1])
+
+
+def shift_click(browser, x: float, y: float, z: float = 0.0) -> None:
+    d = np.array([x, y, z]) - EYE
+    d /= np.linalg.norm(d)
+    browser.send("ScenePointerMessage", event_type="click", ray_origin=tuple(map(float, EYE)),
+                 ray_direction=tuple(map(float, d)), screen_pos=((0.5, 0.5),), modifier="shift")
+
+
+def test_drag_an_obstacle_by_its_body(tab, app):
+    """Issue 10: in edit mode an obstacle moves by dragging it (its mesh); the drag follows
+    the pointer on the ground; outside edit mode the meshes are not draggable."""
+    browser, s, cid = tab
+    settle(s)
+    camera = app.server.get_clients()[cid].camera.position  # as the view preset put it
+    meshes = s.drawing.layers["obstacles"]
+    assert not any(h._has_any_drag_callbacks() for h in meshes)
+    paper = load_scene("paper")
+    ring0 = np.asarray(paper.obstacles[0].exterior.coords[:-1])
+    grab = (*paper.obstacles[0].representative_point().coords[0], s.drawing.wall)
+    name = meshes[0].name
+    drag_mesh(browser, cid, name, grab, [(grab[0] + 3, grab[1] + 2)], camera=camera)  # mode off
+    settle(s)
+    assert s.editor.edits == 0 and s.scene.obstacles[0].equals(paper.obstacles[0])
+    browser.set_value(s.panels.edit.mode, True)
+    wait_for(lambda: s.editor.enabled)
+    settle(s)
+    assert all(h._has_any_drag_callbacks() for h in s.drawing.layers["obstacles"])
+    drag_mesh(browser, cid, name, grab, [(grab[0] + 2, grab[1] + 1)], end=False, camera=camera)
+    wait_for(lambda: s.editor.selected == 0 and len(s.editor.view.ghost.points))
+    settle(s)
+    assert s.editor.edits == 0  # a drag in progress only shows its ghost
+    drag_mesh(browser, cid, name, grab, [(grab[0] + 5, grab[1] + 3)], start=False,
+              camera=camera)
+    wait_for(lambda: s.editor.edits == 1)
+    settle(s)
+    moved = np.asarray(s.scene.obstacles[0].exterior.coords[:-1])
+    np.testing.assert_allclose(moved, ring0 + (5.0, 3.0), rtol=0, atol=1e-9)
+    assert not len(s.editor.view.ghost.points) and s.editor.dragging is None
+    # the moved obstacle's new mesh is draggable too; a late update of the old drag is ignored
+    new = s.drawing.layers["obstacles"][0]
+    assert new.name != name and new._has_any_drag_callbacks()
+    drag_mesh(browser, cid, new.name, grab, [(grab[0] + 9, grab[1])], start=False, end=False,
+              camera=camera)
+    settle(s)
+    assert not len(s.editor.view.ghost.points) and s.editor.edits == 1
+    browser.set_value(s.panels.edit.mode, False)
+    wait_for(lambda: not s.editor.enabled)
+    settle(s)
+    assert not any(h._has_any_drag_callbacks() for h in s.drawing.layers["obstacles"])
+    assert s.alive and s.errors == 0
+
+
+def test_shift_click_deletes_an_obstacle(tab):
+    """Issue 10: modifier-click deletes (in edit mode only, and only on an obstacle)."""
+    browser, s, cid = tab
+    settle(s)
+    shift_click(browser, 60.0, 140.0)  # on obstacle 1, edit mode off: nothing
+    settle(s)
+    assert n_obstacles(s) == 4
+    browser.set_value(s.panels.edit.mode, True)
+    wait_for(lambda: s.editor.enabled)
+    shift_click(browser, 5.0, 5.0)  # free ground: nothing
+    settle(s)
+    assert n_obstacles(s) == 4 and s.editor.edits == 0
+    inside = load_scene("paper").obstacles[1].representative_point().coords[0]
+    shift_click(browser, *inside)
+    wait_for(lambda: n_obstacles(s) == 3)
+    settle(s)
+    assert s.editor.stack.can_undo and s.editor.selected is None
+    browser.click(s.panels.edit.undo)
+    wait_for(lambda: n_obstacles(s) == 4)
+    settle(s)
+    assert s.alive and s.errors == 0

@@ -40,7 +40,9 @@ def on_edit_mode(s: Session, value: Any, client: Any) -> None:
         s.panels.edit.mode.value = ed.enabled
     if not ed.enabled:
         ed.select(None)
-    ed.show("Edit mode on: click an obstacle." if ed.enabled else "")
+    ed.sync_drags()
+    ed.show("Edit mode on: click or drag an obstacle (Shift+click deletes it)." if ed.enabled
+            else "")
 
 
 def on_draw(s: Session, _value: Any, client: Any) -> None:
@@ -162,6 +164,61 @@ def on_edit_drag(s: Session, value: Any, client: Any) -> None:
         ed.select(i, j)  # keep working on it (unless a merge renumbered the obstacles)
 
 
+def on_mesh_drag(s: Session, value: Any, client: Any) -> None:
+    """An obstacle's body dragged: selected at the start, its ghost follows the pointer on the
+    ground, and the release moves it (as a drag of its gizmo does). viser runs the callbacks
+    on a thread pool, so an update may come after its end: updates count only between a
+    start and an end, and every event carries the grab point, so the end needs no state."""
+    ed = s.editor
+    name, grab, end, cam, phase = value
+    g = np.asarray(grab, dtype=np.float64).reshape(3)
+    e = np.asarray(end, dtype=np.float64).reshape(3)
+    c = None if cam is None else np.asarray(cam, dtype=np.float64).reshape(3)
+    if not (np.all(np.isfinite(g)) and np.all(np.isfinite(e))
+            and (c is None or np.all(np.isfinite(c)))):
+        raise ValueError("drag position is not finite")
+    phase, name = str(phase), str(name)
+    if phase not in ("start", "update", "end"):
+        raise ValueError(f"unknown drag phase {phase[:20]!r}")
+    if not ed.enabled or ed.draft is not None:
+        return
+    meshes = s.drawing.layers.get("obstacles", [])
+    i = next((k for k, h in enumerate(meshes) if h.name == name), None)
+    if i is None:
+        return  # a mesh an edit has replaced since
+    if phase == "update" and ed.dragging != name:
+        return
+    ed.dragging = name if phase != "end" else None
+    if ed.selected != i or ed.vertex is not None:
+        ed.select(i)
+    if phase == "start":
+        return
+    assert ed.anchor is not None
+    pos = ed.anchor + (_drag_on_ground(g, e, c) - g[:2])
+    on_edit_drag(s, (tuple(pos), phase), client)
+
+
+def on_delete_at(s: Session, value: Any, client: Any) -> None:
+    """Shift+click in edit mode: delete the obstacle under the pointer."""
+    ed = s.editor
+    origin, direction = value
+    o = np.asarray(origin, dtype=np.float64).reshape(3)
+    d = np.asarray(direction, dtype=np.float64).reshape(3)
+    if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d))):
+        raise ValueError("click ray is not finite")
+    if not ed.enabled or ed.draft is not None or ed.stack is None or d[2] >= -1e-12:
+        return
+    scene = ed.stack.current
+    for p in (_on_plane(o, d, ed.view.wall), _on_plane(o, d, 0.0)):
+        hit = _obstacle_at(scene, p)
+        if hit is not None:
+            new = delete_obstacle(ed.scene, hit)
+            ed.select(None)
+            ed.commit(new, f"obstacle {hit + 1} deleted", client)
+            return
+    ed.show("Shift+click on an obstacle to delete it.")
+
+
 def on_delete(s: Session, _value: Any, client: Any) -> None:
     ed = s.editor
     if ed.selected is None:
@@ -205,6 +262,7 @@ def on_radius(s: Session, value: Any, client: Any) -> None:
 EDITING = {
     "edit_mode": on_edit_mode, "draw": on_draw, "cancel": on_cancel,
     "edit_click": on_edit_click, "close": on_close, "edit_drag": on_edit_drag,
+    "mesh_drag": on_mesh_drag, "delete_at": on_delete_at,
     "delete": on_delete, "undo": on_undo, "redo": on_redo, "radius": on_radius,
     **edit_files.FILES,
 }
@@ -214,6 +272,19 @@ EDITING = {
 def _on_plane(o: np.ndarray, d: np.ndarray, z: float) -> np.ndarray:
     t = (z - o[2]) / d[2]
     return (o + t * d)[:2]
+
+
+def _drag_on_ground(grab: np.ndarray, end: np.ndarray, cam: np.ndarray | None) -> np.ndarray:
+    """Where the pointer is over the ground plane of the grab point: viser reports it on a
+    plane facing the camera through the grab point, so follow the camera's ray through it
+    down (or up) to the grab point's height; straight from above the two planes agree."""
+    if cam is not None:
+        d = end - cam
+        if abs(d[2]) > 1e-9 * (np.hypot(d[0], d[1]) + abs(d[2])):
+            t = (grab[2] - cam[2]) / d[2]
+            if t > 0:
+                return (cam + t * d)[:2]
+    return end[:2].copy()
 
 
 def _with_vertex(ring: np.ndarray, j: int, p: np.ndarray) -> np.ndarray:

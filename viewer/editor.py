@@ -60,6 +60,8 @@ class Editor:
         self.last_edit_s = math.nan  # handler time of the last edit (edit -> new route)
         self.committing = False
         self._timer: threading.Timer | None = None
+        self.dragging: str | None = None  # the mesh whose body is being dragged
+        self._draggable: dict[int, Any] = {}  # the meshes that carry the drag callback
 
     # ------------------------------------------------------------------ hooks
     @property
@@ -85,6 +87,7 @@ class Editor:
             self.entry = None
             self.draft = None
         self.selected = self.vertex = None
+        self.sync_drags()
         self.view.show_inflated(_inflated(scene))
         panel = self.s.panels.edit
         b = scene.bounds
@@ -95,6 +98,32 @@ class Editor:
         if not self.s.is_worker():
             pos = tuple(float(v) for v in list(event.target.position)[:2])
             self.s.request("edit_drag", (pos, str(event.phase)), event.client)
+
+    def _mesh_drag_cb(self, event: Any) -> None:
+        """An obstacle's body dragged (edit mode): where it was grabbed, where the pointer is
+        on viser's camera-facing drag plane, and the camera (to bring it down to the ground)."""
+        cam = getattr(getattr(event.client, "camera", None), "position", None)
+        self.s.request("mesh_drag", (str(event.target.name), tuple(event.start_position),
+                                     tuple(event.end_position),
+                                     None if cam is None else tuple(cam), str(event.phase)),
+                       event.client)
+
+    def sync_drags(self) -> None:
+        """Obstacle meshes are draggable exactly while edit mode is on (outside it a drag on
+        an obstacle turns the camera, as anywhere else)."""
+        meshes = {id(h): h for h in self.s.drawing.layers.get("obstacles", [])}
+        # By identity (an id alone may be a freed mesh's): meshes removed since drop out.
+        held = {k: h for k, h in self._draggable.items() if meshes.get(k) is h}
+        if not self.enabled:
+            for h in held.values():
+                h.remove_drag_callback("all")
+            self._draggable = {}
+            return
+        self._draggable = held
+        for k, h in meshes.items():
+            if k not in held:
+                h.on_drag(self._mesh_drag_cb)
+                held[k] = h
 
     def show(self, status: str | None = None) -> None:
         """Buttons enabled for what can be done; the status line."""
@@ -175,8 +204,8 @@ class Editor:
             if not poly.contains(c):  # a concave obstacle: keep the gizmo on it
                 c = poly.representative_point()
             self.anchor = np.array([c.x, c.y])
-            what = (f"obstacle {i + 1} selected: drag the gizmo to move it, or click a corner "
-                    "to move that corner")
+            what = (f"obstacle {i + 1} selected: drag it (or its gizmo) to move it, click a "
+                    "corner to move that corner, Shift+click deletes it")
         else:
             self.anchor = ring[vertex].copy()
             what = f"corner {vertex + 1} of obstacle {i + 1}: drag the gizmo to move it"

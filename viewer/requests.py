@@ -12,12 +12,13 @@ import threading
 from typing import Any
 
 LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "click",
-                        "lesson_prev", "lesson_next", "edit_click", "edit_drag", "undo", "redo",
-                        "download"})
+                        "lesson_prev", "lesson_next", "edit_click", "edit_drag", "mesh_drag",
+                        "delete_at", "undo", "redo", "download"})
 """Kinds whose requests accumulate instead of the latest one winning."""
 
 ORDER = ("lesson", "lesson_prev", "lesson_next", "scene", "restore", "upload", "random",
-         "edit_mode", "draw", "cancel", "edit_click", "close", "edit_drag", "delete", "undo",
+         "edit_mode", "draw", "cancel", "edit_click", "close", "edit_drag", "mesh_drag",
+         "delete_at", "delete", "undo",
          "redo", "radius", "save_as", "download", "autosave", "reset", "race", "lane", "place",
          "click", "move", "param", "speed", "unlimited", "animate", "layer", "reveal", "inspect",
          "pause", "play", "step", "seek", "view", "export")

@@ -115,6 +115,7 @@ class Session:
                              shared=shared, bounds=scene.bounds)
         self.editor = Editor(self, scene_api, store)
         scene_api.on_click()(self._click_cb)
+        scene_api.on_click(modifier="shift")(self._shift_click_cb)
         self.view = StatsView(self.panels.status, self.panels.stats, self.panels.legends,
                               self.panels.plot, self.panels.sets)
         self.params0 = params or ColonyParams()
@@ -304,6 +305,10 @@ class Session:
         elif self.editor.wants_clicks:  # or while editing (the time tells a double click)
             self.request("edit_click", (event.ray_origin, event.ray_direction,
                                         time.monotonic()), event.client)
+
+    def _shift_click_cb(self, event: Any) -> None:
+        if self.editor.enabled:  # Shift+click deletes an obstacle in edit mode
+            self.request("delete_at", (event.ray_origin, event.ray_direction), event.client)
 
     def _gizmo_cb(self, key: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
