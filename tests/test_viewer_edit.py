@@ -229,6 +229,16 @@ def test_forged_and_invalid_edit_requests(tab, caplog):
         select(browser, s, (140.0, 55.0), (3, None))
         s.request("edit_drag", ((float("nan"), 0.0), "end"), None)
         s.request("edit_drag", ((1e308, 1e308), "end"), None)
+        mesh = s.drawing.layers["obstacles"][0].name
+        nan = float("nan")
+        for value in ((mesh, (1.0, 2.0, 3.0), (nan, 0.0, 0.0), None, "end"),
+                      (mesh, (1.0, 2.0, 3.0), (1.0, 2.0, 3.0), (0.0, 0.0, 1e308), "sideways"),
+                      ("/antlink/nope", (1.0, 2.0, 3.0), (4.0, 5.0, 3.0), None, "end"),
+                      (mesh, (1.0, 2.0), (4.0, 5.0, 3.0), None, "end"), (mesh,), None):
+            s.request("mesh_drag", value, None)
+        for value in (((0.0, 0.0, 1.0), (0.0, 0.0, 1.0)), ((nan, 0.0, 1.0), (0.0, 0.0, -1.0)),
+                      "here", None):
+            s.request("delete_at", value, None)
         settle(s)
     assert s.alive and s.errors == 0
     assert n_obstacles(s) == 4
