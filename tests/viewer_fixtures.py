@@ -125,6 +125,11 @@ class FakeBrowser:
         """Click a GUI button."""
         self.send("GuiUpdateMessage", uuid=handle._impl.uuid, updates={"value": True})
 
+    def trigger(self, command: Any) -> None:
+        """Trigger a command (a hotkey press or a command palette pick): the web client sends
+        its uuid, nothing else (``CommandPalette.tsx``)."""
+        self.send("CommandTriggerMessage", uuid=command._impl.uuid)
+
     def drag(self, gizmo_name: str, positions: list[tuple[float, float]], owner: str,
              end: bool = True) -> None:
         """Drag a transform gizmo through ``positions`` (z = 0), optionally releasing it."""

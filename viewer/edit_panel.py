@@ -12,9 +12,15 @@ from typing import Any
 import viser
 
 from planner.edit import MAX_DRAWN_VERTICES
+from viewer import edit_keys
 
 RANDOM_OBSTACLES = (3, 40, 12)
 """Range and default of the Random button's obstacle count."""
+
+WHAT = {"close": "finish the polygon being drawn", "cancel": "drop the polygon being drawn",
+        "delete": "remove the selected obstacle", "undo": "take back the last edit",
+        "redo": "make the undone edit again"}
+"""What the buttons with keys do (their hints, the command palette's descriptions)."""
 
 
 class EditPanel:
@@ -33,14 +39,19 @@ class EditPanel:
                                    hint=f"click up to {MAX_DRAWN_VERTICES} corners on the "
                                         "ground")
         self.close = gui.add_button("Close polygon", icon=viser.Icon.CHECK, disabled=True,
-                                    hint="finish the polygon being drawn")
+                                    hint=edit_keys.hint("close", WHAT["close"]))
         self.cancel = gui.add_button("Cancel drawing", icon=viser.Icon.X, disabled=True,
-                                     hint="drop the polygon being drawn (viser passes no "
-                                          "keys, so Esc cannot do it)")
+                                     hint=edit_keys.hint("cancel", WHAT["cancel"]))
         self.delete = gui.add_button("Delete selected", icon=viser.Icon.TRASH, color="red",
-                                     disabled=True, hint="remove the selected obstacle")
-        self.undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP, disabled=True)
-        self.redo = gui.add_button("Redo", icon=viser.Icon.ARROW_FORWARD_UP, disabled=True)
+                                     disabled=True, hint=edit_keys.hint("delete", WHAT["delete"]))
+        self.undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP, disabled=True,
+                                   hint=edit_keys.hint("undo", WHAT["undo"]))
+        self.redo = gui.add_button("Redo", icon=viser.Icon.ARROW_FORWARD_UP, disabled=True,
+                                   hint=edit_keys.hint("redo", WHAT["redo"]))
+        buttons = {b: getattr(self, b) for b in WHAT}
+        self.help = gui.add_markdown(
+            edit_keys.help_markdown({b: h.label for b, h in buttons.items()}))
+        self.keys = edit_keys.add_commands(gui, buttons, WHAT, self._simple)
         self.status = gui.add_markdown("")
         with gui.add_folder("Robot radius"):
             self.radius = gui.add_slider(
@@ -102,12 +113,17 @@ class EditPanel:
     # Writes from the worker.
     def show_state(self, *, drawing: bool, selected: bool, can_undo: bool,
                    can_redo: bool) -> None:
-        """Enable what can be done now."""
-        for handle, enabled in ((self.close, drawing), (self.cancel, drawing),
-                                (self.delete, selected), (self.undo, can_undo),
-                                (self.redo, can_redo)):
-            if handle.disabled == enabled:
-                handle.disabled = not enabled
+        """Enable what can be done now: the buttons and their keys."""
+        enabled = {"close": drawing, "cancel": drawing, "delete": selected, "undo": can_undo,
+                   "redo": can_redo}
+        for kind, on in enabled.items():
+            handle = getattr(self, kind)
+            if handle.disabled == on:
+                handle.disabled = not on
+        for k in edit_keys.SHORTCUTS:
+            command = self.keys[k.name]
+            if command.disabled == enabled[k.button]:
+                command.disabled = not enabled[k.button]
 
     def show_radius(self, radius: float, extent: float) -> None:
         """The slider's range follows the field (0 .. 5 % of its size) and shows ``radius``."""
