@@ -93,3 +93,111 @@ def test_draw_a_polygon_by_clicks_in_chromium(tmp_path):
         pw.stop()
         app.stop()
         shutil.rmtree(profile, ignore_errors=True)
+
+
+def test_keys_in_chromium(tmp_path):
+    """Real key presses: Esc drops the polygon being drawn, Enter closes one, Delete deletes
+    the selection, Ctrl+Z / Ctrl+Shift+Z undo and redo it; the same keys typed into a text or
+    number box of the panel edit the box, not the scene."""
+    sync_api = pytest.importorskip("playwright.sync_api")
+    from viewer.app import start_server
+
+    app = start_server("paper", port=0, scenes_dir=tmp_path)
+    profile = tempfile.mkdtemp(prefix="antlink-chromium-")
+    pw = sync_api.sync_playwright().start()
+    ctx = None
+    try:
+        ctx = pw.chromium.launch_persistent_context(
+            profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
+            viewport={"width": 1000, "height": 700})
+        page = ctx.new_page()
+        page.set_default_timeout(60_000)
+        page.goto(f"http://127.0.0.1:{app.port}")
+        page.wait_for_selector("canvas")
+        wait_for(lambda: app.sessions, timeout=60)
+        s = next(iter(app.sessions.values()))
+        client = next(iter(app.server.get_clients().values()))
+        ed = s.editor
+        assert s.wait_idle(60)
+        page.get_by_role("tab", name="Edit").click(force=True, timeout=60_000)
+        time.sleep(1.0)  # the camera the browser reports settles after the first frames
+
+        def click(x: float, y: float) -> None:
+            box = page.locator("canvas").first.bounding_box()
+            page.mouse.click(*to_screen(client.camera, box, (x, y, 0.0)))
+
+        def start_drawing(corners) -> None:
+            page.get_by_role("button", name="Draw obstacle").click()
+            wait_for(lambda: ed.draft == [], timeout=60)
+            for k, (x, y) in enumerate(corners):
+                click(x, y)  # a canvas click also takes the focus off the button
+                wait_for(lambda k=k: len(ed.draft or ()) > k, timeout=60)
+                time.sleep(0.6)  # not a double click
+            assert s.wait_idle(60)
+            wait_for(lambda: not s.panels.edit.keys["Esc"].disabled, timeout=60)
+            time.sleep(0.5)  # the command's update reaches the browser
+
+        def focused() -> str:
+            return page.evaluate("() => document.activeElement.tagName")
+
+        start_drawing([(20.0, 60.0), (30.0, 60.0)])
+        assert focused() == "BODY"
+        page.keyboard.press("Escape")
+        wait_for(lambda: ed.draft is None, timeout=60)
+        assert s.wait_idle(60)
+        assert len(ed.view.draft_points.points) == 0 and len(s.scene.obstacles) == 4
+        wait_for(lambda: "Drawing cancelled" in page.evaluate("() => document.body.innerText"),
+                 timeout=60, interval=0.5)
+        start_drawing([(90.0, 90.0), (110.0, 90.0), (100.0, 105.0)])
+        page.keyboard.press("Enter")
+        wait_for(lambda: len(s.scene.obstacles) == 5, timeout=60)
+        # select obstacle 1 in edit mode
+        page.get_by_text("edit mode (click to select)").click()
+        wait_for(lambda: ed.enabled, timeout=60)
+        click(60.0, 140.0)
+        wait_for(lambda: ed.selected == 0, timeout=60)
+        assert s.wait_idle(60)
+        time.sleep(0.5)
+        # typing in the panel's boxes: the keys stay there (Delete, Ctrl+Z are enabled now)
+        def box(label: str):  # the text or number box in the row of this label
+            row = page.locator("div.mantine-Flex-root").filter(
+                has=page.get_by_text(label, exact=True)).last
+            return row.locator("input:not([type=hidden])").first
+
+        name, radius = box("name"), box("robot radius R")  # Save as' name, the slider's box
+        name.click()
+        page.keyboard.type("ab")
+        page.keyboard.press("Backspace")
+        wait_for(lambda: s.panels.edit.name.value == "a", timeout=60)  # it edited the box
+        for key in ("Delete", "Backspace", "Control+Z", "Control+Shift+Z", "Control+Y",
+                    "Escape", "Enter"):
+            page.keyboard.press(key)
+        radius.click()
+        for key in ("Delete", "Control+Z", "Escape"):
+            page.keyboard.press(key)
+        assert focused() == "INPUT"
+        time.sleep(1.0)
+        assert s.wait_idle(60)
+        assert ed.selected == 0 and len(s.scene.obstacles) == 5 and ed.stack.depth == 1
+        assert s.scene.radius == 0.0
+        # on the field: Delete, then Ctrl+Z brings the obstacle back, Ctrl+Shift+Z deletes again
+        click(60.0, 140.0)  # the canvas gets the focus, obstacle 1 stays selected
+        wait_for(lambda: focused() == "BODY", timeout=60)
+        assert s.wait_idle(60) and ed.selected == 0
+        page.keyboard.press("Delete")
+        wait_for(lambda: len(s.scene.obstacles) == 4, timeout=60)
+        assert s.wait_idle(60)
+        time.sleep(0.5)
+        page.keyboard.press("Control+Z")
+        wait_for(lambda: len(s.scene.obstacles) == 5, timeout=60)
+        assert s.wait_idle(60)
+        time.sleep(0.5)
+        page.keyboard.press("Control+Shift+Z")
+        wait_for(lambda: len(s.scene.obstacles) == 4, timeout=60)
+        assert s.alive and s.errors == 0
+    finally:
+        if ctx is not None:
+            ctx.close()
+        pw.stop()
+        app.stop()
+        shutil.rmtree(profile, ignore_errors=True)
