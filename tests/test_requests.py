@@ -32,3 +32,19 @@ def test_queue_serves_the_final_move() -> None:
     with q.cond:
         served = q.take()
     assert served == [("move", ("T", (5.0, 5.0), True), "a")]
+
+
+def test_once_records_a_kind_only_while_none_waits() -> None:
+    """A held key's repeats (``once``) merge while one waits; the next counts once it is taken;
+    plain requests of a list kind still accumulate."""
+    q = RequestQueue()
+    for _ in range(30):
+        q.put("undo", None, "a", once=True)
+    q.put("redo", None, "a", once=True)
+    with q.cond:
+        assert q.take() == [("undo", None, "a"), ("redo", None, "a")]
+    q.put("undo", None, "a", once=True)
+    q.put("undo", None, "b")
+    q.put("undo", None, "a", once=True)
+    with q.cond:
+        assert q.take() == [("undo", None, "a"), ("undo", None, "b")]

@@ -218,3 +218,20 @@ def test_shared_session_keys_for_every_tab(tmp_path):
         b2.close()
     finally:
         app.stop()
+
+
+def test_a_held_key_does_not_pile_up(tab):
+    """A held Ctrl+Z repeats ~30 times a second: the repeats merge while one waits, so it
+    stops when the edits run out with at most one "nothing to undo" (not one per repeat)."""
+    browser, s, _ = tab
+    settle(s)
+    draw(browser, s, SQUARE)
+    draw(browser, s, TRIANGLE[:2] + [(100.0, 80.0)], close="button")
+    assert s.editor.stack.depth == 2
+    undo = s.panels.edit.keys["Ctrl+Z"]
+    for _ in range(30):
+        browser.trigger(undo)
+    wait_for(lambda: s.editor.stack.depth < 2)
+    settle(s)
+    assert browser.notifications().count("Refused") <= 1
+    assert s.alive and s.errors == 0

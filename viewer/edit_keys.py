@@ -4,7 +4,8 @@ Each shortcut is a command (``gui.add_command``) with the hotkey of one button: 
 the drawing, Enter closes it, Delete or Backspace deletes the selection, Ctrl/Cmd+Z undoes,
 Ctrl/Cmd+Shift+Z or Ctrl/Cmd+Y redoes. A trigger records the button's own request, so the
 editor serves a key exactly like a click, and refuses it in the same words when the state does
-not allow it (a trigger can be forged, or overtake the worker). A command is disabled whenever
+not allow it (a trigger can be forged, or overtake the worker); a held key's repeats do not
+pile up (:meth:`~viewer.requests.RequestQueue.put` ``once``). A command is disabled whenever
 its button is (:meth:`~viewer.edit_panel.EditPanel.show_state`): the browser then binds no key
 for it and viser drops its triggers, so a key does nothing where its button cannot be pressed.
 
@@ -75,8 +76,8 @@ def add_commands(gui: Any, buttons: dict[str, Any], what: dict[str, str],
     """Register the shortcuts of ``buttons`` (handles by button) in ``gui``.
 
     ``what`` says what each button does (the palette's description); ``request(kind)`` returns
-    the callback the button itself runs (it records the request). Returns the command handles
-    by key name ("Esc", "Ctrl+Z", ...), each disabled like its button now is.
+    a callback recording the button's request. Returns the command handles by key name
+    ("Esc", "Ctrl+Z", ...), each disabled like its button now is.
     """
     out: dict[str, Any] = {}
     for k in SHORTCUTS:

@@ -51,7 +51,7 @@ class EditPanel:
         buttons = {b: getattr(self, b) for b in WHAT}
         self.help = gui.add_markdown(
             edit_keys.help_markdown({b: h.label for b, h in buttons.items()}))
-        self.keys = edit_keys.add_commands(gui, buttons, WHAT, self._simple)
+        self.keys = edit_keys.add_commands(gui, buttons, WHAT, self._key)
         self.status = gui.add_markdown("")
         with gui.add_folder("Robot radius"):
             self.radius = gui.add_slider(
@@ -96,6 +96,11 @@ class EditPanel:
         def cb(event: Any) -> None:
             if not self.session.is_worker():
                 self.session.request(kind, None, event.client)
+        return cb
+
+    def _key(self, kind: str):
+        def cb(event: Any) -> None:  # the button's request; a held key's repeats merge
+            self.session.request(kind, None, event.client, once=True)
         return cb
 
     def _value(self, kind: str):

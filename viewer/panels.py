@@ -42,7 +42,8 @@ symbol, which means nothing to a class)."""
 class Requester(Protocol):
     """What the panels need from a session."""
 
-    def request(self, kind: str, value: Any = None, client: Any = None) -> None: ...
+    def request(self, kind: str, value: Any = None, client: Any = None,
+                once: bool = False) -> None: ...
 
     def is_worker(self) -> bool: ...
 

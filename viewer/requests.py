@@ -33,10 +33,16 @@ class RequestQueue:
         self._pending: dict[str, Any] = {}
         self.closed = False
 
-    def put(self, kind: str, value: Any = None, client: Any = None) -> None:
-        """Record a request and wake the worker; never blocks for long."""
+    def put(self, kind: str, value: Any = None, client: Any = None, once: bool = False) -> None:
+        """Record a request and wake the worker; never blocks for long.
+
+        ``once``: not if a request of this kind already waits. A held key repeats ~30 times a
+        second, faster than an undo is served; its presses would pile up and go on undoing
+        after the key is let go, then be refused one by one. With ``once`` a held key acts at
+        the pace the worker serves it and stops with the key.
+        """
         with self.cond:
-            if self.closed:
+            if self.closed or (once and kind in self._pending):
                 return
             if kind in LIST_KINDS:
                 self._pending.setdefault(kind, []).append((value, client))

@@ -206,9 +206,11 @@ class Session:
         """True in the worker thread: its own GUI writes fire callbacks that must be ignored."""
         return threading.current_thread() is self._writer
 
-    def request(self, kind: str, value: Any = None, client: Any = None) -> None:
-        """Record a request from a callback; the worker serves it. Never blocks for long."""
-        self.queue.put(kind, value, client)
+    def request(self, kind: str, value: Any = None, client: Any = None,
+                once: bool = False) -> None:
+        """Record a request from a callback; the worker serves it. Never blocks for long.
+        ``once``: unless one of this kind already waits (:meth:`RequestQueue.put`)."""
+        self.queue.put(kind, value, client, once)
 
     def wait_idle(self, timeout: float = 5.0) -> bool:
         """Wait until nothing is pending or undrawn (tests, benchmarks). True if it got there."""
