@@ -133,9 +133,16 @@ def test_keys_in_chromium(tmp_path):
                 click(x, y)  # a canvas click also takes the focus off the button
                 wait_for(lambda k=k: len(ed.draft or ()) > k, timeout=60)
                 time.sleep(0.6)  # not a double click
+            ready("Cancel drawing", "Close polygon")
+
+        def ready(*labels: str) -> None:
+            """The page shows these buttons enabled, so their keys are bound: the worker
+            enables a button and its commands at once and viser sends them together."""
             assert s.wait_idle(60)
-            wait_for(lambda: not s.panels.edit.keys["Esc"].disabled, timeout=60)
-            time.sleep(0.5)  # the command's update reaches the browser
+            for label in labels:
+                button = page.get_by_role("button", name=label, exact=True)
+                wait_for(button.is_enabled, timeout=60, interval=0.1)
+            time.sleep(0.3)  # the hotkeys are bound after the render that enabled the buttons
 
         def focused() -> str:
             return page.evaluate("() => document.activeElement.tagName")
@@ -156,8 +163,7 @@ def test_keys_in_chromium(tmp_path):
         wait_for(lambda: ed.enabled, timeout=60)
         click(60.0, 140.0)
         wait_for(lambda: ed.selected == 0, timeout=60)
-        assert s.wait_idle(60)
-        time.sleep(0.5)
+        ready("Delete selected", "Undo")
         # typing in the panel's boxes: the keys stay there (Delete, Ctrl+Z are enabled now)
         def box(label: str):  # the text or number box in the row of this label
             row = page.locator("div.mantine-Flex-root").filter(
@@ -186,12 +192,10 @@ def test_keys_in_chromium(tmp_path):
         assert s.wait_idle(60) and ed.selected == 0
         page.keyboard.press("Delete")
         wait_for(lambda: len(s.scene.obstacles) == 4, timeout=60)
-        assert s.wait_idle(60)
-        time.sleep(0.5)
+        ready("Undo")
         page.keyboard.press("Control+Z")
         wait_for(lambda: len(s.scene.obstacles) == 5, timeout=60)
-        assert s.wait_idle(60)
-        time.sleep(0.5)
+        ready("Redo")
         page.keyboard.press("Control+Shift+Z")
         wait_for(lambda: len(s.scene.obstacles) == 4, timeout=60)
         assert s.alive and s.errors == 0
