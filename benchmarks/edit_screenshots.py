@@ -15,7 +15,6 @@ permanent "software WebGL" notification is removed; our own notifications stay i
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 import tempfile
 import time
@@ -24,8 +23,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 HIDE_WEBGL = """() => { for (const n of document.querySelectorAll('.mantine-Notification-root')) {
   if (n.innerText.includes('WebGL')) n.style.display = 'none'; } }"""
@@ -38,26 +35,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--height", type=int, default=960)
     args = ap.parse_args(argv)
 
-    from playwright.sync_api import sync_playwright
-
-    from tests.test_e2e_edit import to_screen
+    from tests.chromium import browser_tab, to_screen
     from tests.viewer_fixtures import wait_for
     from viewer.app import start_server
 
     args.out.mkdir(parents=True, exist_ok=True)
     app = start_server("paper", port=0, scenes_dir=tempfile.mkdtemp(prefix="antlink-shots-"))
-    profile = tempfile.mkdtemp(prefix="antlink-shots-")
     try:
-        with sync_playwright() as pw:
-            ctx = pw.chromium.launch_persistent_context(
-                profile, executable_path="/usr/bin/chromium", args=FLAGS, headless=True,
-                viewport={"width": args.width, "height": args.height})
-            page = ctx.new_page()
-            page.set_default_timeout(120_000)
-            page.goto(f"http://127.0.0.1:{app.port}")
-            page.wait_for_selector("canvas")
-            s = next(iter(wait_for(lambda: app.sessions, 120).values()))
-            client = next(iter(app.server.get_clients().values()))
+        with browser_tab(app, args.width, args.height, 120_000, "antlink-shots-") as tab:
+            page, s, client = tab.page, tab.session, tab.client
             ed = s.editor
 
             def shot(name: str, settle: float = 4.0) -> None:
@@ -117,10 +103,8 @@ def main(argv: list[str] | None = None) -> int:
             wait_for(lambda: s.scene.radius == 5.0, 60)
             time.sleep(6.0)  # past the edit's notification
             shot("viewer-edit-radius.png")
-            ctx.close()
     finally:
         app.stop()
-        shutil.rmtree(profile, ignore_errors=True)
     return 0
 
 

@@ -12,17 +12,12 @@ notification is hidden for the pictures.
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -36,25 +31,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--height", type=int, default=960)
     args = ap.parse_args(argv)
 
-    from playwright.sync_api import sync_playwright
-
+    from tests.chromium import browser_tab
     from tests.viewer_fixtures import wait_for
     from viewer.app import start_server
 
     args.out.mkdir(parents=True, exist_ok=True)
     app = start_server(args.scene, port=0)
-    profile = tempfile.mkdtemp(prefix="antlink-shots-")
     try:
-        with sync_playwright() as pw:
-            ctx = pw.chromium.launch_persistent_context(
-                profile, executable_path="/usr/bin/chromium", args=FLAGS, headless=True,
-                viewport={"width": args.width, "height": args.height})
-            page = ctx.new_page()
-            page.set_default_timeout(120_000)
-            page.goto(f"http://127.0.0.1:{app.port}")
-            page.wait_for_selector("canvas")
-            session = next(iter(wait_for(lambda: app.sessions, 120).values()))
-            client = next(iter(app.server.get_clients().values()))
+        with browser_tab(app, args.width, args.height, 120_000, "antlink-shots-") as tab:
+            page, session, client = tab.page, tab.session, tab.client
             page.add_style_tag(content=".mantine-Notifications-root{display:none !important}")
 
             def shot(name: str, settle: float = 3.0) -> None:
@@ -121,10 +106,8 @@ def main(argv: list[str] | None = None) -> int:
                 click_text(title)  # fold the others away, open the inspector
                 time.sleep(0.5)
             shot("viewer-inspector.png")
-            ctx.close()
     finally:
         app.stop()
-        shutil.rmtree(profile, ignore_errors=True)
     return 0
 
 

@@ -8,24 +8,16 @@ generous. Skipped, with the reason, only when the browser binary is missing.
 from __future__ import annotations
 
 import re
-import shutil
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.chromium import CHROMIUM, MISSING, browser_tab
 from tests.viewer_fixtures import wait_for
 
-CHROMIUM = Path("/usr/bin/chromium")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-
 pytestmark = [
-    pytest.mark.skipif(not CHROMIUM.exists(),
-                       reason="Debian chromium not installed at /usr/bin/chromium "
-                              "(apt-get install chromium; .ci/run installs it)"),
+    pytest.mark.skipif(not CHROMIUM.exists(), reason=MISSING),
     pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning"),
 ]
 
@@ -33,33 +25,16 @@ ITERATION = re.compile(r"Iteration\s+(\d+)\s*/")
 
 
 @pytest.fixture(scope="module")
-def browser_page():
-    sync_api = pytest.importorskip("playwright.sync_api")
+def browser_page(tmp_path_factory):
+    pytest.importorskip("playwright.sync_api")
     from viewer.app import start_server
 
-    app = start_server("paper", port=0)
-    profile = tempfile.mkdtemp(prefix="antlink-chromium-")
-    pw = sync_api.sync_playwright().start()
-    ctx = None
+    app = start_server("paper", port=0, scenes_dir=tmp_path_factory.mktemp("scenes"))
     try:
-        ctx = pw.chromium.launch_persistent_context(
-            profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
-            viewport={"width": 800, "height": 560})
-        page = ctx.new_page()
-        page.console_errors = []
-        page.on("console", lambda m: page.console_errors.append(m.text)
-                if m.type == "error" else None)
-        page.set_default_timeout(60_000)
-        page.goto(f"http://127.0.0.1:{app.port}")
-        page.wait_for_selector("canvas")
-        wait_for(lambda: app.sessions, timeout=60)
-        yield app, page
+        with browser_tab(app, 800, 560) as tab:
+            yield app, tab.page
     finally:
-        if ctx is not None:
-            ctx.close()
-        pw.stop()
         app.stop()
-        shutil.rmtree(profile, ignore_errors=True)
 
 
 def _text(page) -> str:

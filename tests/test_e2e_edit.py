@@ -8,62 +8,40 @@ the browser's camera (as it reports it to the server) projects the wanted ground
 
 from __future__ import annotations
 
-import math
-import shutil
-import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
 
-from tests.test_e2e_browser import CHROMIUM, FLAGS
+from tests.chromium import CHROMIUM, MISSING, Tab, browser_tab, to_screen
 from tests.viewer_fixtures import wait_for
 
 pytestmark = [
-    pytest.mark.skipif(not CHROMIUM.exists(),
-                       reason="Debian chromium not installed at /usr/bin/chromium "
-                              "(apt-get install chromium; .ci/run installs it)"),
+    pytest.mark.skipif(not CHROMIUM.exists(), reason=MISSING),
     pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning"),
 ]
 
 
-def to_screen(camera, box, xyz) -> tuple[float, float]:
-    """Page pixel of a world point seen by the browser's camera (perspective, vertical fov)."""
-    pos = np.asarray(camera.position, float)
-    fwd = np.asarray(camera.look_at, float) - pos
-    fwd /= np.linalg.norm(fwd)
-    right = np.cross(fwd, np.asarray(camera.up_direction, float))
-    right /= np.linalg.norm(right)
-    up = np.cross(right, fwd)
-    v = np.asarray(xyz, float) - pos
-    depth = float(v @ fwd)
-    t = math.tan(camera.fov / 2.0)
-    aspect = box["width"] / box["height"]
-    nx = float(v @ right) / (depth * t * aspect)
-    ny = float(v @ up) / (depth * t)
-    return box["x"] + (nx + 1) / 2 * box["width"], box["y"] + (1 - ny) / 2 * box["height"]
-
-
-def test_draw_a_polygon_by_clicks_in_chromium(tmp_path):
-    sync_api = pytest.importorskip("playwright.sync_api")
+@contextmanager
+def paper_tab(tmp_path) -> Iterator[Tab]:
+    """The paper scene in a 1000x700 Chromium tab (its user scenes in ``tmp_path``), settled."""
+    pytest.importorskip("playwright.sync_api")
     from viewer.app import start_server
 
     app = start_server("paper", port=0, scenes_dir=tmp_path)
-    profile = tempfile.mkdtemp(prefix="antlink-chromium-")
-    pw = sync_api.sync_playwright().start()
-    ctx = None
     try:
-        ctx = pw.chromium.launch_persistent_context(
-            profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
-            viewport={"width": 1000, "height": 700})
-        page = ctx.new_page()
-        page.set_default_timeout(60_000)
-        page.goto(f"http://127.0.0.1:{app.port}")
-        page.wait_for_selector("canvas")
-        wait_for(lambda: app.sessions, timeout=60)
-        s = next(iter(app.sessions.values()))
-        client = next(iter(app.server.get_clients().values()))
-        assert s.wait_idle(60)
+        with browser_tab(app, 1000, 700) as tab:
+            assert tab.session.wait_idle(60)
+            yield tab
+    finally:
+        app.stop()
+
+
+def test_draw_a_polygon_by_clicks_in_chromium(tmp_path):
+    with paper_tab(tmp_path) as tab:
+        page, s, client = tab.page, tab.session, tab.client
         route0 = s.route.dijkstra.length
         page.get_by_role("tab", name="Edit").click(force=True, timeout=60_000)
         page.get_by_role("button", name="Draw obstacle").evaluate("b => b.click()")
@@ -87,38 +65,15 @@ def test_draw_a_polygon_by_clicks_in_chromium(tmp_path):
         wait_for(lambda: "colony restarted" in page.evaluate("() => document.body.innerText"),
                  timeout=60, interval=0.5)
         wait_for(lambda: list(tmp_path.glob("autosave-*.json")), timeout=30)
-    finally:
-        if ctx is not None:
-            ctx.close()
-        pw.stop()
-        app.stop()
-        shutil.rmtree(profile, ignore_errors=True)
 
 
 def test_keys_in_chromium(tmp_path):
     """Real key presses: Esc drops the polygon being drawn, Enter closes one, Delete deletes
     the selection, Ctrl+Z / Ctrl+Shift+Z undo and redo it; the same keys typed into a text or
     number box of the panel edit the box, not the scene."""
-    sync_api = pytest.importorskip("playwright.sync_api")
-    from viewer.app import start_server
-
-    app = start_server("paper", port=0, scenes_dir=tmp_path)
-    profile = tempfile.mkdtemp(prefix="antlink-chromium-")
-    pw = sync_api.sync_playwright().start()
-    ctx = None
-    try:
-        ctx = pw.chromium.launch_persistent_context(
-            profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
-            viewport={"width": 1000, "height": 700})
-        page = ctx.new_page()
-        page.set_default_timeout(60_000)
-        page.goto(f"http://127.0.0.1:{app.port}")
-        page.wait_for_selector("canvas")
-        wait_for(lambda: app.sessions, timeout=60)
-        s = next(iter(app.sessions.values()))
-        client = next(iter(app.server.get_clients().values()))
+    with paper_tab(tmp_path) as tab:
+        page, s, client = tab.page, tab.session, tab.client
         ed = s.editor
-        assert s.wait_idle(60)
         page.get_by_role("tab", name="Edit").click(force=True, timeout=60_000)
         time.sleep(1.0)  # the camera the browser reports settles after the first frames
 
@@ -199,9 +154,40 @@ def test_keys_in_chromium(tmp_path):
         page.keyboard.press("Control+Shift+Z")
         wait_for(lambda: len(s.scene.obstacles) == 4, timeout=60)
         assert s.alive and s.errors == 0
-    finally:
-        if ctx is not None:
-            ctx.close()
-        pw.stop()
-        app.stop()
-        shutil.rmtree(profile, ignore_errors=True)
+
+
+def test_drag_an_obstacle_in_chromium(tmp_path):
+    """A real mouse drag on an obstacle in edit mode moves it by what the pointer travelled on
+    the ground (viser's node drag, followed down from the camera); a Shift+click deletes it."""
+    with paper_tab(tmp_path) as tab:
+        page, s, client = tab.page, tab.session, tab.client
+        page.get_by_role("tab", name="Edit").click(force=True, timeout=60_000)
+        page.get_by_text("edit mode (click to select)").click()
+        wait_for(lambda: s.editor.enabled, timeout=60)
+        assert s.wait_idle(60)
+        time.sleep(1.0)  # the camera the browser reports settles after the first frames
+        box = page.locator("canvas").first.bounding_box()
+        poly = s.scene.obstacles[0]
+        ring0 = np.asarray(poly.exterior.coords[:-1])
+        x, y = poly.representative_point().coords[0]
+        wall = s.drawing.wall
+        a = to_screen(client.camera, box, (x, y, wall))  # on its top face
+        b = to_screen(client.camera, box, (x + 10.0, y - 6.0, wall))
+        page.mouse.move(*a)
+        page.mouse.down()
+        for f in np.linspace(0.0, 1.0, 12)[1:]:
+            page.mouse.move(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
+            time.sleep(0.08)
+        page.mouse.up()
+        wait_for(lambda: s.editor.edits >= 1, timeout=60)
+        assert s.wait_idle(60)
+        moved = np.asarray(s.scene.obstacles[0].exterior.coords[:-1]) - ring0
+        np.testing.assert_allclose(moved, np.broadcast_to(moved[0], moved.shape), atol=1e-9)
+        np.testing.assert_allclose(moved[0], (10.0, -6.0), atol=1.0)  # a pixel is ~0.3 m
+        page.keyboard.down("Shift")
+        c = to_screen(client.camera, box, (*s.scene.obstacles[0].representative_point().coords[0],
+                                           wall))
+        page.mouse.click(*c)
+        page.keyboard.up("Shift")
+        wait_for(lambda: len(s.scene.obstacles) == 3, timeout=60)
+        assert s.alive and s.errors == 0

@@ -1,0 +1,85 @@
+"""Headless Debian Chromium on a running viewer, for the browser tests and the screenshot
+scripts in ``benchmarks/`` (the PyPI playwright package with ``executable_path``; never
+``playwright install``, it cannot download here). WebGL renders on the CPU (SwiftShader).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tests.viewer_fixtures import wait_for
+
+CHROMIUM = Path("/usr/bin/chromium")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+MISSING = ("Debian chromium not installed at /usr/bin/chromium "
+           "(apt-get install chromium; .ci/run installs it)")
+
+
+@dataclass
+class Tab:
+    """A browser tab on the viewer: the page, the tab's session and its viser client."""
+
+    page: Any
+    session: Any
+    client: Any
+
+
+@contextmanager
+def browser_tab(app: Any, width: int, height: int, timeout_ms: int = 60_000,
+                prefix: str = "antlink-chromium-") -> Iterator[Tab]:
+    """A Chromium page (its own throw-away profile) showing ``app``'s viewer, once the canvas
+    is up and the tab's session exists. ``tab.page.console_errors`` collects the console's
+    errors."""
+    from playwright.sync_api import sync_playwright
+
+    profile = tempfile.mkdtemp(prefix=prefix)
+    pw = sync_playwright().start()
+    ctx = None
+    try:
+        ctx = pw.chromium.launch_persistent_context(
+            profile, executable_path=str(CHROMIUM), args=FLAGS, headless=True,
+            viewport={"width": width, "height": height})
+        page = ctx.new_page()
+        page.console_errors = []
+        page.on("console", lambda m: page.console_errors.append(m.text)
+                if m.type == "error" else None)
+        page.set_default_timeout(timeout_ms)
+        page.goto(f"http://127.0.0.1:{app.port}")
+        page.wait_for_selector("canvas")
+        sessions = wait_for(lambda: app.sessions or app.shared_session, timeout=timeout_ms / 1000)
+        session = sessions if not isinstance(sessions, dict) else next(iter(sessions.values()))
+        client = next(iter(wait_for(app.server.get_clients, timeout=timeout_ms / 1000).values()))
+        yield Tab(page, session, client)
+    finally:
+        if ctx is not None:
+            ctx.close()
+        pw.stop()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+def to_screen(camera: Any, box: dict, xyz: Any) -> tuple[float, float]:
+    """Page pixel of a world point seen by the browser's camera (perspective, vertical fov),
+    as the browser reports the camera to the server; ``box`` is the canvas' bounding box."""
+    pos = np.asarray(camera.position, float)
+    fwd = np.asarray(camera.look_at, float) - pos
+    fwd /= np.linalg.norm(fwd)
+    right = np.cross(fwd, np.asarray(camera.up_direction, float))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    v = np.asarray(xyz, float) - pos
+    depth = float(v @ fwd)
+    t = math.tan(camera.fov / 2.0)
+    aspect = box["width"] / box["height"]
+    nx = float(v @ right) / (depth * t * aspect)
+    ny = float(v @ up) / (depth * t)
+    return box["x"] + (nx + 1) / 2 * box["width"], box["y"] + (1 - ny) / 2 * box["height"]
