@@ -21,6 +21,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
+from planner.cells import decompose, decompose_again
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
 from planner.linkmemo import R0, LinkMemo, segment_keys
@@ -84,7 +85,12 @@ def build_free_space(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
         memo = memo if memo is not None else LinkMemo(loc)
         links = automatic_links(loc, memo)
         automatic = True
-    cells = decompose(ls, links)
+    if memo is not None and memo.base_cells is not None:
+        cells = decompose_again(ls, links, memo.base_cells, memo.changed, loc.tol)
+    else:
+        cells = decompose(ls, links)
+    if memo is not None:
+        memo.cells = (np.array(links), cells)
     bad = _first_non_convex(cells, loc.tol)
     if bad is not None:
         x, y = loc.frame.world(cells[bad].representative_point().coords[0])
@@ -102,10 +108,9 @@ def _world_links(scene: Scene, loc: LocalScene, links: np.ndarray) -> np.ndarray
         return np.array(scene.links, dtype=float).reshape(-1, 2, 2)
     out = loc.frame.world(links)
     # Every obstacle vertex, local -> world (a later obstacle's wins a tie, as before).
-    world = [np.asarray(o.exterior.coords[:-1]) for o in scene.obstacles]
     exact: dict[tuple[float, float], tuple[float, float]] = {}
-    if world:
-        w = np.concatenate(world)
+    if scene.obstacles:
+        w = _ring_points(scene.obstacles, holes=False)
         exact = dict(zip(map(tuple, loc.frame.local(w).tolist()), map(tuple, w.tolist())))
     flat = out.reshape(-1, 2)
     for i, q in enumerate(links.reshape(-1, 2).tolist()):
@@ -156,20 +161,32 @@ def _rings(poly: Polygon) -> list:
     return [poly.exterior, *poly.interiors]
 
 
-def decompose(scene: Scene, links: np.ndarray) -> tuple[Polygon, ...]:
-    """The free cells cut by obstacle edges, walls and link lines (shapely polygonize)."""
-    lines = [scene.field.exterior] + [r for o in scene.obstacles for r in _rings(o)]
-    lines += list(shapely.linestrings(links)) if len(links) else []
-    noded = shapely.unary_union(lines)
-    faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
-    keep = np.ones(len(faces), dtype=bool)
-    if scene.obstacles and len(faces):
-        reps = shapely.point_on_surface(faces)
-        inside, _ = shapely.STRtree(scene.obstacles).query(reps, predicate="covered_by")
-        keep[inside] = False
-    cells = [shapely.normalize(f) for f in faces[keep]]
-    cells.sort(key=lambda c: (round(c.centroid.y, 9), round(c.centroid.x, 9)))
-    return tuple(cells)
+def _ring_coords(polys: Sequence[Polygon], holes: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Every ring's closed coordinates (polygon by polygon, its exterior and then its holes,
+    as ``_rings`` lists them; only exteriors without ``holes``) in one array, and a mask of
+    the rows that close a ring (one vectorised call: a ring's ``coords`` costs ~10 us)."""
+    if not len(polys):
+        return np.zeros((0, 2)), np.zeros(0, dtype=bool)
+    arr = np.asarray(polys, dtype=object)
+    rings = shapely.get_rings(arr) if holes else shapely.get_exterior_ring(arr)
+    xy = shapely.get_coordinates(rings)
+    closing = np.zeros(len(xy), dtype=bool)
+    closing[np.cumsum(shapely.get_num_coordinates(rings)) - 1] = True
+    return xy, closing
+
+
+def _ring_points(polys: Sequence[Polygon], holes: bool = True) -> np.ndarray:
+    """The rings' vertices, closing points dropped (k, 2)."""
+    xy, closing = _ring_coords(polys, holes)
+    return xy[~closing]
+
+
+def _ring_edges(polys: Sequence[Polygon]) -> np.ndarray:
+    """Every ring's edges (k, 2, 2), in ring order."""
+    xy, closing = _ring_coords(polys)
+    start = np.flatnonzero(~closing)
+    return np.stack([xy[start], xy[start + 1]], axis=1) if len(start) else np.zeros((0, 2, 2))
 
 
 def _first_non_convex(cells: Sequence[Polygon], tol: float) -> int | None:
@@ -224,6 +241,10 @@ def automatic_links(loc: LocalScene, memo: LinkMemo | None = None) -> np.ndarray
         # and carry on from the same maximal set (it stays free of crossings).
         nearest = min(nearest * 4, len(verts))
         extra = _candidates(scene, verts, tree, nearest, tol, obstacles, only=missing)
+        # Without the candidates kept already: a copy never crosses its twin, so the greedy
+        # kept both, and the prune's reuse of a base scene's (one decision per segment) was
+        # lost on every edit of forest.
+        extra = extra[~np.isin(segment_keys(extra), segment_keys(maximal))]
         maximal = _greedy(extra, tol, kept=maximal)
         rounds += 1
         kept = _prune(maximal, corners, memo, rounds)
@@ -241,8 +262,8 @@ def _key(values: np.ndarray) -> np.ndarray:
 
 
 def _vertices(scene: Scene) -> np.ndarray:
-    pts = [np.asarray(r.coords[:-1]) for o in scene.obstacles for r in _rings(o)]
-    return np.unique(np.concatenate(pts), axis=0) if pts else np.zeros((0, 2))
+    xy = _ring_points(scene.obstacles)
+    return np.unique(xy, axis=0) if len(xy) else np.zeros((0, 2))
 
 
 def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, tol: float,
@@ -264,7 +285,11 @@ def _candidates(scene: Scene, verts: np.ndarray, tree: cKDTree, nearest: int, to
     a = np.repeat(src, near.shape[1])[within.ravel()]
     b = near.ravel()[within.ravel()]
     keep = a != b
-    pairs = np.unique(np.sort(np.stack([a[keep], b[keep]], axis=1), axis=1), axis=0)
+    # Each unordered pair once, in (low, high) order: as one int64 code, since np.unique
+    # over rows (axis=0) costs ~20x more than over numbers (forest: 4.5 ms an edit).
+    lo, hi = np.minimum(a[keep], b[keep]), np.maximum(a[keep], b[keep])
+    code = np.unique(lo.astype(np.int64) * n + hi)
+    pairs = np.stack([code // n, code % n], axis=1)
     segs = [np.stack([verts[pairs[:, 0]], verts[pairs[:, 1]]], axis=1)]
     xmin, ymin, xmax, ymax = scene.bounds
     x, y = verts[src].T
@@ -434,18 +459,13 @@ def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None,
     if not len(segs):
         return segs.reshape(-1, 2, 2)
     flat = segs.reshape(-1, 4)
-    pad = 10 * tol
-    boxes = shapely.box(np.minimum(flat[:, 0], flat[:, 2]) - pad,
-                        np.minimum(flat[:, 1], flat[:, 3]) - pad,
-                        np.maximum(flat[:, 0], flat[:, 2]) + pad,
-                        np.maximum(flat[:, 1], flat[:, 3]) + pad)
-    tree = shapely.STRtree(boxes)
+    boxes = _Envelopes(flat, 10 * tol)
     known = memo.known_conflicts(flat) if memo is not None and kept is None else None
     if known is None:
-        li, ej = _pairs(flat, boxes, tree, tol, np.arange(first, len(segs)), first)
+        li, ej = _pairs(flat, boxes, tol, np.arange(first, len(segs)), first)
     else:
         (kl, ke), fresh = known
-        fl, fe = _pairs(flat, boxes, tree, tol, fresh, 0, skip=fresh)
+        fl, fe = _pairs(flat, boxes, tol, fresh, 0, skip=fresh)
         li, ej = np.concatenate([kl, fl]), np.concatenate([ke, fe])
     if memo is not None and kept is None:
         memo.record_conflicts(flat, li, ej)
@@ -460,7 +480,38 @@ def _greedy(cands: np.ndarray, tol: float, kept: np.ndarray | None = None,
     return segs[np.array(alive, dtype=bool)]
 
 
-def _pairs(flat: np.ndarray, boxes: np.ndarray, tree: shapely.STRtree, tol: float,
+class _Envelopes:
+    """The segments' bounding boxes grown by ``pad``, and which of them overlap (touching
+    edges count, as for GEOS envelopes)."""
+
+    BRUTE = 1 << 22
+    """Queries of at most this many (row, box) tests are answered by numpy at once: an edit
+    queries ~100 rows, and making ~3000 shapely boxes and their tree cost more (~3 ms)."""
+
+    def __init__(self, flat: np.ndarray, pad: float) -> None:
+        self.x0 = np.minimum(flat[:, 0], flat[:, 2]) - pad
+        self.y0 = np.minimum(flat[:, 1], flat[:, 3]) - pad
+        self.x1 = np.maximum(flat[:, 0], flat[:, 2]) + pad
+        self.y1 = np.maximum(flat[:, 1], flat[:, 3]) + pad
+        self._boxes: np.ndarray | None = None
+        self._tree: shapely.STRtree | None = None
+
+    def query(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs (position in ``rows``, box) whose boxes overlap, as ``STRtree.query``."""
+        if len(rows) * len(self.x0) <= self.BRUTE:
+            hit = ((self.x0[rows, None] <= self.x1[None, :])
+                   & (self.x1[rows, None] >= self.x0[None, :])
+                   & (self.y0[rows, None] <= self.y1[None, :])
+                   & (self.y1[rows, None] >= self.y0[None, :]))
+            return np.nonzero(hit)
+        if self._tree is None:
+            self._boxes = shapely.box(self.x0, self.y0, self.x1, self.y1)
+            self._tree = shapely.STRtree(self._boxes)
+        qi, qj = self._tree.query(self._boxes[rows])
+        return qi, qj
+
+
+def _pairs(flat: np.ndarray, boxes: _Envelopes, tol: float,
            rows: np.ndarray, first: int, skip: np.ndarray | None = None
            ) -> tuple[np.ndarray, np.ndarray]:
     """Conflicting pairs (later, earlier) among the segments with one of them in ``rows``
@@ -474,7 +525,7 @@ def _pairs(flat: np.ndarray, boxes: np.ndarray, tree: shapely.STRtree, tol: floa
     step = 1 << 16
     for lo in range(0, len(rows), step):
         part = rows[lo:lo + step]
-        qi, qj = tree.query(boxes[part])  # boxes: the envelope test is exact
+        qi, qj = boxes.query(part)  # boxes: the envelope test is exact
         qi = part[qi]
         if skip is None:
             keep = qj < qi  # a candidate against anything before it
@@ -542,9 +593,7 @@ class _Corners:
         self._oks: dict[tuple[float, float], dict[tuple[float, ...], bool]] = \
             memo.oks if memo is not None else {}
         # Every obstacle edge once, in a tree: the rays at a point are the edges within tol.
-        edges = [np.stack([c[:-1], c[1:]], axis=1) for o in scene.obstacles for r in _rings(o)
-                 for c in [np.asarray(r.coords)]]
-        self._edges = np.concatenate(edges) if edges else np.zeros((0, 2, 2))
+        self._edges = _ring_edges(scene.obstacles)
         self._lines = shapely.linestrings(self._edges) if len(self._edges) else None
         self._edge_tree = shapely.STRtree(self._lines) if len(self._edges) else None
         self._tree: shapely.STRtree | None = None
@@ -708,9 +757,14 @@ class _Corners:
 def _angles_at(links: np.ndarray) -> dict[tuple[float, float], dict[int, float]]:
     """For every link end point: link index -> direction (radians) of that link leaving it."""
     at: dict[tuple[float, float], dict[int, float]] = {}
-    for k, (a, b) in enumerate(links.tolist()):
-        at.setdefault(tuple(a), {})[k] = math.atan2(b[1] - a[1], b[0] - a[0])
-        at.setdefault(tuple(b), {})[k] = math.atan2(a[1] - b[1], a[0] - b[0])
+    flat = np.asarray(links, dtype=float).reshape(-1, 4)
+    # The differences in numpy (the same IEEE subtractions, each way: a - b is not -(b - a)
+    # when both are 0.0), math.atan2 by map: ~3x less than a loop of tuples.
+    out = map(math.atan2, (flat[:, 3] - flat[:, 1]).tolist(), (flat[:, 2] - flat[:, 0]).tolist())
+    back = map(math.atan2, (flat[:, 1] - flat[:, 3]).tolist(), (flat[:, 0] - flat[:, 2]).tolist())
+    for k, (ax, ay, bx, by), fa, fb in zip(range(len(flat)), flat.tolist(), out, back):
+        at.setdefault((ax, ay), {})[k] = fa
+        at.setdefault((bx, by), {})[k] = fb
     return at
 
 

@@ -115,6 +115,7 @@ class Session:
                              shared=shared, bounds=scene.bounds)
         self.editor = Editor(self, scene_api, store)
         scene_api.on_click()(self._click_cb)
+        scene_api.on_click(modifier="shift")(self._shift_click_cb)
         self.view = StatsView(self.panels.status, self.panels.stats, self.panels.legends,
                               self.panels.plot, self.panels.sets)
         self.params0 = params or ColonyParams()
@@ -259,14 +260,16 @@ class Session:
         run = Run(problem.free_space, s, t, self.params, animate=self.animate, params_b=race)
         self.problem = problem
         self.snap_deadline.clear()
-        if self.drawing.build_scene(scene, problem.free_space, keep=self.editor.committing):
-            for key, gizmo in self.drawing.gizmos.items():
-                gizmo.on_update(self._gizmo_cb(key))
-        self.run = run
-        self.entry = entry or scene.name
-        self.panels.show_scene(scene, self.drawing.visible, self.entry)
-        self.editor.scene_loaded(scene)
-        self.after_plan()
+        with self.atomic():  # the browser shows the new scene whole, in one update
+            if self.drawing.build_scene(scene, problem.free_space,
+                                        keep=self.editor.committing):
+                for key, gizmo in self.drawing.gizmos.items():
+                    gizmo.on_update(self._gizmo_cb(key))
+            self.run = run
+            self.entry = entry or scene.name
+            self.panels.show_scene(scene, self.drawing.visible, self.entry)
+            self.editor.scene_loaded(scene)
+            self.after_plan()
         if self.drawing.visible["visibility"]:
             handlers.show_visibility(self)
 
@@ -304,6 +307,10 @@ class Session:
         elif self.editor.wants_clicks:  # or while editing (the time tells a double click)
             self.request("edit_click", (event.ray_origin, event.ray_direction,
                                         time.monotonic()), event.client)
+
+    def _shift_click_cb(self, event: Any) -> None:
+        if self.editor.enabled:  # Shift+click deletes an obstacle in edit mode
+            self.request("delete_at", (event.ray_origin, event.ray_direction), event.client)
 
     def _gizmo_cb(self, key: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
