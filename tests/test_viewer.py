@@ -330,6 +330,9 @@ def test_shared_mode_one_session_for_all():
             wait_for(lambda: s1.params.alpha == 3.0)
             b2.drag("/antlink/T", [(170.0, 120.0)], owner="")
             wait_for(lambda: s1.endpoints["T"] == (170.0, 120.0))
+            # The worker puts the gizmo where the plan says once it has planned: a drag that
+            # began before that could read its write instead of the pointer's position.
+            assert s1.wait_idle(30)
             # Refusals go to the browser that asked only.
             b2.drag("/antlink/T", [(145.0, 60.0)], owner="")
             wait_for(lambda: "Invalid target T" in b2.notifications())

@@ -457,6 +457,9 @@ def test_lesson_walks_the_papers_figures(tab):
     browser.click(s.panels.lesson_next)
     wait_for(lambda: "Fig. 4" in s.panels.caption.content)
     browser.click(s.panels.lesson_next)  # the last figure stays
+    # served before Reveal: viser's pool may run the two callbacks in either order, and a
+    # figure step hides the optima again
+    settled(s)
     browser.set_value(s.panels.reveal, True)
     wait_for(lambda: s.revealed)
     browser.click(s.panels.pause)

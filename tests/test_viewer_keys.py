@@ -124,8 +124,11 @@ def test_every_key_does_what_its_button_does(tab):
         settle(s)
         assert s.editor.selected is None
         in_step(browser, s)
-    # and two undos bring both back
+    # and two undos bring both back (one at a time: a press while the previous one still
+    # waits merges with it, as a held key's repeats do)
     browser.trigger(keys["Ctrl+Z"])
+    wait_for(lambda: n_obstacles(s) == 4)
+    settle(s)
     browser.trigger(keys["Ctrl+Z"])
     wait_for(lambda: n_obstacles(s) == 5)
     settle(s)
@@ -159,8 +162,8 @@ def test_triggers_in_the_wrong_state_change_nothing(tab, caplog):
         for kind in ("close", "delete", "undo", "redo"):
             wait_for(lambda kind=kind: any(f"refused {kind}" in r.getMessage()
                                            for r in caplog.records))
-        settle(s)
-        assert {"Not possible", "Refused"} <= set(browser.notifications())
+        settle(s)  # the notifications are on their way (viser sends them in its next window)
+        wait_for(lambda: {"Not possible", "Refused"} <= set(browser.notifications()))
     assert s.alive and s.errors == 0
     assert s.scene.to_dict() == before and s.editor.draft is None
     assert s.editor.selected is None and not s.editor.stack.can_undo
