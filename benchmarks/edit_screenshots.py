@@ -2,13 +2,14 @@
 
 Run from the repository root (needs Debian's chromium and the PyPI playwright package)::
 
-    python benchmarks/edit_screenshots.py   # docs/screenshots/viewer-edit-*.png (5 pictures)
+    python benchmarks/edit_screenshots.py   # docs/screenshots/viewer-edit-*.png (6 pictures)
 
 Driven like a user: the Edit tab, *Draw obstacle*, real mouse clicks on the canvas where the
 browser's camera projects the corners (``tests/test_e2e_edit.py``), Play. Shots: the polygon
 being drawn (its preview), a refused polygon (self-intersecting: the notification and the
 magenta outline), the edited scene with its new route and the colony running on it, the new
-obstacle selected in edit mode, and a robot radius with the inflated obstacles. viser's
+obstacle selected in edit mode, a robot radius with the inflated obstacles, and viser's command
+palette (Ctrl+K) listing the Edit tab's keys after Ctrl+Z took the radius back. viser's
 permanent "software WebGL" notification is removed; our own notifications stay in the pictures.
 """
 
@@ -103,6 +104,18 @@ def main(argv: list[str] | None = None) -> int:
             wait_for(lambda: s.scene.radius == 5.0, 60)
             time.sleep(6.0)  # past the edit's notification
             shot("viewer-edit-radius.png")
+            # 6. the keys: Ctrl+Z takes the radius back (the canvas has the focus), the new
+            # obstacle selected again, Ctrl+K: viser's palette lists the Edit tab's keys with
+            # those that cannot act now (the drawing's) greyed out
+            page.keyboard.press("Control+Z")
+            wait_for(lambda: s.scene.radius == 0.0, 60)
+            click(105.0, 102.0)
+            wait_for(lambda: ed.selected == 4, 60)
+            assert s.wait_idle(60)
+            time.sleep(6.0)  # past the edit's notification
+            page.keyboard.press("Control+K")
+            page.get_by_placeholder("Search commands...").wait_for()
+            shot("viewer-edit-keys.png", settle=2.0)
     finally:
         app.stop()
     return 0
