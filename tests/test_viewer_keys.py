@@ -57,6 +57,13 @@ def start_drawing(browser, s, corners) -> None:
     settle(s)
 
 
+def press(browser, s, command, obstacles: int) -> None:
+    """Press a key and wait until the scene has ``obstacles`` obstacles and all is drawn."""
+    browser.trigger(command)
+    wait_for(lambda: n_obstacles(s) == obstacles)
+    settle(s)
+
+
 def test_commands_registered_with_their_keys(tab):
     browser, s, _ = tab
     settle(s)
@@ -82,9 +89,7 @@ def test_every_key_does_what_its_button_does(tab):
     start_drawing(browser, s, TRIANGLE)
     in_step(browser, s)
     assert not keys["Enter"].disabled and not keys["Esc"].disabled
-    browser.trigger(keys["Enter"])
-    wait_for(lambda: n_obstacles(s) == 5)
-    settle(s)
+    press(browser, s, keys["Enter"], 5)
     assert s.editor.draft is None
     in_step(browser, s)
     # Esc drops the polygon being drawn; the scene stays
@@ -97,41 +102,26 @@ def test_every_key_does_what_its_button_does(tab):
     assert "cancelled" in s.panels.edit.status.content
     in_step(browser, s)
     # Ctrl+Z undoes, Ctrl+Shift+Z and Ctrl+Y redo
-    browser.trigger(keys["Ctrl+Z"])
-    wait_for(lambda: n_obstacles(s) == 4)
-    settle(s)
+    press(browser, s, keys["Ctrl+Z"], 4)
     assert s.scene.to_dict()["obstacles"] == paper
     in_step(browser, s)
     assert keys["Ctrl+Z"].disabled and not keys["Ctrl+Y"].disabled
-    browser.trigger(keys["Ctrl+Shift+Z"])
-    wait_for(lambda: n_obstacles(s) == 5)
-    settle(s)
-    browser.trigger(keys["Ctrl+Z"])
-    wait_for(lambda: n_obstacles(s) == 4)
-    settle(s)
-    browser.trigger(keys["Ctrl+Y"])
-    wait_for(lambda: n_obstacles(s) == 5)
-    settle(s)
+    press(browser, s, keys["Ctrl+Shift+Z"], 5)
+    press(browser, s, keys["Ctrl+Z"], 4)
+    press(browser, s, keys["Ctrl+Y"], 5)
     in_step(browser, s)
     edited = s.scene.to_dict()["obstacles"]
     # Delete and Backspace delete the selected obstacle
     for name, xy, i in (("Delete", (140.0, 55.0), 3), ("Backspace", (60.0, 140.0), 0)):
         select(browser, s, xy, (i, None))  # obstacle 4 (a triangle), then obstacle 1
         in_step(browser, s)
-        before = n_obstacles(s)
-        browser.trigger(keys[name])
-        wait_for(lambda before=before: n_obstacles(s) == before - 1)
-        settle(s)
+        press(browser, s, keys[name], n_obstacles(s) - 1)
         assert s.editor.selected is None
         in_step(browser, s)
     # and two undos bring both back (one at a time: a press while the previous one still
     # waits merges with it, as a held key's repeats do)
-    browser.trigger(keys["Ctrl+Z"])
-    wait_for(lambda: n_obstacles(s) == 4)
-    settle(s)
-    browser.trigger(keys["Ctrl+Z"])
-    wait_for(lambda: n_obstacles(s) == 5)
-    settle(s)
+    press(browser, s, keys["Ctrl+Z"], 4)
+    press(browser, s, keys["Ctrl+Z"], 5)
     assert s.scene.to_dict()["obstacles"] == edited
 
 
