@@ -30,38 +30,34 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--height", type=int, default=960)
     args = ap.parse_args(argv)
 
-    from tests.chromium import browser_tab
+    from tests.chromium import viewer_tab
     from tests.viewer_fixtures import wait_for
-    from viewer.app import start_server
 
     args.out.mkdir(parents=True, exist_ok=True)
-    app = start_server(args.scene, port=0)
-    try:
-        with browser_tab(app, args.width, args.height, 120_000, "antlink-shots-") as tab:
-            page, session, client = tab.page, tab.session, tab.client
-            page.add_style_tag(content=".mantine-Notifications-root{display:none !important}")
+    with viewer_tab(args.scene, args.width, args.height, 120_000,
+                    prefix="antlink-shots-") as tab:
+        page, session, client = tab.page, tab.session, tab.client
+        page.add_style_tag(content=".mantine-Notifications-root{display:none !important}")
 
-            def shot(name: str, settle: float = 4.0) -> None:
-                wait_for(lambda: not session.playing and session.wait_idle(), 120)
-                time.sleep(settle)  # let SwiftShader render the last frame
-                page.screenshot(path=str(args.out / name))
-                print("wrote", args.out / name, "at iteration", session.iteration, flush=True)
+        def shot(name: str, settle: float = 4.0) -> None:
+            wait_for(lambda: not session.playing and session.wait_idle(), 120)
+            time.sleep(settle)  # let SwiftShader render the last frame
+            page.screenshot(path=str(args.out / name))
+            print("wrote", args.out / name, "at iteration", session.iteration, flush=True)
 
-            session.request("view", "2D", client)
-            session.request("animate", False)
-            if args.only in (None, "default"):
-                session.request("play")
-                wait_for(lambda: session.iteration >= 60, 300)
-                session.request("pause")
-                shot("corridors-default.png")
-            if args.only in (None, "forest-k4"):
-                session.request("param", ("corridors", 4), client)
-                wait_for(lambda: session.run.search is not None, 60)
-                session.request("play")
-                wait_for(lambda: session.phase == "done", 600)
-                shot("viewer-corridors.png")
-    finally:
-        app.stop()
+        session.request("view", "2D", client)
+        session.request("animate", False)
+        if args.only in (None, "default"):
+            session.request("play")
+            wait_for(lambda: session.iteration >= 60, 300)
+            session.request("pause")
+            shot("corridors-default.png")
+        if args.only in (None, "forest-k4"):
+            session.request("param", ("corridors", 4), client)
+            wait_for(lambda: session.run.search is not None, 60)
+            session.request("play")
+            wait_for(lambda: session.phase == "done", 600)
+            shot("viewer-corridors.png")
     return 0
 
 

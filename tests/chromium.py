@@ -27,8 +27,9 @@ MISSING = ("Debian chromium not installed at /usr/bin/chromium "
 
 @dataclass
 class Tab:
-    """A browser tab on the viewer: the page, the tab's session and its viser client."""
+    """A browser tab on a viewer: the server, the page, the tab's session, its viser client."""
 
+    app: Any
     page: Any
     session: Any
     client: Any
@@ -59,12 +60,30 @@ def browser_tab(app: Any, width: int, height: int, timeout_ms: int = 60_000,
         sessions = wait_for(lambda: app.sessions or app.shared_session, timeout=timeout_ms / 1000)
         session = sessions if not isinstance(sessions, dict) else next(iter(sessions.values()))
         client = next(iter(wait_for(app.server.get_clients, timeout=timeout_ms / 1000).values()))
-        yield Tab(page, session, client)
+        yield Tab(app, page, session, client)
     finally:
         if ctx is not None:
             ctx.close()
         pw.stop()
         shutil.rmtree(profile, ignore_errors=True)
+
+
+@contextmanager
+def viewer_tab(scene: Any, width: int, height: int, timeout_ms: int = 60_000,
+               scenes_dir: Any = None, prefix: str = "antlink-chromium-") -> Iterator[Tab]:
+    """A viewer on ``scene`` (its user scenes in ``scenes_dir``, else a throw-away directory)
+    and a Chromium tab on it, settled; the server stops with the tab."""
+    from viewer.app import start_server
+
+    app = start_server(scene, port=0,
+                       scenes_dir=scenes_dir if scenes_dir is not None
+                       else tempfile.mkdtemp(prefix=prefix))
+    try:
+        with browser_tab(app, width, height, timeout_ms, prefix) as tab:
+            assert tab.session.wait_idle(timeout_ms / 1000)
+            yield tab
+    finally:
+        app.stop()
 
 
 def to_screen(camera: Any, box: dict, xyz: Any) -> tuple[float, float]:

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.chromium import CHROMIUM, MISSING, browser_tab
+from tests.chromium import CHROMIUM, MISSING, viewer_tab
 from tests.viewer_fixtures import wait_for
 
 pytestmark = [
@@ -27,14 +27,8 @@ ITERATION = re.compile(r"Iteration\s+(\d+)\s*/")
 @pytest.fixture(scope="module")
 def browser_page(tmp_path_factory):
     pytest.importorskip("playwright.sync_api")
-    from viewer.app import start_server
-
-    app = start_server("paper", port=0, scenes_dir=tmp_path_factory.mktemp("scenes"))
-    try:
-        with browser_tab(app, 800, 560) as tab:
-            yield app, tab.page
-    finally:
-        app.stop()
+    with viewer_tab("paper", 800, 560, scenes_dir=tmp_path_factory.mktemp("scenes")) as tab:
+        yield tab.app, tab.page
 
 
 def _text(page) -> str:

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 
-from tests.chromium import CHROMIUM, MISSING, Tab, browser_tab, to_screen
+from tests.chromium import CHROMIUM, MISSING, Tab, to_screen, viewer_tab
 from tests.viewer_fixtures import wait_for
 
 pytestmark = [
@@ -28,15 +28,8 @@ pytestmark = [
 def paper_tab(tmp_path) -> Iterator[Tab]:
     """The paper scene in a 1000x700 Chromium tab (its user scenes in ``tmp_path``), settled."""
     pytest.importorskip("playwright.sync_api")
-    from viewer.app import start_server
-
-    app = start_server("paper", port=0, scenes_dir=tmp_path)
-    try:
-        with browser_tab(app, 1000, 700) as tab:
-            assert tab.session.wait_idle(60)
-            yield tab
-    finally:
-        app.stop()
+    with viewer_tab("paper", 1000, 700, scenes_dir=tmp_path) as tab:
+        yield tab
 
 
 def test_draw_a_polygon_by_clicks_in_chromium(tmp_path):
