@@ -88,7 +88,6 @@ TAU_MIN_REL = 1e-9
 """Pheromone floor tau_min = TAU_MIN_REL * tau0: every grid path keeps a positive probability."""
 
 H_MIN = 1e-200
-
 """Floor on eta^beta gamma^epsilon: with tau >= tau_min no weight underflows to 0 (alpha <= 10)."""
 
 DRAW_CHUNK = 8192

@@ -210,6 +210,7 @@ class ObstacleDistance:
             if len(start) else np.zeros(0, dtype=object)
         self._segment_tree = shapely.STRtree(self.segments)
         self._obstacle_tree = shapely.STRtree(self.obstacles)
+        shapely.prepare(self.obstacles)  # point-in-polygon on the tree's candidates
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """d(p, obstacles) for each point ``(k, 2)``."""
@@ -219,8 +220,10 @@ class ObstacleDistance:
         _, dist = self._segment_tree.query_nearest(pts, return_distance=True,
                                                    all_matches=False)
         dist = np.array(dist, dtype=float)
-        inside, _ = self._obstacle_tree.query(pts, predicate="intersects")
-        dist[inside] = 0.0
+        # Box candidates, then the prepared obstacles: a predicate query would test each point
+        # against an unprepared 3000-vertex polygon (0.2 s for 11k points, not 3-30 ms).
+        pi, oi = self._obstacle_tree.query(pts)
+        dist[pi[shapely.intersects(self.obstacles[oi], pts[pi])]] = 0.0
         return dist
 
 
