@@ -23,6 +23,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from planner.linkmemo import segment_keys
 from planner.scene import Scene
 
 Cells = tuple[Polygon, ...]
@@ -37,8 +38,6 @@ def decompose_again(scene: Scene, links: np.ndarray, base: tuple[np.ndarray, Cel
                     changed: list[Polygon], tol: float) -> Cells:
     """``decompose(scene, links)`` from the cells ``base`` = (links, cells) of a scene that
     differs from this one in the obstacles ``changed`` (old and new shapes) and in links."""
-    from planner.linkmemo import segment_keys
-
     b_links, b_cells = base
     keys, b_keys = segment_keys(links), segment_keys(b_links)
     moved = np.concatenate([links[~np.isin(keys, b_keys)].reshape(-1, 2, 2),

@@ -24,7 +24,7 @@ from planner.edit import (
 )
 from planner.scene import Scene, SceneError
 from viewer import edit_files
-from viewer.editor import PICK_UNITS, _obstacle_at
+from viewer.editor import PICK_UNITS, _obstacle_at, obstacle_under
 
 if TYPE_CHECKING:
     from viewer.session import Session
@@ -65,14 +65,22 @@ def on_cancel(s: Session, _value: Any, _client: Any) -> None:
     ed.show("Drawing cancelled.")
 
 
+def _ray(origin: Any, direction: Any) -> tuple[np.ndarray, np.ndarray]:
+    """A click's ray as the browser sent it, checked: (origin, direction)."""
+    o = np.asarray(origin, dtype=np.float64).reshape(3)
+    d = np.asarray(direction, dtype=np.float64).reshape(3)
+    if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d))):
+        raise ValueError("click ray is not finite")
+    return o, d
+
+
 def on_edit_click(s: Session, value: Any, client: Any) -> None:
     ed = s.editor
     origin, direction, when = value
-    o = np.asarray(origin, dtype=np.float64).reshape(3)
-    d = np.asarray(direction, dtype=np.float64).reshape(3)
+    o, d = _ray(origin, direction)
     when = float(when)
-    if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d)) and math.isfinite(when)):
-        raise ValueError("click ray is not finite")
+    if not math.isfinite(when):
+        raise ValueError("click time is not finite")
     if d[2] >= -1e-12:
         raise ValueError("the click did not hit the ground (look down at the field)")
     ground = _on_plane(o, d, 0.0)
@@ -201,22 +209,15 @@ def on_mesh_drag(s: Session, value: Any, client: Any) -> None:
 def on_delete_at(s: Session, value: Any, client: Any) -> None:
     """Shift+click in edit mode: delete the obstacle under the pointer."""
     ed = s.editor
-    origin, direction = value
-    o = np.asarray(origin, dtype=np.float64).reshape(3)
-    d = np.asarray(direction, dtype=np.float64).reshape(3)
-    if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d))):
-        raise ValueError("click ray is not finite")
+    o, d = _ray(*value)
     if not ed.enabled or ed.draft is not None or ed.stack is None or d[2] >= -1e-12:
         return
-    scene = ed.stack.current
-    for p in (_on_plane(o, d, ed.view.wall), _on_plane(o, d, 0.0)):
-        hit = _obstacle_at(scene, p)
-        if hit is not None:
-            new = delete_obstacle(ed.scene, hit)
-            ed.select(None)
-            ed.commit(new, f"obstacle {hit + 1} deleted", client)
-            return
-    ed.show("Shift+click on an obstacle to delete it.")
+    hit = obstacle_under(ed.stack.current, _on_plane(o, d, ed.view.wall), _on_plane(o, d, 0.0))
+    if hit is None:
+        ed.show("Shift+click on an obstacle to delete it.")
+        return
+    ed.select(hit)
+    on_delete(s, None, client)  # as if selected and Delete pressed
 
 
 def on_delete(s: Session, _value: Any, client: Any) -> None:
@@ -280,10 +281,9 @@ def _drag_on_ground(grab: np.ndarray, end: np.ndarray, cam: np.ndarray | None) -
     down (or up) to the grab point's height; straight from above the two planes agree."""
     if cam is not None:
         d = end - cam
-        if abs(d[2]) > 1e-9 * (np.hypot(d[0], d[1]) + abs(d[2])):
-            t = (grab[2] - cam[2]) / d[2]
-            if t > 0:
-                return (cam + t * d)[:2]
+        # (not along the ground, and towards it: a ray the plane lies ahead of)
+        if abs(d[2]) > 1e-9 * (np.hypot(d[0], d[1]) + abs(d[2])) and (grab[2] - cam[2]) / d[2] > 0:
+            return _on_plane(cam, d, grab[2])
     return end[:2].copy()
 
 

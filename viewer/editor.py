@@ -226,12 +226,7 @@ class Editor:
             if d[j] <= r:
                 self.select(self.selected, j)
                 return
-        for p in (top, ground):
-            hit = _obstacle_at(scene, p)
-            if hit is not None:
-                self.select(hit)
-                return
-        self.select(None)
+        self.select(obstacle_under(scene, top, ground))
 
     # ------------------------------------------------------------------ autosave
     def schedule(self) -> None:
@@ -284,6 +279,15 @@ def open_scene(s: Session, scene: Scene, entry: str | None, client: Any, what: s
     s.notify(client, "Scene opened", f"{what}" + (f": {entry}" if entry else ""),
              color="blue")
     s.editor.show(f"Opened {what}.")
+
+
+def obstacle_under(scene: Scene, top: np.ndarray, ground: np.ndarray) -> int | None:
+    """The obstacle a click ray meets: at the obstacles' top face, else at the ground."""
+    for p in (top, ground):
+        hit = _obstacle_at(scene, p)
+        if hit is not None:
+            return hit
+    return None
 
 
 def _obstacle_at(scene: Scene, p: np.ndarray) -> int | None:
