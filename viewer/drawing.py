@@ -385,8 +385,7 @@ class Drawing:
         if layer == "labels":
             self._labels_chosen = True
             if visible:
-                from viewer.labels import sync_labels  # (it imports this module)
-                sync_labels(self)
+                labels.sync_labels(self)
         for key in self.layer_keys.get(layer, []):
             self.nodes[key].visible = self._shown(layer, key)
 
