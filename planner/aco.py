@@ -60,7 +60,8 @@ from planner.scene import SceneError
 try:  # the compiled iteration loop (planner/_kernel.c), built at install; numpy is the reference
     from planner import _kernel as _compiled
 except ImportError:  # pragma: no cover - a build without a C compiler
-    _compiled = None
+    # mypy has no "module or None" type for an optional import; every use tests for None
+    _compiled = None  # type: ignore[assignment]
 
 __all__ = [
     "KERNELS",
@@ -290,6 +291,14 @@ class Colony:
     the end. ``set_params(**changes)`` changes parameters between steps (structural ones restart).
     """
 
+    # set in _restart / _update_geometry, declared here because methods above those read them
+    _snap: ColonySnapshot | None
+    _tri: np.ndarray | None  # None for long rows (cumsum instead of the matmul)
+    _query_delta: float | None  # the delta the cached queries were made with
+    _kbuf: dict[str, np.ndarray] | None  # the compiled loop's buffers, made when first needed
+    _D_rows: list[list[list[float]]] | None  # the local search's lists, made when first needed
+    _D_cols: list[list[list[float]]] | None
+
     def __init__(
         self,
         start: Sequence[float] | np.ndarray,
@@ -441,7 +450,7 @@ class Colony:
         self._best_lambdas = np.full(n, np.nan)
         self._best_path = np.zeros((n + 2, 2))
         self._best_iteration = 0
-        self._snap: ColonySnapshot | None = None
+        self._snap = None
         self._last: tuple = ()
         m = p.ants
         self._counts = np.arange(m * (n + 1) + 1, dtype=float)
@@ -502,7 +511,7 @@ class Colony:
         self._draw_count = 0
         self._queries = self._query_buf[:0]
         self._query_delta = None
-        self._kbuf: tuple | None = None  # the compiled loop's buffers, made when first needed
+        self._kbuf = None
         self._update_geometry()
         self._mid_edges = self._initial_path_edges()
 
@@ -521,8 +530,8 @@ class Colony:
         self._D = np.sqrt((diff**2).sum(axis=-1))  # (n+1, G, G)
         self._Dflat = self._D.reshape(-1)
         self._ls_cache.clear()  # cached descents were on the old grid's distances
-        self._D_rows: list | None = None  # the local search's lists, made when first needed
-        self._D_cols: list | None = None
+        self._D_rows = None
+        self._D_cols = None
         # target-side quantities of the n choice blocks (block p lands on layer p+1 = link p)
         self._dT = np.sqrt(((pts - self._target) ** 2).sum(axis=-1))  # (n, G)
         if self._refines and GAMMA_FIRST_STAGE_ONLY:
@@ -932,6 +941,7 @@ class Colony:
             self._D_rows = self._D.tolist()  # [k][i][j]: layer k point i -> layer k+1 point j
             self._D_cols = self._D.transpose(0, 2, 1).tolist()  # [k][j][i]
         rows, cols = self._D_rows, self._D_cols
+        assert cols is not None  # made with the rows
         halves = self._ls_halves_py
         for _ in range(LS_MAX_SWEEPS):
             moved = False
@@ -952,6 +962,7 @@ class Colony:
         first-minimum choice)."""
         n, G = self._n, self._G
         D = self._D_rows
+        assert D is not None  # made by _descend_py, the only caller
         cur = [D[k][idx[k]][idx[k + 1]] for k in range(n + 1)]
         best = math.inf
         arg = None
