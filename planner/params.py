@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -135,8 +136,15 @@ STRUCTURAL: frozenset[str] = frozenset(p.name for p in COLONY_PARAMS if p.struct
 
 
 
+def _range(param: Param) -> tuple[float, float]:
+    """``param``'s (lo, hi), declared for every numeric kind (int, float, grid)."""
+    assert param.lo is not None and param.hi is not None, f"{param.name} has no range"
+    return param.lo, param.hi
+
+
 def _span(param: Param) -> str:
-    return f"[{format_number(param.lo)}, {format_number(param.hi)}]"
+    lo, hi = _range(param)
+    return f"[{format_number(lo)}, {format_number(hi)}]"
 
 
 def format_number(x: float) -> str:
@@ -198,9 +206,10 @@ def validate_viewer_value(param: Param, value: Any) -> Any:
     value = validate_value(param, value)
     hi = param.viewer_hi
     if hi is not None and not isinstance(value, str) and value > hi:
+        lo, cli_hi = _range(param)
         raise ValueError(f"{param.name}={value!r}: out of the viewer's range "
-                         f"[{format_number(param.lo)}, {format_number(hi)}] "
-                         f"(the command line allows up to {format_number(param.hi)})")
+                         f"[{format_number(lo)}, {format_number(hi)}] "
+                         f"(the command line allows up to {format_number(cli_hi)})")
     return value
 
 
@@ -256,7 +265,7 @@ class ColonyParams:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> ColonyParams:
+    def from_dict(cls, data: object) -> ColonyParams:
         """Build from a (possibly partial) dict; missing keys take their defaults.
 
         Raises:
@@ -287,7 +296,7 @@ assert tuple(f.name for f in fields(ColonyParams)) == tuple(p.name for p in COLO
 assert all(f.default == PARAMS_BY_NAME[f.name].default for f in fields(ColonyParams))
 
 
-def _arg_type(param: Param):
+def _arg_type(param: Param) -> Callable[[str], Any]:
     """An argparse ``type=`` callable parsing and range-checking one parameter."""
 
     def parse(text: str) -> Any:
@@ -324,7 +333,8 @@ def add_colony_arguments(parser: argparse.ArgumentParser) -> None:
     for p in COLONY_PARAMS:
         rng = ""
         if p.kind in ("int", "float"):
-            rng = f" [{format_number(p.lo)}..{format_number(p.hi)}]"
+            lo, hi = _range(p)
+            rng = f" [{format_number(lo)}..{format_number(hi)}]"
         help_text = f"{p.help}{rng} (default: {p.default})"
         if p.kind == "bool":
             group.add_argument(p.flag, dest=p.name, default=p.default,
