@@ -142,8 +142,8 @@ class Raster:
             bx0, by0, bx1, by1 = part.bounds
             i0, j0 = self._index(bx0, by0)
             i1, j1 = self._index(bx1, by1)
-            ii, jj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1), indexing="ij")
-            ii, jj = ii.ravel(), jj.ravel()
+            gi, gj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1), indexing="ij")
+            ii, jj = gi.ravel(), gj.ravel()
             cx = self.x0 + (ii + 0.5) * self.h
             cy = self.y0 + (jj + 0.5) * self.h
             shapely.prepare(part)

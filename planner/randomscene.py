@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from typing import Any
 
 import numpy as np
 import shapely
@@ -80,10 +81,11 @@ def random_scene(n: int, seed: int, *, bounds: tuple[float, float, float, float]
         for attempt in range(_TRIES * 8):
             if attempt and attempt % _TRIES == 0:
                 scale *= 0.5  # a crowded field: try smaller
-            poly, ring = _candidate(rng, r_mean * scale, max_vertices,
-                                    (xmin, ymin, xmax, ymax), need)
-            if poly is None:
+            candidate = _candidate(rng, r_mean * scale, max_vertices,
+                                   (xmin, ymin, xmax, ymax), need)
+            if candidate is None:
                 continue
+            poly, ring = candidate
             cx, cy = poly.centroid.x, poly.centroid.y
             key = (int((cx - xmin) // cell), int((cy - ymin) // cell))
             near = [placed[i] for dx in (-1, 0, 1) for dy in (-1, 0, 1)
@@ -99,16 +101,18 @@ def random_scene(n: int, seed: int, *, bounds: tuple[float, float, float, float]
                              f"{n} with clearance {gap:g} (the field is full: use fewer "
                              f"obstacles or a smaller clearance)")
     start, target = _endpoints(rng, placed, (xmin, ymin, xmax, ymax), need, size)
-    data = {"name": name or f"random-{n}-{seed}",
+    label = name or f"random-{n}-{seed}"
+    data: dict[str, Any] = {"name": label,
             "description": f"{n} random convex obstacles at least {gap:g} apart and from the "
                            f"walls (antlink scenes new --random {n} --seed {seed}).",
             "bounds": [xmin, ymin, xmax, ymax], "obstacles": rings,
             "start": start, "target": target}
-    return scene_from_dict(data, source=data["name"])
+    return scene_from_dict(data, source=label)
 
 
 def _candidate(rng: np.random.Generator, r_mean: float, max_vertices: int,
-               bounds: tuple[float, float, float, float], margin: float):
+               bounds: tuple[float, float, float, float],
+               margin: float) -> tuple[shapely.Polygon, list[list[float]]] | None:
     """A random convex polygon inside the field, ``margin`` from the walls (or None)."""
     xmin, ymin, xmax, ymax = bounds
     r = r_mean * rng.uniform(0.5, 1.5)
@@ -118,22 +122,23 @@ def _candidate(rng: np.random.Generator, r_mean: float, max_vertices: int,
     lo = np.array([xmin + margin + r, ymin + margin + r])
     hi = np.array([xmax - margin - r, ymax - margin - r])
     if (lo >= hi).any():
-        return None, None
+        return None
     centre = rng.uniform(lo, hi)
     pts = centre + np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
     pts = np.round(pts, 2)
     hull = shapely.convex_hull(shapely.multipoints(pts))
     if hull.geom_type != "Polygon" or hull.area < 0.05 * r * r:
-        return None, None  # too flat: all points nearly on one side
+        return None  # too flat: all points nearly on one side
     hull = shapely.Polygon(np.round(np.asarray(hull.exterior.coords), 2))
     if not hull.is_valid:
-        return None, None
+        return None
     ring = [[float(x), float(y)] for x, y in hull.exterior.coords[:-1]]
     return hull, ring
 
 
 def _endpoints(rng: np.random.Generator, placed: list[shapely.Polygon],
-               bounds: tuple[float, float, float, float], need: float, size: float):
+               bounds: tuple[float, float, float, float], need: float,
+               size: float) -> tuple[list[float], list[float]]:
     """S and T in free space, ``need`` from everything, at least half the size apart."""
     xmin, ymin, xmax, ymax = bounds
     obstacles = np.array(placed, dtype=object)
