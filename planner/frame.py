@@ -64,11 +64,11 @@ class Frame:
         """Local points (..., 2) back in the world frame."""
         return np.asarray(pts, dtype=float) * self.scale + np.asarray(self.origin)
 
-    def local_geom(self, geom):  # noqa: ANN001, ANN201 - any shapely geometry (or array)
+    def local_geom(self, geom: Any) -> Any:  # any shapely geometry (or array), the same kind
         """A shapely geometry (or array of them) in the local frame."""
         return shapely.transform(geom, self.local)
 
-    def world_geom(self, geom):  # noqa: ANN001, ANN201
+    def world_geom(self, geom: Any) -> Any:
         """A shapely geometry (or array of them) back in the world frame."""
         return shapely.transform(geom, self.world)
 
@@ -91,7 +91,7 @@ class LocalScene:
     # (the obstacles shrunk by tol, their raster), made on first use.
     cache: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
-    def shrunk(self):  # noqa: ANN201 - a prepared shapely geometry or None
+    def shrunk(self) -> Any:  # a prepared shapely geometry, or None without obstacles
         """The obstacles shrunk by tol (prepared): a point inside is inside beyond rounding."""
         if "shrunk" not in self.cache:
             core = None

@@ -39,7 +39,7 @@ def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
 
 
-def orient_portals(start: Sequence[float], target: Sequence[float],
+def orient_portals(start: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray,
                    portals: np.ndarray) -> np.ndarray:
     """(n, 2) booleans per portal: True where end B is on the traveller's left."""
     s = np.asarray(start, dtype=float)
