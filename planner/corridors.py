@@ -35,7 +35,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -229,7 +229,7 @@ def candidate_corridors(free_space: Any, route: Any, count: int) -> tuple[Corrid
     return tuple(out)
 
 
-def _yen(fine: _FineGraph, count: int):
+def _yen(fine: _FineGraph, count: int) -> Iterator[tuple[int, ...]]:
     """Yen's K shortest simple paths of the finer graph, distinct as link sequences.
 
     Yields link-id tuples (S and T stripped) in order of their finer-graph length, at most

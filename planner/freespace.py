@@ -503,10 +503,12 @@ class _Envelopes:
                    & (self.x1[rows, None] >= self.x0[None, :])
                    & (self.y0[rows, None] <= self.y1[None, :])
                    & (self.y1[rows, None] >= self.y0[None, :]))
-            return np.nonzero(hit)
+            qi, qj = np.nonzero(hit)
+            return qi, qj
         if self._tree is None:
             self._boxes = shapely.box(self.x0, self.y0, self.x1, self.y1)
             self._tree = shapely.STRtree(self._boxes)
+        assert self._boxes is not None  # made with the tree
         qi, qj = self._tree.query(self._boxes[rows])
         return qi, qj
 
@@ -562,7 +564,9 @@ def _conflicts(s1: np.ndarray, s2: np.ndarray, tol: float) -> np.ndarray:
     proper = (((d1 > e_s) & (d2 < -e_s)) | ((d1 < -e_s) & (d2 > e_s))) & \
         (((d3 > e_r) & (d4 < -e_r)) | ((d3 < -e_r) & (d4 > e_r)))
 
-    def inside(x, y, ox, oy, vx, vy, length, dist, eps):  # noqa: ANN001, ANN202
+    def inside(x: np.ndarray, y: np.ndarray, ox: np.ndarray, oy: np.ndarray, vx: np.ndarray,
+               vy: np.ndarray, length: np.ndarray, dist: np.ndarray,
+               eps: np.ndarray) -> np.ndarray:
         """The point (x, y) on the other segment's line, strictly between its ends."""
         safe = np.where(length > 0, length, 1.0)
         t = ((x - ox) * vx + (y - oy) * vy) / (safe * safe)
@@ -639,6 +643,7 @@ class _Corners:
                 near[i].append(e)
             # Probe well short of any other obstacle: a passable gap may be 1e-9 wide.
             qi, qe = self._edge_tree.query(pts, predicate="dwithin", distance=r0)
+            assert self._lines is not None  # made with the edge tree
             d = shapely.distance(self._lines[qe], pts[qi])
             far = d > self.tol
             np.minimum.at(dmin, qi[far], d[far])
@@ -783,9 +788,10 @@ def _prune(links: np.ndarray, corners: _Corners, memo: LinkMemo | None = None,
     corners.prepare(list(at))
     order = np.argsort(-_key(lengths), kind="stable")
     removed = None
-    base = memo.base_prune(rnd) if memo is not None else None
-    if base is not None:
-        removed = _prune_again(links, ends, at, order, corners, memo, base)
+    if memo is not None:
+        base = memo.base_prune(rnd)
+        if base is not None:
+            removed = _prune_again(links, ends, at, order, corners, memo, base)
     if removed is None:
         removed = np.zeros(len(links), dtype=bool)
         for k in order.tolist():

@@ -53,8 +53,10 @@ class Route:
         if not self.reachable:
             return None
         # The corridor is a free path, so its length bounds the search for the global one.
+        corridor = self.corridor
+        assert corridor is not None  # T is reachable: there is a corridor
         return global_optimum(self.free_space.scene, self.start, self.target,
-                              bound=self.corridor.length)
+                              bound=corridor.length)
 
 
 def plan_route(fs: FreeSpace, start: Sequence[float], target: Sequence[float]) -> Route:
