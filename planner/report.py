@@ -16,7 +16,7 @@ import itertools
 import json
 import math
 import statistics
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -72,7 +72,7 @@ def _f(x: float, digits: int = 3) -> str:
 
 
 def summary_lines(groups: list[dict[str, Any]], rows: Sequence[dict[str, Any]],
-                  swept: Sequence[str], swept_values: dict[str, Sequence[Any]]) -> list[str]:
+                  swept: Sequence[str], swept_values: Mapping[str, Sequence[Any]]) -> list[str]:
     """The end-of-study summary: best and worst variant per scene, each parameter's effect."""
     lines = []
     scenes = list(dict.fromkeys(g["scene"] for g in groups))
@@ -108,7 +108,7 @@ def _nan_last(x: float) -> float:
 
 def write_report(directory: Path, groups: list[dict[str, Any]],
                  rows: Sequence[dict[str, Any]], swept: Sequence[str],
-                 swept_values: dict[str, Sequence[Any]], study: dict[str, Any]) -> list[str]:
+                 swept_values: Mapping[str, Sequence[Any]], study: dict[str, Any]) -> list[str]:
     """Write ``directory`` (summary.csv, PNGs, index.html); returns notes for the user."""
     directory.mkdir(parents=True, exist_ok=True)
     fields = ["scene", *swept, "runs", "at_grid_optimum", "best", "median", "worst",
@@ -127,8 +127,7 @@ def write_report(directory: Path, groups: list[dict[str, Any]],
         import matplotlib.pyplot as plt
     except ImportError:
         notes.append(PLOT_NOTE)
-        plt = None
-    if plt is not None:
+    else:
         scenes = list(dict.fromkeys(g["scene"] for g in groups))
         for a, b in itertools.combinations(swept, 2):
             name = f"heatmap-{a}-{b}.png"
@@ -152,7 +151,7 @@ def _safe(text: str) -> str:
 
 
 def _heatmap(plt: Any, path: Path, rows: Sequence[dict[str, Any]], scenes: list[str], a: str,
-             b: str, values: dict[str, Sequence[Any]]) -> None:
+             b: str, values: Mapping[str, Sequence[Any]]) -> None:
     """Median gaps over ``a`` x ``b``, one column per scene (and per variant when the variant
     is swept but not on an axis: pooling two variants would give the median of a bimodal
     mix, which describes neither)."""
@@ -191,7 +190,7 @@ def _heatmap(plt: Any, path: Path, rows: Sequence[dict[str, Any]], scenes: list[
 
 
 def _effect(plt: Any, path: Path, rows: Sequence[dict[str, Any]], scenes: list[str], a: str,
-             values: dict[str, Sequence[Any]]) -> None:
+             values: Mapping[str, Sequence[Any]]) -> None:
     """Median gap against ``a`` alone, one line per scene (and variant, see _heatmap)."""
     fig, ax = plt.subplots(figsize=(6, 3.6))
     xs = list(range(len(values[a])))

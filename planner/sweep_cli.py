@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +24,8 @@ STUDY_MAX_BYTES = 1024 * 1024
 STUDY_MAX_DEPTH = 4
 
 
-def _int_in(lo: int, hi: int):
+def _int_in(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse ``type=`` parsing an integer in [lo, hi]."""
     def parse(text: str) -> int:
         try:
             value = int(text)
