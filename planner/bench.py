@@ -60,9 +60,10 @@ def parse_grid(text: str) -> int | str:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected an integer or paper") from None
-    if not decl.lo <= value <= decl.hi:
+    lo, hi = decl.bounds
+    if not lo <= value <= hi:
         raise argparse.ArgumentTypeError(
-            f"{text!r}: out of range [{format_number(decl.lo)}, {format_number(decl.hi)}]")
+            f"{text!r}: out of range [{format_number(lo)}, {format_number(hi)}]")
     return value
 
 
@@ -96,7 +97,7 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> None:
     add_colony_arguments(parser)
 
 
-def _fmt(x: float, digits: int = 4) -> str:
+def _fmt(x: float | None, digits: int = 4) -> str:
     return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
 
 
@@ -108,8 +109,8 @@ def bench_study(ns: argparse.Namespace) -> Study:
     """
     base = colony_params_from_args(ns).to_dict()
     refines = [base["refine"]] if ns.refines is None else [r == "on" for r in ns.refines]
-    params = {k: [v] for k, v in base.items() if k != "seed"}
-    params.update(variant=list(ns.variants), grid=list(ns.grids), refine=refines)
+    params = {k: (v,) for k, v in base.items() if k != "seed"}
+    params.update(variant=tuple(ns.variants), grid=tuple(ns.grids), refine=tuple(refines))
     return Study(scenes=tuple(ns.scenes), params=params, seeds=ns.seeds, seed=base["seed"],
                  seeding="consecutive")
 

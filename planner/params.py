@@ -69,6 +69,12 @@ class Param:
     label: str = ""
     viewer_hi: float | None = None
 
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """(lo, hi) of a numeric parameter (kinds int, float, grid: each declares both)."""
+        assert self.lo is not None and self.hi is not None, f"{self.name} has no range"
+        return self.lo, self.hi
+
 
 COLONY_PARAMS: tuple[Param, ...] = (
     Param("variant", "--variant", "improved", None, None, None,
@@ -136,14 +142,8 @@ STRUCTURAL: frozenset[str] = frozenset(p.name for p in COLONY_PARAMS if p.struct
 
 
 
-def _range(param: Param) -> tuple[float, float]:
-    """``param``'s (lo, hi), declared for every numeric kind (int, float, grid)."""
-    assert param.lo is not None and param.hi is not None, f"{param.name} has no range"
-    return param.lo, param.hi
-
-
 def _span(param: Param) -> str:
-    lo, hi = _range(param)
+    lo, hi = param.bounds
     return f"[{format_number(lo)}, {format_number(hi)}]"
 
 
@@ -206,7 +206,7 @@ def validate_viewer_value(param: Param, value: Any) -> Any:
     value = validate_value(param, value)
     hi = param.viewer_hi
     if hi is not None and not isinstance(value, str) and value > hi:
-        lo, cli_hi = _range(param)
+        lo, cli_hi = param.bounds
         raise ValueError(f"{param.name}={value!r}: out of the viewer's range "
                          f"[{format_number(lo)}, {format_number(hi)}] "
                          f"(the command line allows up to {format_number(cli_hi)})")
@@ -333,7 +333,7 @@ def add_colony_arguments(parser: argparse.ArgumentParser) -> None:
     for p in COLONY_PARAMS:
         rng = ""
         if p.kind in ("int", "float"):
-            lo, hi = _range(p)
+            lo, hi = p.bounds
             rng = f" [{format_number(lo)}..{format_number(hi)}]"
         help_text = f"{p.help}{rng} (default: {p.default})"
         if p.kind == "bool":

@@ -173,9 +173,7 @@ class Study:
     def run_seeds(self) -> list[int]:
         """The colony seed of run ``k`` = 0 .. seeds - 1 (the same in every variant)."""
         if self.seeding == "consecutive":
-            seed_hi = PARAMS_BY_NAME["seed"].hi
-            assert seed_hi is not None  # an int parameter: declared with its range
-            hi = int(seed_hi)
+            hi = int(PARAMS_BY_NAME["seed"].bounds[1])
             if self.seed + self.seeds - 1 > hi:
                 raise StudyError(f"seed {self.seed} + {self.seeds} seeds exceeds the "
                                  f"largest seed {hi}")
