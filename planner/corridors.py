@@ -384,7 +384,7 @@ class CorridorSearch:
             until = nc if len(alive) == 1 else min(self._next_cut, nc)
             for i in alive:
                 self._snaps[i] = self.colonies[i].run_until(until)
-            self._iteration = max(self._snaps[i].iteration for i in alive)  # type: ignore
+            self._iteration = max(self._stepped(i).iteration for i in alive)
             if self._iteration >= self._next_cut and len(alive) > 1:
                 self._eliminate()
             if self.done:
@@ -416,10 +416,17 @@ class CorridorSearch:
         return CorridorSnapshot(self._iteration, self.corridors, tuple(self._snaps),
                                 tuple(self._alive), leader, float(lengths[leader]), self.done)
 
+    def _stepped(self, i: int) -> ColonySnapshot:
+        """Colony ``i``'s latest snapshot, once it has stepped (every alive colony has when
+        run and step read the iteration and eliminate)."""
+        snap = self._snaps[i]
+        assert snap is not None, f"colony {i} has not stepped"
+        return snap
+
     def _eliminate(self) -> None:
         alive = [i for i, a in enumerate(self._alive) if a]
         # the colonies' own best lengths; ties keep the lower rank (the Dijkstra corridor)
-        ranked = sorted(alive, key=lambda i: (self._snaps[i].best_length, i))  # type: ignore
+        ranked = sorted(alive, key=lambda i: (self._stepped(i).best_length, i))
         for i in ranked[(len(alive) + 1) // 2:]:
             self._alive[i] = False
         self._next_cut *= 2
