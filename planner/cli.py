@@ -197,6 +197,16 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     solve.add_argument("--no-colony", dest="colony", action="store_false",
                        help="skip the ant colony (Dijkstra and optima only)")
     solve.add_argument("--config", help="JSON file of colony parameters (flags override it)")
+    solve.add_argument("--path-out", metavar="FILE",
+                       help="write the path to FILE, a robot's format chosen by the "
+                            "extension: .csv (x,y rows), .geojson or .json (a GeoJSON "
+                            "LineString Feature), .yaml or .yml (a ROS nav_msgs/Path); "
+                            "repeated points removed (docs/api.md)")
+    solve.add_argument("--path-of", choices=("colony", "dijkstra", "global"),
+                       help="which path --path-out writes: the colony's (default), the "
+                            "Dijkstra route's or the exact global optimum's")
+    solve.add_argument("--frame-id", default="map", metavar="NAME",
+                       help="the nav_msgs/Path header's frame_id (default: map)")
     add_colony_arguments(solve)
     solve.set_defaults(func=_solve, subparser=solve)
 
@@ -254,111 +264,70 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 
 
 def _solve(args: argparse.Namespace) -> int:
-    from planner.cspace import configuration_scene
-    from planner.freespace import build_free_space
     from planner.params import colony_params_from_args
-    from planner.route import plan_route
+    from planner.pipeline import solve
 
+    which = _path_request(args)
+    if args.path_out and not os.path.isdir(os.path.dirname(args.path_out) or "."):
+        return _write_failed(args.path_out, "no such directory")  # before a long run
     scene = load_scene(args.scene, radius=args.radius, start=args.start, target=args.target,
                        unknown=args.unknown)
-    fs = build_free_space(configuration_scene(scene))  # the scene itself for radius 0
-    route = plan_route(fs, scene.start, scene.target)
-    result = solve_result(scene, fs, route)
-    if route.reachable:
-        params = colony_params_from_args(args)
-        _add_grid_optimum(result, route, params)
-        _add_corridors(result, fs, route, fs.scene.obstacles, params, args.colony)
-        result["gaps"] = _gaps(result)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(_table(result, fs))
+    solution = solve(scene, colony_params_from_args(args), colony=args.colony)
+    result, route = solution.data, solution.prepared.route
     if not route.reachable:
+        _print_result(args, result)
         print(f"antlink: no path from S {_pt(route.start)} to T {_pt(route.target)} in "
-              f"{scene.source}", file=sys.stderr)
+              f"{scene.source}" + (" (no path file written)" if args.path_out else ""),
+              file=sys.stderr)
         return EXIT_NO_PATH
+    if args.path_out:
+        from planner.api import result_from_solution
+
+        try:
+            result_from_solution(solution, colony_params_from_args(args)).save(
+                args.path_out, which, frame_id=args.frame_id)
+        except OSError as exc:  # a full disk, a read-only directory: the user's file, exit 1
+            return _write_failed(args.path_out, exc.strerror or str(exc))
+    _print_result(args, result)
     return EXIT_OK
 
 
-def solve_result(scene: Any, fs: Any, route: Any) -> dict[str, Any]:
-    """The JSON object of ``antlink solve --json`` without the colony part."""
-    dj = route.dijkstra
-    out: dict[str, Any] = {
-        "scene": scene.name,
-        "source": scene.source,
-        "radius": scene.radius,
-        "start": list(route.start),
-        "target": list(route.target),
-        "links": fs.links.tolist(),
-        "automatic_links": fs.automatic,
-        "cells": len(fs.cells),
-        "reachable": route.reachable,
-        "dijkstra": {
-            "length": dj.length if route.reachable else None,
-            "nodes": list(dj.names),
-            "path": dj.path.tolist(),
-            "links": [k + 1 for k in route.link_ids],
-        },
-        "optimum": None,
-    }
-    if route.reachable:
-        out["optimum"] = {
-            "corridor_length": route.corridor.length,
-            "corridor_path": route.corridor.path.tolist(),
-            "corridor_lambdas": route.corridor.lambdas.tolist(),
-            "global_length": route.global_opt.length,
-            "global_path": route.global_opt.path.tolist(),
-        }
-    return out
+def _write_failed(path: str, why: str) -> int:
+    print(f"antlink: error: cannot write {_clip(_one_line(path))}: {_one_line(why)}",
+          file=sys.stderr)
+    return EXIT_BUG
 
 
-def _add_grid_optimum(result: dict[str, Any], route: Any, params: Any) -> None:
-    """``optimum.grid_*``: the best path the colony's (first) grid holds (planner/grid_optimum)."""
-    from planner.aco import grid_lambdas
-    from planner.grid_optimum import grid_optimum
-
-    g = grid_optimum(route.start, route.target, route.portals, grid_lambdas(params.grid))
-    result["optimum"].update(grid=params.grid, grid_length=g.length, grid_path=g.path.tolist(),
-                             grid_lambdas=g.lambdas.tolist())
+def _print_result(args: argparse.Namespace, result: dict[str, Any]) -> None:
+    print(json.dumps(result) if args.json else _table(result))
 
 
-def _add_corridors(result: dict[str, Any], fs: Any, route: Any, obstacles: Any, params: Any,
-                   colony: bool) -> None:
-    """``corridors`` (the K tried, planner/corridors), ``winner``, ``aco`` (the winner's
-    colony; with K = 1 the paper's single colony) and ``optimum.best_corridor_length``."""
-    from planner.corridors import candidate_corridors, run_corridors
-    from planner.optimum import corridor_optimum
+def _path_request(args: argparse.Namespace) -> str:
+    """Which path ``--path-out`` writes; a bad extension or ``--path-of`` combination is a
+    usage error before any planning (raises _UsageError)."""
+    from planner.paths import PathFormatError, path_format
 
-    cands = candidate_corridors(fs, route, params.corridors)
-    if colony:
-        result["aco"], rows = run_corridors(route.start, route.target, cands, obstacles, params)
-    else:
-        rows = [{"rank": c.rank, "links": [i + 1 for i in c.link_ids], "estimate": c.estimate,
-                 "colony_length": None, "iterations": 0, "seed": None} for c in cands]
-    for c, row in zip(cands, rows):  # the yardstick of each corridor, reported beside it
-        opt = route.corridor if c.rank == 0 else corridor_optimum(
-            route.start, route.target, c.portals, fs.local.frame)
-        row["corridor_optimum"] = opt.length
-    result["corridors"] = rows
-    result["winner"] = result["aco"]["corridor"] if colony else None
-    result["optimum"]["best_corridor_length"] = min(r["corridor_optimum"] for r in rows)
-
-
-def _gaps(r: dict[str, Any]) -> dict[str, Any]:
-    from planner.grid_optimum import gap_decomposition
-
-    opt = r["optimum"]
-    colony = r["aco"]["length"] if "aco" in r else None
-    return gap_decomposition(r["dijkstra"]["length"], opt["grid_length"],
-                             opt["corridor_length"], opt["global_length"], colony,
-                             opt.get("best_corridor_length"))
+    which = args.path_of or "colony"
+    if args.path_out is None:
+        if args.path_of is not None:
+            raise _UsageError(f"antlink solve: error: --path-of {args.path_of} needs "
+                              f"--path-out FILE")
+        return which
+    try:
+        path_format(args.path_out)
+    except PathFormatError as exc:
+        raise _UsageError(f"antlink solve: error: --path-out {exc}") from None
+    if which == "colony" and not args.colony:
+        raise _UsageError("antlink solve: error: --path-of colony needs the colony: drop "
+                          "--no-colony or give --path-of dijkstra or global")
+    return which
 
 
 def _pt(p: Sequence[float]) -> str:
     return "(" + ", ".join(f"{v:g}" for v in p) + ")"
 
 
-def _table(r: dict[str, Any], fs: Any) -> str:
+def _table(r: dict[str, Any]) -> str:
     links = f"{len(r['links'])} ({'automatic' if r['automatic_links'] else 'from the file'})"
     lines = [
         f"scene      {r['scene']}  ({r['source']})",

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from planner.cspace import configuration_scene
-from planner.freespace import FreeSpace, build_free_space
+from planner.freespace import FreeSpace
+from planner.pipeline import free_space_for
 from planner.scene import Scene, list_scenes, load_scene
 
 log = logging.getLogger("antlink")
@@ -32,8 +32,9 @@ MAX_CACHED = 16
 class Problem:
     """A scene and its MAKLINK free space (both immutable). ``scene.start``/``target`` are
     those of the first scene that built it: a query brings its own S and T. The free space
-    is built on ``planner.cspace.configuration_scene(scene)`` (the same object for radius
-    0): ``free_space.scene`` is the configuration scene, ``scene`` the user's."""
+    is ``planner.pipeline.free_space_for(scene)``, built on
+    ``planner.cspace.configuration_scene(scene)`` (the same object for radius 0):
+    ``free_space.scene`` is the configuration scene, ``scene`` the user's."""
 
     scene: Scene
     free_space: FreeSpace
@@ -79,8 +80,9 @@ def problem_for(scene: Scene | str, base: Problem | None = None) -> Problem:
     with _LOCK:
         hit = _CACHE.get(content)  # the same scene reached by name and by object
     if hit is None:
-        hit = Problem(loaded, build_free_space(
-            configuration_scene(loaded), base=base.free_space if base is not None else None))
+        # the pipeline's scene -> configuration scene -> free space step (planner/pipeline)
+        hit = Problem(loaded, free_space_for(
+            loaded, base=base.free_space if base is not None else None))
     with _LOCK:
         if len(_CACHE) >= 2 * MAX_CACHED:
             _CACHE.clear()

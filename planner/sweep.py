@@ -124,39 +124,25 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     ``runs`` (``[run_index, seed]`` pairs). Returns ``results`` (one dict per run),
     ``wall_s`` and ``cpu_s`` of the whole task inside the worker.
     """
-    from planner.aco import run_colony
     from planner.params import ColonyParams
+    from planner.pipeline import run_colonies
 
     t0, c0 = time.perf_counter(), time.process_time()
     scene, portals = _scene_for(task)
+    # --corridors K: the K candidates' portals (from the parent); else the route's alone,
+    # on which the search is the paper's single colony bit for bit
+    corridors = task.get("corridors") or [portals]
     out = []
     for index, seed in task["runs"]:
         params = ColonyParams.from_dict({**task["params"], "seed": seed})
         c1 = time.process_time()
-        if "corridors" in task:
-            r = _run_corridors(task, scene, params)
-        else:
-            r = run_colony(task["start"], task["target"], portals, scene.obstacles, params)
+        r, _ = run_colonies(task["start"], task["target"], corridors, scene.obstacles, params)
         out.append({"run_index": index, "seed": seed, "length": r["length"],
                     "best_iteration": r["best_iteration"], "iterations": r["iterations"],
                     "restarts": r["restarts"], "history": r["history"],
                     "elapsed_s": r["elapsed_s"], "cpu_s": time.process_time() - c1})
     return {"results": out, "wall_s": time.perf_counter() - t0,
             "cpu_s": time.process_time() - c0}
-
-
-def _run_corridors(task: dict[str, Any], scene: Any, params: Any) -> dict[str, Any]:
-    """One run of ``--corridors K`` on the candidates the parent made (planner/corridors)."""
-    import numpy as np
-
-    from planner.corridors import Corridor, run_corridors
-
-    cands = []
-    for rank, p in enumerate(task["corridors"]):
-        portals = np.asarray(p, dtype=float).reshape(-1, 2, 2)
-        cands.append(Corridor(rank, (), portals, float("nan")))
-    aco, _ = run_corridors(task["start"], task["target"], cands, scene.obstacles, params)
-    return aco
 
 
 def _ignore_sigint() -> None:
@@ -315,9 +301,7 @@ def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
     Raises:
         SceneError: for a scene that does not load (a ValueError, one line).
     """
-    from planner.cspace import configuration_scene
-    from planner.freespace import build_free_space
-    from planner.route import plan_route
+    from planner.pipeline import prepare
     from planner.scene import list_scenes, load_scene
 
     names = list(names) or [str(p) for p in list_scenes()]
@@ -329,15 +313,15 @@ def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
         if h in seen:
             continue  # the same scene twice would only repeat its runs
         seen.add(h)
-        fs = build_free_space(configuration_scene(scene))
-        route = plan_route(fs, scene.start, scene.target)
+        prepared = prepare(scene)  # the pipeline of antlink solve and planner.plan
+        route = prepared.route
         nan = float("nan")
         out.append(SceneInfo(
             name=scene.name, hash=h, data=data, links=len(route.portals),
             dijkstra=route.dijkstra.length if route.reachable else nan,
             corridor=route.corridor.length if route.reachable and route.corridor else nan,
             global_opt=route.global_opt.length if route.reachable and route.global_opt
-            else nan, route=route, free_space=fs))
+            else nan, route=route, free_space=prepared.free_space))
     return out
 
 
@@ -521,12 +505,9 @@ def _row(s: SceneInfo, v: dict[str, Any], pk: str, r: dict[str, Any],
          grids: dict[tuple[str, Any], float]) -> dict[str, Any]:
     key = (s.hash, v["grid"])
     if key not in grids:  # the yardstick of this grid; the colony never sees it
-        from planner.aco import grid_lambdas
-        from planner.grid_optimum import grid_optimum
+        from planner.pipeline import grid_yardstick
 
-        route = s.route
-        grids[key] = grid_optimum(route.start, route.target, route.portals,
-                                  grid_lambdas(v["grid"])).length
+        grids[key] = grid_yardstick(s.route, v["grid"]).length
     g = grids[key]
     return {"scene": s.name, "scene_hash": s.hash, "params": pk, **v, **r,
             "dijkstra": s.dijkstra, "grid_optimum": g, "corridor": s.corridor,
