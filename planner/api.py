@@ -24,6 +24,7 @@ from planner.paths import (
     geojson_feature,
     nav_path,
     path_format,
+    path_properties,
     path_text,
     write_atomic,
 )
@@ -115,8 +116,7 @@ class Result:
         return self.optimum.global_length
 
     def _properties(self, which: str) -> dict[str, Any]:
-        return {"scene": self.scene.name, "which": which, "length": self.length_of(which),
-                "radius": self.scene.radius, "planner": "antlink"}
+        return path_properties(self.scene.name, which, self.length_of(which), self.scene.radius)
 
     def _drawable(self, which: str) -> np.ndarray:
         path = self.path_of(which)

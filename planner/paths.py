@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["PATH_KINDS", "PATH_FORMATS", "PathFormatError", "clean_path", "zero_segments",
-           "csv_text", "geojson_feature", "nav_path", "yaw_quaternion", "nav_path_yaml",
-           "path_format", "path_text", "write_atomic"]
+           "csv_text", "geojson_feature", "path_properties", "nav_path", "yaw_quaternion",
+           "nav_path_yaml", "path_format", "path_text", "write_atomic"]
 
 PATH_KINDS = ("colony", "dijkstra", "global")
 """Which path to write: the colony's best, the Dijkstra route's, the exact global optimum."""
@@ -152,6 +152,13 @@ def nav_path_yaml(message: Mapping[str, Any]) -> str:
     import yaml  # type: ignore[import-untyped, unused-ignore]
 
     return str(yaml.safe_dump(dict(message), sort_keys=False, default_flow_style=False))
+
+
+def path_properties(scene: str, which: str, length: float, radius: float) -> dict[str, Any]:
+    """The GeoJSON properties of a written path: ``scene`` (its name), ``which`` (colony,
+    dijkstra, global), ``length``, ``radius`` (the robot's) and ``planner`` ("antlink")."""
+    return {"scene": scene, "which": which, "length": float(length), "radius": float(radius),
+            "planner": "antlink"}
 
 
 def path_format(filename: str | os.PathLike[str]) -> str:

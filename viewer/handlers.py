@@ -23,6 +23,7 @@ from planner.run import Phase
 from planner.scene import SceneError
 from planner.userscenes import PREFIX as USER_PREFIX
 from viewer.camera import set_view
+from viewer.downloads import on_path_download
 from viewer.panels import control_value
 
 if TYPE_CHECKING:
@@ -307,5 +308,5 @@ HANDLERS = {
     "scene": on_scene, "reset": on_reset, "move": on_move, "param": on_param,
     "speed": on_speed, "unlimited": on_unlimited, "animate": on_animate, "layer": on_layer,
     "place": on_place, "click": on_click, "play": on_play, "pause": on_pause, "step": on_step,
-    "view": on_view, "export": on_export,
+    "view": on_view, "export": on_export, "path_download": on_path_download,
 }

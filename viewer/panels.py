@@ -17,7 +17,7 @@ import viser
 
 from planner.lessons import LESSONS
 from planner.params import COLONY_PARAMS, Param
-from viewer import colors, stats
+from viewer import colors, downloads, stats
 from viewer.drawing import LAYERS
 from viewer.edit_panel import EditPanel
 
@@ -246,8 +246,30 @@ class Panels:
         self.export = gui.add_button("Export JSON", icon=viser.Icon.DOWNLOAD,
                                      hint="a scene file (antlink solve reopens it) with the "
                                           "parameters and results under \"results\"")
+        self._path_downloads()
         if shared:
             gui.add_markdown("*Shared session: every tab sees and drives it.*")
+
+    def _path_downloads(self) -> None:
+        """The "Download path" folder: a path picker and one button per file format
+        (viewer/downloads.py serves them)."""
+        gui = self.gui
+        with gui.add_folder("Download path"):
+            self.path_which = gui.add_dropdown(
+                "path", tuple(downloads.PATHS), initial_value=next(iter(downloads.PATHS)),
+                hint="the colony's best path so far, the Dijkstra route or the exact global "
+                     "optimum, without repeated points")
+            self.path_download = gui.add_button_group("download", tuple(downloads.FORMATS))
+            gui.add_markdown("CSV (x,y rows), a GeoJSON LineString, or a ROS nav_msgs/Path "
+                             "(YAML): the files of `antlink solve --path-out`.")
+        self.path_download.on_click(self._path_cb())
+
+    def _path_cb(self):
+        def cb(event: Any) -> None:
+            if not self.session.is_worker():
+                self.session.request("path_download",
+                                     (self.path_which.value, event.target.value), event.client)
+        return cb
 
     def _wire(self) -> None:
         self.play.on_click(self._simple("play"))

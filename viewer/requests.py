@@ -13,7 +13,7 @@ from typing import Any
 
 LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "click",
                         "lesson_prev", "lesson_next", "edit_click", "edit_drag", "mesh_drag",
-                        "delete_at", "undo", "redo", "download"})
+                        "delete_at", "undo", "redo", "download", "path_download"})
 """Kinds whose requests accumulate instead of the latest one winning."""
 
 ORDER = ("lesson", "lesson_prev", "lesson_next", "scene", "restore", "upload", "random",
@@ -21,7 +21,7 @@ ORDER = ("lesson", "lesson_prev", "lesson_next", "scene", "restore", "upload", "
          "delete_at", "delete", "undo",
          "redo", "radius", "save_as", "download", "autosave", "reset", "race", "lane", "place",
          "click", "move", "param", "speed", "unlimited", "animate", "layer", "reveal", "inspect",
-         "pause", "play", "step", "seek", "view", "export")
+         "pause", "play", "step", "seek", "view", "export", "path_download")
 """The order a batch is served in: a scene change invalidates moves; parameters before a step;
 edits in the order a user makes them (draw, its clicks, close; a drag before a delete)."""
 
