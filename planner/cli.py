@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from planner.scene import SceneError, load_scene
+from planner.scene import SceneError
 
 EXIT_OK = 0
 EXIT_BUG = 1
@@ -266,6 +266,7 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 def _solve(args: argparse.Namespace) -> int:
     from planner.params import colony_params_from_args
     from planner.pipeline import solve
+    from planner.scene import load_scene
 
     which = _path_request(args)
     if args.path_out and not os.path.isdir(os.path.dirname(args.path_out) or "."):

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from planner.aco import ColonySnapshot
-from planner.grid_optimum import grid_optimum
+from planner.pipeline import grid_yardstick
 from planner.run import Phase, RunState
 from viewer.corridors import draw_corridors
 from viewer.pacing import PLOT_HZ
@@ -87,7 +87,7 @@ def grid_length(s: Session, state: RunState, snap: ColonySnapshot | None) -> flo
     hit = s.grid_cache.get(key)
     if hit is None:
         try:
-            hit = float(grid_optimum(route.start, route.target, route.portals, grid).length)
+            hit = float(grid_yardstick(route, grid).length)  # the CLI's and sweep's yardstick
         except ValueError:
             log.warning("%s: grid optimum unavailable", s.name)
             hit = math.nan
