@@ -202,6 +202,15 @@ def test_write_atomic_into_a_missing_directory_names_the_file(tmp_path):
     assert info.value.filename == str(tmp_path / "nope" / "p.csv")
 
 
+def test_write_atomic_through_a_symlink_replaces_its_target_and_keeps_the_link(tmp_path):
+    real = tmp_path / "real.csv"
+    real.write_text("old")
+    link = tmp_path / "link.csv"
+    link.symlink_to(real)
+    write_atomic(link, "new")
+    assert link.is_symlink() and real.read_text() == "new"
+
+
 def test_write_atomic_keeps_an_existing_files_mode(tmp_path):
     f = tmp_path / "p.csv"
     f.write_text("old")
