@@ -219,6 +219,7 @@ class _Dask:
                                  f"({' '.join(str(exc).split())[:200]})") from None
         info = self._client.scheduler_info()
         self.workers = max(1, sum(w.get("nthreads", 1) for w in info["workers"].values()))
+        assert self._client.scheduler is not None  # None only before the client connects
         print(f"sweep: Dask scheduler {self._client.scheduler.address}, {self.workers} "
               f"worker threads, dashboard {self._client.dashboard_link}", file=log)
 
