@@ -229,9 +229,15 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     serve.add_argument("--shared", action="store_true",
                        help="one session for every browser tab (a lecture)")
     serve.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
-                       help="start point S (default: the scene's)")
+                       help="start point S (default: the scene's; a ROS map without one: a "
+                            "free point, printed)")
     serve.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"),
-                       help="target point T (default: the scene's)")
+                       help="target point T (default: the scene's; a ROS map without one: a "
+                            "free point far from S, printed)")
+    serve.add_argument("--radius", type=float, metavar="R",
+                       help="robot radius (overrides the scene file's 'radius'; default: the "
+                            "file's, or 0)")
+    add_map_arguments(serve)
     serve.add_argument("--scenes-dir", metavar="DIR", default=None,
                        help="where edited, saved and uploaded scenes are kept (default: "
                             "<user data dir>/antlink/scenes)")
@@ -436,16 +442,21 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from planner.problem import problem_for
-
-    problem_for(args.scene)  # a bad scene is one line before the server starts (and is cached)
     if not (0 <= args.port <= 65535):
         return _fail(f"--port {args.port}: must be 0..65535")
+    from planner.problem import problem_for
+    from viewer.map_files import load_with_endpoints, placed_note  # no viser: fails fast
+
+    # Loaded once, the flags applied before any check (a map without S/T in its YAML).
+    scene, placed = load_with_endpoints(args.scene, radius=args.radius, start=args.start,
+                                        target=args.target, unknown=args.unknown)
+    problem_for(scene)  # a bad scene (its links) is one line before the server starts; cached
+    if placed:
+        print(f"antlink serve: {placed_note(scene, placed)} (drag them in the viewer, or give "
+              f"--start X Y --target X Y)", file=sys.stderr)
     from viewer.app import run_server
 
-    return int(run_server(args.scene, host=args.host, port=args.port, shared=args.shared,
-                          start=tuple(args.start) if args.start else None,
-                          target=tuple(args.target) if args.target else None,
+    return int(run_server(scene, host=args.host, port=args.port, shared=args.shared,
                           scenes_dir=args.scenes_dir))
 
 

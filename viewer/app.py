@@ -13,6 +13,7 @@ camera presets and notifications stay per browser.
 from __future__ import annotations
 
 import ctypes
+import errno
 import gc
 import logging
 import socket
@@ -40,7 +41,7 @@ class ViewerApp:
 
     Attributes:
         server: the ``viser.ViserServer``.
-        port: the port actually bound (viser moves to the next free one if busy).
+        port: the port actually bound (the one asked for, or the OS's pick for 0).
         shared: one session for every tab when True.
         sessions: live sessions by client id (per-tab mode).
         shared_session: the session of shared mode (None otherwise).
@@ -63,12 +64,17 @@ class ViewerApp:
         self.sessions: dict[int, Session] = {}
         self.shared_session: Session | None = None
         self.closed_sessions = 0
-        problem = bind_error(host)
+        problem = bind_error(host) or port_error(host, port)
         if problem:  # viser would hang on an address that is not this machine's
             raise OSError(problem)
         quiet_browser_errors()
         self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.port = int(self.server.get_port())
+        if port and self.port != port:
+            # Taken between the check and viser's bind, viser moved on to the next port:
+            # the user asked for this one (a bookmark, a firewall rule), so refuse instead.
+            self.server.stop()
+            raise OSError(port_in_use(host, port))
         self.server.gui.configure_theme(show_share_button=False, control_width="medium",
                                         titlebar_content=None)
         self.server.scene.world_axes.visible = False
@@ -238,6 +244,46 @@ def bind_error(host: str) -> str | None:
     return f"cannot listen on {host}: {last}"
 
 
+def port_in_use(host: str, port: int) -> str:
+    """The one line for a port that is taken."""
+    return f"port {port} on {host} is in use; give --port N or --port 0 for any free port"
+
+
+def port_error(host: str, port: int) -> str | None:
+    """Why ``port`` on ``host`` cannot be listened on (None if it can, or for 0: any port).
+
+    viser silently moves to the next port when its bind fails, so the port is tried here
+    first, as asyncio's ``create_server`` will bind it: every address of ``host``, with
+    ``SO_REUSEADDR`` (a port a stopped server left in TIME_WAIT is free), IPv6 sockets
+    IPv6-only, an address family this machine lacks skipped.
+    """
+    if port == 0:
+        return None
+    try:
+        infos = socket.getaddrinfo(host or None, port, type=socket.SOCK_STREAM,
+                                   flags=socket.AI_PASSIVE)
+    except (socket.gaierror, UnicodeError, ValueError, OverflowError) as exc:
+        return f"cannot resolve host {host!r}: {exc}"
+    for family, kind, proto, _, addr in infos:
+        try:
+            sock = socket.socket(family, kind, proto)
+        except OSError:
+            continue
+        with sock:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            if family == socket.AF_INET6 and hasattr(socket, "IPPROTO_IPV6"):
+                sock.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_V6ONLY, 1)
+            try:
+                sock.bind(addr)
+            except OSError as exc:
+                if exc.errno == errno.EADDRNOTAVAIL:
+                    continue
+                if exc.errno == errno.EADDRINUSE:
+                    return port_in_use(host, port)
+                return f"cannot listen on {host} port {port}: {exc.strerror or exc}"
+    return None
+
+
 def _load(scene: Scene | str | Path) -> Scene:
     return scene if isinstance(scene, Scene) else load_scene(scene)
 
@@ -252,7 +298,7 @@ def start_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", p
 
     Raises:
         SceneError: if the scene cannot be loaded, or S/T is not in free space.
-        OSError: if ``host`` cannot be listened on.
+        OSError: if ``host`` cannot be listened on, or ``port`` (not 0) is in use.
     """
     return ViewerApp(_load(scene), host=host, port=port, shared=shared, verbose=verbose,
                      start=start, target=target, scenes_dir=scenes_dir)
@@ -262,8 +308,12 @@ def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", por
                shared: bool = False, start: tuple[float, float] | None = None,
                target: tuple[float, float] | None = None,
                scenes_dir: str | Path | None = None) -> int:
-    """Serve until Ctrl-C; prints the URL. Returns a process exit code (2: bad scene or S/T,
-    1: cannot listen)."""
+    """Serve until Ctrl-C; prints the URL (the real port for ``port=0``). Returns a process
+    exit code (2: bad scene or S/T, 1: cannot listen, the port busy included).
+
+    ``antlink serve`` passes a loaded Scene (its flags applied); ``start``/``target`` move
+    the end points of the scene given here.
+    """
     try:
         loaded = _load(scene)
         if start is not None or target is not None:
@@ -272,9 +322,9 @@ def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", por
     except SceneError as exc:
         print(f"antlink serve: {exc}", file=sys.stderr)
         return 2
-    problem = bind_error(host)
+    problem = bind_error(host) or port_error(host, port)
     if problem:
-        print(f"antlink serve: {problem}", file=sys.stderr)
+        print(f"antlink: error: {problem}", file=sys.stderr)
         return 1
     warning = host_warning(host)
     if warning:
@@ -282,10 +332,8 @@ def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", por
     try:
         app = ViewerApp(loaded, host=host, port=port, shared=shared, scenes_dir=scenes_dir)
     except OSError as exc:
-        print(f"antlink serve: {exc}".replace("\n", " "), file=sys.stderr)
+        print(f"antlink: error: {exc}".replace("\n", " "), file=sys.stderr)
         return 1
-    if app.port != port and port != 0:
-        print(f"antlink serve: port {port} is busy, using {app.port}", file=sys.stderr)
     mode = "one shared session" if shared else "one session per browser tab"
     print(f"antlink serve: scene {loaded.name!r}, {mode}; your scenes in {app.store.dir}",
           flush=True)
