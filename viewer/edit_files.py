@@ -3,19 +3,32 @@ last autosave, and the autosave itself (into :mod:`planner.userscenes`'s directo
 
 An upload is checked like a file given to ``antlink solve`` (it is loaded with
 :func:`planner.scene.load_scene` from a private temporary directory, so every limit and check
-of the loader applies), plus the viewer's own limits: its size and obstacle count.
+of the loader applies), plus the viewer's own limits: its size and obstacle count. A ROS map
+comes as one zip of its YAML and image, or as the YAML and the image one after the other
+(either first; :class:`viewer.map_files.MapParts` keeps the first until the second comes);
+its image is read from the upload only (:mod:`viewer.map_files`).
 """
 
 from __future__ import annotations
 
 import tempfile
+import threading
+from collections import deque
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from planner.scene import SceneError, load_scene
+from planner.scene import Scene, SceneError, load_scene
 from planner.userscenes import PREFIX, UserScenes, check_name, scene_bytes
 from viewer.editor import open_scene, show_choices
+from viewer.map_files import (
+    IMAGE_SUFFIXES,
+    MAP_SUFFIXES,
+    MapParts,
+    bundle_from_zip,
+    placed_note,
+    read_map_bundle,
+)
 
 if TYPE_CHECKING:
     from viewer.session import Session
@@ -25,6 +38,45 @@ MAX_UPLOAD_BYTES = 2 * 1024 * 1024
 MAX_UPLOAD_OBSTACLES = 400
 """Most obstacles of an uploaded scene: its free space is built in the tab's worker."""
 UPLOAD_SUFFIXES = frozenset({".json", ".geojson", ".wkt", ".txt"})
+"""Scene files (one upload each)."""
+ACCEPTED = UPLOAD_SUFFIXES | MAP_SUFFIXES | IMAGE_SUFFIXES | {".zip"}
+MAX_STAGED = 4
+"""Uploads waiting for the worker at most (a flood of uploads keeps only the latest)."""
+
+
+class Uploads:
+    """Files uploaded to a session, waiting for its worker.
+
+    viser's callbacks :meth:`put` them (a deque append under a lock), the worker takes them.
+    The upload *request* coalesces like every value request, so a map's YAML and image sent
+    one after the other wait here, not in the request. At most :data:`MAX_STAGED` wait; a
+    file over the byte limit is kept as its size only, for the refusal. ``parts`` (worker
+    only) holds the half of a map uploaded so far.
+    """
+
+    def __init__(self, max_bytes: int = MAX_UPLOAD_BYTES) -> None:
+        self.max_bytes = max_bytes
+        self._lock = threading.Lock()
+        self._items: deque[tuple[str, bytes | int | None, Any]] = deque(maxlen=MAX_STAGED)
+        self.parts = MapParts()
+
+    def put(self, value: Any, client: Any) -> None:
+        """Keep an uploaded file (viser's ``UploadedFile``) for the worker."""
+        name = str(getattr(value, "name", ""))[:120] or "upload"
+        content = getattr(value, "content", None)
+        if isinstance(content, (bytes, bytearray)):
+            content = len(content) if len(content) > self.max_bytes else bytes(content)
+        else:
+            content = None
+        with self._lock:
+            self._items.append((name, content, client))
+
+    def take(self) -> list[tuple[str, bytes | int | None, Any]]:
+        """The waiting files, oldest first (and forget them)."""
+        with self._lock:
+            items = list(self._items)
+            self._items.clear()
+        return items
 
 
 def on_random(s: Session, _value: Any, client: Any) -> None:
@@ -65,26 +117,78 @@ def on_download(s: Session, _value: Any, client: Any) -> None:
 
 
 def on_upload(s: Session, value: Any, client: Any) -> None:
-    ed = s.editor
-    name = str(getattr(value, "name", ""))[:120] or "upload"
-    content = getattr(value, "content", None)
-    if not isinstance(content, (bytes, bytearray)):
-        raise ValueError("the upload carried no file")
-    shown = Path(name).name
-    if len(content) > MAX_UPLOAD_BYTES:
-        raise SceneError(f"{shown}: {len(content)} bytes, more than the upload limit of "
+    """Serve every waiting upload, each refused on its own (a notification each)."""
+    from viewer.handlers import serve
+
+    uploads = s.panels.edit.uploads
+    if value is not None:  # a request made with the file itself
+        uploads.put(value, client)
+    for name, content, by in uploads.take():
+        serve(s, "upload_file", (name, content), by)
+
+
+def on_upload_file(s: Session, value: Any, client: Any) -> None:
+    """One uploaded file: a scene file, a zip (a map, or one scene file), or half a map."""
+    name, content = value
+    shown = Path(str(name).replace("\\", "/")).name or "upload"
+    if isinstance(content, int):
+        raise SceneError(f"{shown}: {content} bytes, more than the upload limit of "
                          f"{MAX_UPLOAD_BYTES // (1024 * 1024)} MiB")
+    if not isinstance(content, bytes):
+        raise ValueError("the upload carried no file")
     suffix = Path(shown).suffix.lower()
-    if suffix not in UPLOAD_SUFFIXES:
-        raise SceneError(f"{shown}: not a scene file (expected "
-                         f"{', '.join(sorted(UPLOAD_SUFFIXES))})")
+    if suffix not in ACCEPTED:
+        raise SceneError(f"{shown}: not a scene file (expected a scene file "
+                         f"{', '.join(sorted(UPLOAD_SUFFIXES))}, a ROS map's .yaml and its "
+                         f"image, or a .zip of both)")
+    if suffix == ".zip":
+        _open_zip(s, shown, content, client)
+    elif suffix in MAP_SUFFIXES or suffix in IMAGE_SUFFIXES:
+        got = s.panels.edit.uploads.parts.add(shown, content)
+        if isinstance(got, str):
+            s.notify(client, "Map upload", got, color="blue")
+            s.editor.show(f"ROS map: {got}.")
+            return
+        files, yaml_name = got
+        scene, placed = read_map_bundle(files, yaml_name, yaml_name)
+        _open_upload(s, scene, yaml_name, client, placed)
+    else:
+        _open_upload(s, _scene_file(shown, suffix, content), shown, client, ())
+
+
+def _scene_file(shown: str, suffix: str, content: bytes) -> Scene:
+    """A scene file read by the loader from a private temporary directory."""
     with tempfile.TemporaryDirectory(prefix="antlink-upload-") as tmp:
         path = Path(tmp) / f"upload{suffix}"
-        path.write_bytes(bytes(content))
+        path.write_bytes(content)
         try:
-            scene = load_scene(path)
+            return load_scene(path)
         except SceneError as exc:
             raise SceneError(str(exc).replace(str(path), shown)) from None
+
+
+def _open_zip(s: Session, shown: str, content: bytes, client: Any) -> None:
+    """A zip: a ROS map (one YAML and its image), else a single scene file."""
+    files = bundle_from_zip(shown, content, MAX_UPLOAD_BYTES)
+    maps = sorted(n for n in files if Path(n).suffix.lower() in MAP_SUFFIXES)
+    scenes = sorted(n for n in files if Path(n).suffix.lower() in UPLOAD_SUFFIXES - {".txt"})
+    if len(maps) == 1:
+        scene, placed = read_map_bundle(files, maps[0], shown)
+        _open_upload(s, scene, shown, client, placed)
+    elif not maps and len(scenes) == 1:
+        name = scenes[0]
+        scene = _scene_file(f"{shown}/{name}", Path(name).suffix.lower(), files[name])
+        _open_upload(s, scene, Path(name).name, client, ())
+    else:
+        found = f"{len(maps)} map YAML files" if maps else "no map YAML and no scene file"
+        raise SceneError(f"{shown}: a zip must hold one ROS map (its .yaml and its image) or "
+                         f"one scene file; found {found}")
+
+
+def _open_upload(s: Session, scene: Scene, shown: str, client: Any,
+                 placed: tuple[str, ...]) -> None:
+    """Open an uploaded scene in the tab, kept in the scene directory under its name."""
+    ed = s.editor
     if len(scene.obstacles) > MAX_UPLOAD_OBSTACLES:
         raise SceneError(f"{shown}: {len(scene.obstacles)} obstacles, more than the viewer's "
                          f"upload limit of {MAX_UPLOAD_OBSTACLES} (antlink solve takes it)")
@@ -93,6 +197,9 @@ def on_upload(s: Session, value: Any, client: Any) -> None:
     if ed.store is not None:
         entry = ed.store.save(scene, _free_stem(ed.store, Path(shown).stem))
     open_scene(s, scene, entry, client, f"uploaded {shown}")
+    if placed:
+        s.notify(client, "S and T placed", f"{placed_note(scene, placed)}: drag them, type "
+                 f"them in the Scene tab or click to place them", color="blue")
 
 
 def on_restore(s: Session, _value: Any, client: Any) -> None:
@@ -112,7 +219,8 @@ def on_autosave(s: Session, _value: Any, _client: Any) -> None:
 
 FILES = {
     "random": on_random, "save_as": on_save_as, "download": on_download,
-    "upload": on_upload, "restore": on_restore, "autosave": on_autosave,
+    "upload": on_upload, "upload_file": on_upload_file, "restore": on_restore,
+    "autosave": on_autosave,
 }
 
 

@@ -13,6 +13,7 @@ import viser
 
 from planner.edit import MAX_DRAWN_VERTICES
 from viewer import edit_keys
+from viewer.edit_files import Uploads
 
 RANDOM_OBSTACLES = (3, 40, 12)
 """Range and default of the Random button's obstacle count."""
@@ -73,8 +74,11 @@ class EditPanel:
                                                "(listed in the scene picker as user/<name>)")
             self.download = gui.add_button("Download scene", icon=viser.Icon.DOWNLOAD,
                                            hint="this scene as a scene file")
-            self.upload = gui.add_upload_button("Upload scene", icon=viser.Icon.UPLOAD,
-                                                hint="open a scene file from your computer")
+            self.upload = gui.add_upload_button(
+                "Upload scene or map", icon=viser.Icon.UPLOAD,
+                hint="a scene file (.json, .geojson, .wkt), or a ROS map: one .zip of its "
+                     ".yaml and image, or the .yaml and the image one after the other")
+            self.uploads = Uploads()
             self.restore = gui.add_button("Reopen my last autosave", icon=viser.Icon.HISTORY,
                                           hint="the newest autosaved edit (also in the scene "
                                                "picker as user/autosave-...)")
@@ -90,7 +94,7 @@ class EditPanel:
             handle.on_click(self._simple(kind))
         self.save_as.on_click(self._read(self.name, "save_as"))
         self.mode.on_update(self._value("edit_mode"))
-        self.upload.on_upload(self._value("upload"))
+        self.upload.on_upload(self._upload)
         self.radius.on_update(self._value("radius"))
 
     def _simple(self, kind: str):
@@ -109,6 +113,13 @@ class EditPanel:
             if not self.session.is_worker():
                 self.session.request(kind, event.target.value, event.client)
         return cb
+
+    def _upload(self, event: Any) -> None:
+        # the file waits in self.uploads: two quick uploads (a map's YAML, then its image)
+        # would otherwise coalesce into one request and the first be lost
+        if not self.session.is_worker():
+            self.uploads.put(event.target.value, event.client)
+            self.session.request("upload", None, event.client)
 
     def _read(self, field: Any, kind: str):
         def cb(event: Any) -> None:
