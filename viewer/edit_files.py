@@ -192,14 +192,15 @@ def _open_upload(s: Session, scene: Scene, shown: str, client: Any,
     if len(scene.obstacles) > MAX_UPLOAD_OBSTACLES:
         raise SceneError(f"{shown}: {len(scene.obstacles)} obstacles, more than the viewer's "
                          f"upload limit of {MAX_UPLOAD_OBSTACLES} (antlink solve takes it)")
+    note = placed_note(scene, placed) if placed else ""  # names the map's YAML
     scene = replace(scene, source=shown)
     entry = None
     if ed.store is not None:
         entry = ed.store.save(scene, _free_stem(ed.store, Path(shown).stem))
     open_scene(s, scene, entry, client, f"uploaded {shown}")
-    if placed:
-        s.notify(client, "S and T placed", f"{placed_note(scene, placed)}: drag them, type "
-                 f"them in the Scene tab or click to place them", color="blue")
+    if note:
+        s.notify(client, "S and T placed", f"{note}: drag them, type them in the Scene tab "
+                 f"or click to place them", color="blue")
 
 
 def on_restore(s: Session, _value: Any, client: Any) -> None:

@@ -69,6 +69,10 @@ def _member_name(zip_name: str, raw: str) -> str:
     return posixpath.normpath(raw)
 
 
+def _mib(n: int) -> str:
+    return f"{n / 2**20:.3g} MiB"
+
+
 def _ignored(name: str) -> bool:
     """Files a zip tool adds beside the map (macOS resource forks, dot files)."""
     return name.startswith("__MACOSX/") or posixpath.basename(name).startswith(".")
@@ -90,8 +94,8 @@ def bundle_from_zip(zip_name: str, content: bytes, max_bytes: int) -> dict[str, 
                               f"{MAX_ZIP_MEMBERS} (a map is its YAML and its image)")
             declared = sum(i.file_size for i in infos)
             if declared > max_bytes:
-                raise _refuse(f"{zip_name}: {declared} bytes unpacked, more than the upload "
-                              f"limit of {max_bytes} bytes")
+                raise _refuse(f"{zip_name}: {_mib(declared)} unpacked, more than the upload "
+                              f"limit of {_mib(max_bytes)}")
             files: dict[str, bytes] = {}
             left = max_bytes
             for info in infos:
@@ -103,8 +107,8 @@ def bundle_from_zip(zip_name: str, content: bytes, max_bytes: int) -> dict[str, 
                 with zf.open(info) as member:
                     data = member.read(left + 1)  # a header may lie about the size
                 if len(data) > left:
-                    raise _refuse(f"{zip_name}: more than the upload limit of {max_bytes} "
-                                  f"bytes unpacked")
+                    raise _refuse(f"{zip_name}: more than the upload limit of "
+                                  f"{_mib(max_bytes)} unpacked")
                 left -= len(data)
                 files[name] = data
     except SceneError:
