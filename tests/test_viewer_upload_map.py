@@ -15,6 +15,7 @@ import math
 import uuid
 import zipfile
 
+import numpy as np
 import pytest
 import shapely
 
@@ -152,6 +153,28 @@ def _cut() -> bytes:
     return data[:len(data) // 2]
 
 
+def _png(img) -> bytes:
+    from PIL import Image
+
+    out = io.BytesIO()
+    Image.fromarray(img).save(out, format="PNG")
+    return out.getvalue()
+
+
+def _pixel_bomb() -> bytes:
+    """36 million free cells in a 50 KiB PNG (the loader's limit: 4 million)."""
+    return zip_bytes({"m.yaml": slam_yaml("m.png"), "m.png": _png(
+        np.full((6000, 6000), 254, np.uint8))})
+
+
+def _noise() -> bytes:
+    """600 x 600 cells of noise: 76 000 runs of occupied cells the loader would union for
+    seconds (the viewer takes 25 000)."""
+    rng = np.random.default_rng(3)
+    return zip_bytes({"m.yaml": slam_yaml("m.png"), "m.png": _png(
+        np.where(rng.random((600, 600)) < 0.3, 0, 254).astype(np.uint8))})
+
+
 def _evil_member() -> bytes:
     out = io.BytesIO()
     with zipfile.ZipFile(out, "w") as zf:
@@ -186,6 +209,9 @@ REFUSALS = {
     "yaml with absolute image, alone": ("lab.yaml", lambda tmp: slam_yaml("/etc/passwd"),
                                         "must be a relative name"),
     "empty zip": ("empty.zip", lambda tmp: b"", "not a readable zip"),
+    "pixel bomb": ("pixels.zip", lambda tmp: _pixel_bomb(),
+                   "6000 x 6000 cells, more than the limit of 4000000 cells"),
+    "noise": ("noise.zip", lambda tmp: _noise(), "more than the viewer's upload limit of 25000"),
 }
 
 

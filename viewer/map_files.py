@@ -36,7 +36,7 @@ from planner.scene import Scene, SceneError, load_scene, scene_path
 
 __all__ = ["MAP_SUFFIXES", "IMAGE_SUFFIXES", "MAX_ZIP_MEMBERS", "MapParts", "bundle_from_zip",
            "bundle_image", "read_map_bundle", "load_with_endpoints", "map_free_cells",
-           "free_endpoints",
+           "blocked_runs", "free_endpoints",
            "placed_note"]
 
 MAP_SUFFIXES = frozenset({".yaml", ".yml"})
@@ -46,6 +46,14 @@ MAX_ZIP_MEMBERS = 8
 """Most files in an uploaded zip (a map is a YAML and an image; a README may come along)."""
 MAX_YAML_BYTES = 64 * 1024
 """A map's YAML is a dozen lines (the loader's own limit is the same)."""
+MAX_UPLOAD_RUNS = 25_000
+"""Most runs of blocked cells (row by row) in an uploaded map. The loader turns each run into
+a box and unions them (about 60 us a run: a 600 x 600 map of noise, 76 000 runs, took 5.4 s
+and 190 MB), so a hostile upload is refused from its pixels before that; the TurtleBot3
+SLAM map (384 x 384 cells) has 547 runs, the shipped warehouse 292."""
+MAX_CELLS = 4_000_000
+"""Largest map image whose pixels are read here (the loader's own limit, checked from the
+image's header before decoding)."""
 MARGINS = (0.05, 0.02, 0.01)
 """Clearance of default S/T from obstacles and walls, as fractions of the size of the free
 ground they are placed in, tried in turn until some is left."""
@@ -185,11 +193,37 @@ def read_map_bundle(files: dict[str, bytes], yaml_member: str, shown: str
                 target.write_bytes(data)
         except OSError as exc:  # a file and a folder of the same name, say
             raise _refuse(f"{shown}: cannot unpack: {exc.strerror or exc}") from None
+        _check_runs(root / yaml_member, shown)
         try:
             return load_with_endpoints(root / yaml_member)
         except SceneError as exc:
             text = str(exc).replace(f"{root}/", "").replace(str(root), "")
             raise _refuse(f"{shown}: {text}" if not text.startswith(shown) else text) from None
+
+
+def blocked_runs(free: Any) -> int:
+    """Runs of blocked (not free) cells, row by row: the boxes the loader would union."""
+    import numpy as np
+
+    padded = np.zeros((free.shape[0], free.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = ~free
+    return int(np.count_nonzero(np.diff(padded, axis=1) == 1))
+
+
+def _check_runs(yaml_path: Path, shown: str) -> None:
+    """Refuse a map too detailed for a tab's worker before the loader builds its polygons
+    (a map whose pixels cannot be read is left to the loader's message)."""
+    try:
+        free = map_free_cells(yaml_path)
+    except TooBig as exc:
+        raise _refuse(f"{shown}: {exc}") from None
+    except SceneError:
+        return
+    runs = blocked_runs(free)
+    if runs > MAX_UPLOAD_RUNS:
+        raise _refuse(f"{shown}: the map has {runs} runs of occupied or unknown cells, more "
+                      f"than the viewer's upload limit of {MAX_UPLOAD_RUNS} (too detailed to "
+                      f"turn into obstacles here; antlink solve takes it)")
 
 
 def load_with_endpoints(name_or_path: str | Path, *, radius: float | None = None,
@@ -244,13 +278,17 @@ def _missing_endpoints(name_or_path: str | Path, start: Sequence[float] | None,
     return data, which
 
 
+class TooBig(SceneError):
+    """A map image with more cells than :data:`MAX_CELLS`."""
+
+
 def map_free_cells(yaml_path: str | Path, unknown: str | None = None) -> Any:
     """The free cells of a ROS map (a boolean array, row 0 at the image's top), classified
     as map_server does: occupancy ``p = (255 - v) / 255`` (``v / 255`` with ``negate``) below
     ``free_thresh`` (below ``occupied_thresh`` when unknown cells count as free).
 
     Raises:
-        SceneError: an unreadable YAML or image (the loader has read both already).
+        SceneError: an unreadable YAML or image, or one of more than :data:`MAX_CELLS`.
     """
     import numpy as np
     import yaml
@@ -261,6 +299,10 @@ def map_free_cells(yaml_path: str | Path, unknown: str | None = None) -> Any:
         y = yaml.safe_load(path.read_bytes()[:MAX_YAML_BYTES + 1].decode("utf-8"))
         image = path.parent / str(y["image"])
         with Image.open(image) as im:
+            w, h = im.size
+            if w * h > MAX_CELLS:  # from the header, before decoding
+                raise TooBig(f"{path.name}: image {image.name} is {w} x {h} cells, more "
+                             f"than the limit of {MAX_CELLS} cells")
             if im.mode.startswith("I"):
                 v = np.asarray(im, dtype=float) / (255.0 if im.mode == "I" else 65535.0)
             else:
@@ -270,8 +312,11 @@ def map_free_cells(yaml_path: str | Path, unknown: str | None = None) -> Any:
         key, default = (("occupied_thresh", 0.65) if mode == "free"
                         else ("free_thresh", 0.196))
         return p < float(y.get(key, default))
-    except Exception as exc:  # noqa: BLE001 - read by the loader a moment ago
+    except TooBig:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the loader says what is wrong, in its words
         raise _refuse(f"{path.name}: cannot read the map's cells ({exc})") from None
+
 
 
 def free_endpoints(free: Any, bounds: Sequence[float], radius: float = 0.0, *,
