@@ -225,7 +225,9 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
                        help="scene file or shipped scene name (default: paper)")
     serve.add_argument("--host", default="127.0.0.1",
                        help="interface to bind (default 127.0.0.1; 0.0.0.0 opens it to the LAN)")
-    serve.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    serve.add_argument("--port", type=int, default=8080,
+                       help="port (default 8080; 0: any free port; a busy one is an error, "
+                            "exit 1)")
     serve.add_argument("--shared", action="store_true",
                        help="one session for every browser tab (a lecture)")
     serve.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
