@@ -246,7 +246,8 @@ def bind_error(host: str) -> str | None:
 
 def port_in_use(host: str, port: int) -> str:
     """The one line for a port that is taken."""
-    return f"port {port} on {host} is in use; give --port N or --port 0 for any free port"
+    return (f"port {port} on {host or 'every interface'} is in use; give --port N or --port 0 "
+            f"for any free port")
 
 
 def port_error(host: str, port: int) -> str | None:
