@@ -34,8 +34,8 @@ import stat
 from pathlib import Path
 from typing import Any
 
-__all__ = ["JSONFileError", "HugeNumber", "read_json_file", "read_limited", "decode_text",
-           "MAX_BYTES", "MAX_DEPTH", "MAX_VALUES", "number_text", "quote"]
+__all__ = ["JSONFileError", "HugeNumber", "read_json_file", "parse_json", "read_limited",
+           "decode_text", "MAX_BYTES", "MAX_DEPTH", "MAX_VALUES", "number_text", "quote"]
 
 MAX_BYTES = 16 * 1024 * 1024
 """Default size limit of a JSON file (16 MiB: a 10 000-obstacle scene takes about 1.5 MB)."""
@@ -124,7 +124,18 @@ def read_json_file(path: str | Path, *, max_bytes: int = MAX_BYTES,
         JSONFileError: one line naming the file and the problem.
     """
     src = str(path)
-    data = _read_limited(src, max_bytes)
+    return parse_json(src, _read_limited(src, max_bytes), max_depth=max_depth,
+                      max_values=max_values)
+
+
+def parse_json(src: str, data: bytes, *, max_depth: int = MAX_DEPTH,
+               max_values: int = MAX_VALUES) -> Any:
+    """Decode and parse JSON bytes already read (standard input) with the checks of
+    :func:`read_json_file`; ``src`` names them in messages.
+
+    Raises:
+        JSONFileError: one line naming ``src`` and the problem.
+    """
     text = _decode(src, data)
     values = text.count(",") + text.count("[") + text.count("{") + 1
     if values > max_values:

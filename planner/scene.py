@@ -186,28 +186,40 @@ def _odd(text: str) -> bool:
 
 def load_scene(name_or_path: str | Path, *, radius: float | None = None,
                start: Sequence[float] | None = None, target: Sequence[float] | None = None,
-               unknown: str | None = None) -> Scene:
-    """Load and validate a scene from a file path or a shipped scene's name.
+               unknown: str | None = None, max_cells: int | None = None) -> Scene:
+    """Load and validate a scene from a file path or a shipped scene's name (``"-"``: from
+    standard input: JSON, GeoJSON or WKT, by content).
 
     The file is read with the limits of :mod:`planner.jsonfile` (regular files only, at most
     ``MAX_FILE_BYTES``, UTF-8, nesting at most ``MAX_DEPTH``, no duplicate keys). ``radius``,
     ``start`` and ``target`` override the file's (``antlink solve --radius/--start/--target``)
-    before it is validated, so a file's S too close for its radius can still be moved.
-    GeoJSON, WKT and ROS map_server maps (``.yaml``) are read too (:mod:`planner.formats`);
-    ``unknown`` (``"occupied"``/``"free"``) is what a map's unknown cells are.
+    before anything is checked, in every format: a file's S too close for its radius can still
+    be moved, and a file without S and T (plain GeoJSON or WKT polygons, a SLAM map) is a
+    scene once they are given. GeoJSON, WKT and ROS map_server maps (``.yaml``) are read too
+    (:mod:`planner.formats`); ``unknown`` (``"occupied"``/``"free"``) is what a map's unknown
+    cells are, and ``max_cells`` (default ``planner.formats.rosmap.MAX_CELLS``) the largest
+    map image read.
     """
-    from planner.formats import read_scene_data, relabel
+    from planner.formats import STDIN, read_scene_data, read_stdin, relabel
 
-    path = scene_path(str(name_or_path))
-    found = read_scene_data(path, unknown=unknown, start=start, target=target)
-    if found.format == "rosmap" and "start" not in found.data and start is None:
-        raise SceneError(f"{path}: the map has no start: add 'start: [x, y]' to its YAML or "
-                         f"give --start X Y")
-    if found.format == "rosmap" and "target" not in found.data and target is None:
-        raise SceneError(f"{path}: the map has no target: add 'target: [x, y]' to its YAML "
-                         f"or give --target X Y")
+    if str(name_or_path) == "-":
+        found = read_stdin(unknown=unknown, start=start, target=target)
+        source = STDIN
+    else:
+        path = scene_path(str(name_or_path))
+        found = read_scene_data(path, unknown=unknown, start=start, target=target,
+                                radius=radius, max_cells=max_cells)
+        source = str(path)
+    if found.format == "rosmap":
+        missing = [k for k, given in (("start", start), ("target", target))
+                   if k not in found.data and given is None]
+        if missing:
+            keys = " and ".join(f"'{k}: [x, y]'" for k in missing)
+            flags = " ".join(f"--{k} X Y" for k in missing)
+            raise SceneError(f"{source}: the map has no {' and no '.join(missing)}: add "
+                             f"{keys} to its YAML or give {flags}")
     try:
-        return scene_from_dict(found.data, source=str(path), radius=radius, start=start,
+        return scene_from_dict(found.data, source=source, radius=radius, start=start,
                                target=target)
     except SceneError as exc:
         raise SceneError(relabel(str(exc), found)) from None

@@ -1,6 +1,9 @@
 """``antlink convert`` and ``antlink scenes [list|new]``: scene files in and out.
 
 Kept out of ``planner/cli.py`` (shared by every command) so that its edits stay small.
+Output files are written whole or not at all (:func:`planner.formats.write_files`); one that
+cannot be written (a missing directory, no permission, a full disk) is one line naming it and
+exit status 1, as the CLI's contract has it for an output's I/O failure.
 """
 
 from __future__ import annotations
@@ -9,32 +12,65 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
-from planner.formats import WRITABLE, format_of, scene_text
-from planner.scene import Scene, SceneError, list_scenes, load_scene
+from planner.formats import (
+    STDIN,
+    WRITABLE,
+    format_of,
+    scene_files,
+    scene_text,
+    sidecar_path,
+    write_files,
+)
+from planner.scene import Scene, SceneError, list_scenes, load_scene, scene_path
 
 __all__ = ["add_map_arguments", "add_convert_arguments", "add_scenes_arguments",
-           "run_convert", "run_scenes"]
+           "map_options", "run_convert", "run_scenes", "EXIT_OUTPUT"]
+
+EXIT_OUTPUT = 1
+"""Exit status when an output file cannot be written."""
+_DEFAULT_MAX_CELLS = 4_000_000  # planner.formats.rosmap.MAX_CELLS, without importing numpy
+
+
+def _cells(text: str) -> int:
+    """``--max-cells``: a whole number >= 1 (``1e7`` and ``10_000_000`` too)."""
+    try:
+        value = float(text.replace("_", "")) if not text.strip().isdigit() else int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid number of cells: {text!r}") from None
+    if value != value or value < 1 or value != int(value) or value > 1e12:
+        raise argparse.ArgumentTypeError(f"must be a whole number from 1 to 1e12, got {text!r}")
+    return int(value)
 
 
 def add_map_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--unknown``: what a ROS map's unknown cells are (solve, convert)."""
+    """What a ROS map's unknown cells are and the largest map read (solve, convert)."""
     parser.add_argument("--unknown", choices=("occupied", "free"),
                         help="a ROS map's unknown cells (default: the YAML's 'unknown', else "
                              "occupied)")
+    parser.add_argument("--max-cells", type=_cells, default=None, metavar="N",
+                        help=f"largest ROS map read or written, in cells (default "
+                             f"{_DEFAULT_MAX_CELLS:,}; memory and time grow with it)")
+
+
+def map_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The map arguments as ``load_scene`` keywords: ``load_scene(path, **map_options(args))``."""
+    return {"unknown": getattr(args, "unknown", None),
+            "max_cells": getattr(args, "max_cells", None)}
 
 
 def add_convert_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("input", help="scene file (JSON, GeoJSON, WKT, ROS map YAML) or "
-                                      "shipped scene name")
+    parser.add_argument("input", help="scene file (JSON, GeoJSON, WKT, ROS map YAML), shipped "
+                                      "scene name, or '-' (standard input: JSON, GeoJSON, WKT)")
     parser.add_argument("output", help="file to write ('-': standard output)")
     parser.add_argument("--format", choices=(*WRITABLE, "rosmap"),
                         help="output format (default: by the output's extension: .json, "
-                             ".geojson, .wkt, or .yaml for a ROS map: the YAML and a PGM "
-                             "beside it)")
+                             ".geojson, .wkt (and FILE.wkt.json beside it), or .yaml for a "
+                             "ROS map: the YAML and a PGM beside it)")
     parser.add_argument("--resolution", type=float, metavar="M",
-                        help="ROS map output: metres per cell (default: the field's longer "
-                             "side / 400)")
+                        help="ROS map output: metres per cell (default: the input map's, or "
+                             "the field's longer side / 400)")
     parser.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
                         help="start point (replaces the input's)")
     parser.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"),
@@ -67,20 +103,53 @@ def _output_format(out: str, given: str | None) -> str:
     return fmt
 
 
-def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
-    text = scene_text(scene, fmt)
-    if out == "-":
-        sys.stdout.write(text)
-        return
-    target = Path(out)
-    if source is not None and target.exists() and os.path.samefile(target, source):
-        raise SceneError(f"{out}: is the input file; write to another file")
-    if target.is_dir():
-        raise SceneError(f"{out}: is a directory")
+def _same_file(target: Path, source: str) -> bool:
+    """Whether writing ``target`` would overwrite the input file ``source``."""
+    if source == STDIN or not Path(source).exists():
+        return False
     try:
-        target.write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise SceneError(f"{out}: cannot write: {exc.strerror or exc}") from None
+        return target.exists() and os.path.samefile(target, source)
+    except OSError:
+        return False
+
+
+def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
+    """A scene to ``out`` (``-``: standard output; WKT: with its sidecar ``FILE.wkt.json``),
+    each file whole or not at all.
+
+    Raises:
+        SceneError: ``out`` is the input file or a directory (invalid input).
+        OSError: a file that cannot be written.
+    """
+    if out == "-":
+        sys.stdout.write(scene_text(scene, fmt))
+        return
+    files = scene_files(scene, out, fmt)
+    for target in files:
+        if source is not None and _same_file(target, source):
+            raise SceneError(f"{target}: is the input file; write to another file")
+        if target.is_dir():
+            raise SceneError(f"{target}: is a directory")
+    write_files(files)
+
+
+def _cannot_write(exc: OSError, fallback: str) -> int:
+    """One line for an output that cannot be written, and exit status 1."""
+    name = exc.filename if exc.filename is not None else fallback
+    print(f"antlink: error: {name}: cannot write: {exc.strerror or exc}", file=sys.stderr)
+    return EXIT_OUTPUT
+
+
+def _input_resolution(name: str) -> float | None:
+    """The resolution of the input when it is a ROS map (kept on a map -> map conversion)."""
+    if name == "-":
+        return None
+    path = scene_path(name)
+    if format_of(path) != "rosmap":
+        return None
+    from planner.formats.rosmap import map_resolution
+
+    return map_resolution(path)
 
 
 def run_convert(args: argparse.Namespace) -> int:
@@ -88,31 +157,39 @@ def run_convert(args: argparse.Namespace) -> int:
     if args.resolution is not None and fmt != "rosmap":
         raise SceneError("antlink convert: --resolution is for a ROS map output (.yaml)")
     scene = load_scene(args.input, radius=args.radius, start=args.start, target=args.target,
-                       unknown=args.unknown)
+                       **map_options(args))
     if fmt == "rosmap":
         return _write_map(scene, args)
-    _write(scene, args.output, fmt, source=scene.source)
+    try:
+        _write(scene, args.output, fmt, source=scene.source)
+    except OSError as exc:
+        return _cannot_write(exc, args.output)
     if args.output != "-":
-        print(f"wrote {args.output} ({fmt}): {len(scene.obstacles)} obstacles", file=sys.stderr)
+        also = f" and {sidecar_path(args.output).name}" if fmt == "wkt" else ""
+        print(f"wrote {args.output}{also} ({fmt}): {len(scene.obstacles)} obstacles",
+              file=sys.stderr)
     return 0
 
 
 def _write_map(scene: Scene, args: argparse.Namespace) -> int:
     """A ROS map (YAML + PGM), then read back: S or T in a blocked cell is refused."""
-    from planner.formats.rosmap import write_map
+    from planner.formats.rosmap import MAX_CELLS, write_map
 
     out = Path(args.output)
     if out == Path("-") or out.is_dir():
         raise SceneError(f"{args.output}: a ROS map is written as FILE.yaml and FILE.pgm")
     for target in (out, out.with_suffix(".pgm")):
-        if target.exists() and os.path.samefile(target, scene.source):
+        if _same_file(target, scene.source):
             raise SceneError(f"{target}: is the input file; write to another file")
+    resolution = args.resolution if args.resolution is not None else \
+        _input_resolution(args.input)
+    max_cells = args.max_cells if args.max_cells is not None else MAX_CELLS
     try:
-        image = write_map(scene, out, args.resolution)
+        image = write_map(scene, out, resolution, max_cells=max_cells)
     except OSError as exc:
-        raise SceneError(f"{args.output}: cannot write: {exc.strerror or exc}") from None
+        return _cannot_write(exc, args.output)
     try:
-        back = load_scene(out)
+        back = load_scene(out, max_cells=max_cells)
     except SceneError as exc:
         raise SceneError(f"{args.output}: written, but the map does not read back as a valid "
                          f"scene at this resolution ({exc}); try a finer --resolution") from None
@@ -148,7 +225,10 @@ def _new(args: argparse.Namespace) -> int:
         raise SceneError(f"antlink scenes new: --seed must be >= 0, got {args.seed}")
     fmt = _output_format(args.out or "-", args.format)
     scene = random_scene(args.random, args.seed)
-    _write(scene, args.out or "-", fmt)
+    try:
+        _write(scene, args.out or "-", fmt)
+    except OSError as exc:
+        return _cannot_write(exc, args.out)
     if args.out:
         print(f"wrote {args.out} ({fmt}): {scene.name}, {len(scene.obstacles)} obstacles",
               file=sys.stderr)

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from planner.cli import main
-from planner.formats import scene_text
+from planner.formats import scene_files, scene_text, write_files
 from planner.formats.rosmap import grid_polygons
 from planner.problem import problem_for
 from planner.randomscene import random_scene
@@ -39,7 +39,7 @@ def test_round_trip_is_equal_on_every_shipped_scene(tmp_path, name, fmt):
     scene = load_scene(name)
     for s in (scene, scene.with_radius(0.5 if scene.bounds[2] > 50 else 0.02)):
         mid = tmp_path / f"mid.{fmt}"
-        mid.write_text(scene_text(s, fmt))
+        write_files(scene_files(s, mid, fmt))  # WKT: and its sidecar mid.wkt.json
         back = tmp_path / "back.json"
         back.write_text(scene_text(load_scene(mid), "json"))
         again = load_scene(back)
@@ -56,11 +56,20 @@ def test_convert_chain_through_the_cli(tmp_path, capsys):
     capsys.readouterr()
     assert main(["convert", "paper", "-", "--format", "wkt"]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("# antlink scene, WKT") and "START POINT (20 180)" in out
-    # the format is the content's when the extension says nothing
+    # standard WKT (issue 17): S and T are the first two POINTs, the obstacles its POLYGONs;
+    # the name and bounds live in the sidecar, which standard output has no room for
+    geom = shapely.from_wkt(out)
+    assert geom.geom_type == "GeometryCollection" and geom.geoms[0].equals(shapely.Point(20, 180))
+    assert [g.geom_type for g in geom.geoms] == ["Point"] * 2 + ["Polygon"] * 4 + \
+        ["LineString"] * 20
+    # the format is the content's when the extension says nothing (maze: no explicit links,
+    # which would need the sidecar's bounds to reach the walls)
+    assert main(["convert", "maze", "-", "--format", "wkt"]) == 0
     odd = tmp_path / "scene.txt"
-    odd.write_text(out)
-    assert load_scene(odd).to_dict() == load_scene("paper").to_dict()
+    odd.write_text(capsys.readouterr().out)
+    maze = load_scene("maze")
+    back = load_scene(odd)
+    assert (back.obstacles, back.start, back.target) == (maze.obstacles, maze.start, maze.target)
     odd.write_text(g.read_text())
     assert load_scene(odd).to_dict() == load_scene("paper").to_dict()
     _one_line_exit_2(capsys, ["convert", "paper", str(tmp_path / "x.txt")], "--format")
@@ -187,7 +196,8 @@ def test_ros_map_rectangles_are_exact_and_a_slanted_wall_within_a_cell(tmp_path)
     for part in shapely.get_parts(truth):
         if part.area in (pytest.approx(2.0), pytest.approx(1.5)):  # the two rectangles
             assert any(o.equals(part) for o in scene.obstacles)
-    assert sum(len(o.exterior.coords) - 1 for o in scene.obstacles) < 30  # simplified
+    # simplified (outward only since the obstacles cover the cells: 31, was 30 or fewer)
+    assert sum(len(o.exterior.coords) - 1 for o in scene.obstacles) < 36
     route = plan_route(problem_for(scene).free_space, scene.start, scene.target)
     assert route.reachable
 
@@ -289,7 +299,7 @@ def test_random_scenes_round_trip_exactly(n, seed, radius, fmt):
     scene = random_scene(n, seed).with_radius(radius)
     with tempfile.TemporaryDirectory() as d:
         mid = Path(d) / f"s.{fmt}"
-        mid.write_text(scene_text(scene, fmt))
+        write_files(scene_files(scene, mid, fmt))
         assert load_scene(mid).to_dict() == scene.to_dict()
 
 

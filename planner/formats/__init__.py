@@ -3,27 +3,36 @@
 Every format is read into the antlink JSON form (a dict) and validated by
 :func:`planner.scene.scene_from_dict`, so one set of checks, limits and one-line messages serves
 all of them; a message that names an obstacle or a link also names where it came from (the
-GeoJSON feature, the WKT line). The format is chosen by the file's extension (``.json``,
-``.geojson``, ``.wkt``, ``.yaml``/``.yml`` for a ROS map) and, for any other name, by its
-content (a JSON object, GeoJSON by its ``"type"``; a YAML map with ``image:``; else WKT).
+GeoJSON feature, the WKT geometry or line). The format is chosen by the file's extension
+(``.json``, ``.geojson``, ``.wkt``, ``.yaml``/``.yml`` for a ROS map) and, for any other name
+or standard input (``-``), by its content (a JSON object, GeoJSON by its ``"type"``; a YAML map
+with ``image:``; else WKT). A caller's start, target and radius (``--start/--target/--radius``)
+reach every reader, so a file without S and T (plain GeoJSON or WKT polygons, a SLAM map) is a
+scene once they are given.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
-from collections.abc import Sequence
+import sys
+import tempfile
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from planner.jsonfile import JSONFileError, decode_text, read_json_file, read_limited
+from planner.jsonfile import JSONFileError, decode_text, parse_json, read_limited
 
-__all__ = ["FORMATS", "WRITABLE", "SceneData", "format_of", "read_scene_data", "scene_text",
-           "relabel"]
+__all__ = ["FORMATS", "WRITABLE", "STDIN", "SceneData", "format_of", "read_scene_data",
+           "read_scene_bytes", "read_stdin", "scene_text", "scene_files", "sidecar_path",
+           "write_files", "relabel", "missing_point"]
 
 FORMATS = ("json", "geojson", "wkt", "rosmap")
 WRITABLE = ("json", "geojson", "wkt")
+STDIN = "<stdin>"
+"""The source name of a scene read from standard input (``-``)."""
 _BY_EXTENSION = {".json": "json", ".geojson": "geojson", ".wkt": "wkt", ".yaml": "rosmap",
                  ".yml": "rosmap"}
 
@@ -41,7 +50,7 @@ class SceneData:
 
 def format_of(path: str | Path, head: bytes | None = None) -> str | None:
     """The format a file name (or, failing that, its first bytes) says, or None."""
-    fmt = _BY_EXTENSION.get(Path(path).suffix.lower())
+    fmt = _BY_EXTENSION.get(Path(path).suffix.lower()) if str(path) != "-" else None
     if fmt is not None or head is None:
         return fmt
     text = head.lstrip(b"\xef\xbb\xbf \t\r\n")
@@ -52,49 +61,171 @@ def format_of(path: str | Path, head: bytes | None = None) -> str | None:
     return "wkt"
 
 
+def missing_point(src: str, role: str, where: str) -> Exception:
+    """The one line for a scene file without S or T when no ``--start``/``--target`` gave it."""
+    from planner.scene import SceneError
+
+    flag = "--start" if role == "start" else "--target"
+    return SceneError(f"{src}: no {role}: {where}, or give {flag} X Y")
+
+
 def read_scene_data(path: str | Path, *, unknown: str | None = None,
                     start: Sequence[float] | None = None,
-                    target: Sequence[float] | None = None) -> SceneData:
+                    target: Sequence[float] | None = None,
+                    radius: float | None = None, max_cells: int | None = None) -> SceneData:
     """Read a scene file of any supported format into the JSON form.
 
     ``unknown`` (``"occupied"``, the default, or ``"free"``) says what a ROS map's unknown
-    cells are; ``start``/``target`` (the caller's, replacing the file's) are kept out of a
-    map's simplified outlines.
+    cells are and ``max_cells`` bounds its image; ``start``/``target``/``radius`` are the
+    caller's (they replace the file's: a file may then lack S and T, and a map's outlines
+    keep clear of them).
 
     Raises:
         SceneError: one line naming the file and the problem.
     """
-    from planner.scene import MAX_DEPTH, MAX_FILE_BYTES, MAX_VALUES, SceneError
+    from planner.scene import MAX_FILE_BYTES, SceneError
 
     src = str(path)
     try:
         fmt = format_of(path)
-        if fmt is None:
-            fmt = format_of(path, read_limited(path, MAX_FILE_BYTES)[:4096])  # JSON by default
         if fmt == "rosmap":
-            from planner.formats.rosmap import read_map
+            from planner.formats.rosmap import MAX_CELLS, read_map
 
-            return read_map(path, unknown=unknown, start=start, target=target)
-        if unknown is not None:
-            raise SceneError(f"{src}: unknown cells are a ROS map's ('--unknown'); this is "
-                             f"a {fmt.upper() if fmt == 'wkt' else 'JSON'} scene")
+            return read_map(path, unknown=unknown, start=start, target=target, radius=radius,
+                            max_cells=MAX_CELLS if max_cells is None else max_cells)
+        raw = read_limited(path, MAX_FILE_BYTES, "WKT file" if fmt == "wkt" else "JSON file")
+    except JSONFileError as exc:
+        raise SceneError(str(exc)) from None
+    if fmt is None:
+        fmt = format_of(path, raw[:4096])  # JSON by default
+        if fmt == "rosmap":
+            return read_scene_data(path, unknown=unknown, start=start, target=target,
+                                   radius=radius, max_cells=max_cells)
+    return read_scene_bytes(src, raw, fmt, unknown=unknown, start=start, target=target,
+                            sidecar=sidecar_path(path) if fmt == "wkt" else None)
+
+
+def read_stdin(*, unknown: str | None = None, start: Sequence[float] | None = None,
+               target: Sequence[float] | None = None) -> SceneData:
+    """A scene from standard input (``antlink solve -``): JSON, GeoJSON or WKT by content,
+    within the file limits; a ROS map cannot come this way (its image is another file).
+
+    Raises:
+        SceneError: one line (source ``<stdin>``).
+    """
+    from planner.scene import MAX_FILE_BYTES, SceneError
+
+    try:
+        stream = sys.stdin.buffer
+        raw = stream.read(MAX_FILE_BYTES + 1)
+    except (AttributeError, OSError, ValueError) as exc:
+        raise SceneError(f"{STDIN}: cannot read standard input "
+                         f"({getattr(exc, 'strerror', None) or exc})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise SceneError(f"{STDIN}: more than the {MAX_FILE_BYTES // 2**20} MiB limit of a "
+                         f"scene file")
+    fmt = format_of("-", raw[:4096])
+    if fmt == "rosmap":
+        raise SceneError(f"{STDIN}: a ROS map cannot be read from standard input (its image "
+                         f"is a separate file): give the path of its YAML")
+    return read_scene_bytes(STDIN, raw, fmt or "json", unknown=unknown, start=start,
+                            target=target)
+
+
+def read_scene_bytes(src: str, raw: bytes, fmt: str, *, unknown: str | None = None,
+                     start: Sequence[float] | None = None,
+                     target: Sequence[float] | None = None,
+                     sidecar: Path | None = None) -> SceneData:
+    """The JSON form of a JSON, GeoJSON or WKT scene's bytes (``src`` names them).
+
+    Raises:
+        SceneError: one line naming ``src`` and the problem.
+    """
+    from planner.scene import MAX_DEPTH, MAX_VALUES, SceneError
+
+    if unknown is not None:
+        raise SceneError(f"{src}: unknown cells are a ROS map's ('--unknown'); this is "
+                         f"a {fmt.upper() if fmt == 'wkt' else 'JSON'} scene")
+    given = {"start": start, "target": target}
+    try:
         if fmt == "wkt":
-            from planner.formats.wkt import scene_data_from_wkt
+            from planner.formats.wkt import read_sidecar, scene_data_from_wkt
 
-            raw = read_limited(path, MAX_FILE_BYTES, "WKT file")
-            return scene_data_from_wkt(decode_text(src, raw, "WKT"), src)
-        data = read_json_file(path, max_bytes=MAX_FILE_BYTES, max_depth=MAX_DEPTH,
-                              max_values=MAX_VALUES)
+            extra = read_sidecar(sidecar) if sidecar is not None else None
+            return scene_data_from_wkt(decode_text(src, raw, "WKT"), src, given, extra)
+        data = parse_json(src, raw, max_depth=MAX_DEPTH, max_values=MAX_VALUES)
     except JSONFileError as exc:
         raise SceneError(str(exc)) from None
     from planner.formats.geojson import is_geojson, scene_data_from_geojson
 
     if is_geojson(data):
-        return scene_data_from_geojson(data, src)
+        return scene_data_from_geojson(data, src, given)
     if fmt == "geojson":
-        raise SceneError(f"{src}: not GeoJSON: expected an object with \"type\": "
-                         f"\"FeatureCollection\"")
+        raise SceneError(f"{src}: not GeoJSON: expected an object with a GeoJSON \"type\" "
+                         f"(FeatureCollection, Feature, Polygon, MultiPolygon)")
     return SceneData(data, "json")
+
+
+def sidecar_path(path: str | Path) -> Path:
+    """Where a WKT scene's antlink fields are kept: ``FILE.wkt.json`` beside ``FILE.wkt``."""
+    p = Path(path)
+    return p.with_name(p.name + ".json")
+
+
+def write_files(files: Mapping[Path, bytes]) -> None:
+    """Write each file whole or not at all: into a temporary file beside it, flushed to
+    disk, then renamed over the target (so a full disk or a crash never leaves a truncated
+    file); only once every temporary file is written are they renamed. A target that is not
+    a regular file (``/dev/stdout``, a FIFO, ``/dev/full``) is written in place, and a
+    symbolic link's target is replaced, not the link.
+
+    Raises:
+        OSError: the first file that cannot be written (its ``filename`` is the target).
+    """
+    done: list[tuple[str, Path]] = []
+    try:
+        for target, data in files.items():
+            real = Path(os.path.realpath(target))
+            if real.exists() and not real.is_file():
+                _write_in_place(target, data)
+                continue
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".tmp",
+                                           dir=real.parent)
+            except OSError as exc:
+                raise OSError(exc.errno, exc.strerror, str(target)) from None
+            done.append((tmp, real))
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    f.write(data)
+                    f.flush()
+                    os.fsync(f.fileno())
+                if real.exists():  # keep the permissions of the file being replaced
+                    os.chmod(tmp, real.stat().st_mode & 0o7777)
+                else:
+                    umask = os.umask(0)
+                    os.umask(umask)
+                    os.chmod(tmp, 0o666 & ~umask)
+            except OSError as exc:
+                raise OSError(exc.errno, exc.strerror, str(target)) from None
+        for tmp, real in done:
+            os.replace(tmp, real)
+        done = []
+    finally:
+        for tmp, _ in done:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+
+
+def _write_in_place(target: Path, data: bytes) -> None:
+    try:
+        with open(target, "wb") as f:
+            f.write(data)
+            f.flush()
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(target)) from None
 
 
 _OBSTACLES = re.compile(r"\bobstacles (\d+) and (\d+)")
@@ -119,7 +250,9 @@ def relabel(message: str, found: SceneData) -> str:
 
 
 def scene_text(scene: Any, fmt: str) -> str:
-    """A scene written in one of ``WRITABLE`` (exact: reading it back gives the same scene)."""
+    """A scene written in one of ``WRITABLE``: the text of the file itself (for WKT, the
+    standard WKT geometry; its name, description, bounds and radius are the sidecar's,
+    :func:`scene_files`)."""
     if fmt == "json":
         return _json_text(scene.to_dict())
     if fmt == "geojson":
@@ -131,6 +264,17 @@ def scene_text(scene: Any, fmt: str) -> str:
 
         return wkt_from_scene(scene)
     raise ValueError(f"cannot write format {fmt!r} (writable: {', '.join(WRITABLE)})")
+
+
+def scene_files(scene: Any, path: str | Path, fmt: str) -> dict[Path, bytes]:
+    """The files a scene is written as (exact: reading ``path`` back gives the same scene):
+    ``path`` itself and, for WKT, the sidecar ``FILE.wkt.json`` beside it."""
+    out = {Path(path): scene_text(scene, fmt).encode("utf-8")}
+    if fmt == "wkt":
+        from planner.formats.wkt import sidecar_text
+
+        out[sidecar_path(path)] = sidecar_text(scene).encode("utf-8")
+    return out
 
 
 def _json_text(data: dict[str, Any]) -> str:
@@ -146,10 +290,28 @@ def _json_text(data: dict[str, Any]) -> str:
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-def finish(out: dict[str, Any], fmt: str, points: list, obstacles: list, labels: list[str],
-           links: list, link_labels: list[str]) -> SceneData:
-    """The JSON form of a GeoJSON/WKT scene once its geometries are read: bounds around
-    everything when the file has none, obstacles and links in file order."""
+def finish(src: str, out: dict[str, Any], fmt: str, points: list, obstacles: list,
+           labels: list[str], links: list, link_labels: list[str],
+           given: Mapping[str, Any] | None = None,
+           hints: Mapping[str, str] | None = None) -> SceneData:
+    """The JSON form of a GeoJSON/WKT scene once its geometries are read: the caller's
+    start/target (``given``) in place of the file's, which may then be missing (else one line
+    naming what is missing, from ``hints``, and the flags); bounds around every vertex, S and
+    T when the file has none; obstacles and links in file order."""
+    given = given or {}
+    hints = hints or {}
+    missing = [r for r in ("start", "target") if given.get(r) is None and r not in out]
+    if missing:
+        from planner.scene import SceneError
+
+        flags = " and ".join(f"--{r} X Y" for r in missing)
+        what = hints.get(missing[0] if len(missing) == 1 else "both", " or ".join(missing))
+        raise SceneError(f"{src}: no {what}: {'add one or ' if len(missing) == 1 else ''}"
+                         f"give {flags}")
+    for role in ("start", "target"):
+        if given.get(role) is not None:
+            out[role] = list(given[role])
+        points.append(out[role])
     if "bounds" not in out:
         found = default_bounds(points)
         if found is not None:

@@ -1,15 +1,19 @@
-"""GeoJSON scenes (RFC 7946 FeatureCollection) <-> the antlink JSON form.
+"""GeoJSON scenes (RFC 7946) <-> the antlink JSON form.
 
 Convention (docs/scene-format.md, "GeoJSON"): Polygon features are obstacles (a MultiPolygon
-is split into one obstacle per polygon; holes are refused), Point features with the property
-``role: start`` / ``role: target`` are S and T, an optional Polygon with ``role: bounds`` (an
-axis-aligned rectangle) is the field, LineString features with ``role: link`` are explicit
-link lines in order. The collection's foreign members ``name``, ``description`` and
-``radius`` carry the rest. Without bounds the field is the box around everything, grown by 5 %.
+or a GeometryCollection of polygons is split into one obstacle per polygon; holes are
+refused), Point features with the property ``role: start`` / ``role: target`` are S and T, an
+optional Polygon with ``role: bounds`` (an axis-aligned rectangle) is the field, LineString
+features with ``role: link`` are explicit link lines in order. The collection's foreign
+members ``name``, ``description`` and ``radius`` carry the rest. Without bounds the field is
+the box around everything, grown by 5 %. Plain GeoJSON, a FeatureCollection, a single Feature
+or a bare Polygon / MultiPolygon / GeometryCollection without antlink's roles, is a scene once
+``--start`` and ``--target`` give S and T.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +24,11 @@ from planner.formats import SceneData, finish
 
 __all__ = ["is_geojson", "scene_data_from_geojson", "geojson_from_scene"]
 
+_HINTS = {"start": 'Point feature with "role": "start"',
+          "target": 'Point feature with "role": "target"',
+          "both": 'Point feature with "role": "start" or "target"'}
+_GEOMETRIES = {"Polygon", "MultiPolygon", "GeometryCollection"}
+"""Bare geometries read as a scene's obstacles (plain GeoJSON)."""
 _GEOJSON_TYPES = {"FeatureCollection", "Feature", "Polygon", "MultiPolygon", "Point",
                   "LineString", "MultiPoint", "MultiLineString", "GeometryCollection"}
 
@@ -59,7 +68,21 @@ def _ring(src: str, where: str, ring: Any) -> list:
     return out[:-1]
 
 
-def _polygons(src: str, where: str, geom: dict) -> list[list]:
+def _polygons(src: str, where: str, geom: dict) -> list[tuple[str, list]]:
+    """The rings of a Polygon, MultiPolygon or GeometryCollection of them, with labels."""
+    if geom["type"] == "GeometryCollection":
+        members = geom.get("geometries")
+        if not isinstance(members, list):
+            raise _error(f"{src}: {where}: 'geometries' must be a list, got {_kind(members)}")
+        out = []
+        for k, g in enumerate(members, 1):
+            at = f"{where}, geometry {k}"
+            if not isinstance(g, dict) or g.get("type") not in ("Polygon", "MultiPolygon"):
+                shown = g.get("type") if isinstance(g, dict) else None
+                raise _error(f"{src}: {at}: a GeometryCollection of obstacles holds Polygons "
+                             f"and MultiPolygons, got {str(shown)[:40] if shown else _kind(g)}")
+            out += _polygons(src, at, g)
+        return out
     coords = geom.get("coordinates")
     polys = [coords] if geom["type"] == "Polygon" else coords
     if not isinstance(polys, list) or (geom["type"] == "MultiPolygon" and not polys):
@@ -78,16 +101,30 @@ def _polygons(src: str, where: str, geom: dict) -> list[list]:
     return out
 
 
-def scene_data_from_geojson(data: dict, src: str) -> SceneData:
-    """The JSON form of a GeoJSON FeatureCollection (raises SceneError, one line)."""
+def _features(src: str, data: dict) -> tuple[list, str]:
+    """The features of any GeoJSON object a scene can be, and how to name feature i."""
+    kind = data.get("type")
+    if kind == "FeatureCollection":
+        features = data.get("features")
+        if not isinstance(features, list):
+            raise _error(f"{src}: GeoJSON 'features' must be a list, got {_kind(features)}")
+        return features, "feature {i}"
+    if kind == "Feature":
+        return [data], "the feature"
+    if kind in _GEOMETRIES:
+        return [{"type": "Feature", "properties": None, "geometry": data}], "the geometry"
+    raise _error(f"{src}: GeoJSON of type {str(kind)[:40]!r}: a scene is a FeatureCollection "
+                 f"(obstacle Polygons, start/target Points), a Feature or a Polygon, "
+                 f"MultiPolygon or GeometryCollection of obstacles")
+
+
+def scene_data_from_geojson(data: dict, src: str,
+                            given: Mapping[str, Any] | None = None) -> SceneData:
+    """The JSON form of a GeoJSON scene (raises SceneError, one line); ``given``: the caller's
+    start/target, which replace the file's (which may then be missing)."""
     from planner.scene import MAX_OBSTACLES
 
-    if data.get("type") != "FeatureCollection":
-        raise _error(f"{src}: GeoJSON of type {str(data.get('type'))[:40]!r}: a scene is a "
-                     f"FeatureCollection (obstacle Polygons, start/target Points)")
-    features = data.get("features")
-    if not isinstance(features, list):
-        raise _error(f"{src}: GeoJSON 'features' must be a list, got {_kind(features)}")
+    features, naming = _features(src, data)
     out: dict[str, Any] = {"name": data.get("name", Path(src).stem or "scene")}
     for key in ("description", "radius"):
         if key in data:
@@ -98,7 +135,7 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
     link_labels: list[str] = []
     points: list = []
     for i, f in enumerate(features, 1):
-        where = f"feature {i}"
+        where = naming.format(i=i)
         if not isinstance(f, dict) or f.get("type") != "Feature":
             raise _error(f"{src}: {where}: must be an object with \"type\": \"Feature\"")
         props = f.get("properties") or {}
@@ -112,7 +149,7 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
         kind = geom["type"]
         shown = repr(role[:40]) if isinstance(role, str) else _kind(role)
         where = f"{where} ({kind[:40]}{'' if role == 'obstacle' else ', role ' + shown})"
-        if kind in ("Polygon", "MultiPolygon") and role == "obstacle":
+        if kind in _GEOMETRIES and role == "obstacle":
             for at, ring in _polygons(src, where, geom):
                 obstacles.append(ring)
                 labels.append(at)
@@ -130,7 +167,6 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
             if not isinstance(p, list) or len(p) not in (2, 3):
                 raise _error(f"{src}: {where}: 'coordinates' must be [x, y], got {_kind(p)}")
             out[role] = p[:2]
-            points.append(p[:2])
         elif kind == "LineString" and role == "link":
             line = geom.get("coordinates")
             if not isinstance(line, list) or len(line) != 2:
@@ -142,13 +178,12 @@ def scene_data_from_geojson(data: dict, src: str) -> SceneData:
                         "LineString": "a LineString is a link: role 'link'",
                         "Polygon": "a Polygon is an obstacle (no role, or 'obstacle') or "
                                    "the field (role 'bounds')",
-                        "MultiPolygon": "a MultiPolygon is obstacles (no role)"}
+                        "MultiPolygon": "a MultiPolygon is obstacles (no role)",
+                        "GeometryCollection": "a GeometryCollection is obstacles (no role)"}
             raise _error(f"{src}: {where}: not part of a scene ("
                          f"{expected.get(kind, 'use Polygon, MultiPolygon, Point, LineString')})")
-    for role in ("start", "target"):
-        if role not in out:
-            raise _error(f"{src}: no Point feature with \"role\": \"{role}\"")
-    return finish(out, "geojson", points, obstacles, labels, links, link_labels)
+    return finish(src, out, "geojson", points, obstacles, labels, links, link_labels, given,
+                  _HINTS)
 
 
 def _bounds(src: str, where: str, ring: list) -> Any:
