@@ -195,6 +195,12 @@ def _cell_polygons(blocked: np.ndarray, keep: Sequence[shapely.Point]) -> list[s
                  if any(shapely.Polygon(r).contains(p) for p in keep)]
         # simplify(0) drops the collinear corners of the staircase along straight runs
         parts.append(orient(shapely.simplify(shapely.Polygon(g.exterior, holes), 0.0), 1.0))
+    if len(parts) > 1:  # blocked cells inside a filled pocket are part of its filling now
+        polys = np.array(parts, dtype=object)
+        inner, outer = shapely.STRtree(polys).query(polys, predicate="within")
+        inside = np.zeros(len(parts), dtype=bool)
+        inside[inner[inner != outer]] = True
+        parts = [p for p, drop in zip(parts, inside.tolist()) if not drop]
     return parts
 
 
@@ -262,9 +268,12 @@ class _Outlines:
         if self.chord_tree is not None:
             for c in self.chord_tree.query(chord, predicate="dwithin", distance=reach).tolist():
                 out.append(self.chords[c][0])
-        for c, _, ci, cj in self.ring_chords:  # earlier edges of this ring, not the adjoining
-            if cj != i and not (j == n and ci == 0) and shapely.dwithin(c, chord, reach):
-                out.append(c)
+        if self.ring_chords:  # earlier edges of this ring, but not the one ending at i
+            geoms = np.array([c[0] for c in self.ring_chords], dtype=object)
+            ci = np.array([c[2] for c in self.ring_chords])
+            cj = np.array([c[3] for c in self.ring_chords])
+            hit = shapely.dwithin(geoms, chord, reach) & (cj != i) & ~((ci == 0) & (j == n))
+            out += list(geoms[hit])
         walls = self.walls[shapely.dwithin(self.walls, chord, reach)]
         return np.array(out + list(walls), dtype=object)
 
@@ -297,7 +306,7 @@ def _candidates(v: np.ndarray, i: int, n: int) -> list[int]:
     for j in range(i + 1, n + 1):
         px, py = v[j % n][0] - x0, v[j % n][1] - y0
         a = math.atan2(rx * py - ry * px, rx * px + ry * py)
-        if j > i + 1 and lo - 1e-12 <= a <= hi + 1e-12:
+        if j > i + 1 and lo - 1e-12 <= a <= hi + 1e-12 and (i > 0 or j < n):
             out.append(j)
         length = math.hypot(px, py)
         hi = min(hi, a)
@@ -550,8 +559,9 @@ def _raster(obstacles: Sequence[shapely.Polygon], x0: float, top: float, w: int,
     by = top - (rows + 1) * res
     boxes = shapely.box(bx, by, bx + res, by + res)
     geoms = np.array(obstacles, dtype=object)
+    shapely.prepare(geoms)
     bi, oi = shapely.STRtree(geoms).query(boxes, predicate="intersects")
-    inside = shapely.relate_pattern(boxes[bi], geoms[oi], "T********")  # interiors meet
+    inside = ~shapely.touches(geoms[oi], boxes[bi])  # interiors meet (prepared: fast)
     exact = np.zeros(len(flat), dtype=bool)
     exact[bi[inside]] = True
     out[rows, cols] = exact
