@@ -88,19 +88,20 @@ def read_scene_data(path: str | Path, *, unknown: str | None = None,
     src = str(path)
     try:
         fmt = format_of(path)
+        raw = b""
+        if fmt is None:  # by content: JSON by default
+            raw = read_limited(path, MAX_FILE_BYTES)
+            fmt = format_of(path, raw[:4096]) or "json"
         if fmt == "rosmap":
             from planner.formats.rosmap import MAX_CELLS, read_map
 
             return read_map(path, unknown=unknown, start=start, target=target, radius=radius,
                             max_cells=MAX_CELLS if max_cells is None else max_cells)
-        raw = read_limited(path, MAX_FILE_BYTES, "WKT file" if fmt == "wkt" else "JSON file")
+        if not raw:
+            raw = read_limited(path, MAX_FILE_BYTES, "WKT file" if fmt == "wkt" else
+                               "JSON file")
     except JSONFileError as exc:
         raise SceneError(str(exc)) from None
-    if fmt is None:
-        fmt = format_of(path, raw[:4096])  # JSON by default
-        if fmt == "rosmap":
-            return read_scene_data(path, unknown=unknown, start=start, target=target,
-                                   radius=radius, max_cells=max_cells)
     return read_scene_bytes(src, raw, fmt, unknown=unknown, start=start, target=target,
                             sidecar=sidecar_path(path) if fmt == "wkt" else None)
 

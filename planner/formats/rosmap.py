@@ -488,9 +488,9 @@ def read_map(path: str | Path, *, unknown: str | None = None,
             out[key] = y[key]
     keep = []
     for key, given in (("start", start), ("target", target)):
-        p = list(given) if given is not None else y.get(key)
-        if _is_xy(p):
-            keep.append(shapely.Point((p[0] - ox) / res, (p[1] - oy) / res))
+        xy: Any = list(given) if given is not None else y.get(key)
+        if _is_xy(xy):
+            keep.append(shapely.Point((xy[0] - ox) / res, (xy[1] - oy) / res))
     r = radius if radius is not None else out.get("radius", 0.0)
     clear = float(r) / res if isinstance(r, (int, float)) and math.isfinite(r) and r > 0 else 0.0
     polys = grid_polygons(blocked, keep, min(clear, float(w + h)))

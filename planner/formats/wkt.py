@@ -228,7 +228,8 @@ def _tagged_scene(text: str, src: str, given: dict[str, Any]) -> SceneData:
             _rings_of(src, at, geom, obstacles, labels, points)
             continue
         if kind != want:
-            raise _error(f"{src}: {at}: {word} needs a {want.upper()}, got {kind.upper()}")
+            raise _error(f"{src}: {at}: {word} needs a {str(want).upper()}, got "
+                         f"{kind.upper()}")
         key = word.lower()
         if word == "LINK":
             coords = [list(p) for p in geom.coords]
