@@ -172,8 +172,9 @@ def _geometry_scene(text: str, src: str, given: dict[str, Any],
         raise _error(f"{src}: a WKT scene is a POLYGON, MULTIPOLYGON or GEOMETRYCOLLECTION, "
                      f"got {kind.upper()}")
     if len(found) not in (0, 2):
-        raise _error(f"{src}: {len(found)} POINTs; a scene's GEOMETRYCOLLECTION holds two, "
-                     f"S first, then T (or none, with --start and --target)")
+        raise _error(f"{src}: {len(found)} POINT{'' if len(found) == 1 else 's'}; a scene's "
+                     f"GEOMETRYCOLLECTION holds two, S first, then T (or none, with --start "
+                     f"and --target)")
     if found:
         out["start"], out["target"] = found
     return finish(src, out, "wkt", points, obstacles, labels, links, link_labels, given,
