@@ -1,9 +1,11 @@
 """``antlink convert`` and ``antlink scenes [list|new]``: scene files in and out.
 
-Kept out of ``planner/cli.py`` (shared by every command) so that its edits stay small.
-Output files are written whole or not at all (:func:`planner.formats.write_files`); one that
-cannot be written (a missing directory, no permission, a full disk) is one line naming it and
-exit status 1, as the CLI's contract has it for an output's I/O failure.
+Kept out of ``planner/cli.py`` (shared by every command) so that its edits stay small. The
+scene loader (numpy, shapely) is imported only when a command runs, so that building the parser
+for ``antlink --help`` stays light. Output files are written whole or not at all
+(:func:`planner.formats.write_files`); one that cannot be written (a missing directory, no
+permission, a full disk) is one line naming it and exit status 1, as the CLI's contract has it
+for an output's I/O failure.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import argparse
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from planner.formats import (
     STDIN,
@@ -23,7 +25,9 @@ from planner.formats import (
     sidecar_path,
     write_files,
 )
-from planner.scene import Scene, SceneError, list_scenes, load_scene, scene_path
+
+if TYPE_CHECKING:  # planner.scene imports numpy and shapely, which 'antlink --help' need not
+    from planner.scene import Scene
 
 __all__ = ["add_map_arguments", "add_convert_arguments", "add_scenes_arguments",
            "map_options", "run_convert", "run_scenes", "EXIT_OUTPUT"]
@@ -94,6 +98,8 @@ def add_scenes_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _output_format(out: str, given: str | None) -> str:
+    from planner.scene import SceneError
+
     if given is not None:
         return given
     fmt = format_of(out) if out != "-" else "json"
@@ -121,6 +127,8 @@ def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
         SceneError: ``out`` is the input file or a directory (invalid input).
         OSError: a file that cannot be written.
     """
+    from planner.scene import SceneError
+
     if out == "-":
         sys.stdout.write(scene_text(scene, fmt))
         return
@@ -142,6 +150,8 @@ def _cannot_write(exc: OSError, fallback: str) -> int:
 
 def _input_resolution(name: str) -> float | None:
     """The resolution of the input when it is a ROS map (kept on a map -> map conversion)."""
+    from planner.scene import scene_path
+
     if name == "-":
         return None
     path = scene_path(name)
@@ -153,6 +163,8 @@ def _input_resolution(name: str) -> float | None:
 
 
 def run_convert(args: argparse.Namespace) -> int:
+    from planner.scene import SceneError, load_scene
+
     fmt = _output_format(args.output, args.format)
     if args.resolution is not None and fmt != "rosmap":
         raise SceneError("antlink convert: --resolution is for a ROS map output (.yaml)")
@@ -174,6 +186,7 @@ def run_convert(args: argparse.Namespace) -> int:
 def _write_map(scene: Scene, args: argparse.Namespace) -> int:
     """A ROS map (YAML + PGM), then read back: S or T in a blocked cell is refused."""
     from planner.formats.rosmap import MAX_CELLS, write_map
+    from planner.scene import SceneError, load_scene
 
     out = Path(args.output)
     if out == Path("-") or out.is_dir():
@@ -199,6 +212,8 @@ def _write_map(scene: Scene, args: argparse.Namespace) -> int:
 
 
 def run_scenes(args: argparse.Namespace) -> int:
+    from planner.scene import SceneError, list_scenes, load_scene
+
     if args.action == "new":
         return _new(args)
     given = [flag for flag, value in (("--random", args.random), ("--out", args.out),
@@ -217,6 +232,7 @@ def run_scenes(args: argparse.Namespace) -> int:
 
 def _new(args: argparse.Namespace) -> int:
     from planner.randomscene import random_scene
+    from planner.scene import SceneError
 
     if args.random is None:
         raise SceneError("antlink scenes new: give --random N (a random scene of N "

@@ -13,6 +13,7 @@ scene once they are given.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import re
@@ -203,10 +204,8 @@ def write_files(files: Mapping[Path, bytes]) -> None:
                     os.fsync(f.fileno())
                 if real.exists():  # keep the permissions of the file being replaced
                     os.chmod(tmp, real.stat().st_mode & 0o7777)
-                else:
-                    umask = os.umask(0)
-                    os.umask(umask)
-                    os.chmod(tmp, 0o666 & ~umask)
+                else:  # what open() would have made (mkstemp makes 0600)
+                    os.chmod(tmp, 0o666 & ~_umask())
             except OSError as exc:
                 raise OSError(exc.errno, exc.strerror, str(target)) from None
         for tmp, real in done:
@@ -218,6 +217,14 @@ def write_files(files: Mapping[Path, bytes]) -> None:
                 os.unlink(tmp)
             except OSError:
                 pass
+
+
+@functools.cache
+def _umask() -> int:
+    """The process's umask (read once: setting it to read it is not thread-safe)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _write_in_place(target: Path, data: bytes) -> None:
