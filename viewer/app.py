@@ -336,10 +336,10 @@ def run_server(scene: Scene | str | Path = "paper", host: str = "127.0.0.1", por
         print(f"antlink: error: {exc}".replace("\n", " "), file=sys.stderr)
         return 1
     mode = "one shared session" if shared else "one session per browser tab"
-    print(f"antlink serve: scene {loaded.name!r}, {mode}; your scenes in {app.store.dir}",
-          flush=True)
-    print(f"antlink serve: open {app.url}  (Ctrl-C to stop)", flush=True)
-    try:
+    try:  # the URL printed inside: a Ctrl-C the moment it is read is still a clean stop
+        print(f"antlink serve: scene {loaded.name!r}, {mode}; your scenes in {app.store.dir}",
+              flush=True)
+        print(f"antlink serve: open {app.url}  (Ctrl-C to stop)", flush=True)
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
