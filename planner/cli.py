@@ -275,12 +275,13 @@ def _solve(args: argparse.Namespace) -> int:
     from planner.params import colony_params_from_args
     from planner.pipeline import solve
     from planner.scene import load_scene
+    from planner.scene_cli import map_options
 
     which = _path_request(args)
     if args.path_out and not os.path.isdir(os.path.dirname(args.path_out) or "."):
         return _write_failed(args.path_out, "no such directory")  # before a long run
     scene = load_scene(args.scene, radius=args.radius, start=args.start, target=args.target,
-                       unknown=args.unknown)
+                       **map_options(args))
     solution = solve(scene, colony_params_from_args(args), colony=args.colony)
     result, route = solution.data, solution.prepared.route
     if not route.reachable:
@@ -417,11 +418,12 @@ def _serve(args: argparse.Namespace) -> int:
     if not (0 <= args.port <= 65535):
         return _fail(f"--port {args.port}: must be 0..65535")
     from planner.problem import problem_for
+    from planner.scene_cli import map_options
     from viewer.map_files import load_with_endpoints, placed_note  # no viser: fails fast
 
     # Loaded once, the flags applied before any check (a map without S/T in its YAML).
     scene, placed = load_with_endpoints(args.scene, radius=args.radius, start=args.start,
-                                        target=args.target, unknown=args.unknown)
+                                        target=args.target, **map_options(args))
     problem_for(scene)  # a bad scene (its links) is one line before the server starts; cached
     if placed:
         print(f"antlink serve: {placed_note(scene, placed)} (drag them in the viewer, or give "

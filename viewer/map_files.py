@@ -229,7 +229,8 @@ def _check_runs(yaml_path: Path, shown: str) -> None:
 def load_with_endpoints(name_or_path: str | Path, *, radius: float | None = None,
                         start: Sequence[float] | None = None,
                         target: Sequence[float] | None = None,
-                        unknown: str | None = None) -> tuple[Scene, tuple[str, ...]]:
+                        unknown: str | None = None,
+                        max_cells: int | None = None) -> tuple[Scene, tuple[str, ...]]:
     """:func:`planner.scene.load_scene`, except that a ROS map with no start or target (in
     its YAML or given) gets them placed on free ground (:func:`free_endpoints`).
 
@@ -240,7 +241,7 @@ def load_with_endpoints(name_or_path: str | Path, *, radius: float | None = None
     """
     try:
         return load_scene(name_or_path, radius=radius, start=start, target=target,
-                          unknown=unknown), ()
+                          unknown=unknown, max_cells=max_cells), ()
     except SceneError:
         missing = _missing_endpoints(name_or_path, start, target, unknown)
         if missing is None:
@@ -251,7 +252,8 @@ def load_with_endpoints(name_or_path: str | Path, *, radius: float | None = None
     keep_t = None if "target" in which else (target if target is not None else data["target"])
     free = map_free_cells(data["path"], unknown)
     s, t = free_endpoints(free, data["bounds"], r, start=keep_s, target=keep_t)
-    scene = load_scene(name_or_path, radius=radius, start=s, target=t, unknown=unknown)
+    scene = load_scene(name_or_path, radius=radius, start=s, target=t, unknown=unknown,
+                       max_cells=max_cells)
     return scene, which
 
 

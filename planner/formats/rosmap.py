@@ -33,6 +33,7 @@ import io
 import json
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -44,8 +45,8 @@ from planner.cspace import cut_holes
 from planner.formats import SceneData, write_files
 from planner.jsonfile import JSONFileError, read_limited
 
-__all__ = ["read_map", "write_map", "map_resolution", "MAX_CELLS", "MAX_YAML_BYTES",
-           "MAX_IMAGE_BYTES", "TOLERANCE", "GAP", "occupancy_grid", "grid_polygons",
+__all__ = ["read_map", "map_grid", "MapGrid", "write_map", "map_resolution", "MAX_CELLS",
+           "MAX_YAML_BYTES", "MAX_IMAGE_BYTES", "TOLERANCE", "GAP", "occupancy_grid", "grid_polygons",
            "cover_outline"]
 
 MAX_YAML_BYTES = 64 * 1024
@@ -431,13 +432,21 @@ def _is_xy(p: Any) -> bool:
         for v in p)
 
 
-def read_map(path: str | Path, *, unknown: str | None = None,
-             start: Sequence[float] | None = None, target: Sequence[float] | None = None,
-             radius: float | None = None, max_cells: int = MAX_CELLS) -> SceneData:
-    """A ROS map_server YAML (and its image) as the JSON form of a scene.
+@dataclass(frozen=True)
+class MapGrid:
+    """A ROS map's cells as map_server classifies them, with the YAML they were read by."""
 
-    ``start``/``target``/``radius`` (the caller's, replacing the YAML's) keep the outlines'
-    simplification from taking clearance from S and T; ``max_cells`` bounds the image.
+    yaml: dict[str, Any]
+    blocked: np.ndarray
+    """(h, w) bool, row 0 at the image's top: occupied, or unknown when those count as blocked"""
+    resolution: float
+    origin: tuple[float, float]
+
+
+def map_grid(path: str | Path, *, unknown: str | None = None,
+             max_cells: int = MAX_CELLS) -> MapGrid:
+    """A ROS map's YAML checked and its image classified into blocked cells (no outlines:
+    what the loader and the viewer's upload limits both start from).
 
     Raises:
         SceneError: one line naming the file and the key, image or cell problem.
@@ -464,6 +473,25 @@ def read_map(path: str | Path, *, unknown: str | None = None,
         else Path(y["image"])
     blocked = occupancy_grid(src, image, bool(opts["negate"]), occupied, free,
                              mode == "occupied", max_cells)
+    return MapGrid(y, blocked, res, (ox, oy))
+
+
+def read_map(path: str | Path, *, unknown: str | None = None,
+             start: Sequence[float] | None = None, target: Sequence[float] | None = None,
+             radius: float | None = None, max_cells: int = MAX_CELLS) -> SceneData:
+    """A ROS map_server YAML (and its image) as the JSON form of a scene.
+
+    ``start``/``target``/``radius`` (the caller's, replacing the YAML's) keep the outlines'
+    simplification from taking clearance from S and T; ``max_cells`` bounds the image.
+
+    Raises:
+        SceneError: one line naming the file and the key, image or cell problem.
+    """
+    src = str(path)
+    path = Path(path)
+    grid = map_grid(path, unknown=unknown, max_cells=max_cells)
+    y, blocked, res = grid.yaml, grid.blocked, grid.resolution
+    ox, oy = grid.origin
     h, w = blocked.shape
     out: dict[str, Any] = {
         "name": path.stem,
