@@ -4,4 +4,4 @@ Pure algorithms; nothing here imports the viewer.
 """
 
 __all__ = ["__version__"]
-__version__ = "0.1.0"
+from planner._version import __version__

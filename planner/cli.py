@@ -14,7 +14,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from planner.scene import SceneError, load_scene
+from planner._version import __version__
+from planner.errors import SceneError  # not planner.scene: --help must not import numpy
 
 EXIT_OK = 0
 EXIT_BUG = 1
@@ -163,10 +164,11 @@ def _silence_stdout() -> None:
 
 
 def _wants(command: str, argv: Sequence[str] | None) -> bool:
-    """False when the command line names another subcommand (so its imports can be skipped)."""
+    """True when the command line names this subcommand (so another's imports can be skipped;
+    with none named, ``antlink --help`` or an error, no subcommand's flags are needed)."""
     args = list(sys.argv[1:] if argv is None else argv)
     first = next((a for a in args if not a.startswith("-")), None)
-    return first is None or first == command
+    return first == command
 
 
 def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
@@ -178,6 +180,7 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         description="MAKLINK free space + Dijkstra + ant colony path planning.")
     parser.add_argument("--debug", action="store_true",
                         help="show the traceback of an internal error")
+    parser.add_argument("--version", action="version", version=f"antlink {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     solve = sub.add_parser("solve", help="plan on a scene and print the result",
@@ -258,6 +261,7 @@ def _solve(args: argparse.Namespace) -> int:
     from planner.freespace import build_free_space
     from planner.params import colony_params_from_args
     from planner.route import plan_route
+    from planner.scene import load_scene
 
     scene = load_scene(args.scene, radius=args.radius, start=args.start, target=args.target,
                        unknown=args.unknown)

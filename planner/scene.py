@@ -26,6 +26,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon, box
 
+from planner.errors import SceneError  # defined there (no numpy: the CLI catches it early)
 from planner.geometry import CLEAR_OF, ENDS_ONLY, tolerance
 from planner.jsonfile import HugeNumber, number_text, quote
 
@@ -62,10 +63,6 @@ MAX_OFFSET = 1e9
 _KEYS = {"name", "description", "bounds", "obstacles", "start", "target", "links", "radius"}
 _IGNORED = {"results"}  # the viewer's export stores its run here; the loader ignores it
 _NUMBER = (int, float)
-
-
-class SceneError(ValueError):
-    """An invalid scene or an invalid start/target: the message is one line for the user."""
 
 
 @dataclass(frozen=True)

@@ -9,9 +9,13 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from planner.errors import SceneError
 from planner.formats import WRITABLE, format_of, scene_text
-from planner.scene import Scene, SceneError, list_scenes, load_scene
+
+if TYPE_CHECKING:  # planner.scene imports numpy and shapely: not for 'antlink solve --help'
+    from planner.scene import Scene
 
 __all__ = ["add_map_arguments", "add_convert_arguments", "add_scenes_arguments",
            "run_convert", "run_scenes"]
@@ -84,6 +88,8 @@ def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
 
 
 def run_convert(args: argparse.Namespace) -> int:
+    from planner.scene import load_scene
+
     fmt = _output_format(args.output, args.format)
     if args.resolution is not None and fmt != "rosmap":
         raise SceneError("antlink convert: --resolution is for a ROS map output (.yaml)")
@@ -100,6 +106,7 @@ def run_convert(args: argparse.Namespace) -> int:
 def _write_map(scene: Scene, args: argparse.Namespace) -> int:
     """A ROS map (YAML + PGM), then read back: S or T in a blocked cell is refused."""
     from planner.formats.rosmap import write_map
+    from planner.scene import load_scene
 
     out = Path(args.output)
     if out == Path("-") or out.is_dir():
@@ -122,6 +129,8 @@ def _write_map(scene: Scene, args: argparse.Namespace) -> int:
 
 
 def run_scenes(args: argparse.Namespace) -> int:
+    from planner.scene import list_scenes, load_scene
+
     if args.action == "new":
         return _new(args)
     given = [flag for flag, value in (("--random", args.random), ("--out", args.out),

@@ -16,7 +16,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import trimesh
 
 from viewer import colors, labels
 from viewer.primitives import (
@@ -139,6 +138,8 @@ class Drawing:
     def build_scene(self, scene: Any, free_space: Any, keep: bool = False) -> bool:
         """(Re)create every node for a scene (True); with ``keep`` (an edit: same field) only
         redraw what the obstacles change (:mod:`viewer.edit_redraw`; False)."""
+        import trimesh  # ~0.5 s to import (it pulls in scipy): at the first drawing, not at start
+
         from viewer import edit_redraw  # (it imports this module)
         if (keep and self.nodes and tuple(float(v) for v in scene.bounds) == self.bounds
                 and edit_redraw.update_obstacles(self, scene, free_space)):

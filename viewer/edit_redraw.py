@@ -12,7 +12,6 @@ from typing import Any
 
 import numpy as np
 import shapely
-import trimesh
 
 from viewer import colors
 from viewer.drawing import MAX_AUTO_LABELS, ROOT
@@ -43,6 +42,8 @@ def update_obstacles(d: Any, scene: Any, free_space: Any) -> bool:
         handle = d.nodes.pop(f"obstacles/{i}", None)
         if handle is not None:
             pool.setdefault(shape, []).append(handle)
+    import trimesh  # lazily, as in viewer.drawing (imported by the first drawing already)
+
     for i, poly in enumerate(new):
         key = f"obstacles/{i}"
         kept = pool.get(new_keys[i])

@@ -12,7 +12,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import trimesh
 
 from viewer import colors
 from viewer.primitives import lift, polyline_segments, set_cloud
@@ -30,6 +29,8 @@ def ring_segments(ring: np.ndarray, closed: bool) -> np.ndarray:
 
 def flat_mesh(polygons: Sequence[Any], z: float) -> tuple[np.ndarray, np.ndarray]:
     """One triangle mesh of flat shapely polygons at height ``z`` (vertices, faces)."""
+    import trimesh  # lazily, as in viewer.drawing
+
     verts: list[np.ndarray] = []
     faces: list[np.ndarray] = []
     n = 0

@@ -1,0 +1,13 @@
+"""Exceptions shared by the planner's modules, in a module that imports nothing heavy.
+
+The command line catches :class:`SceneError` before it has loaded numpy or shapely, so the
+class lives here rather than in :mod:`planner.scene` (which re-exports it).
+"""
+
+from __future__ import annotations
+
+__all__ = ["SceneError"]
+
+
+class SceneError(ValueError):
+    """An invalid scene or an invalid start/target: the message is one line for the user."""
