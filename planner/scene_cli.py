@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from planner.errors import SceneError
 from planner.formats import (
     STDIN,
     WRITABLE,
@@ -163,7 +164,7 @@ def _input_resolution(name: str) -> float | None:
 
 
 def run_convert(args: argparse.Namespace) -> int:
-    from planner.scene import SceneError, load_scene
+    from planner.scene import load_scene
 
     fmt = _output_format(args.output, args.format)
     if args.resolution is not None and fmt != "rosmap":
@@ -186,7 +187,7 @@ def run_convert(args: argparse.Namespace) -> int:
 def _write_map(scene: Scene, args: argparse.Namespace) -> int:
     """A ROS map (YAML + PGM), then read back: S or T in a blocked cell is refused."""
     from planner.formats.rosmap import MAX_CELLS, write_map
-    from planner.scene import SceneError, load_scene
+    from planner.scene import load_scene
 
     out = Path(args.output)
     if out == Path("-") or out.is_dir():
@@ -212,7 +213,7 @@ def _write_map(scene: Scene, args: argparse.Namespace) -> int:
 
 
 def run_scenes(args: argparse.Namespace) -> int:
-    from planner.scene import SceneError, list_scenes, load_scene
+    from planner.scene import list_scenes, load_scene
 
     if args.action == "new":
         return _new(args)

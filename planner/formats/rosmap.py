@@ -46,8 +46,8 @@ from planner.formats import SceneData, write_files
 from planner.jsonfile import JSONFileError, read_limited
 
 __all__ = ["read_map", "map_grid", "MapGrid", "write_map", "map_resolution", "MAX_CELLS",
-           "MAX_YAML_BYTES", "MAX_IMAGE_BYTES", "TOLERANCE", "GAP", "occupancy_grid", "grid_polygons",
-           "cover_outline"]
+           "MAX_YAML_BYTES", "MAX_IMAGE_BYTES", "TOLERANCE", "GAP", "occupancy_grid",
+           "grid_polygons", "cover_outline"]
 
 MAX_YAML_BYTES = 64 * 1024
 """A map's YAML is a dozen lines."""
