@@ -101,7 +101,8 @@ def _with_allowed(parser: argparse.ArgumentParser, message: str) -> str:
     param = PARAMS_BY_NAME.get(action.dest)
     if param is not None and param.kind in ("int", "float", "grid") and "[" not in message:
         extra = f" or {' or '.join(param.choices)}" if param.kind == "grid" else ""
-        return f"{message} (allowed: {format_number(param.lo)}..{format_number(param.hi)}{extra})"
+        lo, hi = param.bounds
+        return f"{message} (allowed: {format_number(lo)}..{format_number(hi)}{extra})"
     if isinstance(action.nargs, int) and action.nargs > 1 and isinstance(action.metavar, tuple):
         return f"{message} (usage: {names[0]} {' '.join(action.metavar)})"
     return message

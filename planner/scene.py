@@ -17,7 +17,7 @@ import json
 import math
 import re
 import unicodedata
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -229,10 +229,12 @@ def scene_from_dict(data: Any, source: str = "<memory>", *, radius: float | None
     ``target`` replace the data's when given)."""
     if not isinstance(data, dict):
         raise SceneError(f"{source}: the scene must be a JSON object, got {_kind(data)}")
-    overrides = {k: v for k, v in (("radius", radius), ("start", start), ("target", target))
-                 if v is not None}
+    overrides: dict[str, Any] = {k: list(v) for k, v in (("start", start), ("target", target))
+                                 if v is not None}
+    if radius is not None:
+        overrides["radius"] = radius
     if overrides:
-        data = {**data, **{k: list(v) if k != "radius" else v for k, v in overrides.items()}}
+        data = {**data, **overrides}
     unknown = sorted(str(k) for k in set(data) - _KEYS - _IGNORED)
     if unknown:
         shown = ", ".join(quote(k) for k in unknown[:5]) + (", ..." if len(unknown) > 5 else "")
@@ -541,7 +543,8 @@ _CHUNK = 1024
 """Candidate pairs per vectorised predicate call, for the same reason."""
 
 
-def _pair_chunks(tree: shapely.STRtree, queries: np.ndarray, lower: bool = False):
+def _pair_chunks(tree: shapely.STRtree, queries: np.ndarray, lower: bool = False
+                 ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Yield (left, right) index arrays of intersecting pairs in (left, right) order, a chunk
     at a time: ``right > left``, or ``right < left`` with ``lower``."""
     for start in range(0, len(queries), _BATCH):
@@ -707,7 +710,7 @@ def _num(v: float) -> str:
     return short if float(short) == v else repr(float(v))
 
 
-def _fmt(p: Sequence[float]) -> str:
+def _fmt(p: Sequence[float] | np.ndarray) -> str:
     return "(" + ", ".join(map(_num, p)) + ")"
 
 
