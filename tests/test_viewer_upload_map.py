@@ -210,7 +210,7 @@ REFUSALS = {
                                         "must be a relative name"),
     "empty zip": ("empty.zip", lambda tmp: b"", "not a readable zip"),
     "pixel bomb": ("pixels.zip", lambda tmp: _pixel_bomb(),
-                   "6000 x 6000 cells, more than the limit of 4000000 cells"),
+                   "6000 x 6000 cells, more than the viewer's upload limit of 4000000 cells"),
     "noise": ("noise.zip", lambda tmp: _noise(), "more than the viewer's upload limit of 25000"),
 }
 

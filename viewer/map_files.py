@@ -32,6 +32,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from planner.errors import MapTooBig
 from planner.scene import Scene, SceneError, load_scene, scene_path
 
 __all__ = ["MAP_SUFFIXES", "IMAGE_SUFFIXES", "MAX_ZIP_MEMBERS", "MapParts", "bundle_from_zip",
@@ -215,8 +216,10 @@ def _check_runs(yaml_path: Path, shown: str) -> None:
     (a map whose pixels cannot be read is left to the loader's message)."""
     try:
         free = map_free_cells(yaml_path)
-    except TooBig as exc:
-        raise _refuse(f"{shown}: {exc}") from None
+    except MapTooBig as exc:  # not the loader's message: it names a flag no browser has
+        w, h = exc.size
+        raise _refuse(f"{shown}: the map's image is {w} x {h} cells, more than the viewer's "
+                      f"upload limit of {exc.limit} cells") from None
     except SceneError:
         return
     runs = blocked_runs(free)
@@ -280,45 +283,18 @@ def _missing_endpoints(name_or_path: str | Path, start: Sequence[float] | None,
     return data, which
 
 
-class TooBig(SceneError):
-    """A map image with more cells than :data:`MAX_CELLS`."""
-
-
-def map_free_cells(yaml_path: str | Path, unknown: str | None = None) -> Any:
-    """The free cells of a ROS map (a boolean array, row 0 at the image's top), classified
-    as map_server does: occupancy ``p = (255 - v) / 255`` (``v / 255`` with ``negate``) below
-    ``free_thresh`` (below ``occupied_thresh`` when unknown cells count as free).
+def map_free_cells(yaml_path: str | Path, unknown: str | None = None,
+                   max_cells: int = MAX_CELLS) -> Any:
+    """The free cells of a ROS map (a boolean array, row 0 at the image's top), as the
+    loader classifies them (:func:`planner.formats.rosmap.map_grid`).
 
     Raises:
-        SceneError: an unreadable YAML or image, or one of more than :data:`MAX_CELLS`.
+        MapTooBig: an image of more than ``max_cells`` cells (from its header).
+        SceneError: an unreadable YAML or image.
     """
-    import numpy as np
-    import yaml
-    from PIL import Image
+    from planner.formats.rosmap import map_grid
 
-    path = Path(yaml_path)
-    try:
-        y = yaml.safe_load(path.read_bytes()[:MAX_YAML_BYTES + 1].decode("utf-8"))
-        image = path.parent / str(y["image"])
-        with Image.open(image) as im:
-            w, h = im.size
-            if w * h > MAX_CELLS:  # from the header, before decoding
-                raise TooBig(f"{path.name}: image {image.name} is {w} x {h} cells, more "
-                             f"than the limit of {MAX_CELLS} cells")
-            if im.mode.startswith("I"):
-                v = np.asarray(im, dtype=float) / (255.0 if im.mode == "I" else 65535.0)
-            else:
-                v = np.asarray(im.convert("L"), dtype=float) / 255.0
-        p = v if y.get("negate", 0) else 1.0 - v
-        mode = unknown if unknown is not None else y.get("unknown", "occupied")
-        key, default = (("occupied_thresh", 0.65) if mode == "free"
-                        else ("free_thresh", 0.196))
-        return p < float(y.get(key, default))
-    except TooBig:
-        raise
-    except Exception as exc:  # noqa: BLE001 - the loader says what is wrong, in its words
-        raise _refuse(f"{path.name}: cannot read the map's cells ({exc})") from None
-
+    return ~map_grid(yaml_path, unknown=unknown, max_cells=max_cells).blocked
 
 
 def free_endpoints(free: Any, bounds: Sequence[float], radius: float = 0.0, *,

@@ -42,6 +42,7 @@ import shapely
 from shapely.geometry.polygon import orient
 
 from planner.cspace import cut_holes
+from planner.errors import MapTooBig, SceneError
 from planner.formats import SceneData, write_files
 from planner.jsonfile import JSONFileError, read_limited
 
@@ -66,9 +67,7 @@ _DEFAULTS = {"negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196, "mode":
 _EPS = 1e-9  # cell units: outlines are on the integer lattice, so this is only rounding
 
 
-def _error(msg: str) -> Exception:
-    from planner.scene import SceneError
-
+def _error(msg: str) -> SceneError:
     return SceneError(msg)
 
 
@@ -132,9 +131,9 @@ def occupancy_grid(src: str, image: Path, negate: bool, occupied: float, free: f
         with Image.open(io.BytesIO(raw)) as im:
             w, h = im.size
             if w * h > max_cells:
-                raise _error(f"{src}: image {image.name} is {w} x {h} cells, more than the "
-                             f"limit of {max_cells} cells (raise it with --max-cells "
-                             f"{w * h})")
+                raise MapTooBig(f"{src}: image {image.name} is {w} x {h} cells, more than "
+                                f"the limit of {max_cells} cells (raise it with --max-cells "
+                                f"{w * h})", (w, h), max_cells)
             if w == 0 or h == 0:
                 raise _error(f"{src}: image {image.name} is empty ({w} x {h})")
             if im.mode in ("I;16", "I;16B", "I;16L", "I"):
@@ -148,7 +147,7 @@ def occupancy_grid(src: str, image: Path, negate: bool, occupied: float, free: f
         raise _error(f"{src}: image {image.name}: not a readable image "
                      f"({' '.join(str(exc).split())[:120]})") from None
     except (OSError, SyntaxError, ValueError) as exc:  # truncated or corrupt pixel data
-        if type(exc).__name__ == "SceneError":  # the size check above
+        if isinstance(exc, SceneError):  # the size check above
             raise
         raise _error(f"{src}: image {image.name}: cannot decode "
                      f"({' '.join(str(exc).split())[:120]})") from None
