@@ -6,7 +6,7 @@ class lives here rather than in :mod:`planner.scene` (which re-exports it).
 
 from __future__ import annotations
 
-__all__ = ["SceneError", "MapTooBig"]
+__all__ = ["SceneError", "MapTooBig", "MissingEndpoints"]
 
 
 class SceneError(ValueError):
@@ -20,3 +20,18 @@ class MapTooBig(SceneError):
         super().__init__(message)
         self.size = size
         self.limit = limit
+
+
+class MissingEndpoints(SceneError):
+    """A ROS map with no start or no target, in its YAML or given. Raised once its cells are
+    read and its keys checked, before any outline is built, so a front end that places S and
+    T itself (the viewer) starts from ``grid`` instead of reading the map again."""
+
+    def __init__(self, message: str, missing: tuple[str, ...], data: dict, grid: object
+                 ) -> None:
+        super().__init__(message)
+        self.missing = missing
+        self.data = data
+        """the map's checked keys in the JSON form (bounds; start, target, radius if given)"""
+        self.grid = grid
+        """the :class:`planner.formats.rosmap.MapGrid` read"""

@@ -207,14 +207,6 @@ def load_scene(name_or_path: str | Path, *, radius: float | None = None,
         found = read_scene_data(path, unknown=unknown, start=start, target=target,
                                 radius=radius, max_cells=max_cells)
         source = str(path)
-    if found.format == "rosmap":
-        missing = [k for k, given in (("start", start), ("target", target))
-                   if k not in found.data and given is None]
-        if missing:
-            keys = " and ".join(f"'{k}: [x, y]'" for k in missing)
-            flags = " ".join(f"--{k} X Y" for k in missing)
-            raise SceneError(f"{source}: the map has no {' and no '.join(missing)}: add "
-                             f"{keys} to its YAML or give {flags}")
     try:
         return scene_from_dict(found.data, source=source, radius=radius, start=start,
                                target=target)

@@ -202,3 +202,38 @@ def test_a_free_port_is_used_as_given(tmp_path):
         assert port_error("127.0.0.1", port) == busy_port_message(port).split(": ", 2)[2]
     finally:
         app.stop()
+
+
+def test_a_map_without_endpoints_is_outlined_once(tmp_path, monkeypatch):
+    """S and T placed from the cells the first read decoded: the map's outlines (the costly
+    part of a map) are built once, as for a map that has S and T."""
+    from planner.formats import rosmap
+
+    path = write_slam_map(tmp_path)
+    calls = []
+    real = rosmap.grid_polygons
+    monkeypatch.setattr(rosmap, "grid_polygons", lambda *a, **k: calls.append(1) or real(*a, **k))
+    scene, placed = load_with_endpoints(path)
+    assert placed == ("start", "target") and len(calls) == 1
+    assert scene.start != scene.target
+
+
+def test_max_cells_reaches_the_placement_of_s_and_t(tmp_path):
+    """A map above the default cell limit, without S/T: --max-cells lets it be served."""
+    import numpy as np
+    from PIL import Image
+
+    from planner.errors import MapTooBig
+    from planner.formats.rosmap import MAX_CELLS
+
+    w, h = 2100, 2000  # 4.2 million cells
+    assert w * h > MAX_CELLS
+    img = np.full((h, w), 254, dtype=np.uint8)
+    img[900:1100, 1000:1100] = 0  # one obstacle
+    Image.fromarray(img).save(tmp_path / "big.pgm")
+    (tmp_path / "big.yaml").write_text("image: big.pgm\nresolution: 0.05\n"
+                                       "origin: [0.0, 0.0, 0.0]\n")
+    with pytest.raises(MapTooBig):
+        load_with_endpoints(tmp_path / "big.yaml")
+    scene, placed = load_with_endpoints(tmp_path / "big.yaml", max_cells=w * h)
+    assert placed == ("start", "target") and len(scene.obstacles) == 1

@@ -32,8 +32,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from planner.errors import MapTooBig
-from planner.scene import Scene, SceneError, load_scene, scene_path
+from planner.errors import MapTooBig, MissingEndpoints
+from planner.formats.rosmap import MAX_CELLS, parse_map_yaml
+from planner.scene import Scene, SceneError, load_scene
 
 __all__ = ["MAP_SUFFIXES", "IMAGE_SUFFIXES", "MAX_ZIP_MEMBERS", "MapParts", "bundle_from_zip",
            "bundle_image", "read_map_bundle", "load_with_endpoints", "map_free_cells",
@@ -45,16 +46,11 @@ IMAGE_SUFFIXES = frozenset({".pgm", ".png", ".bmp", ".jpg", ".jpeg", ".tif", ".t
                             ".ppm", ".pnm", ".webp"})
 MAX_ZIP_MEMBERS = 8
 """Most files in an uploaded zip (a map is a YAML and an image; a README may come along)."""
-MAX_YAML_BYTES = 64 * 1024
-"""A map's YAML is a dozen lines (the loader's own limit is the same)."""
 MAX_UPLOAD_RUNS = 25_000
 """Most runs of blocked cells (row by row) in an uploaded map. The loader turns each run into
 a box and unions them (about 60 us a run: a 600 x 600 map of noise, 76 000 runs, took 5.4 s
 and 190 MB), so a hostile upload is refused from its pixels before that; the TurtleBot3
 SLAM map (384 x 384 cells) has 547 runs, the shipped warehouse 292."""
-MAX_CELLS = 4_000_000
-"""Largest map image whose pixels are read here (the loader's own limit, checked from the
-image's header before decoding)."""
 MARGINS = (0.05, 0.02, 0.01)
 """Clearance of default S/T from obstacles and walls, as fractions of the size of the free
 ground they are placed in, tried in turn until some is left."""
@@ -132,24 +128,7 @@ def bundle_from_zip(zip_name: str, content: bytes, max_bytes: int) -> dict[str, 
 
 def _yaml_image(shown: str, content: bytes) -> Any:
     """The ``image:`` value of a map YAML (what the loader will open)."""
-    import yaml
-
-    if len(content) > MAX_YAML_BYTES:
-        raise _refuse(f"{shown}: {len(content)} bytes, more than the limit of "
-                      f"{MAX_YAML_BYTES} bytes for a map YAML")
-    try:
-        data = yaml.safe_load(content.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise _refuse(f"{shown}: not UTF-8 text (byte offset {exc.start})") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1} column {mark.column + 1}" if mark else ""
-        raise _refuse(f"{shown}: invalid YAML{where}: "
-                      f"{getattr(exc, 'problem', None) or exc}") from None
-    if not isinstance(data, dict):
-        raise _refuse(f"{shown}: a ROS map YAML must be a mapping of keys (image, resolution, "
-                      f"origin, ...), got {type(data).__name__}")
-    image = data.get("image")
+    image = parse_map_yaml(shown, content).get("image")
     if not isinstance(image, str) or not image.strip():
         raise _refuse(f"{shown}: missing 'image' (the occupancy grid's file name)")
     return image
@@ -245,42 +224,15 @@ def load_with_endpoints(name_or_path: str | Path, *, radius: float | None = None
     try:
         return load_scene(name_or_path, radius=radius, start=start, target=target,
                           unknown=unknown, max_cells=max_cells), ()
-    except SceneError:
-        missing = _missing_endpoints(name_or_path, start, target, unknown)
-        if missing is None:
-            raise
-        data, which = missing
-    r = float(radius if radius is not None else data.get("radius", 0.0) or 0.0)
-    keep_s = None if "start" in which else (start if start is not None else data["start"])
-    keep_t = None if "target" in which else (target if target is not None else data["target"])
-    free = map_free_cells(data["path"], unknown)
-    s, t = free_endpoints(free, data["bounds"], r, start=keep_s, target=keep_t)
+    except MissingEndpoints as exc:  # its cells read, no outline built yet
+        missing, data, grid = exc.missing, exc.data, exc.grid
+    r = float(radius if radius is not None else data.get("radius", 0.0))
+    keep_s = None if "start" in missing else (start if start is not None else data["start"])
+    keep_t = None if "target" in missing else (target if target is not None else data["target"])
+    s, t = free_endpoints(~grid.blocked, data["bounds"], r, start=keep_s, target=keep_t)
     scene = load_scene(name_or_path, radius=radius, start=s, target=t, unknown=unknown,
                        max_cells=max_cells)
-    return scene, which
-
-
-def _missing_endpoints(name_or_path: str | Path, start: Sequence[float] | None,
-                       target: Sequence[float] | None, unknown: str | None
-                       ) -> tuple[dict[str, Any], tuple[str, ...]] | None:
-    """A ROS map's decoded data and its end points that neither it nor the caller gives
-    (None: not a map, or nothing missing, or unreadable: the loader's message stands)."""
-    from planner.formats import read_scene_data
-
-    try:
-        found = read_scene_data(scene_path(str(name_or_path)), unknown=unknown, start=start,
-                                target=target)
-    except (SceneError, OSError):
-        return None
-    data = found.data
-    if found.format != "rosmap" or not isinstance(data, dict):
-        return None
-    data = {**data, "path": scene_path(str(name_or_path))}
-    which = tuple(k for k, given in (("start", start), ("target", target))
-                  if given is None and k not in data)
-    if not which or "bounds" not in data or "obstacles" not in data:
-        return None
-    return data, which
+    return scene, missing
 
 
 def map_free_cells(yaml_path: str | Path, unknown: str | None = None,

@@ -42,12 +42,12 @@ import shapely
 from shapely.geometry.polygon import orient
 
 from planner.cspace import cut_holes
-from planner.errors import MapTooBig, SceneError
+from planner.errors import MapTooBig, MissingEndpoints, SceneError
 from planner.formats import SceneData, write_files
 from planner.jsonfile import JSONFileError, read_limited
 
-__all__ = ["read_map", "map_grid", "MapGrid", "write_map", "map_resolution", "MAX_CELLS",
-           "MAX_YAML_BYTES", "MAX_IMAGE_BYTES", "TOLERANCE", "GAP", "occupancy_grid",
+__all__ = ["read_map", "map_grid", "MapGrid", "parse_map_yaml", "write_map", "map_resolution",
+           "MAX_CELLS", "MAX_YAML_BYTES", "MAX_IMAGE_BYTES", "TOLERANCE", "GAP", "occupancy_grid",
            "grid_polygons", "cover_outline"]
 
 MAX_YAML_BYTES = 64 * 1024
@@ -89,12 +89,25 @@ def _number(src: str, key: str, value: Any, lo: float, hi: float, open_lo: bool 
 
 
 def _read_yaml(src: str, path: Path) -> dict[str, Any]:
-    import yaml
-
     try:
         raw = read_limited(path, MAX_YAML_BYTES, "YAML file")
     except JSONFileError as exc:
         raise _error(str(exc)) from None
+    return parse_map_yaml(src, raw)
+
+
+def parse_map_yaml(src: str, raw: bytes) -> dict[str, Any]:
+    """A map YAML's bytes (at most ``MAX_YAML_BYTES``) as its mapping of keys; ``src`` names
+    it in messages.
+
+    Raises:
+        SceneError: too long, not UTF-8, invalid YAML, or not a mapping.
+    """
+    import yaml
+
+    if len(raw) > MAX_YAML_BYTES:
+        raise _error(f"{src}: {len(raw)} bytes, more than the limit of {MAX_YAML_BYTES} "
+                     f"bytes for a map YAML")
     try:
         data = yaml.safe_load(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
@@ -513,6 +526,13 @@ def read_map(path: str | Path, *, unknown: str | None = None,
                 raise _error(f"{src}: '{key}' must be a {'number' if key == 'radius' else 'string'}"
                              f", got {_show(y[key])}")
             out[key] = y[key]
+    missing = tuple(k for k, given in (("start", start), ("target", target))
+                    if given is None and k not in out)
+    if missing:  # before the outlines: a front end placing S and T starts from the grid
+        keys = " and ".join(f"'{k}: [x, y]'" for k in missing)
+        flags = " ".join(f"--{k} X Y" for k in missing)
+        raise MissingEndpoints(f"{src}: the map has no {' and no '.join(missing)}: add {keys} "
+                               f"to its YAML or give {flags}", missing, out, grid)
     keep = []
     for key, given in (("start", start), ("target", target)):
         xy: Any = list(given) if given is not None else y.get(key)
