@@ -159,9 +159,9 @@ def occupancy_grid(src: str, image: Path, negate: bool, occupied: float, free: f
     except (UnidentifiedImageError, Image.DecompressionBombError) as exc:
         raise _error(f"{src}: image {image.name}: not a readable image "
                      f"({' '.join(str(exc).split())[:120]})") from None
+    except SceneError:  # the size check above (a ValueError too)
+        raise
     except (OSError, SyntaxError, ValueError) as exc:  # truncated or corrupt pixel data
-        if isinstance(exc, SceneError):  # the size check above
-            raise
         raise _error(f"{src}: image {image.name}: cannot decode "
                      f"({' '.join(str(exc).split())[:120]})") from None
     p = v if negate else 1.0 - v

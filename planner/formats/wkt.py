@@ -159,11 +159,7 @@ def _geometry_scene(text: str, src: str, given: dict[str, Any],
             elif g.geom_type == "Point":
                 found.append([g.x, g.y])
             elif g.geom_type == "LineString":
-                coords = [list(p) for p in g.coords]
-                if len(coords) != 2:
-                    raise _error(f"{src}: {at}: a LINESTRING is a link of 2 points, got "
-                                 f"{len(coords)}")
-                links.append(coords)
+                links.append(_link(src, at, g, "a LINESTRING is a link"))
                 link_labels.append(at)
             else:
                 raise _error(f"{src}: {at}: not part of a scene (POINTs S and T, POLYGONs, "
@@ -233,11 +229,7 @@ def _tagged_scene(text: str, src: str, given: dict[str, Any]) -> SceneData:
                          f"{kind.upper()}")
         key = word.lower()
         if word == "LINK":
-            coords = [list(p) for p in geom.coords]
-            if len(coords) != 2:
-                raise _error(f"{src}: {at}: a LINK is a LINESTRING of 2 points, got "
-                             f"{len(coords)}")
-            links.append(coords)
+            links.append(_link(src, at, geom, "a LINK is a LINESTRING"))
             link_labels.append(at)
             continue
         if key in out:
@@ -308,3 +300,11 @@ def sidecar_text(scene: Any) -> str:
     if scene.radius:
         data["radius"] = scene.radius
     return json.dumps(data, indent=1) + "\n"
+
+
+def _link(src: str, at: str, geom: Any, what: str) -> list[list[float]]:
+    """A link's two end points from a LINESTRING (``what``: how the message names it)."""
+    coords = [list(p) for p in geom.coords]
+    if len(coords) != 2:
+        raise _error(f"{src}: {at}: {what} of 2 points, got {len(coords)}")
+    return coords
