@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import json
 import logging
-import uuid
 
 import numpy as np
 import pytest
 
 from planner.scene import load_scene
-from tests.viewer_fixtures import connect, wait_for
+from tests.viewer_fixtures import connect, send_upload, wait_for
 
 # A tab's last frame may be queued as it closes (viewer/app.py says why that is expected).
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
@@ -34,17 +33,7 @@ def ground_click(browser, x: float, y: float, z: float = 0.0) -> None:
 
 
 def upload(browser, handle, name: str, content: bytes, parts: int = 1) -> None:
-    """Send a file to an upload button as viser's client does (start, then parts)."""
-    tid = uuid.uuid4().hex
-    src = handle._impl.uuid
-    size = max(1, -(-len(content) // parts))
-    chunks = [content[i * size:(i + 1) * size] for i in range(parts)]
-    browser.send("FileTransferStartUpload", source_component_uuid=src, transfer_uuid=tid,
-                 filename=name, mime_type="application/json", part_count=len(chunks),
-                 size_bytes=len(content))
-    for k, c in enumerate(chunks):
-        browser.send("FileTransferPart", source_component_uuid=src, transfer_uuid=tid,
-                     part_index=k, content=c)
+    send_upload(browser, handle, name, content, parts, mime="application/json")
 
 
 def settle(s) -> None:

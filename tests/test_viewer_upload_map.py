@@ -12,7 +12,6 @@ import io
 import json
 import logging
 import math
-import uuid
 import zipfile
 
 import numpy as np
@@ -21,23 +20,14 @@ import shapely
 
 from planner.scene import load_scene
 from tests.slam_map import FREE_S, FREE_T, ROOM, slam_pgm, slam_yaml, zip_bytes
-from tests.viewer_fixtures import wait_for
+from tests.viewer_fixtures import send_upload, wait_for
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 
 
 def upload(browser, handle, name: str, content: bytes, parts: int = 2) -> None:
-    """Send a file to an upload button as viser's web client does (start, then parts)."""
-    tid = uuid.uuid4().hex
-    src = handle._impl.uuid
-    size = max(1, -(-len(content) // parts))
-    chunks = [content[i * size:(i + 1) * size] for i in range(parts)] if content else []
-    browser.send("FileTransferStartUpload", source_component_uuid=src, transfer_uuid=tid,
-                 filename=name, mime_type="application/octet-stream", part_count=len(chunks),
-                 size_bytes=len(content))
-    for k, c in enumerate(chunks):
-        browser.send("FileTransferPart", source_component_uuid=src, transfer_uuid=tid,
-                     part_index=k, content=c)
+    """Two parts by default: a map bundle arrives in pieces."""
+    send_upload(browser, handle, name, content, parts)
 
 
 def bodies(browser) -> list[str]:
@@ -192,7 +182,7 @@ REFUSALS = {
     "image not in the zip": ("half.zip", lambda tmp: zip_bytes({"lab.yaml": slam_yaml()}),
                              "lab.pgm is not in the upload"),
     "zip bomb": ("bomb.zip", lambda tmp: _bomb(), "more than the upload limit"),
-    "lying zip bomb": ("liar.zip", lambda tmp: _lying_bomb(), "liar.zip"),
+    "lying zip bomb": ("liar.zip", lambda tmp: _lying_bomb(), "liar.zip: not a readable zip"),
     "too many members": ("many.zip", lambda tmp: zip_bytes(
         {f"f{k}.txt": b"x" for k in range(9)}), "9 files, more than the limit of 8"),
     "member leaving the bundle": ("evil.zip", lambda tmp: _evil_member(), "'..' in the path"),

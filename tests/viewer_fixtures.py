@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import threading
 import time
+import uuid
 from collections.abc import Callable
 from typing import Any
 
@@ -165,3 +166,18 @@ def connect(app: Any, timeout: float = 15.0) -> tuple[FakeBrowser, Any, Any]:
     if hasattr(session, "wait_idle"):
         session.wait_idle(timeout)
     return browser, session, cid
+
+
+def send_upload(browser, handle, name: str, content: bytes, parts: int = 1,
+           mime: str = "application/octet-stream") -> None:
+    """Send a file to an upload button as viser's web client does (start, then parts)."""
+    tid = uuid.uuid4().hex
+    src = handle._impl.uuid  # the button's id as the client knows it (viser keeps it there)
+    size = max(1, -(-len(content) // parts))
+    chunks = [content[i * size:(i + 1) * size] for i in range(parts)] if content else []
+    browser.send("FileTransferStartUpload", source_component_uuid=src, transfer_uuid=tid,
+                 filename=name, mime_type=mime, part_count=len(chunks),
+                 size_bytes=len(content))
+    for k, c in enumerate(chunks):
+        browser.send("FileTransferPart", source_component_uuid=src, transfer_uuid=tid,
+                     part_index=k, content=c)
