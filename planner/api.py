@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from planner.atomic import write_files
 from planner.params import PARAMS_BY_NAME, ColonyParams, GridValue
 from planner.paths import (
     PATH_KINDS,
@@ -26,7 +27,6 @@ from planner.paths import (
     path_format,
     path_properties,
     path_text,
-    write_atomic,
 )
 from planner.scene import Scene, load_scene
 
@@ -168,7 +168,9 @@ class Result:
         fmt = path_format(filename)
         text = path_text(self._drawable(which), fmt, properties=self._properties(which),
                          frame_id=frame_id)
-        return write_atomic(filename, text)
+        path = Path(filename)
+        write_files({path: text.encode("utf-8")})
+        return path
 
     def plot(self, ax: Any = None) -> Any:
         """Draw the scene's obstacles (and their outline grown by the robot radius), the

@@ -7,7 +7,7 @@ that vertex (the paper's colony path has 3 zero-length segments out of 7). A pat
 computes its heading from consecutive points, so a zero-length segment has none.
 :func:`clean_path` removes them; every writer here writes cleaned paths only.
 
-Pure functions (numpy, PyYAML), plus :func:`write_atomic` for files.
+Pure functions (numpy, PyYAML); files are written by :func:`planner.atomic.write_files`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -24,7 +23,7 @@ import numpy as np
 
 __all__ = ["PATH_KINDS", "PATH_FORMATS", "PathFormatError", "clean_path", "zero_segments",
            "csv_text", "geojson_feature", "path_properties", "nav_path", "yaw_quaternion",
-           "nav_path_yaml", "path_format", "path_text", "write_atomic"]
+           "nav_path_yaml", "path_format", "path_text"]
 
 PATH_KINDS = ("colony", "dijkstra", "global")
 """Which path to write: the colony's best, the Dijkstra route's, the exact global optimum."""
@@ -186,59 +185,3 @@ def path_text(points: Sequence[Sequence[float]] | np.ndarray, fmt: str, *,
     if fmt == "nav_path":
         return nav_path_yaml(nav_path(points, frame_id))
     raise ValueError(f"unknown path format {fmt!r} (expected csv, geojson or nav_path)")
-
-
-def write_atomic(filename: str | os.PathLike[str], text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``filename`` so that it is either the whole new file or
-    left as it was: a temporary file in the same directory, flushed to disk, then renamed
-    over it (``os.replace``). A file that exists and is not a regular file (a device, a
-    pipe: ``/dev/stdout``) is written in place, never replaced. New files get the usual
-    permissions (0666 minus the umask).
-
-    Raises:
-        OSError: with ``filename`` set, when the directory is missing or not writable, the
-            disk is full, ...; the temporary file is removed.
-    """
-    path = Path(filename)
-    data = text.encode("utf-8")
-    target = Path(os.path.realpath(path)) if path.is_symlink() else path
-    if target.exists() and not target.is_file():
-        with open(target, "wb") as f:  # a device or a pipe: nothing to be atomic about
-            f.write(data)
-        return path
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                                   dir=target.parent)
-    except OSError as exc:
-        raise _named(exc, path) from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            os.fchmod(f.fileno(), _mode(target))
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException as exc:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(exc, OSError):
-            raise _named(exc, path) from None
-        raise
-    return path
-
-
-def _mode(target: Path) -> int:
-    """An existing file's permissions, else 0666 minus the umask (mkstemp makes 0600)."""
-    try:
-        return target.stat().st_mode & 0o7777
-    except OSError:
-        mask = os.umask(0)
-        os.umask(mask)
-        return 0o666 & ~mask
-
-
-def _named(exc: OSError, path: Path) -> OSError:
-    """The same error, naming the file the user gave (not the temporary one)."""
-    return type(exc)(exc.errno, exc.strerror or str(exc), os.fspath(path))

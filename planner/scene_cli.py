@@ -3,7 +3,7 @@
 Kept out of ``planner/cli.py`` (shared by every command) so that its edits stay small. The
 scene loader (numpy, shapely) is imported only when a command runs, so that building the parser
 for ``antlink --help`` stays light. Output files are written whole or not at all
-(:func:`planner.formats.write_files`); one that cannot be written (a missing directory, no
+(:func:`planner.atomic.write_files`); one that cannot be written (a missing directory, no
 permission, a full disk) is one line naming it and exit status 1, as the CLI's contract has it
 for an output's I/O failure.
 """
@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from planner.atomic import write_files
 from planner.errors import SceneError
 from planner.formats import (
     STDIN,
@@ -24,7 +25,6 @@ from planner.formats import (
     scene_files,
     scene_text,
     sidecar_path,
-    write_files,
 )
 
 if TYPE_CHECKING:  # planner.scene imports numpy and shapely, which 'antlink --help' need not

@@ -22,6 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import planner
+from planner.atomic import write_files
 from planner.cli import main
 from planner.cspace import clearance
 from planner.geometry import tolerance
@@ -32,7 +33,6 @@ from planner.paths import (
     geojson_feature,
     nav_path,
     path_format,
-    write_atomic,
     zero_segments,
 )
 from planner.randomscene import random_scene
@@ -160,15 +160,16 @@ def test_path_format_refuses_other_extensions_naming_them_and_the_allowed(name, 
 
 
 # ------------------------------------------------------------------------- atomic files
-def test_write_atomic_replaces_the_whole_file_and_leaves_no_temporary(tmp_path):
+# planner.atomic.write_files is the one writer of scene, map and path files.
+def test_write_files_replaces_the_whole_file_and_leaves_no_temporary(tmp_path):
     f = tmp_path / "p.csv"
     f.write_text("old")
-    write_atomic(f, "new\n")
+    write_files({f: b"new\n"})
     assert f.read_text() == "new\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.csv"]
 
 
-def test_write_atomic_keeps_the_old_file_when_the_write_fails(tmp_path, monkeypatch):
+def test_write_files_keeps_the_old_file_when_the_write_fails(tmp_path, monkeypatch):
     """A full disk during the write (injected at the flush to disk): the old file stays whole
     and the temporary one is removed."""
     import errno
@@ -181,41 +182,41 @@ def test_write_atomic_keeps_the_old_file_when_the_write_fails(tmp_path, monkeypa
 
     monkeypatch.setattr(os, "fsync", full)
     with pytest.raises(OSError) as info:
-        write_atomic(f, "new content that does not fit")
+        write_files({f: b"new content that does not fit"})
     assert info.value.filename == str(f) and info.value.errno == errno.ENOSPC
     assert f.read_text() == "old content"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.csv"]
 
 
-def test_write_atomic_to_a_full_device_names_the_file(tmp_path):
+def test_write_files_to_a_full_device_names_the_file(tmp_path):
     link = tmp_path / "full.csv"
     link.symlink_to("/dev/full")
     with pytest.raises(OSError) as info:
-        write_atomic(link, "x,y\n")
+        write_files({link: b"x,y\n"})
     assert "No space" in str(info.value)
     assert Path("/dev/full").is_char_device()  # written in place, never replaced
 
 
-def test_write_atomic_into_a_missing_directory_names_the_file(tmp_path):
+def test_write_files_into_a_missing_directory_names_the_file(tmp_path):
     with pytest.raises(FileNotFoundError) as info:
-        write_atomic(tmp_path / "nope" / "p.csv", "x")
+        write_files({tmp_path / "nope" / "p.csv": b"x"})
     assert info.value.filename == str(tmp_path / "nope" / "p.csv")
 
 
-def test_write_atomic_through_a_symlink_replaces_its_target_and_keeps_the_link(tmp_path):
+def test_write_files_through_a_symlink_replaces_its_target_and_keeps_the_link(tmp_path):
     real = tmp_path / "real.csv"
     real.write_text("old")
     link = tmp_path / "link.csv"
     link.symlink_to(real)
-    write_atomic(link, "new")
+    write_files({link: b"new"})
     assert link.is_symlink() and real.read_text() == "new"
 
 
-def test_write_atomic_keeps_an_existing_files_mode(tmp_path):
+def test_write_files_keeps_an_existing_files_mode(tmp_path):
     f = tmp_path / "p.csv"
     f.write_text("old")
     f.chmod(0o640)
-    write_atomic(f, "new")
+    write_files({f: b"new"})
     assert f.stat().st_mode & 0o777 == 0o640
 
 

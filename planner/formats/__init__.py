@@ -13,17 +13,15 @@ scene once they are given.
 
 from __future__ import annotations
 
-import functools
 import json
-import os
 import re
 import sys
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from planner.atomic import write_files  # re-exported: rosmap and older callers import it here
 from planner.jsonfile import JSONFileError, decode_text, parse_json, read_limited
 
 __all__ = ["FORMATS", "WRITABLE", "STDIN", "SceneData", "format_of", "read_scene_data",
@@ -172,68 +170,6 @@ def sidecar_path(path: str | Path) -> Path:
     """Where a WKT scene's antlink fields are kept: ``FILE.wkt.json`` beside ``FILE.wkt``."""
     p = Path(path)
     return p.with_name(p.name + ".json")
-
-
-def write_files(files: Mapping[Path, bytes]) -> None:
-    """Write each file whole or not at all: into a temporary file beside it, flushed to
-    disk, then renamed over the target (so a full disk or a crash never leaves a truncated
-    file); only once every temporary file is written are they renamed. A target that is not
-    a regular file (``/dev/stdout``, a FIFO, ``/dev/full``) is written in place, and a
-    symbolic link's target is replaced, not the link.
-
-    Raises:
-        OSError: the first file that cannot be written (its ``filename`` is the target).
-    """
-    done: list[tuple[str, Path]] = []
-    try:
-        for target, data in files.items():
-            real = Path(os.path.realpath(target))
-            if real.exists() and not real.is_file():
-                _write_in_place(target, data)
-                continue
-            try:
-                fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".tmp",
-                                           dir=real.parent)
-            except OSError as exc:
-                raise OSError(exc.errno, exc.strerror, str(target)) from None
-            done.append((tmp, real))
-            try:
-                with os.fdopen(fd, "wb") as f:
-                    f.write(data)
-                    f.flush()
-                    os.fsync(f.fileno())
-                if real.exists():  # keep the permissions of the file being replaced
-                    os.chmod(tmp, real.stat().st_mode & 0o7777)
-                else:  # what open() would have made (mkstemp makes 0600)
-                    os.chmod(tmp, 0o666 & ~_umask())
-            except OSError as exc:
-                raise OSError(exc.errno, exc.strerror, str(target)) from None
-        for tmp, real in done:
-            os.replace(tmp, real)
-        done = []
-    finally:
-        for tmp, _ in done:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-
-
-@functools.cache
-def _umask() -> int:
-    """The process's umask (read once: setting it to read it is not thread-safe)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def _write_in_place(target: Path, data: bytes) -> None:
-    try:
-        with open(target, "wb") as f:
-            f.write(data)
-            f.flush()
-    except OSError as exc:
-        raise OSError(exc.errno, exc.strerror, str(target)) from None
 
 
 _OBSTACLES = re.compile(r"\bobstacles (\d+) and (\d+)")
