@@ -42,12 +42,13 @@ class PathFormatError(ValueError):
 
 
 def clean_path(points: Sequence[Sequence[float]] | np.ndarray, tol: float = 0.0) -> np.ndarray:
-    """The path without repeated consecutive points: a point at most ``tol`` from the last
-    kept one is dropped. The first point is kept and the path ends at the last point
-    exactly (if the point before it was within ``tol``, the last point takes its place).
+    """The path without repeated consecutive points: no segment is ``tol`` long or shorter.
+    A point at most ``tol`` from the last kept one is dropped, and so is a kept point at
+    most ``tol`` from the last point T; the path starts at the first point S and ends at T
+    exactly, and every dropped point is within ``tol`` of a kept one.
 
-    A path whose points all lie within ``tol`` of the first (S == T) is that one point,
-    ``(1, 2)``; an empty path stays empty ``(0, 2)``. Returns a new read-only float array.
+    When S and T are within ``tol`` (S == T) the path is that one point ``[S]``, ``(1, 2)``;
+    an empty path stays empty ``(0, 2)``. Returns a new read-only float array.
 
     Raises:
         ValueError: for points that are not ``(k, 2)`` finite numbers, or a negative ``tol``.
@@ -65,13 +66,22 @@ def clean_path(points: Sequence[Sequence[float]] | np.ndarray, tol: float = 0.0)
         out = pts.copy()
         out.setflags(write=False)
         return out
-    keep = [0]
-    for i in range(1, len(pts)):
-        if math.dist(pts[i], pts[keep[-1]]) > tol:
-            keep.append(i)
     last = len(pts) - 1
-    if keep[-1] != last and len(keep) > 1:
-        keep[-1] = last  # within tol of T: T itself, so the path ends where it should
+    keep = [0]
+    start, near_t = 1, False
+    while True:
+        for i in range(start, last):
+            if math.dist(pts[i], pts[keep[-1]]) > tol and not (
+                    near_t and math.dist(pts[i], pts[last]) <= tol):
+                keep.append(i)
+        if len(keep) == 1 or math.dist(pts[keep[-1]], pts[last]) > tol:
+            break
+        # The last kept point is within tol of T: drop it, so the path ends at T with no
+        # short segment, and look again at the points it stood for (all within 2 tol of T),
+        # keeping only those farther than tol from T as well.
+        start, near_t = keep.pop() + 1, True
+    if math.dist(pts[keep[-1]], pts[last]) > tol:
+        keep.append(last)
     out = pts[keep].copy()
     out.setflags(write=False)
     return out

@@ -97,6 +97,35 @@ def test_clean_path_property(points, repeats):
     assert clean_path(out, 0.5).tolist() == out.tolist()  # idempotent
 
 
+def test_clean_path_re_checks_the_point_before_t():
+    """The kept point before T within tol of T goes, not just replaced by T."""
+    assert clean_path([(0, 0), (1.5, 0), (2.4, 0)], 1.0).tolist() == [[0, 0], [2.4, 0]]
+    assert clean_path([(0, 0), (5, 0), (5.9, 0), (4.1, 0)], 1.0).tolist() == \
+        [[0, 0], [5.9, 0], [4.1, 0]]
+
+
+_coord = st.floats(-4.0, 4.0, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(_coord, _coord), min_size=2, max_size=12),
+       st.floats(0.0, 2.0, allow_nan=False))
+def test_clean_path_property_on_float_points(raw, tol):
+    """Any float path: no segment of tol or shorter, S and T exactly, and every dropped
+    point within tol of a kept one; S and T within tol (S == T) give the one point [S]."""
+    out = clean_path(raw, tol)
+    s, t = raw[0], raw[-1]
+    assert tuple(out[0]) == s
+    if math.dist(s, t) <= tol and len(out) == 1:
+        assert out.tolist() == [list(s)]
+        return
+    assert len(out) >= 2 and tuple(out[-1]) == t
+    assert zero_segments(out, tol) == 0
+    kept = [tuple(p) for p in out.tolist()]
+    assert all(min(math.dist(p, k) for k in kept) <= tol for p in raw)
+    assert clean_path(out, tol).tolist() == out.tolist()  # idempotent
+
+
 def test_the_papers_colony_path_had_3_zero_length_segments_of_7_and_now_none():
     r = planner.plan("paper")
     raw = r.data["aco"]["path"]
