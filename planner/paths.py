@@ -32,11 +32,6 @@ PATH_FORMATS: dict[str, str] = {".csv": "csv", ".geojson": "geojson", ".json": "
                                 ".yaml": "nav_path", ".yml": "nav_path"}
 """File name extension -> format (``--path-out``)."""
 
-RELATIVE_TOLERANCE = 1e-9
-"""Two consecutive points closer than this times the scene's size are the same point (as in
-planner.geometry.tolerance)."""
-
-
 class PathFormatError(ValueError):
     """A path file name whose extension names no path format (one line)."""
 
