@@ -286,7 +286,8 @@ def _solve(args: argparse.Namespace) -> int:
         return _write_failed(args.path_out, "no such directory")  # before a long run
     scene = load_scene(args.scene, radius=args.radius, start=args.start, target=args.target,
                        **map_options(args))
-    solution = solve(scene, colony_params_from_args(args), colony=args.colony)
+    params = colony_params_from_args(args)
+    solution = solve(scene, params, colony=args.colony)
     result, route = solution.data, solution.prepared.route
     if not route.reachable:
         _print_result(args, result)
@@ -298,7 +299,7 @@ def _solve(args: argparse.Namespace) -> int:
         from planner.api import result_from_solution
 
         try:
-            result_from_solution(solution, colony_params_from_args(args)).save(
+            result_from_solution(solution, params).save(
                 args.path_out, which, frame_id=args.frame_id)
         except OSError as exc:  # a full disk, a read-only directory: the user's file, exit 1
             return _write_failed(args.path_out, exc.strerror or str(exc))
