@@ -1,7 +1,9 @@
 """The ``antlink`` command: ``solve`` a scene, ``bench`` / ``sweep`` the colonies, ``serve``.
 
-Exit codes: 0 ok, 1 internal error (a bug; one line, ``--debug`` for the traceback), 2 invalid
-input (flags, scene file, config: one line on stderr), 3 no path from S to T.
+Exit codes: 0 ok, 1 internal error (a bug; one line, ``--debug`` for the traceback) or an
+output file that cannot be written (``solve --path-out``, ``convert``, ``scenes new --out``:
+one line naming it, :func:`cannot_write`), 2 invalid input (flags, scene file, config: one line
+on stderr), 3 no path from S to T.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from planner.errors import SceneError  # not planner.scene: --help must not impo
 
 EXIT_OK = 0
 EXIT_BUG = 1
+EXIT_OUTPUT = 1
+"""An output file cannot be written (an I/O failure, not invalid input)."""
 EXIT_INVALID = 2
 EXIT_NO_PATH = 3
 
@@ -283,7 +287,7 @@ def _solve(args: argparse.Namespace) -> int:
 
     which = _path_request(args)
     if args.path_out and not os.path.isdir(os.path.dirname(args.path_out) or "."):
-        return _write_failed(args.path_out, "no such directory")  # before a long run
+        return cannot_write(args.path_out, "no such directory")  # before a long run
     scene = load_scene(args.scene, radius=args.radius, start=args.start, target=args.target,
                        **map_options(args))
     params = colony_params_from_args(args)
@@ -302,15 +306,21 @@ def _solve(args: argparse.Namespace) -> int:
             result_from_solution(solution, params).save(
                 args.path_out, which, frame_id=args.frame_id)
         except OSError as exc:  # a full disk, a read-only directory: the user's file, exit 1
-            return _write_failed(args.path_out, exc.strerror or str(exc))
+            return cannot_write(args.path_out, exc)
     _print_result(args, result)
     return EXIT_OK
 
 
-def _write_failed(path: str, why: str) -> int:
-    print(f"antlink: error: cannot write {_clip(_one_line(path))}: {_one_line(why)}",
-          file=sys.stderr)
-    return EXIT_BUG
+def cannot_write(path: str | os.PathLike[str], why: str | OSError) -> int:
+    """One line for an output file that cannot be written, ``antlink: error: PATH: cannot
+    write: WHY``, and :data:`EXIT_OUTPUT`. An OSError that names its file names PATH (a ROS
+    map's PGM, a WKT file's sidecar), else ``path`` is the output given."""
+    if isinstance(why, OSError):
+        path = why.filename if why.filename is not None else path
+        why = why.strerror or str(why)
+    print(f"antlink: error: {_clip(_one_line(os.fspath(path)))}: cannot write: "
+          f"{_one_line(why)}", file=sys.stderr)
+    return EXIT_OUTPUT
 
 
 def _print_result(args: argparse.Namespace, result: dict[str, Any]) -> None:

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from planner.atomic import write_files
+from planner.cli import cannot_write
 from planner.errors import SceneError
 from planner.formats import (
     STDIN,
@@ -31,10 +32,8 @@ if TYPE_CHECKING:  # planner.scene imports numpy and shapely, which 'antlink --h
     from planner.scene import Scene
 
 __all__ = ["add_map_arguments", "add_convert_arguments", "add_scenes_arguments",
-           "map_options", "run_convert", "run_scenes", "EXIT_OUTPUT"]
+           "map_options", "run_convert", "run_scenes"]
 
-EXIT_OUTPUT = 1
-"""Exit status when an output file cannot be written."""
 _DEFAULT_MAX_CELLS = 4_000_000  # planner.formats.rosmap.MAX_CELLS, without importing numpy
 
 
@@ -142,13 +141,6 @@ def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
     write_files(files)
 
 
-def _cannot_write(exc: OSError, fallback: str) -> int:
-    """One line for an output that cannot be written, and exit status 1."""
-    name = exc.filename if exc.filename is not None else fallback
-    print(f"antlink: error: {name}: cannot write: {exc.strerror or exc}", file=sys.stderr)
-    return EXIT_OUTPUT
-
-
 def _input_resolution(name: str) -> float | None:
     """The resolution of the input when it is a ROS map (kept on a map -> map conversion)."""
     from planner.scene import scene_path
@@ -176,7 +168,7 @@ def run_convert(args: argparse.Namespace) -> int:
     try:
         _write(scene, args.output, fmt, source=scene.source)
     except OSError as exc:
-        return _cannot_write(exc, args.output)
+        return cannot_write(args.output, exc)
     if args.output != "-":
         also = f" and {sidecar_path(args.output).name}" if fmt == "wkt" else ""
         print(f"wrote {args.output}{also} ({fmt}): {len(scene.obstacles)} obstacles",
@@ -201,7 +193,7 @@ def _write_map(scene: Scene, args: argparse.Namespace) -> int:
     try:
         image = write_map(scene, out, resolution, max_cells=max_cells)
     except OSError as exc:
-        return _cannot_write(exc, args.output)
+        return cannot_write(args.output, exc)
     try:
         back = load_scene(out, max_cells=max_cells)
     except SceneError as exc:
@@ -245,7 +237,7 @@ def _new(args: argparse.Namespace) -> int:
     try:
         _write(scene, args.out or "-", fmt)
     except OSError as exc:
-        return _cannot_write(exc, args.out)
+        return cannot_write(args.out or "-", exc)
     if args.out:
         print(f"wrote {args.out} ({fmt}): {scene.name}, {len(scene.obstacles)} obstacles",
               file=sys.stderr)

@@ -403,8 +403,8 @@ def test_an_unwritable_path_file_is_one_line_naming_it_and_exit_1(target, tmp_pa
     f = tmp_path / target
     assert main(["solve", "paper", "--path-out", str(f)]) == 1
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and str(f) in err and "Traceback" not in err, err
-    assert "bug" not in err
+    assert len(err.splitlines()) == 1 and f"{f}: cannot write: " in err, err
+    assert "bug" not in err and "Traceback" not in err
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
