@@ -24,9 +24,9 @@ from planner.paths import (
     csv_text,
     geojson_feature,
     nav_path,
+    path_file_text,
     path_format,
     path_properties,
-    path_text,
 )
 from planner.scene import Scene, load_scene
 
@@ -166,8 +166,10 @@ class Result:
             OSError: the file cannot be written (naming it).
         """
         fmt = path_format(filename)
-        text = path_text(self._drawable(which), fmt, properties=self._properties(which),
-                         frame_id=frame_id)
+        text = path_file_text(self._drawable(which), fmt, scene_name=self.scene.name,
+                              bounds=self.scene.bounds, which=which,
+                              length=self.length_of(which), radius=self.scene.radius,
+                              frame_id=frame_id)
         path = Path(filename)
         write_files({path: text.encode("utf-8")})
         return path

@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = ["PATH_KINDS", "PATH_FORMATS", "PathFormatError", "clean_path", "zero_segments",
            "csv_text", "geojson_feature", "path_properties", "nav_path", "yaw_quaternion",
-           "nav_path_yaml", "path_format", "path_text"]
+           "nav_path_yaml", "path_format", "path_text", "path_file_text"]
 
 PATH_KINDS = ("colony", "dijkstra", "global")
 """Which path to write: the colony's best, the Dijkstra route's, the exact global optimum."""
@@ -190,3 +190,21 @@ def path_text(points: Sequence[Sequence[float]] | np.ndarray, fmt: str, *,
     if fmt == "nav_path":
         return nav_path_yaml(nav_path(points, frame_id))
     raise ValueError(f"unknown path format {fmt!r} (expected csv, geojson or nav_path)")
+
+
+def path_file_text(points: Sequence[Sequence[float]] | np.ndarray, fmt: str, *, scene_name: str,
+                   bounds: Sequence[float], which: str, length: float, radius: float,
+                   frame_id: str = "map") -> str:
+    """The text of a path file as every front end writes it (``Result.save``, ``antlink solve
+    --path-out``, the viewer's downloads): ``points`` cleaned at the scene's tolerance
+    (``planner.geometry.tolerance(bounds)``), then :func:`path_text` with the
+    :func:`path_properties` of ``scene_name``, ``which``, ``length`` and ``radius``.
+
+    Raises:
+        ValueError: an empty path (no path from S to T), an unknown ``fmt``, bad points.
+    """
+    from planner.geometry import tolerance  # shapely: only when a file is written
+
+    return path_text(clean_path(points, tolerance(bounds)), fmt,
+                     properties=path_properties(scene_name, which, length, radius),
+                     frame_id=frame_id)

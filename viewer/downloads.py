@@ -10,8 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from planner.geometry import tolerance
-from planner.paths import clean_path, path_properties, path_text
+from planner.paths import path_file_text
 
 if TYPE_CHECKING:
     from viewer.session import Session
@@ -67,8 +66,8 @@ def path_file(s: Session, which: str, button: str) -> tuple[str, bytes]:
     fmt, suffix = FORMATS[button]
     points, length = current_path(s, which)
     scene = s.scene
-    text = path_text(clean_path(points, tolerance(scene.bounds)), fmt,
-                     properties=path_properties(scene.name, which, length, scene.radius))
+    text = path_file_text(points, fmt, scene_name=scene.name, bounds=scene.bounds, which=which,
+                          length=length, radius=scene.radius)
     stem = re.sub(r"[^A-Za-z0-9._-]+", "_", scene.name).strip("._") or "scene"
     return f"{stem}-{which}-path{suffix}", text.encode("utf-8")
 
