@@ -217,13 +217,14 @@ def test_write_files_keeps_the_old_file_when_the_write_fails(tmp_path, monkeypat
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.csv"]
 
 
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
 def test_write_files_to_a_full_device_names_the_file(tmp_path):
     link = tmp_path / "full.csv"
     link.symlink_to("/dev/full")
     with pytest.raises(OSError) as info:
         write_files({link: b"x,y\n"})
-    assert "No space" in str(info.value)
-    assert Path("/dev/full").is_char_device()  # written in place, never replaced
+    assert "No space" in str(info.value) and info.value.filename == str(link)
+    assert link.is_symlink()  # the device written in place, the link not replaced by a file
 
 
 def test_write_files_into_a_missing_directory_names_the_file(tmp_path):
