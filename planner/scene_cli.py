@@ -98,8 +98,6 @@ def add_scenes_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _output_format(out: str, given: str | None) -> str:
-    from planner.scene import SceneError
-
     if given is not None:
         return given
     fmt = format_of(out) if out != "-" else "json"
@@ -127,8 +125,6 @@ def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
         SceneError: ``out`` is the input file or a directory (invalid input).
         OSError: a file that cannot be written.
     """
-    from planner.scene import SceneError
-
     if out == "-":
         sys.stdout.write(scene_text(scene, fmt))
         return
@@ -225,7 +221,6 @@ def run_scenes(args: argparse.Namespace) -> int:
 
 def _new(args: argparse.Namespace) -> int:
     from planner.randomscene import random_scene
-    from planner.scene import SceneError
 
     if args.random is None:
         raise SceneError("antlink scenes new: give --random N (a random scene of N "
