@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from planner.atomic import write_files
 from planner.params import PARAMS_BY_NAME, ColonyParams, GridValue
 from planner.paths import (
     PATH_KINDS,
@@ -23,10 +24,9 @@ from planner.paths import (
     csv_text,
     geojson_feature,
     nav_path,
+    path_file_text,
     path_format,
     path_properties,
-    path_text,
-    write_atomic,
 )
 from planner.scene import Scene, load_scene
 
@@ -166,9 +166,13 @@ class Result:
             OSError: the file cannot be written (naming it).
         """
         fmt = path_format(filename)
-        text = path_text(self._drawable(which), fmt, properties=self._properties(which),
-                         frame_id=frame_id)
-        return write_atomic(filename, text)
+        text = path_file_text(self._drawable(which), fmt, scene_name=self.scene.name,
+                              bounds=self.scene.bounds, which=which,
+                              length=self.length_of(which), radius=self.scene.radius,
+                              frame_id=frame_id)
+        path = Path(filename)
+        write_files({path: text.encode("utf-8")})
+        return path
 
     def plot(self, ax: Any = None) -> Any:
         """Draw the scene's obstacles (and their outline grown by the robot radius), the

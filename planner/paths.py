@@ -7,7 +7,7 @@ that vertex (the paper's colony path has 3 zero-length segments out of 7). A pat
 computes its heading from consecutive points, so a zero-length segment has none.
 :func:`clean_path` removes them; every writer here writes cleaned paths only.
 
-Pure functions (numpy, PyYAML), plus :func:`write_atomic` for files.
+Pure functions (numpy, PyYAML); files are written by :func:`planner.atomic.write_files`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -24,7 +23,7 @@ import numpy as np
 
 __all__ = ["PATH_KINDS", "PATH_FORMATS", "PathFormatError", "clean_path", "zero_segments",
            "csv_text", "geojson_feature", "path_properties", "nav_path", "yaw_quaternion",
-           "nav_path_yaml", "path_format", "path_text", "write_atomic"]
+           "nav_path_yaml", "path_format", "path_text", "path_file_text"]
 
 PATH_KINDS = ("colony", "dijkstra", "global")
 """Which path to write: the colony's best, the Dijkstra route's, the exact global optimum."""
@@ -33,22 +32,18 @@ PATH_FORMATS: dict[str, str] = {".csv": "csv", ".geojson": "geojson", ".json": "
                                 ".yaml": "nav_path", ".yml": "nav_path"}
 """File name extension -> format (``--path-out``)."""
 
-RELATIVE_TOLERANCE = 1e-9
-"""Two consecutive points closer than this times the scene's size are the same point (as in
-planner.geometry.tolerance)."""
-
-
 class PathFormatError(ValueError):
     """A path file name whose extension names no path format (one line)."""
 
 
 def clean_path(points: Sequence[Sequence[float]] | np.ndarray, tol: float = 0.0) -> np.ndarray:
-    """The path without repeated consecutive points: a point at most ``tol`` from the last
-    kept one is dropped. The first point is kept and the path ends at the last point
-    exactly (if the point before it was within ``tol``, the last point takes its place).
+    """The path without repeated consecutive points: no segment is ``tol`` long or shorter.
+    A point at most ``tol`` from the last kept one is dropped, and so is a kept point at
+    most ``tol`` from the last point T; the path starts at the first point S and ends at T
+    exactly, and every dropped point is within ``tol`` of a kept one.
 
-    A path whose points all lie within ``tol`` of the first (S == T) is that one point,
-    ``(1, 2)``; an empty path stays empty ``(0, 2)``. Returns a new read-only float array.
+    When S and T are within ``tol`` (S == T) the path is that one point ``[S]``, ``(1, 2)``;
+    an empty path stays empty ``(0, 2)``. Returns a new read-only float array.
 
     Raises:
         ValueError: for points that are not ``(k, 2)`` finite numbers, or a negative ``tol``.
@@ -66,13 +61,22 @@ def clean_path(points: Sequence[Sequence[float]] | np.ndarray, tol: float = 0.0)
         out = pts.copy()
         out.setflags(write=False)
         return out
-    keep = [0]
-    for i in range(1, len(pts)):
-        if math.dist(pts[i], pts[keep[-1]]) > tol:
-            keep.append(i)
     last = len(pts) - 1
-    if keep[-1] != last and len(keep) > 1:
-        keep[-1] = last  # within tol of T: T itself, so the path ends where it should
+    keep = [0]
+    start, near_t = 1, False
+    while True:
+        for i in range(start, last):
+            if math.dist(pts[i], pts[keep[-1]]) > tol and not (
+                    near_t and math.dist(pts[i], pts[last]) <= tol):
+                keep.append(i)
+        if len(keep) == 1 or math.dist(pts[keep[-1]], pts[last]) > tol:
+            break
+        # The last kept point is within tol of T: drop it, so the path ends at T with no
+        # short segment, and look again at the points it stood for (all within 2 tol of T),
+        # keeping only those farther than tol from T as well.
+        start, near_t = keep.pop() + 1, True
+    if math.dist(pts[keep[-1]], pts[last]) > tol:
+        keep.append(last)
     out = pts[keep].copy()
     out.setflags(write=False)
     return out
@@ -188,57 +192,19 @@ def path_text(points: Sequence[Sequence[float]] | np.ndarray, fmt: str, *,
     raise ValueError(f"unknown path format {fmt!r} (expected csv, geojson or nav_path)")
 
 
-def write_atomic(filename: str | os.PathLike[str], text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``filename`` so that it is either the whole new file or
-    left as it was: a temporary file in the same directory, flushed to disk, then renamed
-    over it (``os.replace``). A file that exists and is not a regular file (a device, a
-    pipe: ``/dev/stdout``) is written in place, never replaced. New files get the usual
-    permissions (0666 minus the umask).
+def path_file_text(points: Sequence[Sequence[float]] | np.ndarray, fmt: str, *, scene_name: str,
+                   bounds: Sequence[float], which: str, length: float, radius: float,
+                   frame_id: str = "map") -> str:
+    """The text of a path file as every front end writes it (``Result.save``, ``antlink solve
+    --path-out``, the viewer's downloads): ``points`` cleaned at the scene's tolerance
+    (``planner.geometry.tolerance(bounds)``), then :func:`path_text` with the
+    :func:`path_properties` of ``scene_name``, ``which``, ``length`` and ``radius``.
 
     Raises:
-        OSError: with ``filename`` set, when the directory is missing or not writable, the
-            disk is full, ...; the temporary file is removed.
+        ValueError: an empty path (no path from S to T), an unknown ``fmt``, bad points.
     """
-    path = Path(filename)
-    data = text.encode("utf-8")
-    target = Path(os.path.realpath(path)) if path.is_symlink() else path
-    if target.exists() and not target.is_file():
-        with open(target, "wb") as f:  # a device or a pipe: nothing to be atomic about
-            f.write(data)
-        return path
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                                   dir=target.parent)
-    except OSError as exc:
-        raise _named(exc, path) from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            os.fchmod(f.fileno(), _mode(target))
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException as exc:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(exc, OSError):
-            raise _named(exc, path) from None
-        raise
-    return path
+    from planner.geometry import tolerance  # shapely: only when a file is written
 
-
-def _mode(target: Path) -> int:
-    """An existing file's permissions, else 0666 minus the umask (mkstemp makes 0600)."""
-    try:
-        return target.stat().st_mode & 0o7777
-    except OSError:
-        mask = os.umask(0)
-        os.umask(mask)
-        return 0o666 & ~mask
-
-
-def _named(exc: OSError, path: Path) -> OSError:
-    """The same error, naming the file the user gave (not the temporary one)."""
-    return type(exc)(exc.errno, exc.strerror or str(exc), os.fspath(path))
+    return path_text(clean_path(points, tolerance(bounds)), fmt,
+                     properties=path_properties(scene_name, which, length, radius),
+                     frame_id=frame_id)

@@ -3,7 +3,7 @@
 Kept out of ``planner/cli.py`` (shared by every command) so that its edits stay small. The
 scene loader (numpy, shapely) is imported only when a command runs, so that building the parser
 for ``antlink --help`` stays light. Output files are written whole or not at all
-(:func:`planner.formats.write_files`); one that cannot be written (a missing directory, no
+(:func:`planner.atomic.write_files`); one that cannot be written (a missing directory, no
 permission, a full disk) is one line naming it and exit status 1, as the CLI's contract has it
 for an output's I/O failure.
 """
@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from planner.atomic import write_files
+from planner.cli import cannot_write
 from planner.errors import SceneError
 from planner.formats import (
     STDIN,
@@ -24,17 +26,14 @@ from planner.formats import (
     scene_files,
     scene_text,
     sidecar_path,
-    write_files,
 )
 
 if TYPE_CHECKING:  # planner.scene imports numpy and shapely, which 'antlink --help' need not
     from planner.scene import Scene
 
 __all__ = ["add_map_arguments", "add_convert_arguments", "add_scenes_arguments",
-           "map_options", "run_convert", "run_scenes", "EXIT_OUTPUT"]
+           "map_options", "run_convert", "run_scenes"]
 
-EXIT_OUTPUT = 1
-"""Exit status when an output file cannot be written."""
 _DEFAULT_MAX_CELLS = 4_000_000  # planner.formats.rosmap.MAX_CELLS, without importing numpy
 
 
@@ -99,8 +98,6 @@ def add_scenes_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _output_format(out: str, given: str | None) -> str:
-    from planner.scene import SceneError
-
     if given is not None:
         return given
     fmt = format_of(out) if out != "-" else "json"
@@ -128,8 +125,6 @@ def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
         SceneError: ``out`` is the input file or a directory (invalid input).
         OSError: a file that cannot be written.
     """
-    from planner.scene import SceneError
-
     if out == "-":
         sys.stdout.write(scene_text(scene, fmt))
         return
@@ -140,13 +135,6 @@ def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
         if target.is_dir():
             raise SceneError(f"{target}: is a directory")
     write_files(files)
-
-
-def _cannot_write(exc: OSError, fallback: str) -> int:
-    """One line for an output that cannot be written, and exit status 1."""
-    name = exc.filename if exc.filename is not None else fallback
-    print(f"antlink: error: {name}: cannot write: {exc.strerror or exc}", file=sys.stderr)
-    return EXIT_OUTPUT
 
 
 def _input_resolution(name: str) -> float | None:
@@ -176,7 +164,7 @@ def run_convert(args: argparse.Namespace) -> int:
     try:
         _write(scene, args.output, fmt, source=scene.source)
     except OSError as exc:
-        return _cannot_write(exc, args.output)
+        return cannot_write(args.output, exc)
     if args.output != "-":
         also = f" and {sidecar_path(args.output).name}" if fmt == "wkt" else ""
         print(f"wrote {args.output}{also} ({fmt}): {len(scene.obstacles)} obstacles",
@@ -201,7 +189,7 @@ def _write_map(scene: Scene, args: argparse.Namespace) -> int:
     try:
         image = write_map(scene, out, resolution, max_cells=max_cells)
     except OSError as exc:
-        return _cannot_write(exc, args.output)
+        return cannot_write(args.output, exc)
     try:
         back = load_scene(out, max_cells=max_cells)
     except SceneError as exc:
@@ -233,7 +221,6 @@ def run_scenes(args: argparse.Namespace) -> int:
 
 def _new(args: argparse.Namespace) -> int:
     from planner.randomscene import random_scene
-    from planner.scene import SceneError
 
     if args.random is None:
         raise SceneError("antlink scenes new: give --random N (a random scene of N "
@@ -245,7 +232,7 @@ def _new(args: argparse.Namespace) -> int:
     try:
         _write(scene, args.out or "-", fmt)
     except OSError as exc:
-        return _cannot_write(exc, args.out)
+        return cannot_write(args.out or "-", exc)
     if args.out:
         print(f"wrote {args.out} ({fmt}): {scene.name}, {len(scene.obstacles)} obstacles",
               file=sys.stderr)

@@ -22,6 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import planner
+from planner.atomic import write_files
 from planner.cli import main
 from planner.cspace import clearance
 from planner.geometry import tolerance
@@ -32,7 +33,6 @@ from planner.paths import (
     geojson_feature,
     nav_path,
     path_format,
-    write_atomic,
     zero_segments,
 )
 from planner.randomscene import random_scene
@@ -95,6 +95,35 @@ def test_clean_path_property(points, repeats):
     assert [tuple(p) for p in out.tolist()] == distinct[:len(out) - 1] + [raw[-1]] \
         or len(out) == 1
     assert clean_path(out, 0.5).tolist() == out.tolist()  # idempotent
+
+
+def test_clean_path_re_checks_the_point_before_t():
+    """The kept point before T within tol of T goes, not just replaced by T."""
+    assert clean_path([(0, 0), (1.5, 0), (2.4, 0)], 1.0).tolist() == [[0, 0], [2.4, 0]]
+    assert clean_path([(0, 0), (5, 0), (5.9, 0), (4.1, 0)], 1.0).tolist() == \
+        [[0, 0], [5.9, 0], [4.1, 0]]
+
+
+_coord = st.floats(-4.0, 4.0, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(_coord, _coord), min_size=2, max_size=12),
+       st.floats(0.0, 2.0, allow_nan=False))
+def test_clean_path_property_on_float_points(raw, tol):
+    """Any float path: no segment of tol or shorter, S and T exactly, and every dropped
+    point within tol of a kept one; S and T within tol (S == T) give the one point [S]."""
+    out = clean_path(raw, tol)
+    s, t = raw[0], raw[-1]
+    assert tuple(out[0]) == s
+    if math.dist(s, t) <= tol and len(out) == 1:
+        assert out.tolist() == [list(s)]
+        return
+    assert len(out) >= 2 and tuple(out[-1]) == t
+    assert zero_segments(out, tol) == 0
+    kept = [tuple(p) for p in out.tolist()]
+    assert all(min(math.dist(p, k) for k in kept) <= tol for p in raw)
+    assert clean_path(out, tol).tolist() == out.tolist()  # idempotent
 
 
 def test_the_papers_colony_path_had_3_zero_length_segments_of_7_and_now_none():
@@ -160,15 +189,16 @@ def test_path_format_refuses_other_extensions_naming_them_and_the_allowed(name, 
 
 
 # ------------------------------------------------------------------------- atomic files
-def test_write_atomic_replaces_the_whole_file_and_leaves_no_temporary(tmp_path):
+# planner.atomic.write_files is the one writer of scene, map and path files.
+def test_write_files_replaces_the_whole_file_and_leaves_no_temporary(tmp_path):
     f = tmp_path / "p.csv"
     f.write_text("old")
-    write_atomic(f, "new\n")
+    write_files({f: b"new\n"})
     assert f.read_text() == "new\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.csv"]
 
 
-def test_write_atomic_keeps_the_old_file_when_the_write_fails(tmp_path, monkeypatch):
+def test_write_files_keeps_the_old_file_when_the_write_fails(tmp_path, monkeypatch):
     """A full disk during the write (injected at the flush to disk): the old file stays whole
     and the temporary one is removed."""
     import errno
@@ -181,41 +211,42 @@ def test_write_atomic_keeps_the_old_file_when_the_write_fails(tmp_path, monkeypa
 
     monkeypatch.setattr(os, "fsync", full)
     with pytest.raises(OSError) as info:
-        write_atomic(f, "new content that does not fit")
+        write_files({f: b"new content that does not fit"})
     assert info.value.filename == str(f) and info.value.errno == errno.ENOSPC
     assert f.read_text() == "old content"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.csv"]
 
 
-def test_write_atomic_to_a_full_device_names_the_file(tmp_path):
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_write_files_to_a_full_device_names_the_file(tmp_path):
     link = tmp_path / "full.csv"
     link.symlink_to("/dev/full")
     with pytest.raises(OSError) as info:
-        write_atomic(link, "x,y\n")
-    assert "No space" in str(info.value)
-    assert Path("/dev/full").is_char_device()  # written in place, never replaced
+        write_files({link: b"x,y\n"})
+    assert "No space" in str(info.value) and info.value.filename == str(link)
+    assert link.is_symlink()  # the device written in place, the link not replaced by a file
 
 
-def test_write_atomic_into_a_missing_directory_names_the_file(tmp_path):
+def test_write_files_into_a_missing_directory_names_the_file(tmp_path):
     with pytest.raises(FileNotFoundError) as info:
-        write_atomic(tmp_path / "nope" / "p.csv", "x")
+        write_files({tmp_path / "nope" / "p.csv": b"x"})
     assert info.value.filename == str(tmp_path / "nope" / "p.csv")
 
 
-def test_write_atomic_through_a_symlink_replaces_its_target_and_keeps_the_link(tmp_path):
+def test_write_files_through_a_symlink_replaces_its_target_and_keeps_the_link(tmp_path):
     real = tmp_path / "real.csv"
     real.write_text("old")
     link = tmp_path / "link.csv"
     link.symlink_to(real)
-    write_atomic(link, "new")
+    write_files({link: b"new"})
     assert link.is_symlink() and real.read_text() == "new"
 
 
-def test_write_atomic_keeps_an_existing_files_mode(tmp_path):
+def test_write_files_keeps_an_existing_files_mode(tmp_path):
     f = tmp_path / "p.csv"
     f.write_text("old")
     f.chmod(0o640)
-    write_atomic(f, "new")
+    write_files({f: b"new"})
     assert f.stat().st_mode & 0o777 == 0o640
 
 
@@ -373,8 +404,8 @@ def test_an_unwritable_path_file_is_one_line_naming_it_and_exit_1(target, tmp_pa
     f = tmp_path / target
     assert main(["solve", "paper", "--path-out", str(f)]) == 1
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and str(f) in err and "Traceback" not in err, err
-    assert "bug" not in err
+    assert len(err.splitlines()) == 1 and f"{f}: cannot write: " in err, err
+    assert "bug" not in err and "Traceback" not in err
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
