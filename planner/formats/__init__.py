@@ -26,7 +26,7 @@ from planner.jsonfile import JSONFileError, decode_text, parse_json, read_limite
 
 __all__ = ["FORMATS", "WRITABLE", "STDIN", "SceneData", "format_of", "read_scene_data",
            "read_scene_bytes", "read_stdin", "scene_text", "scene_files", "sidecar_path",
-           "write_files", "relabel", "missing_point"]
+           "write_files", "relabel"]
 
 FORMATS = ("json", "geojson", "wkt", "rosmap")
 WRITABLE = ("json", "geojson", "wkt")
@@ -58,14 +58,6 @@ def format_of(path: str | Path, head: bytes | None = None) -> str | None:
     if re.search(rb"(?m)^\s*image\s*:", head):
         return "rosmap"
     return "wkt"
-
-
-def missing_point(src: str, role: str, where: str) -> Exception:
-    """The one line for a scene file without S or T when no ``--start``/``--target`` gave it."""
-    from planner.scene import SceneError
-
-    flag = "--start" if role == "start" else "--target"
-    return SceneError(f"{src}: no {role}: {where}, or give {flag} X Y")
 
 
 def read_scene_data(path: str | Path, *, unknown: str | None = None,
