@@ -237,9 +237,10 @@ def test_resume_skips_stored_runs(tmp_path, paper_scenes):
 
 
 def _sweep_process(out, *extra: str) -> subprocess.Popen:
-    # 400 iterations: enough work (~0.5 s on 2 workers) that the study cannot finish between
-    # two polls of _wait_for_some_runs (40 did, once the colony and the route got faster).
-    cmd = [sys.executable, "-m", "planner.cli", "sweep", "paper", "--iterations", "400",
+    # 4000 iterations: enough work (~50 ms a run, ~0.6 s on 2 workers) that the study cannot
+    # finish between two polls of _wait_for_some_runs (400 did: 5 ms a run, once the colony
+    # and the route got faster; 40 before that).
+    cmd = [sys.executable, "-m", "planner.cli", "sweep", "paper", "--iterations", "4000",
            "--ants", "8", "--alpha", "0.5", "1.2", "2", "--seeds", "8", "--workers", "2",
            "--task-seconds", "0.05", "--no-report", "--out", str(out), *extra]
     # own process group: the kill reaches the pool's workers too, as a lost machine would
