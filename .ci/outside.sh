@@ -7,7 +7,8 @@
 #    3.13), each repaired to a manylinux tag with auditwheel;
 # 2. for every such Python: a fresh venv in a temporary directory, `pip install` of the
 #    repaired wheel alone, then from an EMPTY directory the user checks (check_* below);
-# 3. once more on the lowest dependency versions the wheel declares (uv, lowest-direct);
+# 3. again on the lowest dependency versions the wheel declares (uv, lowest-direct), on the
+#    oldest and the newest Python found;
 # 4. the sdist: unpacked, installed in a fresh venv with its test extra; its test suite
 #    collects with no error and a few files pass against the installed package.
 #
@@ -26,7 +27,8 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# Nothing of the checkout may leak into the installs: no venv, no path, no prompts; the
+# Nothing of the checkout may leak into the installs: no venv, no path, no prompts (and
+# python -I where the current folder, the checkout, would be on sys.path); the
 # viewer's user scenes go to the temporary directory.
 unset VIRTUAL_ENV PYTHONPATH PYTHONHOME
 export PIP_NO_INPUT=1 PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_PROGRESS_BAR=off
@@ -65,7 +67,8 @@ find_python() {
 setup_tools() {
   step "tools: build, auditwheel, patchelf, uv (in $WORK/tools)"
   python3 -m venv "$WORK/tools"
-  "$WORK/tools/bin/pip" install -q "build>=1.2" "auditwheel>=6.1" "patchelf>=0.17" "uv>=0.5"
+  "$WORK/tools/bin/pip" install -q "build>=1.2" "auditwheel>=6.1" "patchelf>=0.17" "uv>=0.5" \
+    >"$WORK/tools.log" 2>&1 || { cat "$WORK/tools.log"; die "installing the tools"; }
   TOOLS="$WORK/tools/bin"
   VERSION=$("$TOOLS/python" -c "import re, sys; print(re.search(r'__version__ = \"(.+)\"', \
 open(sys.argv[1]).read()).group(1))" "$REPO/planner/_version.py")
@@ -95,7 +98,7 @@ check_sdist_contents() {
 import sys, tarfile
 sdist, tracked = sys.argv[1:]
 with tarfile.open(sdist) as tar:
-    names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
+    names = {m.name.split("/", 1)[1] for m in tar.getmembers() if "/" in m.name and m.isfile()}
 need = {"LICENSE", "README.md", "pyproject.toml", "planner/__init__.py", "planner/_kernel.c",
         "planner/py.typed", "planner/formats/__init__.py", "viewer/app.py", "scenes/paper.json",
         "scenes/warehouse.yaml", "scenes/warehouse.pgm", "tests/conftest.py", "tests/helpers.py",
@@ -118,8 +121,8 @@ build_wheel() {
   step "wheel for $tag: built from the sdist, auditwheel repair"
   "$TOOLS/uv" build -q --wheel --python "$py" --out-dir "$raw" "$SDIST" >"$WORK/wheel-$tag.log" 2>&1 \
     || { tail -20 "$WORK/wheel-$tag.log"; die "building the wheel for $tag"; }
-  "$TOOLS/auditwheel" show "$raw"/*.whl | tr '\n' ' ' | sed 's/  */ /g'; echo
-  "$TOOLS/auditwheel" repair -q --wheel-dir "$WORK/wheels/$tag" "$raw"/*.whl \
+  "$TOOLS/auditwheel" show "$raw"/*.whl 2>&1 | grep -v '^INFO' | tr '\n' ' ' | sed 's/  */ /g'; echo
+  PATH="$TOOLS:$PATH" "$TOOLS/auditwheel" repair --wheel-dir "$WORK/wheels/$tag" "$raw"/*.whl \
     >"$WORK/repair-$tag.log" 2>&1 || { tail -20 "$WORK/repair-$tag.log"; die "auditwheel repair"; }
   WHEEL=$(ls "$WORK/wheels/$tag"/*.whl)
   case "$(basename "$WHEEL")" in
@@ -132,7 +135,7 @@ build_wheel() {
 check_wheel_contents() {
   "$TOOLS/python" - "$1" <<'EOF'
 import sys, zipfile
-names = set(zipfile.ZipFile(sys.argv[1]).namelist())
+names = {n for n in zipfile.ZipFile(sys.argv[1]).namelist() if not n.endswith("/")}
 need = ["planner/__init__.py", "planner/_version.py", "planner/py.typed",
         "planner/formats/__init__.py", "planner/formats/rosmap.py", "viewer/app.py",
         "antlink_scenes/paper.json", "antlink_scenes/warehouse.pgm"]
@@ -268,20 +271,20 @@ run_python() {
 
 # The lowest versions the wheel allows: its requirements, resolved lowest-direct by uv.
 run_lowest() {
-  local py=$1 tag=$2 venv="$WORK/venv-lowest" wheel
+  local py=$1 tag=$2 venv="$WORK/venv-lowest-$2" wheel
   wheel=$(ls "$WORK/wheels/$tag"/*.whl)
   step "$tag: the lowest dependency versions the wheel declares (uv --resolution lowest-direct)"
   "$TOOLS/uv" venv -q --python "$py" "$venv"
   "$TOOLS/uv" pip install -q --python "$venv/bin/python" --no-deps "$wheel"
-  "$venv/bin/python" -c "import importlib.metadata as m
+  "$venv/bin/python" -I -c "import importlib.metadata as m
 print('\n'.join(r for r in m.requires('antlink') if 'extra ==' not in r))" >"$WORK/requires.txt"
   "$TOOLS/uv" pip install -q --python "$venv/bin/python" --resolution lowest-direct \
     -r "$WORK/requires.txt" || die "installing the lowest versions"
-  log "lowest: $("$venv/bin/python" -c "import importlib.metadata as m, re
-names = [re.split('[ <>=!;\[]', r)[0] for r in open('$WORK/requires.txt') if r.strip()]
+  log "lowest: $("$venv/bin/python" -I -c "import importlib.metadata as m, re
+names = dict.fromkeys(re.split('[ <>=!;\[]', r)[0] for r in open('$WORK/requires.txt') if r.strip())
 print(' '.join(f'{n}=={m.version(n)}' for n in names))")"
   user_checks "$venv"
-  LOWEST_VENV=$venv
+  [ -n "${LOWEST_VENV:-}" ] || LOWEST_VENV=$venv
 }
 
 # The sdist as a packager uses it: unpacked, installed with its test extra, tests collected.
@@ -307,18 +310,20 @@ run_sdist() {
   SDIST_DIR=$dir
 }
 
-# The lowest versions under a few fast test files (the sdist's tests, the lowest venv).
+# The lowest versions under a few fast test files (the sdist's tests, the oldest Python's
+# lowest venv).
 run_lowest_tests() {
-  step "lowest versions: tests/test_paper.py test_formats.py test_cli.py"
+  step "lowest versions: tests/test_paper.py test_formats.py test_cli.py test_viewer.py"
   "$TOOLS/uv" pip install -q --python "$LOWEST_VENV/bin/python" pytest hypothesis networkx
   (cd "$SDIST_DIR" && "$LOWEST_VENV/bin/pytest" --import-mode=append -q -p no:cacheprovider \
-     tests/test_paper.py tests/test_formats.py tests/test_cli.py) \
+     tests/test_paper.py tests/test_formats.py tests/test_cli.py tests/test_viewer.py) \
     || die "tests on the lowest versions"
 }
 
 main() {
-  local minor py found="" lowest="" tag
+  local minor py found="" lowest="" newest="" tag
   TRIED=""
+  cd "$WORK"  # not the checkout: nothing below may find its planner/ or antlink.egg-info/
   step "Pythons on this machine"
   for minor in 10 11 12 13; do
     py=$(find_python "$minor")
@@ -337,12 +342,17 @@ main() {
     minor=${item%%:*}; py=${item#*:}; tag="py3$minor"
     run_python "$py" "$tag"
     [ -n "$lowest" ] || lowest="$py $tag"  # the oldest Python found, 3.10 on this image
+    newest="$py $tag"
   done
+  # the lowest versions on the oldest Python and on the newest (whose floors are the first
+  # releases with its wheels: pyproject.toml's environment markers)
   # shellcheck disable=SC2086
   run_lowest $lowest
+  # shellcheck disable=SC2086
+  [ "$newest" = "$lowest" ] || run_lowest $newest
   run_sdist
   run_lowest_tests
-  step "done: the wheel on$TRIED, the lowest versions on ${lowest#* }, the sdist; $((SECONDS - T0)) s"
+  step "done: the wheel on$TRIED, the lowest versions on ${lowest#* } and ${newest#* }, the sdist; $((SECONDS - T0)) s"
 }
 
 main "$@"
