@@ -22,7 +22,7 @@ SERVER_PID=""
 T0=$SECONDS
 
 cleanup() {
-  if [ -n "$SERVER_PID" ]; then kill "$SERVER_PID" 2>/dev/null || true; fi
+  if [ -n "$SERVER_PID" ]; then kill "$SERVER_PID" 2>/dev/null && wait "$SERVER_PID" 2>/dev/null || true; fi
   if [ "${KEEP:-0}" = 1 ]; then echo "outside: kept $WORK"; else rm -rf "$WORK"; fi
 }
 trap cleanup EXIT
@@ -247,14 +247,13 @@ EOF
   SERVER_PID=""
 }
 
-# Every user check, each from the same new empty directory.
+# Every user check, in order, from one new empty directory.
 user_checks() {
   local venv=$1 empty
   empty=$(mktemp -d "$WORK/empty.XXXX")
-  (
-    cd "$empty"
-    for check in $USER_CHECKS; do "$check" "$venv"; done
-  )
+  cd "$empty"  # not in a subshell: the EXIT trap must see a running server's SERVER_PID
+  for check in $USER_CHECKS; do "$check" "$venv"; done
+  cd "$WORK"
 }
 
 # --- the runs --------------------------------------------------------------------------
