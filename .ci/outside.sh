@@ -39,7 +39,7 @@ export XDG_DATA_HOME="$WORK/xdg"
 PAPER_DIJKSTRA=229.0611
 PAPER_OPTIMUM=168.3719
 USER_CHECKS="check_version check_scenes check_solve_paper check_solve_warehouse \
-check_example check_serve"
+check_example check_serve check_own_map"
 
 log() { printf 'outside: %s\n' "$*"; }
 step() { printf '\noutside: == %s  (%ds so far)\n' "$*" "$((SECONDS - T0))"; }
@@ -203,10 +203,7 @@ EOF
 # The library example, copied alone into the empty directory (it prints the path's length).
 check_example() {
   local example="$REPO/examples/plan_path.py"
-  if [ ! -f "$example" ]; then
-    log "SKIPPED the library example: $example is not in the tree"
-    return 0
-  fi
+  [ -f "$example" ] || die "the library example $example is not in the tree"
   cp "$example" .
   timeout 300 "$1/bin/python" plan_path.py >example.txt || { cat example.txt; die "python plan_path.py: exit"; }
   grep -q "168\.37" example.txt || { cat example.txt; die "plan_path.py did not print ~168.37"; }
@@ -245,6 +242,16 @@ EOF
   kill "$SERVER_PID"
   wait "$SERVER_PID" 2>/dev/null || true  # a server stopped by SIGTERM
   SERVER_PID=""
+}
+
+# A SLAM-like ROS map without start/target in its YAML (own_map_check.py draws it): solve
+# --path-out in the three formats for the colony, Dijkstra and global paths, each read back
+# (S to T, no zero-length segment, the radius from every occupied/unknown cell centre), and
+# serve on it with --start/--target until GET / answers 200.
+check_own_map() {
+  mkdir -p own-map
+  (cd own-map && timeout 600 "$1/bin/python" -I "$REPO/.ci/own_map_check.py" "$1/bin/antlink") \
+    || die "own map: solve --path-out / serve with --start/--target"
 }
 
 # Every user check, in order, from one new empty directory.
