@@ -10,7 +10,7 @@
 # 3. again on the lowest dependency versions the wheel declares (uv, lowest-direct), on the
 #    oldest and the newest Python found;
 # 4. the sdist: unpacked, installed in a fresh venv with its test extra; its test suite
-#    collects with no error and a few files pass against the installed package.
+#    collects with no error and passes against the installed package.
 #
 # Each check is one function taking the venv; add one and name it in USER_CHECKS.
 # Environment: KEEP=1 keeps the temporary directory; SERVE_TIMEOUT (s, default 120).
@@ -309,10 +309,9 @@ run_sdist() {
   echo "$out" | tail -1
   echo "$out" | tail -1 | grep -Eq '^[0-9]+ tests? collected' \
     || die "pytest --collect-only in the sdist: $(echo "$out" | tail -1)"
-  step "sdist: a few test files against the installed package"
-  (cd "$dir" && CI=true "$venv/bin/pytest" --import-mode=append -q -p no:cacheprovider \
-     tests/test_paper.py tests/test_startup.py tests/test_kernel.py) \
-    || die "tests from the sdist"
+  step "sdist: the whole test suite against the installed package"
+  (cd "$dir" && CI=true "$venv/bin/pytest" --import-mode=append -q -p no:cacheprovider) \
+    || die "the test suite from the sdist"
   SDIST_DIR=$dir
 }
 
