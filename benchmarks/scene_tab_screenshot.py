@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -26,23 +25,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iteration", type=int, default=40, help="shoot at about this iteration")
     args = ap.parse_args(argv)
 
-    from tests.chromium import viewer_tab
-    from tests.viewer_fixtures import wait_for
+    from tests.chromium import play_to, shoot, viewer_tab
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with viewer_tab(args.scene, 1280, 960, 120_000, prefix="antlink-shots-") as tab:
-        page, session = tab.page, tab.session
-        page.get_by_role("button", name="Play").evaluate("b => b.click()")
-        wait_for(lambda: session.iteration >= args.iteration, 240)
-        session.request("pause")
-        wait_for(lambda: not session.playing and session.wait_idle(), 60)
+        page = tab.page
+        play_to(tab, args.iteration)
         page.add_style_tag(content=".mantine-Notifications-root{display:none !important}")
         page.get_by_role("tab", name="Scene").click()
         # the panel scrolled to the path downloads (below the fold at 1280 x 960)
         page.get_by_text("Download path").first.scroll_into_view_if_needed()
-        time.sleep(3.0)  # let SwiftShader render the last frame
-        page.screenshot(path=str(args.out))
-        print("wrote", args.out, "at iteration", session.iteration, flush=True)
+        shoot(tab, args.out)
     return 0
 
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -31,23 +30,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--height", type=int, default=960)
     args = ap.parse_args(argv)
 
-    from tests.chromium import viewer_tab
-    from tests.viewer_fixtures import wait_for
+    from tests.chromium import play_to, shoot, viewer_tab
     from viewer.map_files import load_with_endpoints
 
     # the load of antlink serve: once, the flags applied first
     scene, _ = load_with_endpoints(args.map, start=args.start, target=args.target)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with viewer_tab(scene, args.width, args.height, 120_000, prefix="antlink-shots-") as tab:
-        page, session = tab.page, tab.session
+        page = tab.page
         page.add_style_tag(content=".mantine-Notifications-root{display:none !important}")
-        page.get_by_role("button", name="Play").evaluate("b => b.click()")
-        wait_for(lambda: session.iteration >= args.iteration, 240)
-        session.request("pause")
-        wait_for(lambda: not session.playing and session.wait_idle(), 60)
-        time.sleep(3.0)  # let SwiftShader render the last frame
-        page.screenshot(path=str(args.out))
-        print("wrote", args.out, "at iteration", session.iteration, flush=True)
+        play_to(tab, args.iteration)
+        shoot(tab, args.out)
     return 0
 
 

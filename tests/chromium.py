@@ -102,3 +102,22 @@ def to_screen(camera: Any, box: dict, xyz: Any) -> tuple[float, float]:
     nx = float(v @ right) / (depth * t * aspect)
     ny = float(v @ up) / (depth * t)
     return box["x"] + (nx + 1) / 2 * box["width"], box["y"] + (1 - ny) / 2 * box["height"]
+
+
+def play_to(tab: Any, iteration: int, timeout_s: float = 240) -> None:
+    """Press Play in the tab's page, then pause once its session reaches ``iteration`` and
+    wait until the session is idle (a screenshot's starting point)."""
+    tab.page.get_by_role("button", name="Play").evaluate("b => b.click()")
+    wait_for(lambda: tab.session.iteration >= iteration, timeout_s)
+    tab.session.request("pause")
+    wait_for(lambda: not tab.session.playing and tab.session.wait_idle(), 60)
+
+
+def shoot(tab: Any, out: Path, settle_s: float = 3.0) -> None:
+    """A screenshot of the tab's page into ``out`` once SwiftShader has had ``settle_s`` to
+    render the last frame (no DOM event says it has)."""
+    import time
+
+    time.sleep(settle_s)
+    tab.page.screenshot(path=str(out))
+    print("wrote", out, "at iteration", tab.session.iteration, flush=True)
