@@ -6,8 +6,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -69,11 +71,14 @@ def test_plan_paper_gives_the_papers_numbers():
     assert r.scene.name == "paper"
 
 
-def test_plan_equals_antlink_solve_json():
+def test_plan_equals_antlink_solve_json(tmp_path):
     """One pipeline: the library's numbers are the command's, bit for bit."""
+    # the command imports the planner this process imported (from an unpacked sdist, the
+    # installed one with its compiled loop, not the folder's copy)
+    env = {**os.environ, "PYTHONPATH": str(Path(planner.__file__).resolve().parent.parent)}
     out = subprocess.run([sys.executable, "-m", "planner.cli", "solve", "maze", "--json",
                           "--iterations", "60", "--ants", "12", "--seed", "7", "--alpha", "1.5"],
-                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+                         capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
     assert out.returncode == 0, out.stderr
     cli = json.loads(out.stdout)
     r = planner.plan("maze", iterations=60, ants=12, seed=7, alpha=1.5)
