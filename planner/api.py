@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from planner.atomic import write_files
-from planner.params import PARAMS_BY_NAME, ColonyParams, GridValue
+from planner.params import ColonyParams, GridValue
 from planner.paths import (
     PATH_KINDS,
     clean_path,
@@ -256,10 +256,6 @@ def plan(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None = 
 
 
 def _params(seed: int, given: dict[str, Any]) -> ColonyParams:
-    unknown = sorted(set(given) - set(PARAMS_BY_NAME))
-    if unknown:
-        raise ValueError(f"unknown colony parameter(s): {', '.join(unknown)} (known: "
-                         f"{', '.join(n for n in PARAMS_BY_NAME if n != 'seed')})")
     return ColonyParams().replace(seed=seed, **given)
 
 

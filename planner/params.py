@@ -255,7 +255,8 @@ class ColonyParams:
         """
         unknown = sorted(set(changes) - set(PARAMS_BY_NAME))
         if unknown:
-            raise ValueError(f"unknown colony parameter(s): {', '.join(unknown)}")
+            raise ValueError(f"unknown colony parameter(s): {', '.join(unknown)} (known: "
+                             f"{', '.join(PARAMS_BY_NAME)})")
         data = self.to_dict()
         data.update(changes)
         return ColonyParams(**data)
