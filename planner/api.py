@@ -250,13 +250,9 @@ def plan(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None = 
     """
     from planner.pipeline import solve
 
-    params = _params(seed, colony_params)
+    params = ColonyParams().replace(seed=seed, **colony_params)  # checked by name and range
     the_scene = _scene(scene, start, target, radius)
     return result_from_solution(solve(the_scene, params, colony=colony), params)
-
-
-def _params(seed: int, given: dict[str, Any]) -> ColonyParams:
-    return ColonyParams().replace(seed=seed, **given)
 
 
 def _scene(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None,

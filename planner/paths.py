@@ -153,7 +153,7 @@ def nav_path(points: Sequence[Sequence[float]] | np.ndarray, frame_id: str = "ma
 def nav_path_yaml(message: Mapping[str, Any]) -> str:
     """A ``nav_msgs/Path`` dict as YAML (what ``ros2 topic pub /plan nav_msgs/msg/Path``
     takes as its message argument)."""
-    import yaml  # type: ignore[import-untyped, unused-ignore]
+    import yaml
 
     return str(yaml.safe_dump(dict(message), sort_keys=False, default_flow_style=False))
 
