@@ -62,15 +62,23 @@ def _refuse(msg: str) -> SceneError:
     return SceneError(" ".join(msg.split()))
 
 
+def _unsafe(raw: str) -> str | None:
+    """Why a file name from an upload could leave the bundle (None: it cannot): control
+    characters or ``\\``, an absolute path (``/``, ``~``, a drive letter), or ``..``."""
+    if any(ord(c) < 32 for c in raw) or "\\" in raw:
+        return "control characters or '\\' in the name"
+    if raw.startswith(("/", "~")) or re.match(r"^[A-Za-z]:", raw):
+        return "an absolute path"
+    if ".." in raw.split("/"):
+        return "'..' in the path"
+    return None
+
+
 def _member_name(zip_name: str, raw: str) -> str:
     """A zip member's path inside the bundle (posix, normalised), or a refusal."""
-    if any(ord(c) < 32 for c in raw) or "\\" in raw:
-        raise _refuse(f"{zip_name}: member {raw[:60]!r}: control characters or '\\' in the "
-                      f"name")
-    if raw.startswith("/") or re.match(r"^[A-Za-z]:", raw):
-        raise _refuse(f"{zip_name}: member {raw[:60]!r}: an absolute path")
-    if ".." in raw.split("/"):
-        raise _refuse(f"{zip_name}: member {raw[:60]!r}: '..' in the path")
+    why = _unsafe(raw)
+    if why is not None:
+        raise _refuse(f"{zip_name}: member {raw[:60]!r}: {why}")
     return posixpath.normpath(raw)
 
 
@@ -141,9 +149,7 @@ def bundle_image(yaml_member: str, content: bytes, shown: str) -> str:
         SceneError: an absolute name, ``..``, or a YAML that names no image.
     """
     image = _yaml_image(shown, content)
-    bad = (image.startswith(("/", "~")) or "\\" in image or re.match(r"^[A-Za-z]:", image)
-           or any(ord(c) < 32 for c in image) or ".." in image.split("/"))
-    if bad:
+    if _unsafe(image) is not None:
         raise _refuse(f"{shown}: image {image[:80]!r} refused: an upload's map image must be "
                       f"a relative name inside the upload (no absolute path, no '..'), e.g. "
                       f"image: map.pgm")
