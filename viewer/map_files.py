@@ -34,6 +34,7 @@ from typing import Any
 
 from planner.errors import MapTooBig, MissingEndpoints
 from planner.formats.rosmap import MAX_CELLS, parse_map_yaml
+from planner.formats.rosmap import blocked_runs as _runs
 from planner.scene import Scene, SceneError, load_scene
 
 __all__ = ["MAP_SUFFIXES", "IMAGE_SUFFIXES", "MAX_ZIP_MEMBERS", "MapParts", "bundle_from_zip",
@@ -189,11 +190,7 @@ def read_map_bundle(files: dict[str, bytes], yaml_member: str, shown: str
 
 def blocked_runs(free: Any) -> int:
     """Runs of blocked (not free) cells, row by row: the boxes the loader would union."""
-    import numpy as np
-
-    padded = np.zeros((free.shape[0], free.shape[1] + 2), dtype=np.int8)
-    padded[:, 1:-1] = ~free
-    return int(np.count_nonzero(np.diff(padded, axis=1) == 1))
+    return len(_runs(~free)[0])
 
 
 def _check_runs(yaml_path: Path, shown: str) -> None:

@@ -48,7 +48,7 @@ from planner.jsonfile import JSONFileError, read_limited
 
 __all__ = ["read_map", "map_grid", "MapGrid", "parse_map_yaml", "write_map", "map_resolution",
            "MAX_CELLS", "MAX_YAML_BYTES", "MAX_IMAGE_BYTES", "TOLERANCE", "GAP", "occupancy_grid",
-           "grid_polygons", "cover_outline"]
+           "grid_polygons", "cover_outline", "blocked_runs"]
 
 MAX_YAML_BYTES = 64 * 1024
 """A map's YAML is a dozen lines."""
@@ -187,15 +187,23 @@ def _join_diagonals(blocked: np.ndarray) -> np.ndarray:
     return b  # pragma: no cover - each round blocks a cell
 
 
-def _cell_polygons(blocked: np.ndarray, keep: Sequence[shapely.Point]) -> list[shapely.Polygon]:
-    """The blocked cells merged into polygons (cell units, y up), holes filled unless a keep
-    point lies in one, collinear staircase corners dropped; exterior CCW, holes CW."""
+def blocked_runs(blocked: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The runs of blocked cells, row by row: (row, first column, column past the last) of
+    each, in row order (the boxes the outlines are unioned from)."""
     h, w = blocked.shape
     padded = np.zeros((h, w + 2), dtype=np.int8)
     padded[:, 1:-1] = blocked
     edges = np.diff(padded, axis=1)
     rows, starts = np.nonzero(edges == 1)
     _, ends = np.nonzero(edges == -1)  # same row order: one end per start
+    return rows, starts, ends
+
+
+def _cell_polygons(blocked: np.ndarray, keep: Sequence[shapely.Point]) -> list[shapely.Polygon]:
+    """The blocked cells merged into polygons (cell units, y up), holes filled unless a keep
+    point lies in one, collinear staircase corners dropped; exterior CCW, holes CW."""
+    h, _ = blocked.shape
+    rows, starts, ends = blocked_runs(blocked)
     if not len(rows):
         return []
     y0 = (h - 1 - rows).astype(float)
