@@ -1,4 +1,5 @@
-"""Exceptions shared by the planner's modules, in a module that imports nothing heavy.
+"""Exceptions shared by the planner's modules (and the map size limit they name), in a
+module that imports nothing heavy.
 
 The command line catches :class:`SceneError` before it has loaded numpy or shapely, so the
 class lives here rather than in :mod:`planner.scene` (which re-exports it).
@@ -6,7 +7,12 @@ class lives here rather than in :mod:`planner.scene` (which re-exports it).
 
 from __future__ import annotations
 
-__all__ = ["SceneError", "MapTooBig", "MissingEndpoints"]
+__all__ = ["SceneError", "MapTooBig", "MissingEndpoints", "MAX_MAP_CELLS"]
+
+MAX_MAP_CELLS = 4_000_000
+"""Largest map read or written by default (2000 x 2000 cells; checked from the image header
+before decoding); ``--max-cells`` raises it. Here, beside :class:`MapTooBig`, so the command
+line can name it without importing numpy."""
 
 
 class SceneError(ValueError):

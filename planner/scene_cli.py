@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from planner.atomic import write_files
 from planner.cli import cannot_write
-from planner.errors import SceneError
+from planner.errors import MAX_MAP_CELLS, SceneError
 from planner.formats import (
     STDIN,
     WRITABLE,
@@ -34,7 +34,6 @@ if TYPE_CHECKING:  # planner.scene imports numpy and shapely, which 'antlink --h
 __all__ = ["add_map_arguments", "add_convert_arguments", "add_scenes_arguments",
            "map_options", "run_convert", "run_scenes"]
 
-_DEFAULT_MAX_CELLS = 4_000_000  # planner.formats.rosmap.MAX_CELLS, without importing numpy
 
 
 def _cells(text: str) -> int:
@@ -55,7 +54,7 @@ def add_map_arguments(parser: argparse.ArgumentParser) -> None:
                              "occupied)")
     parser.add_argument("--max-cells", type=_cells, default=None, metavar="N",
                         help=f"largest ROS map read or written, in cells (default "
-                             f"{_DEFAULT_MAX_CELLS:,}; memory and time grow with it)")
+                             f"{MAX_MAP_CELLS:,}; memory and time grow with it)")
 
 
 def map_options(args: argparse.Namespace) -> dict[str, Any]:

@@ -42,7 +42,7 @@ import shapely
 from shapely.geometry.polygon import orient
 
 from planner.cspace import cut_holes
-from planner.errors import MapTooBig, MissingEndpoints, SceneError
+from planner.errors import MAX_MAP_CELLS, MapTooBig, MissingEndpoints, SceneError
 from planner.formats import SceneData, write_files
 from planner.jsonfile import JSONFileError, read_limited
 
@@ -54,9 +54,8 @@ MAX_YAML_BYTES = 64 * 1024
 """A map's YAML is a dozen lines."""
 MAX_IMAGE_BYTES = 32 * 1024 * 1024
 """Largest image file read by default (raised with ``max_cells``: 4 bytes a cell)."""
-MAX_CELLS = 4_000_000
-"""Largest map read or written by default (2000 x 2000 cells; checked from the image header
-before decoding); ``--max-cells`` raises it."""
+MAX_CELLS = MAX_MAP_CELLS
+"""Largest map read or written by default (``planner.errors.MAX_MAP_CELLS``)."""
 TOLERANCE = 1.0
 """Cells: how far a simplified outline may run outside the blocked cells it covers."""
 GAP = 1.0
