@@ -47,7 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 def _scene_data(spec: str) -> dict:
     from make_scenes import make_big_forest, make_circle, make_forest, make_star, make_wavy
 
-    from planner.scene import load_scene
+    from planner.scene.model import load_scene
 
     if spec in ("paper", "paper-auto"):
         data = load_scene("paper").to_dict()
@@ -79,7 +79,7 @@ def measure_one(spec: str, repeats: int) -> dict:
     from planner.freespace import build_free_space
     from planner.optimum import _VIS_CACHE
     from planner.route import plan_route
-    from planner.scene import scene_from_dict
+    from planner.scene.model import scene_from_dict
 
     data = _scene_data(spec)
     load_c, load_w, scene = _cpu_wall(lambda: scene_from_dict(data, source=spec))

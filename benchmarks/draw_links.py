@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from planner.freespace import build_free_space  # noqa: E402
 from planner.route import plan_route  # noqa: E402
-from planner.scene import load_scene, scene_from_dict  # noqa: E402
+from planner.scene.model import load_scene, scene_from_dict  # noqa: E402
 
 
 def panel(ax, scene, title: str) -> str:

@@ -11,7 +11,7 @@ A real server on a free loopback port and a websocket client speaking viser's pr
 (``tests/viewer_fixtures.py``). Each edit goes through the same requests the Edit tab sends:
 *add* (Draw obstacle, three ground clicks, Close polygon), *move* (click the obstacle in edit
 mode, drag end of its gizmo), *corner* (click a corner, drag end) and *delete* (click, Delete
-selected). The edits are drawn from a seeded generator and checked with ``planner.edit``
+selected). The edits are drawn from a seeded generator and checked with ``planner.scene.edit``
 first so that every measured one is accepted; each builds a scene never seen before (no cache
 hit).
 
@@ -41,8 +41,13 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from planner.edit import add_obstacle, delete_obstacle, move_obstacle, move_vertex  # noqa: E402
-from planner.scene import SceneError, list_scenes  # noqa: E402
+from planner.scene.edit import (  # noqa: E402
+    add_obstacle,
+    delete_obstacle,
+    move_obstacle,
+    move_vertex,
+)
+from planner.scene.model import SceneError, list_scenes  # noqa: E402
 from tests.viewer_fixtures import connect, wait_for  # noqa: E402
 
 KINDS = ("add", "move", "corner", "delete")

@@ -66,7 +66,7 @@ def edit(data: dict, kind: str, rng: np.random.Generator) -> dict:
 def _scene(name: str):  # noqa: ANN202 - a Scene
     """A shipped scene, or ``forest-N``: ``make_forest(seed=1000 + N, count=N)`` (as in
     core_speed.py) in the shipped forest's 200 m field."""
-    from planner.scene import load_scene, scene_from_dict
+    from planner.scene.model import load_scene, scene_from_dict
 
     if name.startswith("forest-"):
         sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -85,7 +85,7 @@ def measure(name: str, edits: int, seed: int) -> list[dict]:
     from planner.freespace import build_free_space
     from planner.problem import problem_for
     from planner.route import plan_route
-    from planner.scene import SceneError, scene_from_dict
+    from planner.scene.model import SceneError, scene_from_dict
 
     shipped = _scene(name)
     base = problem_for(shipped)

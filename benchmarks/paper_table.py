@@ -94,7 +94,7 @@ def reliability(seeds: int) -> list[str]:
 def scenes(seeds: int) -> list[str]:
     """Gap decomposition of every shipped scene and each variant's gap to its grid optimum."""
     from planner.grid_optimum import gap_decomposition
-    from planner.scene import list_scenes
+    from planner.scene.model import list_scenes
 
     lines = ["| scene | links | Dijkstra | grid optimum | corridor | global | Dijkstra->grid "
              "| grid->corridor | corridor->global | classic: at opt / median / worst gap "
@@ -202,7 +202,7 @@ SWEEP = {
 def _route(name: str):
     from planner.freespace import build_free_space
     from planner.route import plan_route
-    from planner.scene import load_scene
+    from planner.scene.model import load_scene
 
     scene = load_scene(name)
     route = plan_route(build_free_space(scene), scene.start, scene.target)
@@ -336,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from planner.freespace import build_free_space
     from planner.route import plan_route
-    from planner.scene import load_scene
+    from planner.scene.model import load_scene
 
     scene = load_scene("paper")
     route = plan_route(build_free_space(scene), scene.start, scene.target)

@@ -3,7 +3,7 @@
     python benchmarks/radius_cost.py [--radii 2 5] [--scenes paper forest ...]
 
 For each shipped scene and radius, three ways to grow the obstacles: antlink's (round joins,
-3 segments per quarter turn, grown so that the chords keep R: planner/cspace.py), mitre joins
+3 segments per quarter turn, grown so that the chords keep R: planner/scene/cspace.py), mitre joins
 (limit 2) and round joins with 8 segments (grown likewise). Each row gives the
 vertices of the configuration scene, the time to build its free space (``time.process_time``
 and wall) and its global optimum. Results go into docs/free-space.md, "Robot radius".
@@ -16,10 +16,10 @@ import os
 import time
 from dataclasses import replace
 
-from planner import cspace
 from planner.freespace import build_free_space
 from planner.route import plan_route
-from planner.scene import list_scenes, load_scene
+from planner.scene import cspace
+from planner.scene.model import list_scenes, load_scene
 
 VARIANTS = (("round 3", "round", 3), ("mitre", "mitre", 3), ("round 8", "round", 8))
 

@@ -21,7 +21,7 @@ from planner._version import __version__
 if TYPE_CHECKING:
     from planner.api import Optima, Result, plan
     from planner.paths import clean_path
-    from planner.scene import Scene, SceneError, load_scene
+    from planner.scene.model import Scene, SceneError, load_scene
 
 __all__ = ["__version__", "plan", "Result", "Optima", "load_scene", "Scene", "SceneError",
            "clean_path"]
@@ -30,9 +30,9 @@ _LAZY = {
     "plan": "planner.api",
     "Result": "planner.api",
     "Optima": "planner.api",
-    "load_scene": "planner.scene",
-    "Scene": "planner.scene",
-    "SceneError": "planner.scene",
+    "load_scene": "planner.scene.model",
+    "Scene": "planner.scene.model",
+    "SceneError": "planner.scene.model",
     "clean_path": "planner.paths",
 }
 

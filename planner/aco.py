@@ -55,7 +55,7 @@ import numpy as np
 
 from planner.geometry import frozen, obstacle_distance_for, path_length
 from planner.params import ColonyParams
-from planner.scene import SceneError
+from planner.scene.model import SceneError
 
 try:  # the compiled iteration loop (planner/_kernel.c), built at install; numpy is the reference
     from planner import _kernel as _compiled

@@ -28,7 +28,7 @@ from planner.paths import (
     path_format,
     path_properties,
 )
-from planner.scene import Scene, load_scene
+from planner.scene.model import Scene, load_scene
 
 if TYPE_CHECKING:
     from planner.pipeline import Solution
@@ -186,7 +186,7 @@ class Result:
             import matplotlib.pyplot as plt
         except ImportError as exc:
             raise ImportError(PLOT_HINT) from exc
-        from planner.cspace import inflated_outlines
+        from planner.scene.cspace import inflated_outlines
 
         if ax is None:
             _, ax = plt.subplots(figsize=(6, 6))
@@ -225,7 +225,7 @@ def plan(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None = 
          target: Sequence[float] | None = None, *, radius: float | None = None, seed: int = 0,
          colony: bool = True, **colony_params: Any) -> Result:
     """Plan a path on ``scene`` (a shipped scene's name, a scene file of any format, or a
-    :class:`~planner.scene.Scene`): Dijkstra, the exact optima and the ant colony, as
+    :class:`~planner.scene.model.Scene`): Dijkstra, the exact optima and the ant colony, as
     ``antlink solve`` does.
 
     Args:
@@ -245,7 +245,7 @@ def plan(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None = 
     Raises:
         ValueError: an unknown colony parameter, or a value out of its declared range (naming
             it and the range).
-        planner.scene.SceneError: an unknown or invalid scene, S or T inside an obstacle,
+        planner.scene.model.SceneError: an unknown or invalid scene, S or T inside an obstacle,
             outside the field or too close for the radius (a ValueError, one line).
     """
     from planner.pipeline import solve

@@ -24,7 +24,7 @@ import shapely
 from shapely.geometry import Polygon
 
 from planner.linkmemo import segment_keys
-from planner.scene import Scene
+from planner.scene.model import Scene
 
 Cells = tuple[Polygon, ...]
 

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from planner._version import __version__
-from planner.errors import SceneError  # not planner.scene: --help must not import numpy
+from planner.scene.errors import SceneError  # not planner.scene.model: --help must not import numpy
 
 EXIT_OK = 0
 EXIT_BUG = 1
@@ -282,7 +282,7 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 def _solve(args: argparse.Namespace) -> int:
     from planner.params import colony_params_from_args
     from planner.pipeline import solve
-    from planner.scene import load_scene
+    from planner.scene.model import load_scene
     from planner.scene_cli import map_options
 
     which = _path_request(args)

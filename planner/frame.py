@@ -26,7 +26,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from planner.geometry import Raster, tolerance
-from planner.scene import Scene
+from planner.scene.model import Scene
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from planner.cells import decompose, decompose_again
 from planner.frame import LocalScene, local_scene
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
 from planner.linkmemo import R0, LinkMemo, segment_keys
-from planner.scene import Scene, SceneError
+from planner.scene.model import Scene, SceneError
 
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree

@@ -21,7 +21,7 @@ from shapely.geometry.polygon import orient
 
 from planner.frame import Frame, local_scene
 from planner.geometry import frozen, path_length, split_polygons
-from planner.scene import Scene
+from planner.scene.model import Scene
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from planner.grid_optimum import GridOptimum
     from planner.params import ColonyParams, GridValue
     from planner.route import Route
-    from planner.scene import Scene
+    from planner.scene.model import Scene
 
 __all__ = ["Solution", "Prepared", "free_space_for", "prepare", "grid_yardstick",
            "run_colonies", "solve", "route_data"]
@@ -70,7 +70,7 @@ class Solution:
 
 def free_space_for(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
     """The MAKLINK free space of ``scene`` for its robot radius: built on
-    :func:`planner.cspace.configuration_scene` (the scene itself for radius 0).
+    :func:`planner.scene.cspace.configuration_scene` (the scene itself for radius 0).
 
     ``base``: the free space of the scene this one was edited from (reused where the edit
     cannot have changed it, see ``planner.linkmemo``).
@@ -78,8 +78,8 @@ def free_space_for(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
     Raises:
         SceneError: S or T too close to an obstacle for the radius, or a degenerate scene.
     """
-    from planner.cspace import configuration_scene
     from planner.freespace import build_free_space
+    from planner.scene.cspace import configuration_scene
 
     return build_free_space(configuration_scene(scene), base=base)
 

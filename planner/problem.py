@@ -20,7 +20,7 @@ import shapely
 
 from planner.freespace import FreeSpace
 from planner.pipeline import free_space_for
-from planner.scene import Scene, list_scenes, load_scene
+from planner.scene.model import Scene, list_scenes, load_scene
 
 log = logging.getLogger("antlink")
 
@@ -33,7 +33,7 @@ class Problem:
     """A scene and its MAKLINK free space (both immutable). ``scene.start``/``target`` are
     those of the first scene that built it: a query brings its own S and T. The free space
     is ``planner.pipeline.free_space_for(scene)``, built on
-    ``planner.cspace.configuration_scene(scene)`` (the same object for radius 0):
+    ``planner.scene.cspace.configuration_scene(scene)`` (the same object for radius 0):
     ``free_space.scene`` is the configuration scene, ``scene`` the user's."""
 
     scene: Scene

@@ -14,7 +14,7 @@ import numpy as np
 
 from planner.aco import ColonySnapshot
 from planner.run import RunState
-from planner.scene import Scene
+from planner.scene.model import Scene
 
 FORMAT = "antlink-result/2"
 

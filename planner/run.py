@@ -40,7 +40,7 @@ from planner.graph import MidpointGraph
 from planner.history import History
 from planner.params import ColonyParams
 from planner.route import Route, plan_route
-from planner.scene import SceneError
+from planner.scene.model import SceneError
 
 __all__ = ["Phase", "DijkstraTrace", "DijkstraView", "Inspection", "RunState", "Run",
            "MAX_TRACE_CELLS"]

@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING, Any
 
 from planner.atomic import write_files
 from planner.cli import cannot_write
-from planner.errors import MAX_MAP_CELLS, SceneError
 from planner.formats import (
     STDIN,
     WRITABLE,
@@ -27,9 +26,10 @@ from planner.formats import (
     scene_text,
     sidecar_path,
 )
+from planner.scene.errors import MAX_MAP_CELLS, SceneError
 
-if TYPE_CHECKING:  # planner.scene imports numpy and shapely, which 'antlink --help' need not
-    from planner.scene import Scene
+if TYPE_CHECKING:  # planner.scene.model imports numpy and shapely, which 'antlink --help' need not
+    from planner.scene.model import Scene
 
 __all__ = ["add_map_arguments", "add_convert_arguments", "add_scenes_arguments",
            "map_options", "run_convert", "run_scenes"]
@@ -138,7 +138,7 @@ def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
 
 def _input_resolution(name: str) -> float | None:
     """The resolution of the input when it is a ROS map (kept on a map -> map conversion)."""
-    from planner.scene import scene_path
+    from planner.scene.model import scene_path
 
     if name == "-":
         return None
@@ -151,7 +151,7 @@ def _input_resolution(name: str) -> float | None:
 
 
 def run_convert(args: argparse.Namespace) -> int:
-    from planner.scene import load_scene
+    from planner.scene.model import load_scene
 
     fmt = _output_format(args.output, args.format)
     if args.resolution is not None and fmt != "rosmap":
@@ -174,7 +174,7 @@ def run_convert(args: argparse.Namespace) -> int:
 def _write_map(scene: Scene, args: argparse.Namespace) -> int:
     """A ROS map (YAML + PGM), then read back: S or T in a blocked cell is refused."""
     from planner.formats.rosmap import MAX_CELLS, write_map
-    from planner.scene import load_scene
+    from planner.scene.model import load_scene
 
     out = Path(args.output)
     if out == Path("-") or out.is_dir():
@@ -200,7 +200,7 @@ def _write_map(scene: Scene, args: argparse.Namespace) -> int:
 
 
 def run_scenes(args: argparse.Namespace) -> int:
-    from planner.scene import list_scenes, load_scene
+    from planner.scene.model import list_scenes, load_scene
 
     if args.action == "new":
         return _new(args)
@@ -219,7 +219,7 @@ def run_scenes(args: argparse.Namespace) -> int:
 
 
 def _new(args: argparse.Namespace) -> int:
-    from planner.randomscene import random_scene
+    from planner.scene.random import random_scene
 
     if args.random is None:
         raise SceneError("antlink scenes new: give --random N (a random scene of N "

@@ -106,8 +106,8 @@ def _scene_for(task: dict[str, Any]) -> tuple[Any, Any]:
     if h not in _SCENES:
         import numpy as np
 
-        from planner.cspace import configuration_scene
-        from planner.scene import scene_from_dict
+        from planner.scene.cspace import configuration_scene
+        from planner.scene.model import scene_from_dict
 
         # The parent planned the route; the worker needs only the obstacles and the portals.
         scene = scene_from_dict(task["scene"], source=task["scene"].get("name", "scene"))
@@ -303,7 +303,7 @@ def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
         SceneError: for a scene that does not load (a ValueError, one line).
     """
     from planner.pipeline import prepare
-    from planner.scene import list_scenes, load_scene
+    from planner.scene.model import list_scenes, load_scene
 
     names = list(names) or [str(p) for p in list_scenes()]
     out, seen = [], set()

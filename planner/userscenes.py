@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 from planner.atomic import write_files
-from planner.scene import Scene, SceneError, load_scene
+from planner.scene.model import Scene, SceneError, load_scene
 
 __all__ = ["UserScenes", "default_dir", "check_name", "atomic_write", "PREFIX",
            "MAX_AUTOSAVES"]

@@ -9,7 +9,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString
 
-from planner.scene import Scene, scene_from_dict
+from planner.scene.model import Scene, scene_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "scenes" / "paper.json"

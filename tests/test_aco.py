@@ -314,7 +314,7 @@ def test_paper_table() -> None:
 def _scene_route(name: str):
     from planner.freespace import build_free_space
     from planner.route import plan_route
-    from planner.scene import load_scene
+    from planner.scene.model import load_scene
 
     scene = load_scene(name)
     route = plan_route(build_free_space(scene), scene.start, scene.target)
@@ -323,7 +323,7 @@ def _scene_route(name: str):
 
 def _scene_names() -> list[str]:
     try:
-        from planner.scene import list_scenes
+        from planner.scene.model import list_scenes
     except ImportError:  # pragma: no cover - planner core not there yet
         return []
     return [p.stem if hasattr(p, "stem") else str(p) for p in list_scenes()]

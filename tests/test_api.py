@@ -19,7 +19,7 @@ from planner.geometry import tolerance
 from planner.paths import clean_path
 from planner.pipeline import free_space_for, grid_yardstick, prepare, solve
 from planner.problem import problem_for
-from planner.scene import SceneError, load_scene, scene_from_dict
+from planner.scene.model import SceneError, load_scene, scene_from_dict
 from tests.helpers import ROOT
 
 PAPER_DIJKSTRA = 229.0611

@@ -21,7 +21,7 @@ from planner.optimum import corridor_optimum
 from planner.params import ColonyParams
 from planner.problem import problem_for, scene_names
 from planner.route import plan_route
-from planner.scene import scene_from_dict
+from planner.scene.model import scene_from_dict
 from tests.heldout_scenes import city_scene, queries, random_scene
 
 

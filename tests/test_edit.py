@@ -1,4 +1,4 @@
-"""planner/edit.py: every edit and every refusal, validated like a scene file; undo/redo."""
+"""planner/scene/edit.py: every edit and every refusal, validated like a scene file; undo/redo."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
-from planner.edit import (
+from planner.scene.edit import (
     MAX_DRAWN_VERTICES,
     EditStack,
     add_obstacle,
@@ -18,7 +18,7 @@ from planner.edit import (
     move_obstacle,
     move_vertex,
 )
-from planner.scene import SceneError, load_scene, scene_from_dict
+from planner.scene.model import SceneError, load_scene, scene_from_dict
 
 SQUARE = [(90.0, 90.0), (110.0, 90.0), (110.0, 110.0), (90.0, 110.0)]
 

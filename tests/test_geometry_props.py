@@ -30,7 +30,7 @@ from planner.aco import run_colony
 from planner.freespace import build_free_space
 from planner.params import ColonyParams
 from planner.route import plan_route
-from planner.scene import SceneError, scene_from_dict
+from planner.scene.model import SceneError, scene_from_dict
 from tests.helpers import path_is_free
 from tests.test_degenerate import check_cells
 

@@ -12,7 +12,7 @@ from planner.aco import PAPER_GRID, grid_lambdas
 from planner.cli import main
 from planner.geometry import path_length
 from planner.grid_optimum import gap_decomposition, grid_optimum
-from planner.scene import list_scenes
+from planner.scene.model import list_scenes
 
 
 def brute_force(start, target, portals, grid) -> float:

@@ -23,7 +23,7 @@ from planner import frame
 from planner.freespace import FreeSpace, build_free_space
 from planner.problem import problem_for
 from planner.route import plan_route
-from planner.scene import Scene, SceneError, load_scene, scene_from_dict
+from planner.scene.model import Scene, SceneError, load_scene, scene_from_dict
 from tests.test_geometry_props import CLOSED, OPEN, boxes, make
 from tests.test_properties import random_scene
 
@@ -194,9 +194,9 @@ def test_the_corner_angle_rejection_only_rejects_blocked_segments(seed):
 
 
 def test_the_editors_edits_rebuild_like_a_fresh_build():
-    """The viewer's edit functions (``planner.edit``), merges with overlapped obstacles
+    """The viewer's edit functions (``planner.scene.edit``), merges with overlapped obstacles
     included, chained on forest and maze through ``problem_for(edited, base=...)``."""
-    from planner import edit
+    from planner.scene.model import edit
 
     for name in ("forest", "maze"):
         scene = load_scene(name)

@@ -18,7 +18,7 @@ from planner.aco import Colony
 from planner.params import ColonyParams
 from planner.problem import problem_for
 from planner.route import plan_route
-from planner.scene import list_scenes
+from planner.scene.model import list_scenes
 
 needs_c = pytest.mark.skipif(aco._compiled is None and not os.environ.get("CI"),
                              reason="planner._kernel is not built")
@@ -162,7 +162,7 @@ def test_obstacle_distance_equals_shapely(make: str, seed: int) -> None:
     import shapely
 
     from planner.geometry import ObstacleDistance
-    from planner.scene import scene_from_dict
+    from planner.scene.model import scene_from_dict
     from tests.big_scenes import grid_forest_scene, star_polygon_scene
 
     if make == "shipped":

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
 from planner.jsonfile import JSONFileError, read_json_file
-from planner.scene import MAX_COORD, MIN_SIZE, SceneError, scene_from_dict
+from planner.scene.model import MAX_COORD, MIN_SIZE, SceneError, scene_from_dict
 from tests.helpers import paper_dict
 
 SETTINGS = settings(max_examples=60, deadline=None,
@@ -142,7 +142,7 @@ def test_limits_are_consistent():
 
 def test_json_round_trip_of_a_loaded_scene(tmp_path):
     """to_dict writes a file the loader accepts again, unchanged."""
-    from planner.scene import load_scene
+    from planner.scene.model import load_scene
 
     s = load_scene("paper")
     path = tmp_path / "again.json"

@@ -25,7 +25,7 @@ from planner.formats import scene_text
 from planner.formats.geojson import geojson_from_scene
 from planner.formats.rosmap import write_map
 from planner.formats.wkt import sidecar_text
-from planner.scene import SceneError, load_scene
+from planner.scene.model import SceneError, load_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 SQUARES = [[[2, 2], [4, 2], [4, 8], [2, 8]], [[6, 2], [8, 2], [8, 8], [6, 8]]]

@@ -24,7 +24,6 @@ from hypothesis import strategies as st
 import planner
 from planner.atomic import write_files
 from planner.cli import main
-from planner.cspace import clearance
 from planner.geometry import tolerance
 from planner.paths import (
     PathFormatError,
@@ -35,8 +34,9 @@ from planner.paths import (
     path_format,
     zero_segments,
 )
-from planner.randomscene import random_scene
-from planner.scene import Scene, list_scenes, load_scene
+from planner.scene.cspace import clearance
+from planner.scene.model import Scene, list_scenes, load_scene
+from planner.scene.random import random_scene
 from tests.helpers import path_is_free
 from tests.viewer_fixtures import wait_for
 

@@ -12,7 +12,7 @@ from shapely.geometry import LineString, Point, box
 
 from planner.freespace import build_free_space
 from planner.route import plan_route
-from planner.scene import Scene, SceneError, scene_from_dict
+from planner.scene.model import Scene, SceneError, scene_from_dict
 from tests.helpers import enters_obstacle, path_is_free
 
 SIZE = 100.0

@@ -21,7 +21,7 @@ from PIL import Image
 
 from planner.cli import main
 from planner.formats.rosmap import TOLERANCE
-from planner.scene import load_scene
+from planner.scene.model import load_scene
 
 FREE, OCCUPIED, UNKNOWN = 254, 0, 205
 RES = 0.05

@@ -15,7 +15,7 @@ from planner.params import ColonyParams
 from planner.problem import problem_for
 from planner.result import result_dict
 from planner.run import DijkstraTrace, Phase, Run
-from planner.scene import SceneError
+from planner.scene.model import SceneError
 
 FAST = ColonyParams(ants=8, iterations=6)
 

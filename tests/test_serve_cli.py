@@ -223,8 +223,8 @@ def test_max_cells_reaches_the_placement_of_s_and_t(tmp_path):
     import numpy as np
     from PIL import Image
 
-    from planner.errors import MapTooBig
     from planner.formats.rosmap import MAX_CELLS
+    from planner.scene.errors import MapTooBig
 
     w, h = 2100, 2000  # 4.2 million cells
     assert w * h > MAX_CELLS

@@ -61,7 +61,7 @@ def test_help_still_lists_every_command():
 
 
 def test_solve_help_lists_the_colony_and_map_flags():
-    """``solve --help`` stays complete though planner.scene is not imported for it."""
+    """``solve --help`` stays complete though planner.scene.model is not imported for it."""
     text = _run(["solve", "--help"])["stdout"]
     for flag in ("--radius", "--unknown", "--ants", "--iterations", "--json", "--config"):
         assert flag in text

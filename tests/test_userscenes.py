@@ -6,8 +6,8 @@ import os
 
 import pytest
 
-from planner.edit import add_obstacle
-from planner.scene import SceneError, load_scene
+from planner.scene.edit import add_obstacle
+from planner.scene.model import SceneError, load_scene
 from planner.userscenes import MAX_AUTOSAVES, UserScenes, atomic_write, check_name, default_dir
 
 

@@ -14,7 +14,7 @@ import logging
 import numpy as np
 import pytest
 
-from planner.scene import load_scene
+from planner.scene.model import load_scene
 from tests.viewer_fixtures import connect, send_upload, wait_for
 
 # A tab's last frame may be queued as it closes (viewer/app.py says why that is expected).
@@ -385,7 +385,7 @@ def test_robot_radius_slider(tab, caplog):
     wait_for(lambda: s.scene.radius == 4.0)
     settle(s)
     assert s.editor.view.inflated is not None and s.editor.view.inflated.opacity < 1
-    from planner.cspace import inflated_outlines
+    from planner.scene.cspace import inflated_outlines
 
     outlines = inflated_outlines(s.scene)
     for real in s.scene.obstacles:  # drawn around the real ones
@@ -453,7 +453,7 @@ def test_random_button(tab, app):
     browser.click(panel.random)
     wait_for(lambda: s.entry.startswith("user/autosave-random-8-1-"))
     settle(s)
-    from planner.randomscene import random_scene
+    from planner.scene.random import random_scene
 
     want = random_scene(8, 1)
     assert s.scene.to_dict()["obstacles"] == want.to_dict()["obstacles"]  # same seed, same

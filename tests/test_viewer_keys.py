@@ -13,7 +13,7 @@ import logging
 
 import pytest
 
-from planner.scene import load_scene
+from planner.scene.model import load_scene
 from tests.test_viewer_edit import SQUARE, draw, ground_click, n_obstacles, select, settle
 from tests.viewer_fixtures import connect, wait_for
 from viewer.edit_keys import SHORTCUTS

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from planner.cspace import clearance
+from planner.scene.cspace import clearance
 from tests.viewer_fixtures import wait_for
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import shapely
 
-from planner.scene import load_scene
+from planner.scene.model import load_scene
 from tests.slam_map import FREE_S, FREE_T, ROOM, slam_pgm, slam_yaml, zip_bytes
 from tests.viewer_fixtures import send_upload, wait_for
 

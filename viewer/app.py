@@ -26,7 +26,7 @@ from typing import Any
 
 import viser
 
-from planner.scene import Scene, SceneError, load_scene
+from planner.scene.model import Scene, SceneError, load_scene
 from planner.userscenes import UserScenes
 from viewer.camera import camera_preset, set_view
 from viewer.session import Session

@@ -2,7 +2,7 @@
 last autosave, and the autosave itself (into :mod:`planner.userscenes`'s directory).
 
 An upload is checked like a file given to ``antlink solve`` (it is loaded with
-:func:`planner.scene.load_scene` from a private temporary directory, so every limit and check
+:func:`planner.scene.model.load_scene` from a private temporary directory, so every limit and check
 of the loader applies), plus the viewer's own limits: its size and obstacle count. A ROS map
 comes as one zip of its YAML and image, or as the YAML and the image one after the other
 (either first; :class:`viewer.map_files.MapParts` keeps the first until the second comes);
@@ -18,7 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from planner.scene import Scene, SceneError, load_scene
+from planner.scene.model import Scene, SceneError, load_scene
 from planner.userscenes import PREFIX, UserScenes, check_name, scene_bytes
 from viewer.editor import open_scene, show_choices
 from viewer.map_files import (
@@ -80,7 +80,7 @@ class Uploads:
 
 
 def on_random(s: Session, _value: Any, client: Any) -> None:
-    from planner.randomscene import random_scene
+    from planner.scene.random import random_scene
 
     panel = s.panels.edit
     n, seed = int(panel.random_n.value), int(panel.random_seed.value)

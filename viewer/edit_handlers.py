@@ -1,4 +1,4 @@
-"""Handlers of the edit requests: clicks, drags and buttons turned into :mod:`planner.edit`
+"""Handlers of the edit requests: clicks, drags and buttons turned into :mod:`planner.scene.edit`
 edits (run by the session's worker through :func:`viewer.handlers.serve`).
 
 Clicks arrive as rays (``scene.on_click``): in edit mode a click selects the obstacle whose top
@@ -15,14 +15,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from planner.edit import (
+from planner.scene.edit import (
     MAX_DRAWN_VERTICES,
     add_obstacle,
     delete_obstacle,
     move_obstacle,
     move_vertex,
 )
-from planner.scene import Scene, SceneError
+from planner.scene.model import Scene, SceneError
 from viewer import edit_files
 from viewer.editor import PICK_UNITS, _obstacle_at, obstacle_under
 

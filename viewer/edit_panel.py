@@ -11,7 +11,7 @@ from typing import Any
 
 import viser
 
-from planner.edit import MAX_DRAWN_VERTICES
+from planner.scene.edit import MAX_DRAWN_VERTICES
 from viewer import edit_keys
 from viewer.edit_files import Uploads
 

@@ -1,7 +1,7 @@
 """Edit mode of one session: the edit stack, the polygon being drawn, the selection, autosave.
 
-The geometry is :mod:`planner.edit` (pure, validated like a scene file); this module keeps the
-:class:`~planner.edit.EditStack`, rebuilds the problem and restarts the run after every edit,
+The geometry is :mod:`planner.scene.edit` (pure, validated like a scene file); this module keeps the
+:class:`~planner.scene.edit.EditStack`, rebuilds the problem and restarts the run after every edit,
 and autosaves the edited scene into the user scene directory (:mod:`planner.userscenes`) once
 the user pauses. The handlers that turn clicks and drags into edits are in
 :mod:`viewer.edit_handlers`, those of files (save, download, upload, random) in
@@ -21,10 +21,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import shapely
 
-from planner.cspace import inflated_outlines
-from planner.edit import EditStack
 from planner.problem import Problem, problem_for
-from planner.scene import Scene, SceneError
+from planner.scene.cspace import inflated_outlines
+from planner.scene.edit import EditStack
+from planner.scene.model import Scene, SceneError
 from planner.userscenes import UserScenes
 from viewer.edit_view import EditView
 

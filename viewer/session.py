@@ -28,7 +28,7 @@ from planner.params import ColonyParams
 from planner.problem import Problem, problem_for, scene_names
 from planner.route import Route
 from planner.run import Phase, Run, RunState
-from planner.scene import Scene
+from planner.scene.model import Scene
 from planner.userscenes import UserScenes
 from viewer import handlers, render
 from viewer.drawing import Drawing

@@ -1,14 +1,14 @@
 """Scene file formats: antlink JSON, GeoJSON, WKT and ROS map_server maps (docs/scene-format.md).
 
 Every format is read into the antlink JSON form (a dict) and validated by
-:func:`planner.scene.scene_from_dict`, so one set of checks, limits and one-line messages serves
-all of them; a message that names an obstacle or a link also names where it came from (the
-GeoJSON feature, the WKT geometry or line). The format is chosen by the file's extension
-(``.json``, ``.geojson``, ``.wkt``, ``.yaml``/``.yml`` for a ROS map) and, for any other name
-or standard input (``-``), by its content (a JSON object, GeoJSON by its ``"type"``; a YAML map
+:func:`planner.scene.model.scene_from_dict`, so one set of checks, limits and one-line
+messages serves all of them; a message that names an obstacle or a link also names where it
+came from (the GeoJSON feature, the WKT geometry or line). The format is chosen by the file's
+extension (``.json``, ``.geojson``, ``.wkt``, ``.yaml``/``.yml`` for a ROS map) and, for any other
+name or standard input (``-``), by its content (a JSON object, GeoJSON by its ``"type"``; a YAML map
 with ``image:``; else WKT). A caller's start, target and radius (``--start/--target/--radius``)
-reach every reader, so a file without S and T (plain GeoJSON or WKT polygons, a SLAM map) is a
-scene once they are given.
+reach every reader, so a file without S and T (plain GeoJSON or WKT polygons, a SLAM map) is a scene
+once they are given.
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ def read_scene_data(path: str | Path, *, unknown: str | None = None,
     Raises:
         SceneError: one line naming the file and the problem.
     """
-    from planner.scene import MAX_FILE_BYTES, SceneError
+    from planner.scene.model import MAX_FILE_BYTES, SceneError
 
     src = str(path)
     try:
@@ -105,7 +105,7 @@ def read_stdin(*, unknown: str | None = None, start: Sequence[float] | None = No
     Raises:
         SceneError: one line (source ``<stdin>``).
     """
-    from planner.scene import MAX_FILE_BYTES, SceneError
+    from planner.scene.model import MAX_FILE_BYTES, SceneError
 
     try:
         stream = sys.stdin.buffer
@@ -133,7 +133,7 @@ def read_scene_bytes(src: str, raw: bytes, fmt: str, *, unknown: str | None = No
     Raises:
         SceneError: one line naming ``src`` and the problem.
     """
-    from planner.scene import MAX_DEPTH, MAX_VALUES, SceneError
+    from planner.scene.model import MAX_DEPTH, MAX_VALUES, SceneError
 
     if unknown is not None:
         raise SceneError(f"{src}: unknown cells are a ROS map's ('--unknown'); this is "
@@ -238,7 +238,7 @@ def finish(src: str, out: dict[str, Any], fmt: str, points: list, obstacles: lis
     hints = hints or {}
     missing = [r for r in ("start", "target") if given.get(r) is None and r not in out]
     if missing:
-        from planner.scene import SceneError
+        from planner.scene.model import SceneError
 
         flags = " and ".join(f"--{r} X Y" for r in missing)
         what = hints.get(missing[0] if len(missing) == 1 else "both", " or ".join(missing))

@@ -39,7 +39,7 @@ def is_geojson(data: Any) -> bool:
 
 
 def _error(msg: str) -> Exception:
-    from planner.scene import SceneError
+    from planner.scene.model import SceneError
 
     return SceneError(msg)
 
@@ -122,7 +122,7 @@ def scene_data_from_geojson(data: dict, src: str,
                             given: Mapping[str, Any] | None = None) -> SceneData:
     """The JSON form of a GeoJSON scene (raises SceneError, one line); ``given``: the caller's
     start/target, which replace the file's (which may then be missing)."""
-    from planner.scene import MAX_OBSTACLES
+    from planner.scene.model import MAX_OBSTACLES
 
     features, naming = _features(src, data)
     out: dict[str, Any] = {"name": data.get("name", Path(src).stem or "scene")}

@@ -41,10 +41,10 @@ import numpy as np
 import shapely
 from shapely.geometry.polygon import orient
 
-from planner.cspace import cut_holes
-from planner.errors import MAX_MAP_CELLS, MapTooBig, MissingEndpoints, SceneError
 from planner.formats import SceneData, write_files
 from planner.jsonfile import JSONFileError, read_limited
+from planner.scene.cspace import cut_holes
+from planner.scene.errors import MAX_MAP_CELLS, MapTooBig, MissingEndpoints, SceneError
 
 __all__ = ["read_map", "map_grid", "MapGrid", "parse_map_yaml", "write_map", "map_resolution",
            "MAX_CELLS", "MAX_YAML_BYTES", "MAX_IMAGE_BYTES", "TOLERANCE", "GAP", "occupancy_grid",
@@ -55,7 +55,7 @@ MAX_YAML_BYTES = 64 * 1024
 MAX_IMAGE_BYTES = 32 * 1024 * 1024
 """Largest image file read by default (raised with ``max_cells``: 4 bytes a cell)."""
 MAX_CELLS = MAX_MAP_CELLS
-"""Largest map read or written by default (``planner.errors.MAX_MAP_CELLS``)."""
+"""Largest map read or written by default (``planner.scene.errors.MAX_MAP_CELLS``)."""
 TOLERANCE = 1.0
 """Cells: how far a simplified outline may run outside the blocked cells it covers."""
 GAP = 1.0

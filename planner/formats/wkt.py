@@ -66,7 +66,7 @@ _HINTS_WKT = {"start": "start (a GEOMETRYCOLLECTION's first POINT is S)",
 
 
 def _error(msg: str) -> Exception:
-    from planner.scene import SceneError
+    from planner.scene.model import SceneError
 
     return SceneError(msg)
 
@@ -115,7 +115,7 @@ def scene_data_from_wkt(text: str, src: str, given: Mapping[str, Any] | None = N
 
 def _rings_of(src: str, where: str, geom: Any, obstacles: list, labels: list[str],
               points: list) -> None:
-    from planner.scene import MAX_OBSTACLES
+    from planner.scene.model import MAX_OBSTACLES
 
     parts = list(getattr(geom, "geoms", [geom]))
     for k, poly in enumerate(parts, 1):

@@ -2,7 +2,7 @@
 module that imports nothing heavy.
 
 The command line catches :class:`SceneError` before it has loaded numpy or shapely, so the
-class lives here rather than in :mod:`planner.scene` (which re-exports it).
+class lives here rather than in :mod:`planner.scene.model` (which re-exports it).
 """
 
 from __future__ import annotations

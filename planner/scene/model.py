@@ -26,9 +26,9 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon, box
 
-from planner.errors import SceneError  # defined there (no numpy: the CLI catches it early)
 from planner.geometry import CLEAR_OF, ENDS_ONLY, tolerance
 from planner.jsonfile import HugeNumber, number_text, quote
+from planner.scene.errors import SceneError  # defined there (no numpy: the CLI catches it early)
 
 XY = tuple[float, float]
 Link = tuple[XY, XY]
@@ -71,7 +71,7 @@ class Scene:
 
     ``obstacles`` are counter-clockwise shapely polygons; ``links`` holds explicit free link
     lines from the file (``None`` means they are built automatically). ``radius`` is the
-    robot's radius R: the planners work on :func:`planner.cspace.configuration_scene` (the
+    robot's radius R: the planners work on :func:`planner.scene.cspace.configuration_scene` (the
     obstacles inflated by R, the walls moved in by R), so every path keeps R clearance.
     """
 
@@ -92,7 +92,7 @@ class Scene:
 
     @property
     def inflated_from(self) -> Scene | None:
-        """For a configuration scene (:func:`planner.cspace.configuration_scene`), the user's
+        """For a configuration scene (:func:`planner.scene.cspace.configuration_scene`), the user's
         scene it was built from, so that its S/T checks can speak of the robot radius; else
         None. Kept outside the dataclass fields: a copy made with ``replace`` (a new S/T, the
         normalised frame) is no longer that configuration scene and forgets it."""
@@ -108,7 +108,7 @@ class Scene:
         t = _check_point(self.source, "target", target, self.bounds, self.obstacles)
         out = replace(self, start=s, target=t)
         if self.radius:
-            from planner.cspace import check_clearance
+            from planner.scene.cspace import check_clearance
 
             check_clearance(self, "start", s)
             check_clearance(self, "target", t)
@@ -121,7 +121,7 @@ class Scene:
         r = _radius(self.source, radius, self.bounds)
         out = replace(self, radius=r)
         if r:
-            from planner.cspace import check_clearance
+            from planner.scene.cspace import check_clearance
 
             check_clearance(out, "start", self.start)
             check_clearance(out, "target", self.target)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from planner.scene import MAX_OBSTACLES, Scene, SceneError, scene_from_dict
+from planner.scene.model import MAX_OBSTACLES, Scene, SceneError, scene_from_dict
 
 __all__ = ["random_scene", "MAX_RANDOM_OBSTACLES"]
 

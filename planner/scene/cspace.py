@@ -42,7 +42,7 @@ import shapely
 from shapely.geometry import Point, Polygon, box
 
 from planner.geometry import tolerance
-from planner.scene import Scene, SceneError, _fmt, _num, check_obstacles
+from planner.scene.model import Scene, SceneError, _fmt, _num, check_obstacles
 
 __all__ = ["JOIN_STYLE", "QUAD_SEGS", "GROWTH", "configuration_scene", "inflated_outlines",
            "check_clearance", "clearance", "cut_holes"]
