@@ -1,4 +1,4 @@
-"""planner/userscenes.py: names, atomic writes, autosaves, entries, loading identically."""
+"""planner/formats/userscenes.py: names, atomic writes, autosaves, entries, loading identically."""
 
 from __future__ import annotations
 
@@ -6,9 +6,15 @@ import os
 
 import pytest
 
+from planner.formats.userscenes import (
+    MAX_AUTOSAVES,
+    UserScenes,
+    atomic_write,
+    check_name,
+    default_dir,
+)
 from planner.scene.edit import add_obstacle
 from planner.scene.model import SceneError, load_scene
-from planner.userscenes import MAX_AUTOSAVES, UserScenes, atomic_write, check_name, default_dir
 
 
 @pytest.fixture

@@ -26,8 +26,8 @@ from typing import Any
 
 import viser
 
+from planner.formats.userscenes import UserScenes
 from planner.scene.model import Scene, SceneError, load_scene
-from planner.userscenes import UserScenes
 from viewer.camera import camera_preset, set_view
 from viewer.session import Session
 

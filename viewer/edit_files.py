@@ -1,5 +1,5 @@
 """Handlers of the edit tab's file requests: Save as, download, upload, Random, reopen the
-last autosave, and the autosave itself (into :mod:`planner.userscenes`'s directory).
+last autosave, and the autosave itself (into :mod:`planner.formats.userscenes`'s directory).
 
 An upload is checked like a file given to ``antlink solve`` (it is loaded with
 :func:`planner.scene.model.load_scene` from a private temporary directory, so every limit and check
@@ -18,8 +18,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from planner.formats.userscenes import PREFIX, UserScenes, check_name, scene_bytes
 from planner.scene.model import Scene, SceneError, load_scene
-from planner.userscenes import PREFIX, UserScenes, check_name, scene_bytes
 from viewer.editor import open_scene, show_choices
 from viewer.map_files import (
     IMAGE_SUFFIXES,

@@ -2,8 +2,8 @@
 
 The geometry is :mod:`planner.scene.edit` (pure, validated like a scene file); this module keeps the
 :class:`~planner.scene.edit.EditStack`, rebuilds the problem and restarts the run after every edit,
-and autosaves the edited scene into the user scene directory (:mod:`planner.userscenes`) once
-the user pauses. The handlers that turn clicks and drags into edits are in
+and autosaves the edited scene into the user scene directory (:mod:`planner.formats.userscenes`)
+once the user pauses. The handlers that turn clicks and drags into edits are in
 :mod:`viewer.edit_handlers`, those of files (save, download, upload, random) in
 :mod:`viewer.edit_files`. Everything here runs in the session's worker (one writer), except
 :meth:`Editor.flush` when a tab closes (its worker has stopped by then).
@@ -21,11 +21,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import shapely
 
+from planner.formats.userscenes import UserScenes
 from planner.problem import Problem, problem_for
 from planner.scene.cspace import inflated_outlines
 from planner.scene.edit import EditStack
 from planner.scene.model import Scene, SceneError
-from planner.userscenes import UserScenes
 from viewer.edit_view import EditView
 
 if TYPE_CHECKING:
