@@ -50,7 +50,7 @@ PAPER_DYNAMICS = {"restart": "off", "mmas": "off", "local_search": "off"}
 
 def paper_route():
     """S, T, portals, obstacles of the paper scene's Dijkstra route (the lead's API)."""
-    from planner.freespace import build_free_space
+    from planner.freespace.build import build_free_space
     from planner.route import plan_route
     from planner.scene.model import load_scene
 

@@ -75,8 +75,8 @@ def _cpu_wall(fn):
 
 def measure_one(spec: str, repeats: int) -> dict:
     """Measure one scene in this process (called in a child process)."""
-    from planner.frame import _CACHE
-    from planner.freespace import build_free_space
+    from planner.freespace.build import build_free_space
+    from planner.freespace.frame import _CACHE
     from planner.optimum import _VIS_CACHE
     from planner.route import plan_route
     from planner.scene.model import scene_from_dict

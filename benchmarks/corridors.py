@@ -31,7 +31,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from planner.corridors import candidate_corridors, run_corridors  # noqa: E402
-from planner.freespace import build_free_space  # noqa: E402
+from planner.freespace.build import build_free_space  # noqa: E402
 from planner.params import ColonyParams  # noqa: E402
 from planner.problem import problem_for, scene_names  # noqa: E402
 from planner.route import plan_route  # noqa: E402

@@ -18,7 +18,7 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from planner.freespace import build_free_space  # noqa: E402
+from planner.freespace.build import build_free_space  # noqa: E402
 from planner.route import plan_route  # noqa: E402
 from planner.scene.model import load_scene, scene_from_dict  # noqa: E402
 

@@ -3,11 +3,11 @@
     python benchmarks/edit_speed.py [--edits 8] [--scenes paper forest forest-150] [--seed 1]
 
 What the viewer needs right after an edit is timed: ``problem_for(edited, base=problem)``
-(link lines rebuilt around the change, reusing the base's free space: ``planner.linkmemo``)
-and ``plan_route`` (S and T attached, Dijkstra; the corridor and global optima are computed
-when first read, later), so links, midpoints, cells and the route are ready to draw. Next to
-it, the same from scratch (``build_free_space(edited)`` with no base), which gives the same
-result (``tests/test_incremental.py``).
+(link lines rebuilt around the change, reusing the base's free space:
+``planner.freespace.linkmemo``) and ``plan_route`` (S and T attached, Dijkstra; the corridor and
+global optima are computed when first read, later), so links, midpoints, cells and the route are
+ready to draw. Next to it, the same from scratch (``build_free_space(edited)`` with no base), which
+gives the same result (``tests/test_incremental.py``).
 
 Edits, ``--edits`` of each kind, drawn from ``numpy.random.default_rng(seed)`` and validated
 like a scene file (refused ones are drawn again): add (a convex polygon of 5 random points
@@ -81,8 +81,8 @@ def measure(name: str, edits: int, seed: int) -> list[dict]:
     """Time ``edits`` edits of each kind on a shipped scene."""
     import scipy.spatial  # noqa: F401 - imported once by any automatic build; not an edit's cost
 
-    from planner import frame
-    from planner.freespace import build_free_space
+    from planner.freespace import frame
+    from planner.freespace.build import build_free_space
     from planner.problem import problem_for
     from planner.route import plan_route
     from planner.scene.model import SceneError, scene_from_dict

@@ -200,7 +200,7 @@ SWEEP = {
 
 
 def _route(name: str):
-    from planner.freespace import build_free_space
+    from planner.freespace.build import build_free_space
     from planner.route import plan_route
     from planner.scene.model import load_scene
 
@@ -334,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
             ns.out.write_text("\n".join(lines) + "\n")
         return 0
 
-    from planner.freespace import build_free_space
+    from planner.freespace.build import build_free_space
     from planner.route import plan_route
     from planner.scene.model import load_scene
 

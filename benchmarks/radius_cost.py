@@ -16,7 +16,7 @@ import os
 import time
 from dataclasses import replace
 
-from planner.freespace import build_free_space
+from planner.freespace.build import build_free_space
 from planner.route import plan_route
 from planner.scene import cspace
 from planner.scene.model import list_scenes, load_scene

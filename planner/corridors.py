@@ -196,7 +196,7 @@ def candidate_corridors(free_space: Any, route: Any, count: int) -> tuple[Corrid
     """Up to ``count`` distinct corridors: the Dijkstra one first, then Yen's order.
 
     Args:
-        free_space: the scene's :class:`~planner.freespace.FreeSpace` (links and cells).
+        free_space: the scene's :class:`~planner.freespace.build.FreeSpace` (links and cells).
         route: the query's :class:`~planner.route.Route` (its midpoint graph with S and T,
             and the Dijkstra route's links: corridor 0).
         count: K >= 1.

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.graph import MidpointGraph
+from planner.freespace.graph import MidpointGraph
 
 
 @dataclass(frozen=True)

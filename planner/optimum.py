@@ -19,7 +19,7 @@ import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
-from planner.frame import Frame, local_scene
+from planner.freespace.frame import Frame, local_scene
 from planner.geometry import frozen, path_length, split_polygons
 from planner.scene.model import Scene
 
@@ -196,7 +196,7 @@ def _crossing(p: np.ndarray, q: np.ndarray, portal: np.ndarray) -> float:
 class VisibilityGraph:
     """Convex obstacle corners of a scene and, on demand, the tangent free segments between.
 
-    Built in the scene's normalised frame (``planner.frame``: too-narrow gaps closed) and
+    Built in the scene's normalised frame (``planner.freespace.frame``: too-narrow gaps closed) and
     answered in world coordinates (``corners``, ``edges``). ``blockers`` are the obstacles
     merged with slabs outside the field wherever an obstacle's edge lies on a wall, so that a
     segment running along the wall there counts as blocked. Which corners a corner sees is

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     import numpy as np
 
     from planner.corridors import Corridor
-    from planner.freespace import FreeSpace
+    from planner.freespace.build import FreeSpace
     from planner.grid_optimum import GridOptimum
     from planner.params import ColonyParams, GridValue
     from planner.route import Route
@@ -73,12 +73,12 @@ def free_space_for(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
     :func:`planner.scene.cspace.configuration_scene` (the scene itself for radius 0).
 
     ``base``: the free space of the scene this one was edited from (reused where the edit
-    cannot have changed it, see ``planner.linkmemo``).
+    cannot have changed it, see ``planner.freespace.linkmemo``).
 
     Raises:
         SceneError: S or T too close to an obstacle for the radius, or a degenerate scene.
     """
-    from planner.freespace import build_free_space
+    from planner.freespace.build import build_free_space
     from planner.scene.cspace import configuration_scene
 
     return build_free_space(configuration_scene(scene), base=base)

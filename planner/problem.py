@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from planner.freespace import FreeSpace
+from planner.freespace.build import FreeSpace
 from planner.pipeline import free_space_for
 from planner.scene.model import Scene, list_scenes, load_scene
 
@@ -64,7 +64,7 @@ def problem_for(scene: Scene | str, base: Problem | None = None) -> Problem:
 
     ``base``: the Problem of the scene this one was edited from (an obstacle added, moved or
     deleted, a vertex moved). Its free space lends the link build the answers the edit cannot
-    have changed (``planner.linkmemo``), so only the links around the edit cost time; the
+    have changed (``planner.freespace.linkmemo``), so only the links around the edit cost time; the
     result equals ``problem_for(scene)`` built from scratch.
 
     Raises:

@@ -9,8 +9,8 @@ from functools import cached_property
 import numpy as np
 
 from planner.dijkstra import DijkstraResult, dijkstra
-from planner.freespace import FreeSpace
-from planner.graph import MidpointGraph, attach_endpoints
+from planner.freespace.build import FreeSpace
+from planner.freespace.graph import MidpointGraph, attach_endpoints
 from planner.optimum import Optimum, corridor_optimum, global_optimum
 
 

@@ -35,8 +35,8 @@ import numpy as np
 from planner.aco import Colony, ColonySnapshot
 from planner.corridors import CorridorSearch, CorridorSnapshot, candidate_corridors
 from planner.dijkstra import settle
-from planner.freespace import FreeSpace
-from planner.graph import MidpointGraph
+from planner.freespace.build import FreeSpace
+from planner.freespace.graph import MidpointGraph
 from planner.history import History
 from planner.params import ColonyParams
 from planner.route import Route, plan_route

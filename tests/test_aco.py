@@ -312,7 +312,7 @@ def test_paper_table() -> None:
 
 @cache
 def _scene_route(name: str):
-    from planner.freespace import build_free_space
+    from planner.freespace.build import build_free_space
     from planner.route import plan_route
     from planner.scene.model import load_scene
 

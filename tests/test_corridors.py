@@ -16,7 +16,7 @@ from planner.corridors import (
     pilot_iterations,
     run_corridors,
 )
-from planner.freespace import build_free_space
+from planner.freespace.build import build_free_space
 from planner.optimum import corridor_optimum
 from planner.params import ColonyParams
 from planner.problem import problem_for, scene_names

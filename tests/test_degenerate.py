@@ -9,7 +9,7 @@ import pytest
 import shapely
 from shapely.geometry import box
 
-from planner.freespace import build_free_space
+from planner.freespace.build import build_free_space
 from planner.route import plan_route
 from planner.scene.model import SceneError, scene_from_dict
 from tests.helpers import make_scene, paper_dict, path_is_free

@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
 
 from planner.aco import run_colony
-from planner.freespace import build_free_space
+from planner.freespace.build import build_free_space
 from planner.params import ColonyParams
 from planner.route import plan_route
 from planner.scene.model import SceneError, scene_from_dict

@@ -1,7 +1,7 @@
 """An edited scene's free space built from its base's equals one built from scratch.
 
 ``build_free_space(edited, base=old)`` (and ``problem_for(edited, base=old_problem)``) reuse
-the base's answers where the edit cannot have changed them (``planner.linkmemo``). Random
+the base's answers where the edit cannot have changed them (``planner.freespace.linkmemo``). Random
 scenes (grid scenes with hulls, L shapes and wall blocks; box scenes whose neighbours touch or
 face each other across gaps from 0 to 1e-2, closed below 1e-11) get random edits: an obstacle
 added, moved (near or onto a neighbour, off the wall), deleted, or one vertex moved; chains of
@@ -19,8 +19,8 @@ import shapely
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from planner import frame
-from planner.freespace import FreeSpace, build_free_space
+from planner.freespace import frame
+from planner.freespace.build import FreeSpace, build_free_space
 from planner.problem import problem_for
 from planner.route import plan_route
 from planner.scene.model import Scene, SceneError, load_scene, scene_from_dict
@@ -179,7 +179,7 @@ def test_route_optima_are_computed_on_first_read_and_kept():
 def test_the_corner_angle_rejection_only_rejects_blocked_segments(seed):
     """``_Wedges`` drops candidates before the exact test: each one it drops must be one the
     exact test blocks (vertex pairs of random grid scenes, touching L shapes included)."""
-    from planner.freespace import _Obstacles, _vertices, _Wedges
+    from planner.freespace.build import _Obstacles, _vertices, _Wedges
 
     loc = frame.local_scene(random_scene(seed))
     verts = _vertices(loc.scene)

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from planner.freespace import build_free_space
+from planner.freespace.build import build_free_space
 from planner.route import plan_route
 from planner.scene.model import load_scene, scene_from_dict
 from tests.helpers import paper_dict, path_is_free, polyline_length

@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
 
-from planner.freespace import build_free_space
+from planner.freespace.build import build_free_space
 from planner.route import plan_route
 from planner.scene.model import Scene, SceneError, scene_from_dict
 from tests.helpers import enters_obstacle, path_is_free

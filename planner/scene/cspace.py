@@ -168,7 +168,7 @@ def check_clearance(scene: Scene, what: str, point: Sequence[float]) -> None:
 
 def _inflated(scene: Scene) -> _Inflated:
     """The cached configuration geometry; keyed by the obstacles tuple's identity (copies
-    with another S/T share it) and checked against it, as planner.frame does."""
+    with another S/T share it) and checked against it, as planner.freespace.frame does."""
     key = (id(scene.obstacles), tuple(scene.bounds), float(scene.radius))
     with _LOCK:
         hit = _CACHE.get(key)

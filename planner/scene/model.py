@@ -264,7 +264,7 @@ def scene_from_dict(data: Any, source: str = "<memory>", *, radius: float | None
     if "links" in data:
         links = _links(source, data["links"], bounds, obstacles)
     # Whether explicit links cut the free space into convex cells is checked where the cells
-    # are built (planner.freespace.build_free_space raises the same one-line SceneError), so
+    # are built (planner.freespace.build.build_free_space raises the same one-line SceneError), so
     # the loader does not depend on the free-space model.
     scene = Scene(name=name, description=description, bounds=bounds, obstacles=obstacles,
                   start=start, target=target, links=links, source=source)

@@ -10,12 +10,12 @@ The expensive part of building link lines is answering two kinds of local questi
   (1e-4 of the field's extent) plus tol of the point.
 
 An edit (an obstacle added, moved or deleted, a vertex moved) changes a few obstacles of the
-scene's local model (``planner.frame.LocalScene``: after snapping to walls and closing narrow
-gaps). ``LinkMemo.reuse`` keeps every answer whose neighbourhood misses all of the changed
-obstacles (old and new shapes) and drops the rest; the build then asks again only what it
-dropped. Everything global (the nearest-neighbour shortlists, the greedy over all candidates,
-the pruning, the widening rounds) is recomputed in full, so the links are exactly those of a
-build from scratch: the memo only decides whether an answer is computed or looked up.
+scene's local model (``planner.freespace.frame.LocalScene``: after snapping to walls and closing
+narrow gaps). ``LinkMemo.reuse`` keeps every answer whose neighbourhood misses all of the changed
+obstacles (old and new shapes) and drops the rest; the build then asks again only what it dropped.
+Everything global (the nearest-neighbour shortlists, the greedy over all candidates, the pruning,
+the widening rounds) is recomputed in full, so the links are exactly those of a build from scratch:
+the memo only decides whether an answer is computed or looked up.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from planner.frame import LocalScene
+from planner.freespace.frame import LocalScene
 
 R0 = 1e-4
 """The corner probes' reach, as a fraction of the field's extent (``_Corners.prepare``)."""
@@ -58,7 +58,7 @@ class LinkMemo:
         self._base_prunes: dict[int, tuple] = {}
         self.dirty: set[tuple[float, float]] = set()
         # The cells: this build's (its links, its cells), the base scene's, and the obstacles
-        # (old and new shapes) the edit changed (planner.cells.decompose_again).
+        # (old and new shapes) the edit changed (planner.freespace.cells.decompose_again).
         self.cells: tuple[np.ndarray, tuple[Polygon, ...]] | None = None
         self.base_cells: tuple[np.ndarray, tuple[Polygon, ...]] | None = None
         self.changed: list[Polygon] = []

@@ -23,7 +23,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from planner.linkmemo import segment_keys
+from planner.freespace.linkmemo import segment_keys
 from planner.scene.model import Scene
 
 Cells = tuple[Polygon, ...]

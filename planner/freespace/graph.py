@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.freespace import FreeSpace
+from planner.freespace.build import FreeSpace
 
 
 @dataclass(frozen=True)

@@ -21,10 +21,10 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from planner.cells import decompose, decompose_again
-from planner.frame import LocalScene, local_scene
+from planner.freespace.cells import decompose, decompose_again
+from planner.freespace.frame import LocalScene, local_scene
+from planner.freespace.linkmemo import R0, LinkMemo, segment_keys
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
-from planner.linkmemo import R0, LinkMemo, segment_keys
 from planner.scene.model import Scene, SceneError
 
 if TYPE_CHECKING:
@@ -68,10 +68,10 @@ class FreeSpace:
 def build_free_space(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
     """Build link lines (or take the scene's), the convex cells and the link adjacency.
 
-    The work happens in the scene's normalised frame (``planner.frame``), where too-narrow
+    The work happens in the scene's normalised frame (``planner.freespace.frame``), where too-narrow
     gaps are closed; the results are mapped back to world coordinates. ``base``, the free
     space of a scene this one was edited from, lends the answers its edit cannot have changed
-    (``planner.linkmemo``): the result is the same as without it, only faster.
+    (``planner.freespace.linkmemo``): the result is the same as without it, only faster.
     """
     loc = local_scene(scene)
     ls = loc.scene
