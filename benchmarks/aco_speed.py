@@ -51,8 +51,8 @@ PAPER_DYNAMICS = {"restart": "off", "mmas": "off", "local_search": "off"}
 def paper_route():
     """S, T, portals, obstacles of the paper scene's Dijkstra route (the lead's API)."""
     from planner.freespace.build import build_free_space
-    from planner.route import plan_route
     from planner.scene.model import load_scene
+    from planner.search.route import plan_route
 
     scene = load_scene("paper")
     route = plan_route(build_free_space(scene), scene.start, scene.target)
@@ -153,8 +153,8 @@ def headline(repeats: int, cli_runs: int) -> list[str]:
 def scenes_table(repeats: int) -> list[str]:
     """Every shipped scene, default colony: colony CPU time per kernel (median / best)."""
     from planner.problem import problem_for
-    from planner.route import plan_route
     from planner.scene.model import list_scenes
+    from planner.search.route import plan_route
 
     lines = [f"load average at start {os.getloadavg()[0]:.2f}", "",
              "| scene | links n | c kernel median / best (ms) | numpy kernel median / best (ms) "

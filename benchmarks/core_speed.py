@@ -77,9 +77,9 @@ def measure_one(spec: str, repeats: int) -> dict:
     """Measure one scene in this process (called in a child process)."""
     from planner.freespace.build import build_free_space
     from planner.freespace.frame import _CACHE
-    from planner.optimum import _VIS_CACHE
-    from planner.route import plan_route
     from planner.scene.model import scene_from_dict
+    from planner.search.optimum import _VIS_CACHE
+    from planner.search.route import plan_route
 
     data = _scene_data(spec)
     load_c, load_w, scene = _cpu_wall(lambda: scene_from_dict(data, source=spec))

@@ -34,8 +34,8 @@ from planner.corridors import candidate_corridors, run_corridors  # noqa: E402
 from planner.freespace.build import build_free_space  # noqa: E402
 from planner.params import ColonyParams  # noqa: E402
 from planner.problem import problem_for, scene_names  # noqa: E402
-from planner.route import plan_route  # noqa: E402
 from planner.scene.model import scene_from_dict  # noqa: E402
+from planner.search.route import plan_route  # noqa: E402
 from tests.heldout_scenes import city_scene, queries, random_scene  # noqa: E402
 
 KS = (1, 2, 4, 8, 16)

@@ -19,8 +19,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from planner.freespace.build import build_free_space  # noqa: E402
-from planner.route import plan_route  # noqa: E402
 from planner.scene.model import load_scene, scene_from_dict  # noqa: E402
+from planner.search.route import plan_route  # noqa: E402
 
 
 def panel(ax, scene, title: str) -> str:

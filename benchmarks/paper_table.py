@@ -48,8 +48,8 @@ PAPER_ITERATION = 98
 
 
 def grid_optimum(start, target, portals, grid) -> float:
-    """Exact shortest path whose points all lie on the grid (planner/grid_optimum.py)."""
-    from planner.grid_optimum import grid_optimum as exact
+    """Exact shortest path whose points all lie on the grid (planner/search/grid_optimum.py)."""
+    from planner.search.grid_optimum import grid_optimum as exact
 
     return exact(start, target, portals, np.asarray(grid, float)).length
 
@@ -93,8 +93,8 @@ def reliability(seeds: int) -> list[str]:
 
 def scenes(seeds: int) -> list[str]:
     """Gap decomposition of every shipped scene and each variant's gap to its grid optimum."""
-    from planner.grid_optimum import gap_decomposition
     from planner.scene.model import list_scenes
+    from planner.search.grid_optimum import gap_decomposition
 
     lines = ["| scene | links | Dijkstra | grid optimum | corridor | global | Dijkstra->grid "
              "| grid->corridor | corridor->global | classic: at opt / median / worst gap "
@@ -201,8 +201,8 @@ SWEEP = {
 
 def _route(name: str):
     from planner.freespace.build import build_free_space
-    from planner.route import plan_route
     from planner.scene.model import load_scene
+    from planner.search.route import plan_route
 
     scene = load_scene(name)
     route = plan_route(build_free_space(scene), scene.start, scene.target)
@@ -335,8 +335,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     from planner.freespace.build import build_free_space
-    from planner.route import plan_route
     from planner.scene.model import load_scene
+    from planner.search.route import plan_route
 
     scene = load_scene("paper")
     route = plan_route(build_free_space(scene), scene.start, scene.target)

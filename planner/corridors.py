@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 
 from planner.aco import Colony, ColonySnapshot, colony_result
-from planner.grid_optimum import grid_optimum
 from planner.params import ColonyParams
+from planner.search.grid_optimum import grid_optimum
 
 __all__ = ["Corridor", "CorridorSnapshot", "CorridorSearch", "candidate_corridors",
            "corridor_seeds", "pilot_iterations", "run_corridors", "POSITIONS"]
@@ -197,7 +197,7 @@ def candidate_corridors(free_space: Any, route: Any, count: int) -> tuple[Corrid
 
     Args:
         free_space: the scene's :class:`~planner.freespace.build.FreeSpace` (links and cells).
-        route: the query's :class:`~planner.route.Route` (its midpoint graph with S and T,
+        route: the query's :class:`~planner.search.route.Route` (its midpoint graph with S and T,
             and the Dijkstra route's links: corridor 0).
         count: K >= 1.
 

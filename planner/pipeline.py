@@ -7,7 +7,7 @@ same number:
 
 * :func:`free_space_for` (scene -> configuration scene -> MAKLINK free space): ``solve``,
   ``sweep``'s scenes, :func:`planner.plan` and the viewer (``planner.problem.problem_for``);
-* :func:`prepare` (free space + S/T -> :class:`~planner.route.Route`): ``solve``, ``plan``,
+* :func:`prepare` (free space + S/T -> :class:`~planner.search.route.Route`): ``solve``, ``plan``,
   ``sweep``;
 * :func:`grid_yardstick` (the best path the colony's lambda grid holds): ``solve``,
   ``plan`` and every row of ``sweep``;
@@ -29,10 +29,10 @@ if TYPE_CHECKING:
 
     from planner.corridors import Corridor
     from planner.freespace.build import FreeSpace
-    from planner.grid_optimum import GridOptimum
     from planner.params import ColonyParams, GridValue
-    from planner.route import Route
     from planner.scene.model import Scene
+    from planner.search.grid_optimum import GridOptimum
+    from planner.search.route import Route
 
 __all__ = ["Solution", "Prepared", "free_space_for", "prepare", "grid_yardstick",
            "run_colonies", "solve", "route_data"]
@@ -91,7 +91,7 @@ def prepare(scene: Scene, free_space: FreeSpace | None = None) -> Prepared:
     Raises:
         SceneError: S or T inside an obstacle, outside the field or too close for the radius.
     """
-    from planner.route import plan_route
+    from planner.search.route import plan_route
 
     fs = free_space if free_space is not None else free_space_for(scene)
     return Prepared(scene, fs, plan_route(fs, scene.start, scene.target))
@@ -109,7 +109,7 @@ def grid_yardstick(route: Route, grid: GridValue | np.ndarray) -> GridOptimum:
     import numpy as np
 
     from planner.aco import grid_lambdas
-    from planner.grid_optimum import grid_optimum
+    from planner.search.grid_optimum import grid_optimum
 
     if not route.reachable:
         raise ValueError("no path from S to T: no grid optimum")
@@ -206,7 +206,7 @@ def _add_corridors(data: dict[str, Any], prepared: Prepared, params: ColonyParam
     """``corridors`` (the K tried, planner/corridors), ``winner``, ``aco`` (the winner's
     colony; with K = 1 the paper's single colony) and ``optimum.best_corridor_length``."""
     from planner.corridors import candidate_corridors
-    from planner.optimum import corridor_optimum
+    from planner.search.optimum import corridor_optimum
 
     fs, route = prepared.free_space, prepared.route
     cands = candidate_corridors(fs, route, params.corridors)
@@ -227,7 +227,7 @@ def _add_corridors(data: dict[str, Any], prepared: Prepared, params: ColonyParam
 
 
 def _gaps(data: dict[str, Any]) -> dict[str, Any]:
-    from planner.grid_optimum import gap_decomposition
+    from planner.search.grid_optimum import gap_decomposition
 
     opt = data["optimum"]
     colony = data["aco"]["length"] if "aco" in data else None

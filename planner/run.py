@@ -34,13 +34,13 @@ import numpy as np
 
 from planner.aco import Colony, ColonySnapshot
 from planner.corridors import CorridorSearch, CorridorSnapshot, candidate_corridors
-from planner.dijkstra import settle
 from planner.freespace.build import FreeSpace
 from planner.freespace.graph import MidpointGraph
 from planner.history import History
 from planner.params import ColonyParams
-from planner.route import Route, plan_route
 from planner.scene.model import SceneError
+from planner.search.dijkstra import settle
+from planner.search.route import Route, plan_route
 
 __all__ = ["Phase", "DijkstraTrace", "DijkstraView", "Inspection", "RunState", "Run",
            "MAX_TRACE_CELLS"]

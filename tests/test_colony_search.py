@@ -246,7 +246,7 @@ def test_colony_reaches_the_grid_optimum_on_random_corridors(n: int, G: int, see
     """Random corridors (no obstacles): the default colony, m 10 and Nc 100, ends at the exact
     grid optimum, and never below it (the yardstick is computed outside the colony)."""
     from planner.aco import grid_lambdas
-    from planner.grid_optimum import grid_optimum
+    from planner.search.grid_optimum import grid_optimum
 
     rng = np.random.default_rng(seed)
     xs = np.sort(rng.uniform(0, 100, n))

@@ -9,7 +9,7 @@ import pytest
 from planner.corridors import CorridorSearch, candidate_corridors
 from planner.params import ColonyParams
 from planner.problem import problem_for
-from planner.route import plan_route
+from planner.search.route import plan_route
 
 
 @pytest.mark.parametrize("name,k", [("paper", 1), ("forest", 4), ("maze", 8)])

@@ -17,11 +17,11 @@ from planner.corridors import (
     run_corridors,
 )
 from planner.freespace.build import build_free_space
-from planner.optimum import corridor_optimum
 from planner.params import ColonyParams
 from planner.problem import problem_for, scene_names
-from planner.route import plan_route
 from planner.scene.model import scene_from_dict
+from planner.search.optimum import corridor_optimum
+from planner.search.route import plan_route
 from tests.heldout_scenes import city_scene, queries, random_scene
 
 

@@ -14,10 +14,10 @@ from planner.aco import run_colony
 from planner.cli import main
 from planner.params import ColonyParams
 from planner.problem import problem_for
-from planner.route import plan_route
 from planner.scene.cspace import GROWTH, clearance, configuration_scene, inflated_outlines
 from planner.scene.model import SceneError, list_scenes, load_scene, scene_from_dict
 from planner.scene.random import random_scene
+from planner.search.route import plan_route
 from tests.helpers import make_scene, paper_dict
 
 SCENES = [p.stem for p in list_scenes()]

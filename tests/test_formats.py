@@ -17,9 +17,9 @@ from planner.cli import main
 from planner.formats import scene_files, scene_text, write_files
 from planner.formats.rosmap import grid_polygons
 from planner.problem import problem_for
-from planner.route import plan_route
 from planner.scene.model import SceneError, list_scenes, load_scene
 from planner.scene.random import random_scene
+from planner.search.route import plan_route
 
 SHIPPED = [p.name for p in list_scenes()]
 

@@ -29,8 +29,8 @@ from shapely.geometry import LineString, Point, box
 from planner.aco import run_colony
 from planner.freespace.build import build_free_space
 from planner.params import ColonyParams
-from planner.route import plan_route
 from planner.scene.model import SceneError, scene_from_dict
+from planner.search.route import plan_route
 from tests.helpers import path_is_free
 from tests.test_degenerate import check_cells
 

@@ -1,4 +1,4 @@
-"""The exact grid optimum (planner/grid_optimum.py) and the gaps of `antlink solve`."""
+"""The exact grid optimum (planner/search/grid_optimum.py) and the gaps of `antlink solve`."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import pytest
 from planner.aco import PAPER_GRID, grid_lambdas
 from planner.cli import main
 from planner.geometry import path_length
-from planner.grid_optimum import gap_decomposition, grid_optimum
 from planner.scene.model import list_scenes
+from planner.search.grid_optimum import gap_decomposition, grid_optimum
 
 
 def brute_force(start, target, portals, grid) -> float:

@@ -17,8 +17,8 @@ from planner import aco
 from planner.aco import Colony
 from planner.params import ColonyParams
 from planner.problem import problem_for
-from planner.route import plan_route
 from planner.scene.model import list_scenes
+from planner.search.route import plan_route
 
 needs_c = pytest.mark.skipif(aco._compiled is None and not os.environ.get("CI"),
                              reason="planner._kernel is not built")

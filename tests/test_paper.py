@@ -8,8 +8,8 @@ import math
 import pytest
 
 from planner.freespace.build import build_free_space
-from planner.route import plan_route
 from planner.scene.model import load_scene, scene_from_dict
+from planner.search.route import plan_route
 from tests.helpers import paper_dict, path_is_free, polyline_length
 
 PUBLISHED_EDGES = """S-V1 S-V8 V1-V2 V1-V8 V1-V15 V2-V3 V2-V15 V3-V4 V4-V5 V5-V6 V5-V12 V6-V7

@@ -10,9 +10,9 @@ import shapely
 
 from planner.cli import main
 from planner.problem import problem_for
-from planner.route import plan_route
 from planner.scene.model import SceneError, load_scene, scene_from_dict
 from planner.scene.random import random_scene
+from planner.search.route import plan_route
 
 
 @pytest.mark.parametrize("n, seed", [(0, 0), (1, 5), (8, 1), (30, 2), (150, 3)])

@@ -10,12 +10,12 @@ import sys
 import numpy as np
 import pytest
 
-from planner.dijkstra import dijkstra
 from planner.params import ColonyParams
 from planner.problem import problem_for
 from planner.result import result_dict
 from planner.run import DijkstraTrace, Phase, Run
 from planner.scene.model import SceneError
+from planner.search.dijkstra import dijkstra
 
 FAST = ColonyParams(ants=8, iterations=6)
 

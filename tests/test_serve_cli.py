@@ -133,7 +133,7 @@ def test_serve_flags_in_an_obstacle_exit_2(tmp_path, capsys):
 
 def test_default_endpoints_are_free_far_apart_and_deterministic(tmp_path):
     from planner.freespace.build import build_free_space
-    from planner.route import plan_route
+    from planner.search.route import plan_route
 
     path = write_slam_map(tmp_path)
     scene, placed = load_with_endpoints(path)

@@ -17,11 +17,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from planner.formats.userscenes import PREFIX as USER_PREFIX
-from planner.optimum import visibility_graph
 from planner.params import PARAMS_BY_NAME, validate_viewer_value
 from planner.problem import problem_for, scene_names
 from planner.run import Phase
 from planner.scene.model import SceneError
+from planner.search.optimum import visibility_graph
 from viewer.camera import set_view
 from viewer.downloads import on_path_download
 from viewer.panels import control_value

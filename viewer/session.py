@@ -27,9 +27,9 @@ from planner.aco import Colony, ColonySnapshot
 from planner.formats.userscenes import UserScenes
 from planner.params import ColonyParams
 from planner.problem import Problem, problem_for, scene_names
-from planner.route import Route
 from planner.run import Phase, Run, RunState
 from planner.scene.model import Scene
+from planner.search.route import Route
 from viewer import handlers, render
 from viewer.drawing import Drawing
 from viewer.editor import Editor

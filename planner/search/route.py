@@ -8,10 +8,10 @@ from functools import cached_property
 
 import numpy as np
 
-from planner.dijkstra import DijkstraResult, dijkstra
 from planner.freespace.build import FreeSpace
 from planner.freespace.graph import MidpointGraph, attach_endpoints
-from planner.optimum import Optimum, corridor_optimum, global_optimum
+from planner.search.dijkstra import DijkstraResult, dijkstra
+from planner.search.optimum import Optimum, corridor_optimum, global_optimum
 
 
 @dataclass(frozen=True)
