@@ -99,7 +99,7 @@ import sys, tarfile
 sdist, tracked = sys.argv[1:]
 with tarfile.open(sdist) as tar:
     names = {m.name.split("/", 1)[1] for m in tar.getmembers() if "/" in m.name and m.isfile()}
-need = {"LICENSE", "README.md", "pyproject.toml", "planner/__init__.py", "planner/_kernel.c",
+need = {"LICENSE", "README.md", "pyproject.toml", "planner/__init__.py", "planner/colony/_kernel.c",
         "planner/py.typed", "planner/formats/__init__.py", "viewer/app.py", "scenes/paper.json",
         "scenes/warehouse.yaml", "scenes/warehouse.pgm", "tests/conftest.py", "tests/helpers.py",
         "docs/install.md"}

@@ -1,4 +1,4 @@
-"""Baseline: the same colony as ``planner/aco.py`` written as a plain per-ant Python loop.
+"""Baseline: the same colony as ``planner/colony/colony.py`` written as a plain per-ant Python loop.
 
 This is what a direct port of the paper's MATLAB-style pseudo-code looks like: for every
 iteration, for every layer, for every ant, build the ant's probability row, draw, move; then
@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 import shapely
 
-from planner.aco import DIST_REG, H_MIN, OBSTACLE_REG, TAU_MIN_REL, grid_lambdas
-from planner.params import ColonyParams
+from planner.colony.colony import DIST_REG, H_MIN, OBSTACLE_REG, TAU_MIN_REL, grid_lambdas
+from planner.colony.params import ColonyParams
 
 
 def run_loop_colony(start: Sequence[float], target: Sequence[float], portals: np.ndarray,

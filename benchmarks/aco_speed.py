@@ -5,8 +5,9 @@
     python benchmarks/aco_speed.py --headline [--cli-runs 10]
 
 ``--compare`` times only the paper run (m 40, Nc 500, both grids), alternating run by run
-between ``planner/aco.py`` and another version of that file (e.g. ``git show REV:planner/aco.py
-> /tmp/old_aco.py``), so both see the same load; it reports process and wall time of each.
+between ``planner/colony/colony.py`` and another version of that file (e.g. ``git show
+REV:planner/colony/colony.py > /tmp/old_aco.py``), so both see the same load; it reports process and
+wall time of each.
 
 Routes: the paper route (scenes/paper.json, 6 link lines) at m = 10, 40, 200, and synthetic
 zig-zag corridors crossing 5, 20 and 50 link lines at m = 40. An ant-step is one ant choosing
@@ -41,8 +42,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aco_loop_baseline import run_loop_colony  # noqa: E402
 
-from planner.aco import Colony, default_kernel, run_colony  # noqa: E402
-from planner.params import ColonyParams  # noqa: E402
+from planner.colony.colony import Colony, default_kernel, run_colony  # noqa: E402
+from planner.colony.params import ColonyParams  # noqa: E402
 
 PAPER_DYNAMICS = {"restart": "off", "mmas": "off", "local_search": "off"}
 """The improved variant without our additions: what the per-ant loop baseline implements."""
@@ -68,10 +69,10 @@ def zigzag_route(n: int):
 
 
 def compare(old_path: Path, repeats: int) -> list[str]:
-    """Interleaved paper runs: ``planner/aco.py`` against the module in ``old_path``."""
+    """Interleaved paper runs: ``planner/colony/colony.py`` against the module in ``old_path``."""
     import importlib.util
 
-    import planner.aco as new
+    import planner.colony.colony as new
 
     spec = importlib.util.spec_from_file_location("aco_compare_old", old_path)
     old = importlib.util.module_from_spec(spec)
@@ -189,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-iterations", type=int, default=20)
     ap.add_argument("--out", type=Path, default=None, help="also write the markdown here")
     ap.add_argument("--compare", type=Path, default=None,
-                    help="another planner/aco.py: interleaved paper runs, old vs new")
+                    help="another planner/colony/colony.py: interleaved paper runs, old vs new")
     ap.add_argument("--scenes", action="store_true",
                     help="every shipped scene: colony CPU time of both kernels")
     ap.add_argument("--headline", action="store_true",

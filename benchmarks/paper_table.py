@@ -40,8 +40,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner.aco import grid_lambdas, run_colony  # noqa: E402
-from planner.params import ColonyParams  # noqa: E402
+from planner.colony.colony import grid_lambdas, run_colony  # noqa: E402
+from planner.colony.params import ColonyParams  # noqa: E402
 
 PAPER_LENGTH = 173.8837
 PAPER_ITERATION = 98
@@ -136,7 +136,7 @@ def plot(path: Path, seed: int) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from planner.aco import Colony
+    from planner.colony.colony import Colony
 
     scene, route, _ = _route("paper")
     cap = grid_optimum(scene.start, scene.target, route.portals, grid_lambdas("paper"))
@@ -280,8 +280,9 @@ ABLATIONS = [
 
 
 def ablate(seeds: int) -> list[str]:
-    """Refine's implementation constants, one change at a time (planner.aco module constants)."""
-    import planner.aco as aco
+    """Refine's implementation constants, one change at a time (planner.colony.colony module
+    constants)."""
+    import planner.colony.colony as aco
 
     routes = {n: _route(n) for n in ("forest", "maze", "touching")}
     lines = ["| change | " + " | ".join(routes) + " |", "|---|" + "---|" * len(routes)]

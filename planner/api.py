@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from planner.atomic import write_files
-from planner.params import ColonyParams, GridValue
+from planner.colony.params import ColonyParams, GridValue
 from planner.paths import (
     PATH_KINDS,
     clean_path,
@@ -235,7 +235,7 @@ def plan(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None = 
         seed: the colony's random seed.
         colony: False skips the colony (Dijkstra and the optima only).
         **colony_params: colony parameters by their declared names
-            (``planner.params.COLONY_PARAMS``: ``ants``, ``iterations``, ``alpha``, ``beta``,
+            (``planner.colony.params.COLONY_PARAMS``: ``ants``, ``iterations``, ``alpha``, ``beta``,
             ``rho``, ``variant``, ``grid``, ``corridors``, ...).
 
     Returns:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.params import (
+from planner.colony.params import (
     PARAMS_BY_NAME,
     add_colony_arguments,
     colony_params_from_args,

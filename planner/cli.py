@@ -100,7 +100,7 @@ def _with_allowed(parser: argparse.ArgumentParser, message: str) -> str:
     action = next((a for a in parser._actions if set(names) & set(a.option_strings)), None)
     if action is None:
         return message
-    from planner.params import PARAMS_BY_NAME, format_number
+    from planner.colony.params import PARAMS_BY_NAME, format_number
 
     param = PARAMS_BY_NAME.get(action.dest)
     if param is not None and param.kind in ("int", "float", "grid") and "[" not in message:
@@ -122,8 +122,8 @@ def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespa
 
 def _read_config(path: str) -> dict[str, Any]:
     """The colony parameters of a ``--config`` file, range-checked (raises _UsageError)."""
+    from planner.colony.params import ColonyParams
     from planner.jsonfile import JSONFileError, read_json_file
-    from planner.params import ColonyParams
 
     try:
         data = read_json_file(path, max_bytes=CONFIG_MAX_BYTES, max_depth=CONFIG_MAX_DEPTH,
@@ -177,7 +177,7 @@ def _wants(command: str, argv: Sequence[str] | None) -> bool:
 
 
 def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
-    from planner.params import add_colony_arguments
+    from planner.colony.params import add_colony_arguments
     from planner.scene_cli import add_convert_arguments, add_map_arguments, add_scenes_arguments
 
     parser = _OneLineParser(
@@ -280,7 +280,7 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 
 
 def _solve(args: argparse.Namespace) -> int:
-    from planner.params import colony_params_from_args
+    from planner.colony.params import colony_params_from_args
     from planner.pipeline import solve
     from planner.scene.model import load_scene
     from planner.scene_cli import map_options

@@ -1,10 +1,10 @@
 """A bounded record of a colony's past iterations, for a replay timeline.
 
-A :class:`~planner.aco.ColonySnapshot` is too heavy to keep per iteration: it copies the whole
-history (O(iteration)) and the pheromone, ``(n + 1) x G x G`` floats (0.7 MB at G = 101). A
-:class:`Frame` keeps what a replay shows: every ant's tour and length, the best so far, and
-the pheromone *arriving* at each candidate point (``n x G``), in float32. The curves need no
-frames: they are prefixes of the latest snapshot's histories.
+A :class:`~planner.colony.colony.ColonySnapshot` is too heavy to keep per iteration: it copies the
+whole history (O(iteration)) and the pheromone, ``(n + 1) x G x G`` floats (0.7 MB at G = 101). A
+:class:`Frame` keeps what a replay shows: every ant's tour and length, the best so far, and the
+pheromone *arriving* at each candidate point (``n x G``), in float32. The curves need no frames:
+they are prefixes of the latest snapshot's histories.
 
 :class:`History` keeps frames under ``max_bytes``: when full it thins the older half (every
 other frame), so recent iterations stay dense and the whole run stays reachable, ever more
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.aco import ColonySnapshot
+from planner.colony.colony import ColonySnapshot
 
 __all__ = ["Frame", "History", "incoming_pheromone", "DEFAULT_MAX_BYTES"]
 
@@ -29,7 +29,7 @@ def incoming_pheromone(pheromone: np.ndarray, n: int, g: int) -> np.ndarray:
     """``(n, G)``: the largest pheromone on the edges entering each candidate point.
 
     It is what an ant one layer before sees. Block 0 of the colony's pheromone is ``G x G``
-    but only its row 0 (S) is used (``planner/aco.py``).
+    but only its row 0 (S) is used (``planner/colony/colony.py``).
     """
     out = np.zeros((n, g), dtype=np.float64)
     pher = np.asarray(pheromone, dtype=np.float64)

@@ -27,9 +27,9 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import numpy as np
 
-    from planner.corridors import Corridor
+    from planner.colony.corridor_search import Corridor
+    from planner.colony.params import ColonyParams, GridValue
     from planner.freespace.build import FreeSpace
-    from planner.params import ColonyParams, GridValue
     from planner.scene.model import Scene
     from planner.search.grid_optimum import GridOptimum
     from planner.search.route import Route
@@ -108,7 +108,7 @@ def grid_yardstick(route: Route, grid: GridValue | np.ndarray) -> GridOptimum:
     """
     import numpy as np
 
-    from planner.aco import grid_lambdas
+    from planner.colony.colony import grid_lambdas
     from planner.search.grid_optimum import grid_optimum
 
     if not route.reachable:
@@ -122,14 +122,14 @@ def run_colonies(start: Sequence[float], target: Sequence[float],
                  params: ColonyParams) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """The colony search on the given corridors to the end (one corridor: the paper's
     single colony, bit for bit): the ``"aco"`` object of ``antlink solve --json`` and one
-    row per corridor (see :func:`planner.corridors.run_corridors`).
+    row per corridor (see :func:`planner.colony.corridor_search.run_corridors`).
 
-    ``corridors``: :class:`~planner.corridors.Corridor` candidates, or plain portal arrays
-    ``(n, 2, 2)`` (a sweep worker gets them as data from its parent).
+    ``corridors``: :class:`~planner.colony.corridor_search.Corridor` candidates, or plain portal
+    arrays ``(n, 2, 2)`` (a sweep worker gets them as data from its parent).
     """
     import numpy as np
 
-    from planner.corridors import Corridor, run_corridors
+    from planner.colony.corridor_search import Corridor, run_corridors
 
     cands = [c if isinstance(c, Corridor) else
              Corridor(rank, (), np.asarray(c, dtype=float).reshape(-1, 2, 2), float("nan"))
@@ -182,7 +182,7 @@ def solve(scene: Scene, params: ColonyParams | None = None, *, colony: bool = Tr
     Raises:
         SceneError: S or T inside an obstacle, outside the field or too close for the radius.
     """
-    from planner.params import ColonyParams
+    from planner.colony.params import ColonyParams
 
     params = params if params is not None else ColonyParams()
     prepared = prepare(scene, free_space)
@@ -205,7 +205,7 @@ def _add_corridors(data: dict[str, Any], prepared: Prepared, params: ColonyParam
                    colony: bool) -> None:
     """``corridors`` (the K tried, planner/corridors), ``winner``, ``aco`` (the winner's
     colony; with K = 1 the paper's single colony) and ``optimum.best_corridor_length``."""
-    from planner.corridors import candidate_corridors
+    from planner.colony.corridor_search import candidate_corridors
     from planner.search.optimum import corridor_optimum
 
     fs, route = prepared.free_space, prepared.route

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.aco import ColonySnapshot
+from planner.colony.colony import ColonySnapshot
 from planner.run import RunState
 from planner.scene.model import Scene
 

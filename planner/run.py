@@ -16,11 +16,11 @@ frames of colony A's iterations (bounded, see :mod:`planner.history`) for a repl
 optional second colony B (``params_b``) steps in lockstep with A on the same route: the race
 of two parameter sets.
 
-With ``params.corridors`` K > 1, lane A is a :class:`~planner.corridors.CorridorSearch`: K
-corridors, one colony each, under one budget (:attr:`RunState.corridors`). Colony A (the
-snapshot, the history, the inspector) stays the one on the Dijkstra corridor, the paper's;
-once it is eliminated its last snapshot stays while the others go on. Colony B of a race
-always runs on the Dijkstra corridor.
+With ``params.corridors`` K > 1, lane A is a
+:class:`~planner.colony.corridor_search.CorridorSearch`: K corridors, one colony each, under one
+budget (:attr:`RunState.corridors`). Colony A (the snapshot, the history, the inspector) stays the
+one on the Dijkstra corridor, the paper's; once it is eliminated its last snapshot stays while the
+others go on. Colony B of a race always runs on the Dijkstra corridor.
 """
 
 from __future__ import annotations
@@ -32,12 +32,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.aco import Colony, ColonySnapshot
-from planner.corridors import CorridorSearch, CorridorSnapshot, candidate_corridors
+from planner.colony.colony import Colony, ColonySnapshot
+from planner.colony.corridor_search import CorridorSearch, CorridorSnapshot, candidate_corridors
+from planner.colony.params import ColonyParams
 from planner.freespace.build import FreeSpace
 from planner.freespace.graph import MidpointGraph
 from planner.history import History
-from planner.params import ColonyParams
 from planner.scene.model import SceneError
 from planner.search.dijkstra import settle
 from planner.search.route import Route, plan_route
@@ -170,7 +170,7 @@ class Inspection:
 
     The ant stands on ``point`` of the previous layer (the best-so-far path's point there; S
     for the first link); ``lambdas`` are the candidates' positions on the link, ``terms`` the
-    colony's :meth:`~planner.aco.Colony.transition_terms` (tau^alpha, eta^beta,
+    colony's :meth:`~planner.colony.colony.Colony.transition_terms` (tau^alpha, eta^beta,
     gamma^epsilon, probability, q0).
     """
 

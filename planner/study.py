@@ -1,9 +1,9 @@
 """A parameter study: scenes x the cartesian product of colony parameter lists x seeds.
 
 A :class:`Study` is plain data (JSON in, JSON out): which scenes, a list of values for every
-colony parameter declared in ``planner/params.py`` (a parameter not given keeps its default),
+colony parameter declared in ``planner/colony/params.py`` (a parameter not given keeps its default),
 how many seeds and how the per-run seeds are made. Every value is checked with the
-declaration's own :func:`~planner.params.validate_value`, so a study accepts exactly what
+declaration's own :func:`~planner.colony.params.validate_value`, so a study accepts exactly what
 ``antlink solve`` accepts, one value at a time.
 
 Seeds: with ``seeding="spawn"`` (``antlink sweep``) run ``k`` of every (scene, parameters)
@@ -26,7 +26,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
-from planner.params import COLONY_PARAMS, PARAMS_BY_NAME, ColonyParams, validate_value
+from planner.colony.params import COLONY_PARAMS, PARAMS_BY_NAME, ColonyParams, validate_value
 
 __all__ = ["Study", "StudyError", "SWEPT_PARAMS", "MAX_RUNS", "params_key", "scene_hash"]
 

@@ -1,7 +1,7 @@
 """The SQLite file of a study: one row per finished run, written as runs complete.
 
 ``DIR/study.sqlite`` holds the table ``runs`` (one row per run; one column per colony
-parameter, generated from ``planner/params.py``, plus the scene, its content hash, the seed,
+parameter, generated from ``planner/colony/params.py``, plus the scene, its content hash, the seed,
 lengths, the reference optima, gaps, best iteration, elapsed time and the best-so-far
 history as JSON) and ``meta`` (the last study run in DIR, as JSON). A run is identified by
 (scene hash, parameters, seed): the primary key, so no run can be stored twice, and a
@@ -20,7 +20,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from planner.params import COLONY_PARAMS
+from planner.colony.params import COLONY_PARAMS
 
 __all__ = ["StudyStore", "RESULT_COLUMNS", "TIMING_COLUMNS", "DB_NAME"]
 

@@ -74,7 +74,7 @@ class SceneInfo:
     def corridors_for(self, k: int) -> list:
         """The portals (as lists) of the ``k`` candidate corridors of this scene's route."""
         if k not in self.corridor_portals:
-            from planner.corridors import candidate_corridors
+            from planner.colony.corridor_search import candidate_corridors
 
             cands = candidate_corridors(self.free_space, self.route, k)
             self.corridor_portals[k] = [c.portals.tolist() for c in cands]
@@ -124,7 +124,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     ``runs`` (``[run_index, seed]`` pairs). Returns ``results`` (one dict per run),
     ``wall_s`` and ``cpu_s`` of the whole task inside the worker.
     """
-    from planner.params import ColonyParams
+    from planner.colony.params import ColonyParams
     from planner.pipeline import run_colonies
 
     t0, c0 = time.perf_counter(), time.process_time()

@@ -1,6 +1,6 @@
 """``antlink sweep``: the command line of a parameter study (engine: ``planner/sweep.py``).
 
-Every colony parameter of ``planner/params.py`` becomes a flag taking a list of values
+Every colony parameter of ``planner/colony/params.py`` becomes a flag taking a list of values
 (``--alpha 0.5 1.2 2``), generated from the declaration and checked by it; the cartesian
 product of the lists is the study. ``--config study.json`` gives the same in a file
 (``{"scenes": [...], "params": {"alpha": [0.5, 1.2]}, "seeds": 30}``); flags override it.
@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from planner.params import PARAMS_BY_NAME, _arg_type  # the declaration's own flag parser
+from planner.colony.params import PARAMS_BY_NAME, _arg_type  # the declaration's own flag parser
 from planner.study import SWEPT_PARAMS, Study, StudyError
 
 __all__ = ["add_sweep_arguments", "add_engine_arguments", "run_sweep", "finish_study"]

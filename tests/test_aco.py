@@ -1,4 +1,5 @@
-"""The ant colony (planner/aco.py): determinism, paths, update formulas, the paper's table."""
+"""The ant colony (planner/colony/colony.py): determinism, paths, update formulas, the paper's
+table."""
 
 from __future__ import annotations
 
@@ -10,8 +11,15 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from planner.aco import PAPER_GRID, Colony, ColonySnapshot, grid_lambdas, path_length, run_colony
-from planner.params import ColonyParams
+from planner.colony.colony import (
+    PAPER_GRID,
+    Colony,
+    ColonySnapshot,
+    grid_lambdas,
+    path_length,
+    run_colony,
+)
+from planner.colony.params import ColonyParams
 
 # The paper route (paper-scene.md): links 8, 7, 6, 12, 13, 11 with their published ends A -> B.
 S = np.array([20.0, 180.0])

@@ -92,7 +92,7 @@ def test_bad_flag_value_is_exit_2(capsys):
 
 def _flag_cases():
     """Every colony flag of every command that has them: below, above, not a number."""
-    from planner.params import COLONY_PARAMS
+    from planner.colony.params import COLONY_PARAMS
 
     for command in ("solve", "bench"):
         for p in COLONY_PARAMS:

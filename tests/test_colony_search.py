@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.aco import Colony, tour_stagnation
-from planner.params import ColonyParams
+from planner.colony.colony import Colony, tour_stagnation
+from planner.colony.params import ColonyParams
 from tests.test_aco import OBSTACLES, PORTALS, S, T
 
 
@@ -245,7 +245,7 @@ def test_mmas_lower_limit_holds() -> None:
 def test_colony_reaches_the_grid_optimum_on_random_corridors(n: int, G: int, seed: int) -> None:
     """Random corridors (no obstacles): the default colony, m 10 and Nc 100, ends at the exact
     grid optimum, and never below it (the yardstick is computed outside the colony)."""
-    from planner.aco import grid_lambdas
+    from planner.colony.colony import grid_lambdas
     from planner.search.grid_optimum import grid_optimum
 
     rng = np.random.default_rng(seed)
@@ -262,8 +262,8 @@ def test_colony_reaches_the_grid_optimum_on_random_corridors(n: int, G: int, see
 
 def test_a_colony_too_large_for_memory_is_refused_in_one_line(capsys):
     """--grid 1001 on forest (31 links) asked for 3.3 GB; it is bad input now (exit 2)."""
-    from planner.aco import MAX_EDGES, ColonyTooLarge, check_colony_size
     from planner.cli import main
+    from planner.colony.colony import MAX_EDGES, ColonyTooLarge, check_colony_size
 
     check_colony_size(6, 1001)  # the paper route at the largest grid still runs (7 M edges)
     with pytest.raises(ColonyTooLarge, match="use --grid 500 or less"):

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.corridors import CorridorSearch, candidate_corridors
-from planner.params import ColonyParams
+from planner.colony.corridor_search import CorridorSearch, candidate_corridors
+from planner.colony.params import ColonyParams
 from planner.problem import problem_for
 from planner.search.route import plan_route
 
@@ -34,7 +34,7 @@ def test_run_equals_stepping(name: str, k: int) -> None:
 
 
 def test_run_until_is_stepping() -> None:
-    from planner.aco import Colony
+    from planner.colony.colony import Colony
 
     prob = problem_for("paper")
     scene = prob.scene

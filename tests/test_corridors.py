@@ -7,17 +7,17 @@ import json
 import numpy as np
 import pytest
 
-from planner.aco import Colony, run_colony
 from planner.cli import main
-from planner.corridors import (
+from planner.colony.colony import Colony, run_colony
+from planner.colony.corridor_search import (
     CorridorSearch,
     candidate_corridors,
     corridor_seeds,
     pilot_iterations,
     run_corridors,
 )
+from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
-from planner.params import ColonyParams
 from planner.problem import problem_for, scene_names
 from planner.scene.model import scene_from_dict
 from planner.search.optimum import corridor_optimum

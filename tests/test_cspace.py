@@ -10,9 +10,9 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.aco import run_colony
 from planner.cli import main
-from planner.params import ColonyParams
+from planner.colony.colony import run_colony
+from planner.colony.params import ColonyParams
 from planner.problem import problem_for
 from planner.scene.cspace import GROWTH, clearance, configuration_scene, inflated_outlines
 from planner.scene.model import SceneError, list_scenes, load_scene, scene_from_dict

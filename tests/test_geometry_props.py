@@ -26,9 +26,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
 
-from planner.aco import run_colony
+from planner.colony.colony import run_colony
+from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
-from planner.params import ColonyParams
 from planner.scene.model import SceneError, scene_from_dict
 from planner.search.route import plan_route
 from tests.helpers import path_is_free

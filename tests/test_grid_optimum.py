@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from planner.aco import PAPER_GRID, grid_lambdas
 from planner.cli import main
+from planner.colony.colony import PAPER_GRID, grid_lambdas
 from planner.geometry import path_length
 from planner.scene.model import list_scenes
 from planner.search.grid_optimum import gap_decomposition, grid_optimum

@@ -1,4 +1,5 @@
-"""The compiled iteration loop (planner/_kernel.c) against the numpy reference (planner/aco.py).
+"""The compiled iteration loop (planner/colony/_kernel.c) against the numpy reference
+(planner/colony/colony.py).
 
 Both kernels must give the same run, bit for bit: the same tours, lengths, pheromone, best,
 histories and restarts, whatever the variant, parameters, grid, colony size or route length,
@@ -13,15 +14,15 @@ from functools import cache
 import numpy as np
 import pytest
 
-from planner import aco
-from planner.aco import Colony
-from planner.params import ColonyParams
+from planner.colony import colony as aco
+from planner.colony.colony import Colony
+from planner.colony.params import ColonyParams
 from planner.problem import problem_for
 from planner.scene.model import list_scenes
 from planner.search.route import plan_route
 
 needs_c = pytest.mark.skipif(aco._compiled is None and not os.environ.get("CI"),
-                             reason="planner._kernel is not built")
+                             reason="planner.colony._kernel is not built")
 
 
 def test_the_compiled_kernel_is_built_in_ci() -> None:

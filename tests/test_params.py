@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.params import (
+from planner.colony.params import (
     COLONY_PARAMS,
     PARAMS_BY_NAME,
     STRUCTURAL,

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from planner.params import ColonyParams
+from planner.colony.params import ColonyParams
 from planner.problem import problem_for
 from planner.result import result_dict
 from planner.run import DijkstraTrace, Phase, Run

@@ -119,9 +119,9 @@ def test_bad_study_file_is_one_line_exit_2(content, fragment, capsys, tmp_path):
 
 
 def test_every_colony_parameter_has_a_list_flag():
-    """The flags are generated from planner/params.py: one per parameter but the seed."""
+    """The flags are generated from planner/colony/params.py: one per parameter but the seed."""
     from planner.cli import _parser
-    from planner.params import COLONY_PARAMS
+    from planner.colony.params import COLONY_PARAMS
 
     sweep = _parser(["sweep"])._subparsers._group_actions[0].choices["sweep"]
     by_dest = {a.dest: a for a in sweep._actions}
@@ -171,8 +171,8 @@ def test_rows_hold_the_run_and_its_yardsticks(tmp_path, paper_scenes):
 
 def test_a_run_equals_antlink_solve_with_its_seed(tmp_path, paper_scenes):
     """A stored run is the colony ``antlink solve --seed K`` runs (same numbers)."""
-    from planner.aco import run_colony
-    from planner.params import ColonyParams
+    from planner.colony.colony import run_colony
+    from planner.colony.params import ColonyParams
     from planner.scene.model import load_scene
 
     st = Study(scenes=("paper",), params={**TINY, "variant": ["classic"]}, seeds=1)

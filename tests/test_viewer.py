@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from planner.params import COLONY_PARAMS
+from planner.colony.params import COLONY_PARAMS
 from tests.viewer_fixtures import connect, wait_for
 from viewer.app import host_warning, start_server
 from viewer.camera import camera_preset
@@ -393,7 +393,7 @@ def test_pheromone_points_layout():
 
 
 def test_control_values_and_presets():
-    from planner.params import PARAMS_BY_NAME
+    from planner.colony.params import PARAMS_BY_NAME
 
     assert grid_from_gui("paper") == "paper" and grid_from_gui("21") == 21
     assert control_value(PARAMS_BY_NAME["ants"], 12.0) == 12

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from planner.params import PARAMS_BY_NAME
+from planner.colony.params import PARAMS_BY_NAME
 from tests.viewer_fixtures import FakeBrowser, wait_for
 from viewer.app import bind_error, run_server
 from viewer.panels import param_label
@@ -144,7 +144,7 @@ def test_cli_serve_unbindable_host_exits_1():
 
 
 def test_viewer_ranges_are_tighter_than_the_cli():
-    from planner.params import COLONY_PARAMS, validate_value, validate_viewer_value
+    from planner.colony.params import COLONY_PARAMS, validate_value, validate_viewer_value
 
     tight = [p for p in COLONY_PARAMS if p.viewer_hi is not None]
     assert {p.name for p in tight} >= {"ants", "grid", "iterations"}

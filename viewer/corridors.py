@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.params import PARAMS_BY_NAME
+from planner.colony.params import PARAMS_BY_NAME
 from viewer import colors
 from viewer.drawing import ROOT, Drawing
 from viewer.primitives import dash_segments, lift, polyline_segments
@@ -121,7 +121,7 @@ class CorridorsView:
         d.nodes[f"{key}/label"].visible = False
 
     def show(self, search: Any, start: Any, target: Any) -> None:
-        """Draw a :class:`~planner.corridors.CorridorSnapshot`."""
+        """Draw a :class:`~planner.colony.corridor_search.CorridorSnapshot`."""
         self._ensure()
         d = self.d
         u = d.unit

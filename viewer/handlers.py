@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from planner.colony.params import PARAMS_BY_NAME, validate_viewer_value
 from planner.formats.userscenes import PREFIX as USER_PREFIX
-from planner.params import PARAMS_BY_NAME, validate_viewer_value
 from planner.problem import problem_for, scene_names
 from planner.run import Phase
 from planner.scene.model import SceneError

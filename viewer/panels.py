@@ -1,6 +1,6 @@
 """The GUI of one session, generated where it can be from declarations.
 
-Every colony control comes from ``planner.params.COLONY_PARAMS`` (so a new parameter shows up
+Every colony control comes from ``planner.colony.params.COLONY_PARAMS`` (so a new parameter shows up
 in the browser without touching this file), every layer checkbox from ``drawing.LAYERS``.
 
 Callbacks here never plan, step or draw: they only hand a request to the session
@@ -15,8 +15,8 @@ from typing import Any, Protocol
 import numpy as np
 import viser
 
+from planner.colony.params import COLONY_PARAMS, Param
 from planner.lessons import LESSONS
-from planner.params import COLONY_PARAMS, Param
 from viewer import colors, downloads, stats
 from viewer.drawing import LAYERS
 from viewer.edit_panel import EditPanel

@@ -145,8 +145,8 @@ def pheromone_points(snap: Any, portals: np.ndarray) -> tuple[np.ndarray, np.nda
 
     The intensity of a point is the largest pheromone on the edges that enter it from the
     previous layer: it is what an ant standing one layer before sees. Block 0 of the colony's
-    pheromone is ``G x G`` but only its row 0 (S) is ever used (``planner/aco.py``). Shapes
-    are read from the snapshot rather than assumed, so a grid per link works too.
+    pheromone is ``G x G`` but only its row 0 (S) is ever used (``planner/colony/colony.py``).
+    Shapes are read from the snapshot rather than assumed, so a grid per link works too.
     """
     portals = np.asarray(portals, dtype=np.float64).reshape(-1, 2, 2)
     grid = np.asarray(snap.grid_values, dtype=np.float64)

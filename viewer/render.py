@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from planner.aco import ColonySnapshot
+from planner.colony.colony import ColonySnapshot
 from planner.pipeline import grid_yardstick
 from planner.run import Phase, RunState
 from viewer.corridors import draw_corridors

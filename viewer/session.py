@@ -23,9 +23,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from planner.aco import Colony, ColonySnapshot
+from planner.colony.colony import Colony, ColonySnapshot
+from planner.colony.params import ColonyParams
 from planner.formats.userscenes import UserScenes
-from planner.params import ColonyParams
 from planner.problem import Problem, problem_for, scene_names
 from planner.run import Phase, Run, RunState
 from planner.scene.model import Scene

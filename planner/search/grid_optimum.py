@@ -1,10 +1,10 @@
 """The exact best path a lambda grid can hold, and the gap decomposition built on it.
 
-The colony (``planner/aco.py``) walks a layered graph: layer 0 = {S}, layer ``i`` = the grid
-points of link ``l_i``, layer ``n + 1`` = {T}, every point of a layer joined to every point of
-the next. The shortest S -> T path through that graph is the best tour any colony on this grid
-can find. It is a dynamic programme over the layers, O(n G^2) time and O(n G) memory (the
-distances of one layer pair at a time), well under a millisecond on the shipped scenes.
+The colony (``planner/colony/colony.py``) walks a layered graph: layer 0 = {S}, layer ``i`` = the
+grid points of link ``l_i``, layer ``n + 1`` = {T}, every point of a layer joined to every point of
+the next. The shortest S -> T path through that graph is the best tour any colony on this grid can
+find. It is a dynamic programme over the layers, O(n G^2) time and O(n G) memory (the distances of
+one layer pair at a time), well under a millisecond on the shipped scenes.
 
 This is a yardstick for the user and the benchmarks only: the colony never reads it.
 """

@@ -1,10 +1,10 @@
 """The colony's parameters, declared once.
 
-Every parameter of the ant colony (``planner/aco.py``) is declared here as a :class:`Param`:
-name, CLI flag, default, range, slider step, one-line help, kind and whether changing it
-restarts the colony. The CLI flags (:func:`add_colony_arguments`) and the viewer's sliders
-are generated from :data:`COLONY_PARAMS`; :class:`ColonyParams` holds one value per parameter
-and validates every change against the declared range.
+Every parameter of the ant colony (``planner/colony/colony.py``) is declared here as a
+:class:`Param`: name, CLI flag, default, range, slider step, one-line help, kind and whether
+changing it restarts the colony. The CLI flags (:func:`add_colony_arguments`) and the viewer's
+sliders are generated from :data:`COLONY_PARAMS`; :class:`ColonyParams` holds one value per
+parameter and validates every change against the declared range.
 
 Defaults follow Table I of the paper where it speaks (Nc 500, m 40, alpha 1.2, beta 3.5,
 rho 0.6, tau0 1.5, lambda 0.8); the others were chosen by measurement, see

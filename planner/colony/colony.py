@@ -19,7 +19,7 @@ Array layout (documented contract, used by the viewer):
   array for the colony); lengths, local update and deposits all work on these ids.
 
 Two kernels run the same iterations: the numpy code below (the reference) and a compiled loop,
-``planner/_kernel.c``, built at install and used when present (``kernel="c"``, the default;
+``planner/colony/_kernel.c``, built at install and used when present (``kernel="c"``, the default;
 ``ANTLINK_KERNEL=numpy`` forces the reference). The compiled loop does the same float
 operations in the same order and draws the same uniforms from the same generator, so the runs
 are identical bit for bit (tests/test_kernel.py); it only avoids numpy's per-call overhead.
@@ -53,12 +53,12 @@ from typing import Any
 
 import numpy as np
 
+from planner.colony.params import ColonyParams
 from planner.geometry import frozen, obstacle_distance_for, path_length
-from planner.params import ColonyParams
 from planner.scene.model import SceneError
 
-try:  # the compiled iteration loop (planner/_kernel.c), built at install; numpy is the reference
-    from planner import _kernel as _compiled
+try:  # the compiled iteration loop (planner/colony/_kernel.c), built at install; numpy: reference
+    from planner.colony import _kernel as _compiled
 except ImportError:  # pragma: no cover - a build without a C compiler
     # mypy has no "module or None" type for an optional import; every use tests for None
     _compiled = None  # type: ignore[assignment]
@@ -100,7 +100,7 @@ MAX_EDGES = 8_000_000
 
 
 KERNELS = ("c", "numpy")
-"""The iteration loops: the compiled one (planner/_kernel.c) and the numpy reference."""
+"""The iteration loops: the compiled one (planner/colony/_kernel.c) and the numpy reference."""
 
 
 def default_kernel() -> str:
@@ -312,7 +312,7 @@ class Colony:
         if kernel not in KERNELS:
             raise ValueError(f"kernel {kernel!r}: one of {', '.join(KERNELS)}")
         if kernel == "c" and _compiled is None:
-            raise ValueError("kernel 'c': planner._kernel is not built (reinstall antlink)")
+            raise ValueError("kernel 'c': planner.colony._kernel is not built (reinstall antlink)")
         self._kernel = kernel
         self._start = np.asarray(start, dtype=float).reshape(2)
         self._target = np.asarray(target, dtype=float).reshape(2)
@@ -600,7 +600,7 @@ class Colony:
             self._run_compiled(self._iteration + 1, until + 1)
 
     def _run_compiled(self, it_from: int, it_to: int) -> None:
-        """Iterations ``it_from .. it_to - 1`` in planner/_kernel.c (it stops early for a
+        """Iterations ``it_from .. it_to - 1`` in planner/colony/_kernel.c (it stops early for a
         refine): the same phases and float operations as :meth:`_iterate` (the reference),
         the uniforms drawn from the same generator in the same order, then the Python-side
         bookkeeping."""

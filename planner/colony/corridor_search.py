@@ -41,8 +41,8 @@ from typing import Any
 
 import numpy as np
 
-from planner.aco import Colony, ColonySnapshot, colony_result
-from planner.params import ColonyParams
+from planner.colony.colony import Colony, ColonySnapshot, colony_result
+from planner.colony.params import ColonyParams
 from planner.search.grid_optimum import grid_optimum
 
 __all__ = ["Corridor", "CorridorSnapshot", "CorridorSearch", "candidate_corridors",
@@ -334,7 +334,7 @@ class CorridorSearch:
         obstacles: for the improved variant's obstacle factor.
         params: the run's colony parameters (its ``iterations`` is the budget Nc).
 
-    With one corridor this is exactly one :class:`~planner.aco.Colony` with ``params``.
+    With one corridor this is exactly one :class:`~planner.colony.colony.Colony` with ``params``.
     """
 
     def __init__(self, start: Sequence[float], target: Sequence[float],
@@ -437,7 +437,8 @@ def run_corridors(start: Sequence[float], target: Sequence[float],
                   params: ColonyParams | None = None) -> tuple[dict[str, Any], list[dict]]:
     """Run a corridor search to the end: the CLI's ``"aco"`` object and its corridors.
 
-    ``"aco"`` has the keys of :func:`planner.aco.run_colony` for the winning corridor's colony
+    ``"aco"`` has the keys of :func:`planner.colony.colony.run_colony` for the winning
+    corridor's colony
     (its seed, its history, which ends where it was eliminated if it was), plus ``corridor``
     (the winner's rank) and ``iterations_total`` (colony iterations over all corridors: the
     budget spent); ``elapsed_s`` is the whole search's time (colonies' set-up and

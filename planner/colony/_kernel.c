@@ -1,4 +1,4 @@
-/* The colony's compiled iteration loop (planner/aco.py, Colony._iterate and its phases).
+/* The colony's compiled iteration loop (planner/colony/colony.py, Colony._iterate and its phases).
  *
  * It runs whole iterations of the layered-graph colony: construct (every ant's walk by the
  * roulette table), evaluate, local search (ours), pheromone (formulas 14-15 with the MMAS
@@ -273,7 +273,7 @@ static PyObject *run_iterations(PyObject *self, PyObject *args)
     PyObject *capsule;
     PyObject *ret = NULL;
     memset(b, 0, sizeof(b));
-    /* see planner/aco.py, Colony._run_compiled, for the order of the buffers */
+    /* see planner/colony/colony.py, Colony._run_compiled, for the order of the buffers */
     if (!PyArg_ParseTuple(args, "LLLLLO"
                           "w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*",
                           &n, &G, &m, &it_from, &it_to, &capsule,
@@ -492,8 +492,8 @@ static PyMethodDef methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "planner._kernel",
-    "The colony's compiled iteration loop (the numpy code in planner/aco.py is the reference).",
+    PyModuleDef_HEAD_INIT, "planner.colony._kernel",
+    "The colony's compiled iteration loop (the numpy code in planner/colony/colony.py is the reference).",
     -1, methods, NULL, NULL, NULL, NULL,
 };
 

@@ -1,8 +1,8 @@
-"""Type stub of the compiled iteration loop (planner/_kernel.c), for mypy and editors.
+"""Type stub of the compiled iteration loop (planner/colony/_kernel.c), for mypy and editors.
 
 The C side takes writable buffers (float64 unless noted; int64 where named ``*_i64``, int8
-where ``*_i8``) in the order of Colony._run_compiled in planner/aco.py, and writes its results
-into them in place.
+where ``*_i8``) in the order of Colony._run_compiled in planner/colony/colony.py, and writes its
+results into them in place.
 """
 
 import numpy as np
