@@ -153,7 +153,7 @@ def headline(repeats: int, cli_runs: int) -> list[str]:
 
 def scenes_table(repeats: int) -> list[str]:
     """Every shipped scene, default colony: colony CPU time per kernel (median / best)."""
-    from planner.problem import problem_for
+    from planner.runs.problem import problem_for
     from planner.scene.model import list_scenes
     from planner.search.route import plan_route
 

@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from planner.problem import problem_for  # noqa: E402
+from planner.runs.problem import problem_for  # noqa: E402
 from planner.scene.cspace import inflated_outlines  # noqa: E402
 from planner.scene.model import load_scene  # noqa: E402
 from planner.search.route import plan_route  # noqa: E402

@@ -83,7 +83,7 @@ def measure(name: str, edits: int, seed: int) -> list[dict]:
 
     from planner.freespace import frame
     from planner.freespace.build import build_free_space
-    from planner.problem import problem_for
+    from planner.runs.problem import problem_for
     from planner.scene.model import SceneError, scene_from_dict
     from planner.search.route import plan_route
 

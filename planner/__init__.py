@@ -20,7 +20,7 @@ from planner._version import __version__
 
 if TYPE_CHECKING:
     from planner.api import Optima, Result, plan
-    from planner.paths import clean_path
+    from planner.runs.paths import clean_path
     from planner.scene.model import Scene, SceneError, load_scene
 
 __all__ = ["__version__", "plan", "Result", "Optima", "load_scene", "Scene", "SceneError",
@@ -33,7 +33,7 @@ _LAZY = {
     "load_scene": "planner.scene.model",
     "Scene": "planner.scene.model",
     "SceneError": "planner.scene.model",
-    "clean_path": "planner.paths",
+    "clean_path": "planner.runs.paths",
 }
 
 

@@ -1,6 +1,6 @@
 """The library face: :func:`plan` a path on a scene, get a :class:`Result`.
 
-``plan`` runs the same pipeline as ``antlink solve`` (``planner.pipeline.solve``), so its
+``plan`` runs the same pipeline as ``antlink solve`` (``planner.runs.pipeline.solve``), so its
 numbers are the command's: ``plan("paper").length`` is ``antlink solve paper``'s colony length.
 docs/api.md documents it with a runnable example.
 """
@@ -18,7 +18,7 @@ import numpy as np
 
 from planner.atomic import write_files
 from planner.colony.params import ColonyParams, GridValue
-from planner.paths import (
+from planner.runs.paths import (
     PATH_KINDS,
     clean_path,
     csv_text,
@@ -31,7 +31,7 @@ from planner.paths import (
 from planner.scene.model import Scene, load_scene
 
 if TYPE_CHECKING:
-    from planner.pipeline import Solution
+    from planner.runs.pipeline import Solution
 
 __all__ = ["plan", "Result", "Optima", "result_from_solution"]
 
@@ -55,7 +55,7 @@ class Optima:
 @dataclass(frozen=True, eq=False)
 class Result:
     """A planned path and its yardsticks (see :func:`plan`). Paths are read-only ``(N, 2)``
-    float arrays from S to T without repeated consecutive points (``planner.paths.clean_path``;
+    float arrays from S to T without repeated consecutive points (``planner.runs.paths.clean_path``;
     S == T gives the single point ``[S]``); empty ``(0, 2)`` when T is unreachable.
 
     Attributes:
@@ -161,7 +161,7 @@ class Result:
         is whole or untouched (``antlink solve --path-out`` writes through this).
 
         Raises:
-            planner.paths.PathFormatError: for another extension (a ValueError).
+            planner.runs.paths.PathFormatError: for another extension (a ValueError).
             ValueError: unreachable T, or see :meth:`path_of`.
             OSError: the file cannot be written (naming it).
         """
@@ -248,7 +248,7 @@ def plan(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None = 
         planner.scene.model.SceneError: an unknown or invalid scene, S or T inside an obstacle,
             outside the field or too close for the radius (a ValueError, one line).
     """
-    from planner.pipeline import solve
+    from planner.runs.pipeline import solve
 
     params = ColonyParams().replace(seed=seed, **colony_params)  # checked by name and range
     the_scene = _scene(scene, start, target, radius)
@@ -278,7 +278,7 @@ def _array(points: Any, tol: float) -> np.ndarray:
 
 
 def result_from_solution(solution: Solution, params: ColonyParams) -> Result:
-    """The :class:`Result` of a ``planner.pipeline.solve`` run with ``params``."""
+    """The :class:`Result` of a ``planner.runs.pipeline.solve`` run with ``params``."""
     from planner.geometry import tolerance
 
     data = solution.data

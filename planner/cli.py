@@ -281,7 +281,7 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 
 def _solve(args: argparse.Namespace) -> int:
     from planner.colony.params import colony_params_from_args
-    from planner.pipeline import solve
+    from planner.runs.pipeline import solve
     from planner.scene.model import load_scene
     from planner.scene_cli import map_options
 
@@ -330,7 +330,7 @@ def _print_result(args: argparse.Namespace, result: dict[str, Any]) -> None:
 def _path_request(args: argparse.Namespace) -> str:
     """Which path ``--path-out`` writes; a bad extension or ``--path-of`` combination is a
     usage error before any planning (raises _UsageError)."""
-    from planner.paths import PathFormatError, path_format
+    from planner.runs.paths import PathFormatError, path_format
 
     which = args.path_of or "colony"
     if args.path_out is None:
@@ -432,7 +432,7 @@ def _sweep(args: argparse.Namespace) -> int:
 def _serve(args: argparse.Namespace) -> int:
     if not (0 <= args.port <= 65535):
         return _fail(f"--port {args.port}: must be 0..65535")
-    from planner.problem import problem_for
+    from planner.runs.problem import problem_for
     from planner.scene_cli import map_options
     from viewer.map_files import load_with_endpoints, placed_note  # no viser: fails fast
 

@@ -125,7 +125,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     ``wall_s`` and ``cpu_s`` of the whole task inside the worker.
     """
     from planner.colony.params import ColonyParams
-    from planner.pipeline import run_colonies
+    from planner.runs.pipeline import run_colonies
 
     t0, c0 = time.perf_counter(), time.process_time()
     scene, portals = _scene_for(task)
@@ -302,7 +302,7 @@ def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
     Raises:
         SceneError: for a scene that does not load (a ValueError, one line).
     """
-    from planner.pipeline import prepare
+    from planner.runs.pipeline import prepare
     from planner.scene.model import list_scenes, load_scene
 
     names = list(names) or [str(p) for p in list_scenes()]
@@ -506,7 +506,7 @@ def _row(s: SceneInfo, v: dict[str, Any], pk: str, r: dict[str, Any],
          grids: dict[tuple[str, Any], float]) -> dict[str, Any]:
     key = (s.hash, v["grid"])
     if key not in grids:  # the yardstick of this grid; the colony never sees it
-        from planner.pipeline import grid_yardstick
+        from planner.runs.pipeline import grid_yardstick
 
         grids[key] = grid_yardstick(s.route, v["grid"]).length
     g = grids[key]

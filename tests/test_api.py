@@ -16,9 +16,9 @@ import pytest
 
 import planner
 from planner.geometry import tolerance
-from planner.paths import clean_path
-from planner.pipeline import free_space_for, grid_yardstick, prepare, solve
-from planner.problem import problem_for
+from planner.runs.paths import clean_path
+from planner.runs.pipeline import free_space_for, grid_yardstick, prepare, solve
+from planner.runs.problem import problem_for
 from planner.scene.model import SceneError, load_scene, scene_from_dict
 from tests.helpers import ROOT
 

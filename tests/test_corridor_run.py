@@ -8,7 +8,7 @@ import pytest
 
 from planner.colony.corridor_search import CorridorSearch, candidate_corridors
 from planner.colony.params import ColonyParams
-from planner.problem import problem_for
+from planner.runs.problem import problem_for
 from planner.search.route import plan_route
 
 

@@ -18,7 +18,7 @@ from planner.colony.corridor_search import (
 )
 from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
-from planner.problem import problem_for, scene_names
+from planner.runs.problem import problem_for, scene_names
 from planner.scene.model import scene_from_dict
 from planner.search.optimum import corridor_optimum
 from planner.search.route import plan_route
@@ -172,7 +172,7 @@ def test_no_colony_still_lists_the_corridors(capsys) -> None:
 
 
 def test_run_steps_k_corridors_and_colony_a_stays_the_dijkstra_corridor() -> None:
-    from planner.run import Phase, Run
+    from planner.runs.run import Phase, Run
 
     pr, fs, route = _route("paper")
     params = ColonyParams(ants=5, iterations=24, corridors=4)
@@ -218,8 +218,8 @@ def test_sweep_runs_k_corridors_from_the_parents_candidates() -> None:
 
 
 def test_export_holds_the_corridors_of_a_k_run() -> None:
-    from planner.result import result_dict
-    from planner.run import Run
+    from planner.runs.result import result_dict
+    from planner.runs.run import Run
 
     pr, fs, _ = _route("paper")
     run = Run(fs, pr.scene.start, pr.scene.target,
@@ -240,7 +240,7 @@ def test_export_holds_the_corridors_of_a_k_run() -> None:
 
 
 def test_race_with_k_corridors_keeps_colony_b_on_the_dijkstra_corridor() -> None:
-    from planner.run import Phase, Run
+    from planner.runs.run import Phase, Run
 
     pr, fs, route = _route("paper")
     params = ColonyParams(ants=5, iterations=12, corridors=3)

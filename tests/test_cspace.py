@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from planner.cli import main
 from planner.colony.colony import run_colony
 from planner.colony.params import ColonyParams
-from planner.problem import problem_for
+from planner.runs.problem import problem_for
 from planner.scene.cspace import GROWTH, clearance, configuration_scene, inflated_outlines
 from planner.scene.model import SceneError, list_scenes, load_scene, scene_from_dict
 from planner.scene.random import random_scene

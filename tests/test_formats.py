@@ -16,7 +16,7 @@ from PIL import Image
 from planner.cli import main
 from planner.formats import scene_files, scene_text, write_files
 from planner.formats.rosmap import grid_polygons
-from planner.problem import problem_for
+from planner.runs.problem import problem_for
 from planner.scene.model import SceneError, list_scenes, load_scene
 from planner.scene.random import random_scene
 from planner.search.route import plan_route

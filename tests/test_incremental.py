@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from planner.freespace import frame
 from planner.freespace.build import FreeSpace, build_free_space
-from planner.problem import problem_for
+from planner.runs.problem import problem_for
 from planner.scene.model import Scene, SceneError, load_scene, scene_from_dict
 from planner.search.route import plan_route
 from tests.test_geometry_props import CLOSED, OPEN, boxes, make

@@ -17,7 +17,7 @@ import pytest
 from planner.colony import colony as aco
 from planner.colony.colony import Colony
 from planner.colony.params import ColonyParams
-from planner.problem import problem_for
+from planner.runs.problem import problem_for
 from planner.scene.model import list_scenes
 from planner.search.route import plan_route
 

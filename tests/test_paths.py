@@ -25,7 +25,7 @@ import planner
 from planner.atomic import write_files
 from planner.cli import main
 from planner.geometry import tolerance
-from planner.paths import (
+from planner.runs.paths import (
     PathFormatError,
     clean_path,
     csv_text,

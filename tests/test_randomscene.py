@@ -9,7 +9,7 @@ import pytest
 import shapely
 
 from planner.cli import main
-from planner.problem import problem_for
+from planner.runs.problem import problem_for
 from planner.scene.model import SceneError, load_scene, scene_from_dict
 from planner.scene.random import random_scene
 from planner.search.route import plan_route

@@ -1,4 +1,4 @@
-"""The run state machine (planner/run.py), the shared problems and the result export,
+"""The run state machine (planner/runs/run.py), the shared problems and the result export,
 without any viewer."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from planner.colony.params import ColonyParams
-from planner.problem import problem_for
-from planner.result import result_dict
-from planner.run import DijkstraTrace, Phase, Run
+from planner.runs.problem import problem_for
+from planner.runs.result import result_dict
+from planner.runs.run import DijkstraTrace, Phase, Run
 from planner.scene.model import SceneError
 from planner.search.dijkstra import dijkstra
 
@@ -159,7 +159,7 @@ def test_planner_never_imports_the_viewer():
 
 
 def test_race_summary_decomposes_the_gap():
-    from planner.race import race_summary
+    from planner.runs.race import race_summary
 
     r = race_summary(175.0, 40, 170.0, 90, corridor=168.0, grid_a=173.0, grid_b=169.0)
     assert r.winner == "B" and r.margin == pytest.approx(5.0)
@@ -175,7 +175,7 @@ def test_history_stays_under_budget_and_replays(paper):
     from hypothesis import given, settings
     from hypothesis import strategies as st
 
-    from planner.history import Frame, History, incoming_pheromone
+    from planner.runs.history import Frame, History, incoming_pheromone
 
     run = _run(paper, params=FAST.replace(iterations=200), animate=False)
     snaps = [run.advance().snapshot for _ in range(200)]

@@ -1,5 +1,5 @@
 """The Scene tab's path downloads: the current path as CSV, GeoJSON or ROS nav_msgs/Path
-YAML, cleaned and written by :mod:`planner.paths` (the writers of ``antlink solve
+YAML, cleaned and written by :mod:`planner.runs.paths` (the writers of ``antlink solve
 --path-out`` and ``planner.Result.save``), so a file from the browser equals the command's.
 """
 
@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from planner.paths import path_file_text
+from planner.runs.paths import path_file_text
 
 if TYPE_CHECKING:
     from viewer.session import Session
@@ -19,7 +19,7 @@ PATHS = {"colony (best so far)": "colony", "Dijkstra": "dijkstra", "global optim
 """The path picker's entries -> which path."""
 FORMATS = {"CSV": ("csv", ".csv"), "GeoJSON": ("geojson", ".geojson"),
            "nav_msgs YAML": ("nav_path", ".yaml")}
-"""The download buttons -> (planner.paths format, file extension)."""
+"""The download buttons -> (planner.runs.paths format, file extension)."""
 
 
 class NoPathYet(Exception):

@@ -22,7 +22,7 @@ import numpy as np
 import shapely
 
 from planner.formats.userscenes import UserScenes
-from planner.problem import Problem, problem_for
+from planner.runs.problem import Problem, problem_for
 from planner.scene.cspace import inflated_outlines
 from planner.scene.edit import EditStack
 from planner.scene.model import Scene, SceneError

@@ -1,7 +1,7 @@
 """What each request does: one ``on_<kind>`` per request kind, run by the session's worker.
 
 A handler converts what the browser sent (never trusted: every value is checked against the
-viewer's ranges), changes the :class:`planner.run.Run` or the session's pacing, and marks what
+viewer's ranges), changes the :class:`planner.runs.run.Run` or the session's pacing, and marks what
 must be redrawn. Handlers do not draw the run themselves; the worker does, within the frame
 budget. :func:`serve` turns a refused value into a one-line warning and a notification for
 the browser that sent it.
@@ -18,8 +18,8 @@ import numpy as np
 
 from planner.colony.params import PARAMS_BY_NAME, validate_viewer_value
 from planner.formats.userscenes import PREFIX as USER_PREFIX
-from planner.problem import problem_for, scene_names
-from planner.run import Phase
+from planner.runs.problem import problem_for, scene_names
+from planner.runs.run import Phase
 from planner.scene.model import SceneError
 from planner.search.optimum import visibility_graph
 from viewer.camera import set_view

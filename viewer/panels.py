@@ -16,7 +16,7 @@ import numpy as np
 import viser
 
 from planner.colony.params import COLONY_PARAMS, Param
-from planner.lessons import LESSONS
+from planner.runs.lessons import LESSONS
 from viewer import colors, downloads, stats
 from viewer.drawing import LAYERS
 from viewer.edit_panel import EditPanel

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from planner.history import incoming_pheromone
+from planner.runs.history import incoming_pheromone
 from viewer import colors
 
 

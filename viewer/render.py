@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from planner.colony.colony import ColonySnapshot
-from planner.pipeline import grid_yardstick
-from planner.run import Phase, RunState
+from planner.runs.pipeline import grid_yardstick
+from planner.runs.run import Phase, RunState
 from viewer.corridors import draw_corridors
 from viewer.pacing import PLOT_HZ
 from viewer.stats import inspector_markdown

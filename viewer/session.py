@@ -1,6 +1,6 @@
 """One viewer session (a browser tab, or the shared one): a run, its GUI, its one worker.
 
-The session is the composition root: a :class:`planner.run.Run` (the stepping, viewer-free),
+The session is the composition root: a :class:`planner.runs.run.Run` (the stepping, viewer-free),
 a :class:`~viewer.requests.RequestQueue` the callbacks write to, a :class:`~viewer.drawing.Drawing`
 and a :class:`~viewer.stats.StatsView` (the views), the :class:`~viewer.panels.Panels` (the
 controls) and one worker thread. The worker is the only thing that touches the run and the
@@ -26,8 +26,8 @@ from typing import Any
 from planner.colony.colony import Colony, ColonySnapshot
 from planner.colony.params import ColonyParams
 from planner.formats.userscenes import UserScenes
-from planner.problem import Problem, problem_for, scene_names
-from planner.run import Phase, Run, RunState
+from planner.runs.problem import Problem, problem_for, scene_names
+from planner.runs.run import Phase, Run, RunState
 from planner.scene.model import Scene
 from planner.search.route import Route
 from viewer import handlers, render
@@ -408,7 +408,7 @@ class Session:
 
     def export(self) -> dict[str, Any]:
         """The scene (with this S/T) as a scene file, the run's results under "results"."""
-        from planner.result import result_dict
+        from planner.runs.result import result_dict
 
         run = self.run
         assert run is not None

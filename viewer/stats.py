@@ -1,7 +1,7 @@
 """The numbers of a run: status line, stats table and the convergence plot.
 
 Pure functions (:func:`status_text`, :func:`stats_markdown`, :func:`plot_data`,
-:func:`plot_range`) turn a :class:`planner.run.RunState` into text and arrays; the
+:func:`plot_range`) turn a :class:`planner.runs.run.RunState` into text and arrays; the
 :class:`StatsView` sends them to the GUI handles, only when they change.
 
 The plot's x axis is fixed to 0..Nc so a class watches it fill (and so viser's client, which
@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 import viser.uplot
 
-from planner.race import race_summary
-from planner.run import Phase, RunState
+from planner.runs.race import race_summary
+from planner.runs.run import Phase, RunState
 from viewer import colors
 from viewer.corridors import stats_rows as corridor_stats_rows
 from viewer.corridors import status_suffix

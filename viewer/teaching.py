@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from planner.lessons import load_lesson
+from planner.runs.lessons import load_lesson
 from viewer import handlers as h
 from viewer.drawing import DEFAULT_HIDDEN
 

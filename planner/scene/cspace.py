@@ -4,8 +4,8 @@ A disc of radius R fits where its centre keeps R clearance from every obstacle a
 planning for it is planning for a point in the *configuration scene*: every obstacle grown by R
 (shapely ``buffer``), overlapping grown obstacles merged (``unary_union``), the field shrunk by
 R on every side, and the grown obstacles clipped to the shrunk field (the loader wants
-obstacles inside the bounds). Every consumer of :func:`planner.problem.problem_for` plans on it;
-``Problem.scene`` stays the user's scene.
+obstacles inside the bounds). Every consumer of :func:`planner.runs.problem.problem_for` plans on
+it; ``Problem.scene`` stays the user's scene.
 
 Join style: **round, 3 segments per quarter turn, circumscribed**. shapely draws a round join
 with its vertices on the arc, so its chords cut into the clearance. GEOS splits a corner's turn

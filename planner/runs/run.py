@@ -12,7 +12,7 @@ Phases::
        any --(S/T with no path)--> NOPATH
 
 With ``animate`` off a run starts (and restarts) in COLONY. :attr:`Run.history` keeps slim
-frames of colony A's iterations (bounded, see :mod:`planner.history`) for a replay. An
+frames of colony A's iterations (bounded, see :mod:`planner.runs.history`) for a replay. An
 optional second colony B (``params_b``) steps in lockstep with A on the same route: the race
 of two parameter sets.
 
@@ -37,7 +37,7 @@ from planner.colony.corridor_search import CorridorSearch, CorridorSnapshot, can
 from planner.colony.params import ColonyParams
 from planner.freespace.build import FreeSpace
 from planner.freespace.graph import MidpointGraph
-from planner.history import History
+from planner.runs.history import History
 from planner.scene.model import SceneError
 from planner.search.dijkstra import settle
 from planner.search.route import Route, plan_route

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from planner.colony.colony import ColonySnapshot
-from planner.run import RunState
+from planner.runs.run import RunState
 from planner.scene.model import Scene
 
 FORMAT = "antlink-result/2"

@@ -19,7 +19,7 @@ import numpy as np
 import shapely
 
 from planner.freespace.build import FreeSpace
-from planner.pipeline import free_space_for
+from planner.runs.pipeline import free_space_for
 from planner.scene.model import Scene, list_scenes, load_scene
 
 log = logging.getLogger("antlink")
@@ -32,7 +32,7 @@ MAX_CACHED = 16
 class Problem:
     """A scene and its MAKLINK free space (both immutable). ``scene.start``/``target`` are
     those of the first scene that built it: a query brings its own S and T. The free space
-    is ``planner.pipeline.free_space_for(scene)``, built on
+    is ``planner.runs.pipeline.free_space_for(scene)``, built on
     ``planner.scene.cspace.configuration_scene(scene)`` (the same object for radius 0):
     ``free_space.scene`` is the configuration scene, ``scene`` the user's."""
 

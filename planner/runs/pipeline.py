@@ -6,7 +6,7 @@ stored by ``antlink sweep``, shown by the viewer or returned by :func:`planner.p
 same number:
 
 * :func:`free_space_for` (scene -> configuration scene -> MAKLINK free space): ``solve``,
-  ``sweep``'s scenes, :func:`planner.plan` and the viewer (``planner.problem.problem_for``);
+  ``sweep``'s scenes, :func:`planner.plan` and the viewer (``planner.runs.problem.problem_for``);
 * :func:`prepare` (free space + S/T -> :class:`~planner.search.route.Route`): ``solve``, ``plan``,
   ``sweep``;
 * :func:`grid_yardstick` (the best path the colony's lambda grid holds): ``solve``,
@@ -15,7 +15,7 @@ same number:
   ``solve``, ``plan`` and ``sweep``'s workers;
 * :func:`solve` (all of it, as the ``antlink solve --json`` object): ``solve`` and ``plan``.
 
-The viewer steps the same Route and colonies one iteration at a time (``planner.run``).
+The viewer steps the same Route and colonies one iteration at a time (``planner.runs.run``).
 """
 
 from __future__ import annotations
