@@ -35,9 +35,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner.study import Study  # noqa: E402
-from planner.study_store import TIMING_COLUMNS, StudyStore  # noqa: E402
-from planner.sweep import load_scenes, run_study  # noqa: E402
+from planner.study.design import Study  # noqa: E402
+from planner.study.engine import load_scenes, run_study  # noqa: E402
+from planner.study.store import TIMING_COLUMNS, StudyStore  # noqa: E402
 
 
 def _load() -> str:
@@ -75,7 +75,7 @@ def main() -> int:
                     help="each pool worker in its own session (see the docstring)")
     args = ap.parse_args()
     if args.sessions:
-        import planner.sweep as sweep
+        import planner.study.engine as sweep
 
         plain = sweep._ignore_sigint
 

@@ -221,7 +221,7 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="run variants x grids x seeds and summarise",
                            description="Benchmark the colony variants on scenes.")
     if _wants("bench", argv):  # solve must not pay for importing the benchmark module
-        from planner.bench import add_bench_arguments
+        from planner.study.bench import add_bench_arguments
 
         add_bench_arguments(bench)
     bench.set_defaults(func=_bench, subparser=bench)
@@ -418,7 +418,7 @@ def _fmt_pct(x: float | None) -> str:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from planner.bench import run_bench
+    from planner.study.bench import run_bench
 
     return int(run_bench(args))
 

@@ -1,4 +1,4 @@
-"""``antlink sweep``: the command line of a parameter study (engine: ``planner/sweep.py``).
+"""``antlink sweep``: the command line of a parameter study (engine: ``planner/study/engine.py``).
 
 Every colony parameter of ``planner/colony/params.py`` becomes a flag taking a list of values
 (``--alpha 0.5 1.2 2``), generated from the declaration and checked by it; the cartesian
@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from planner.colony.params import PARAMS_BY_NAME, _arg_type  # the declaration's own flag parser
-from planner.study import SWEPT_PARAMS, Study, StudyError
+from planner.study.design import SWEPT_PARAMS, Study, StudyError
 
 __all__ = ["add_sweep_arguments", "add_engine_arguments", "run_sweep", "finish_study"]
 
@@ -136,7 +136,7 @@ def study_from_args(ns: argparse.Namespace) -> Study:
 def run_sweep(ns: argparse.Namespace) -> int:
     """Handler of ``antlink sweep``; returns the exit status."""
     from planner.scene.model import SceneError
-    from planner.sweep import Interrupted, run_study
+    from planner.study.engine import Interrupted, run_study
 
     prog = "antlink sweep"
     try:
@@ -156,8 +156,8 @@ def run_sweep(ns: argparse.Namespace) -> int:
 
 def finish_study(study: Study, outcome: Any, out: Path, report: bool = True) -> list[dict]:
     """Print the one-screen summary, write ``out/report/``; returns the study's rows."""
-    from planner.report import aggregate, summary_lines, write_report
-    from planner.study_store import StudyStore
+    from planner.study.report import aggregate, summary_lines, write_report
+    from planner.study.store import StudyStore
 
     with StudyStore(out) as store:
         rows = store.rows(outcome.keys)

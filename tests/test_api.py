@@ -309,9 +309,9 @@ def test_problem_for_builds_the_pipelines_free_space():
 def test_sweep_references_and_runs_are_the_pipelines(tmp_path):
     """``antlink sweep``'s stored rows (scene references, grid yardstick, the workers'
     colony runs) equal ``planner.plan``'s, with K = 1 and K = 2 corridors."""
-    from planner.study import Study
-    from planner.study_store import StudyStore
-    from planner.sweep import run_study
+    from planner.study.design import Study
+    from planner.study.engine import run_study
+    from planner.study.store import StudyStore
 
     study = Study(scenes=("paper",), params={"iterations": [30], "ants": [10],
                                              "corridors": [1, 2], "grid": [11, "paper"]},

@@ -200,7 +200,7 @@ def test_run_steps_k_corridors_and_colony_a_stays_the_dijkstra_corridor() -> Non
 
 
 def test_sweep_runs_k_corridors_from_the_parents_candidates() -> None:
-    from planner.sweep import load_scenes, run_task
+    from planner.study.engine import load_scenes, run_task
 
     info = load_scenes(["paper"])[0]
     portals = info.corridors_for(3)

@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from planner.cli import main
-from planner.study import Study, StudyError, params_key
-from planner.study_store import TIMING_COLUMNS, StudyStore
-from planner.sweep import load_scenes, run_study, run_task
+from planner.study.design import Study, StudyError, params_key
+from planner.study.engine import load_scenes, run_study, run_task
+from planner.study.store import TIMING_COLUMNS, StudyStore
 
 from .helpers import ROOT
 
@@ -217,7 +217,7 @@ def test_scheduler_local_starts_a_local_cluster(tmp_path, capsys):
 
 def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
-    monkeypatch.setattr("planner.sweep.CONNECT_TIMEOUT_S", 1)
+    monkeypatch.setattr("planner.study.engine.CONNECT_TIMEOUT_S", 1)
     assert main(["sweep", "paper", "--iterations", "20", "--seeds", "1", "--out",
                  str(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2
     err = capsys.readouterr().err
@@ -304,7 +304,7 @@ def test_a_dead_worker_loses_only_its_tasks_and_the_study_completes(tmp_path, pa
                                                                     monkeypatch):
     import functools
 
-    import planner.sweep as sweep
+    import planner.study.engine as sweep
 
     dying = functools.partial(_dying_once, str(tmp_path / "died"))
     monkeypatch.setattr(sweep._Pool, "submit", lambda self, task: self._ex.submit(dying, task))
@@ -325,7 +325,7 @@ class _Terminal(io.StringIO):
 
 @pytest.mark.parametrize("tty", [True, False])
 def test_progress_is_a_bar_on_a_terminal_and_lines_in_a_log(tty, monkeypatch):
-    from planner.sweep import Progress
+    from planner.study.engine import Progress
 
     monkeypatch.delenv("CI", raising=False)
     stream = _Terminal() if tty else io.StringIO()
@@ -343,7 +343,7 @@ def test_progress_is_a_bar_on_a_terminal_and_lines_in_a_log(tty, monkeypatch):
 
 
 def test_progress_is_plain_in_ci(monkeypatch):
-    from planner.sweep import Progress
+    from planner.study.engine import Progress
 
     monkeypatch.setenv("CI", "true")
     stream = _Terminal()

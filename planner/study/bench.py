@@ -6,7 +6,7 @@ the best, median colony time) and, if matplotlib is installed (optional extra ``
 convergence plot ``convergence.png`` (median best-so-far per iteration, one panel per scene).
 A progress bar goes to stderr (plain lines when it is not a terminal).
 
-A preset of the study engine behind ``antlink sweep`` (``planner/sweep.py``): the study is
+A preset of the study engine behind ``antlink sweep`` (``planner/study/engine.py``): the study is
 scenes x variants x grids x refines on one set of base parameters, seeds ``--seed`` ..
 ``--seed + N - 1``; runs go to ``--out/study.sqlite`` as they finish, so an interrupted bench
 resumes where it stopped, and run on every core (``--workers``, ``--scheduler``).
@@ -30,9 +30,9 @@ from planner.colony.params import (
     colony_params_from_args,
     format_number,
 )
-from planner.study import Study, StudyError, params_key
-from planner.study_store import StudyStore
-from planner.sweep import gap_pct
+from planner.study.design import Study, StudyError, params_key
+from planner.study.engine import gap_pct
+from planner.study.store import StudyStore
 from planner.sweep_cli import add_engine_arguments
 
 __all__ = ["add_bench_arguments", "run_bench", "parse_grid"]
@@ -118,10 +118,10 @@ def bench_study(ns: argparse.Namespace) -> Study:
 def run_bench(ns: argparse.Namespace) -> int:
     """Run the benchmark described by ``ns`` (from :func:`add_bench_arguments`); exit status.
 
-    A preset of the study engine (``planner/sweep.py``): runs go to ``--out/study.sqlite`` as
+    A preset of the study engine (``planner/study/engine.py``): runs go to ``--out/study.sqlite`` as
     they finish (a re-run resumes), on every core by default.
     """
-    from planner.sweep import Interrupted, load_scenes, run_study
+    from planner.study.engine import Interrupted, load_scenes, run_study
 
     try:
         study = bench_study(ns)
@@ -263,7 +263,7 @@ def _plot(histories: dict[tuple, list[list[float]]], path: Path) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point (``python -m planner.bench``); the CLI calls run_bench."""
+    """Stand-alone entry point (``python -m planner.study.bench``); the CLI calls run_bench."""
     parser = argparse.ArgumentParser(prog="antlink bench", description=__doc__.splitlines()[0])
     add_bench_arguments(parser)
     return run_bench(parser.parse_args(argv))

@@ -1,6 +1,6 @@
 """The study engine behind ``antlink sweep`` (and its preset ``antlink bench``).
 
-A :class:`~planner.study.Study` is cut into *tasks*: a chunk of run indices of one
+A :class:`~planner.study.design.Study` is cut into *tasks*: a chunk of run indices of one
 (scene, parameters) pair, sized from measured run times to take about ``task_seconds`` (1 s)
 each, so that scheduling costs little next to the work and the last tasks still spread over
 the workers. The tasks run on one of three back ends:
@@ -12,7 +12,7 @@ the workers. The tasks run on one of three back ends:
 
 Each run's seed is fixed by the study (``Study.run_seeds``), never by the task or worker, so
 every back end and every number of workers gives the same rows. Finished tasks are written to
-``DIR/study.sqlite`` at once (``planner/study_store.py``); a re-run skips stored runs, so an
+``DIR/study.sqlite`` at once (``planner/study/store.py``); a re-run skips stored runs, so an
 interrupted study (Ctrl-C, a killed process or worker) loses only the tasks in flight.
 """
 
@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from planner.study import Study, StudyError, params_key, scene_hash
-from planner.study_store import StudyStore
+from planner.study.design import Study, StudyError, params_key, scene_hash
+from planner.study.store import StudyStore
 
 __all__ = ["run_study", "run_task", "StudyOutcome", "SceneInfo", "load_scenes", "gap_pct",
            "Interrupted"]
