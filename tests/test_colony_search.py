@@ -262,7 +262,7 @@ def test_colony_reaches_the_grid_optimum_on_random_corridors(n: int, G: int, see
 
 def test_a_colony_too_large_for_memory_is_refused_in_one_line(capsys):
     """--grid 1001 on forest (31 links) asked for 3.3 GB; it is bad input now (exit 2)."""
-    from planner.cli import main
+    from planner.cli.main import main
     from planner.colony.colony import MAX_EDGES, ColonyTooLarge, check_colony_size
 
     check_colony_size(6, 1001)  # the paper route at the largest grid still runs (7 M edges)

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from planner.cli import main
+from planner.cli.main import main
 from planner.colony.colony import Colony, run_colony
 from planner.colony.corridor_search import (
     CorridorSearch,

@@ -10,7 +10,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.cli import main
+from planner.cli.main import main
 from planner.colony.colony import run_colony
 from planner.colony.params import ColonyParams
 from planner.runs.problem import problem_for

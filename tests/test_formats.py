@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
-from planner.cli import main
+from planner.cli.main import main
 from planner.formats import scene_files, scene_text, write_files
 from planner.formats.rosmap import grid_polygons
 from planner.runs.problem import problem_for

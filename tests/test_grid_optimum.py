@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from planner.cli import main
+from planner.cli.main import main
 from planner.colony.colony import PAPER_GRID, grid_lambdas
 from planner.geometry import path_length
 from planner.scene.model import list_scenes

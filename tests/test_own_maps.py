@@ -20,7 +20,7 @@ import shapely
 import yaml
 from PIL import Image
 
-from planner.cli import main
+from planner.cli.main import main
 from planner.formats import scene_text
 from planner.formats.geojson import geojson_from_scene
 from planner.formats.rosmap import write_map

@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 import planner
 from planner.atomic import write_files
-from planner.cli import main
+from planner.cli.main import main
 from planner.geometry import tolerance
 from planner.runs.paths import (
     PathFormatError,

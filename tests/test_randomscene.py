@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import shapely
 
-from planner.cli import main
+from planner.cli.main import main
 from planner.runs.problem import problem_for
 from planner.scene.model import SceneError, load_scene, scene_from_dict
 from planner.scene.random import random_scene

@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
-from planner.cli import main
+from planner.cli.main import main
 from planner.formats.rosmap import TOLERANCE
 from planner.scene.model import load_scene
 

@@ -21,7 +21,7 @@ from contextlib import contextmanager
 import pytest
 import shapely
 
-from planner.cli import main
+from planner.cli.main import main
 from tests.slam_map import FREE_S, FREE_T, ROOM, write_slam_map
 from viewer.map_files import load_with_endpoints
 

@@ -19,7 +19,7 @@ HEAVY = ("numpy", "shapely", "scipy", "trimesh", "viser", "viewer")
 
 PROBE = """
 import contextlib, io, json, sys
-from planner.cli import main
+from planner.cli.main import main
 argv, heavy = json.loads(sys.argv[1])
 out = io.StringIO()
 with contextlib.redirect_stdout(out):

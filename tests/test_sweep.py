@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 
-from planner.cli import main
+from planner.cli.main import main
 from planner.study.design import Study, StudyError, params_key
 from planner.study.engine import load_scenes, run_study, run_task
 from planner.study.store import TIMING_COLUMNS, StudyStore
@@ -120,7 +120,7 @@ def test_bad_study_file_is_one_line_exit_2(content, fragment, capsys, tmp_path):
 
 def test_every_colony_parameter_has_a_list_flag():
     """The flags are generated from planner/colony/params.py: one per parameter but the seed."""
-    from planner.cli import _parser
+    from planner.cli.main import _parser
     from planner.colony.params import COLONY_PARAMS
 
     sweep = _parser(["sweep"])._subparsers._group_actions[0].choices["sweep"]

@@ -411,7 +411,7 @@ def test_robot_radius_slider(tab, caplog):
 
 def test_cli_serve_scenes_dir_reaches_the_server(monkeypatch, tmp_path):
     import viewer.app
-    from planner.cli import main
+    from planner.cli.main import main
 
     seen = {}
 

@@ -1,6 +1,6 @@
 """The viser server of ``antlink serve``: sessions per tab (default) or one shared session.
 
-``planner/cli.py`` calls :func:`run_server` (blocking, prints the URL, returns an exit code);
+``planner/cli/main.py`` calls :func:`run_server` (blocking, prints the URL, returns an exit code);
 tests and benchmarks use :func:`start_server` (non-blocking, any port) and
 :meth:`ViewerApp.stop`.
 

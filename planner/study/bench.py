@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from planner.cli.sweep import add_engine_arguments
 from planner.colony.params import (
     PARAMS_BY_NAME,
     add_colony_arguments,
@@ -33,7 +34,6 @@ from planner.colony.params import (
 from planner.study.design import Study, StudyError, params_key
 from planner.study.engine import gap_pct
 from planner.study.store import StudyStore
-from planner.sweep_cli import add_engine_arguments
 
 __all__ = ["add_bench_arguments", "run_bench", "parse_grid"]
 

@@ -1,6 +1,6 @@
 """``antlink convert`` and ``antlink scenes [list|new]``: scene files in and out.
 
-Kept out of ``planner/cli.py`` (shared by every command) so that its edits stay small. The
+Kept out of ``planner/cli/main.py`` (shared by every command) so that its edits stay small. The
 scene loader (numpy, shapely) is imported only when a command runs, so that building the parser
 for ``antlink --help`` stays light. Output files are written whole or not at all
 (:func:`planner.atomic.write_files`); one that cannot be written (a missing directory, no
@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from planner.atomic import write_files
-from planner.cli import cannot_write
+from planner.cli.main import cannot_write
 from planner.formats import (
     STDIN,
     WRITABLE,

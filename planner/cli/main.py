@@ -177,8 +177,8 @@ def _wants(command: str, argv: Sequence[str] | None) -> bool:
 
 
 def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    from planner.cli.scenes import add_convert_arguments, add_map_arguments, add_scenes_arguments
     from planner.colony.params import add_colony_arguments
-    from planner.scene_cli import add_convert_arguments, add_map_arguments, add_scenes_arguments
 
     parser = _OneLineParser(
         prog="antlink",
@@ -232,7 +232,7 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
                            "over scenes and seeds; resumable (DIR/study.sqlite), with a "
                            "report (DIR/report/index.html). See docs/sweeps.md.")
     if _wants("sweep", argv):
-        from planner.sweep_cli import add_sweep_arguments
+        from planner.cli.sweep import add_sweep_arguments
 
         add_sweep_arguments(sweep)
     sweep.set_defaults(func=_sweep, subparser=sweep)
@@ -280,10 +280,10 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 
 
 def _solve(args: argparse.Namespace) -> int:
+    from planner.cli.scenes import map_options
     from planner.colony.params import colony_params_from_args
     from planner.runs.pipeline import solve
     from planner.scene.model import load_scene
-    from planner.scene_cli import map_options
 
     which = _path_request(args)
     if args.path_out and not os.path.isdir(os.path.dirname(args.path_out) or "."):
@@ -424,7 +424,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from planner.sweep_cli import run_sweep
+    from planner.cli.sweep import run_sweep
 
     return int(run_sweep(args))
 
@@ -432,8 +432,8 @@ def _sweep(args: argparse.Namespace) -> int:
 def _serve(args: argparse.Namespace) -> int:
     if not (0 <= args.port <= 65535):
         return _fail(f"--port {args.port}: must be 0..65535")
+    from planner.cli.scenes import map_options
     from planner.runs.problem import problem_for
-    from planner.scene_cli import map_options
     from viewer.map_files import load_with_endpoints, placed_note  # no viser: fails fast
 
     # Loaded once, the flags applied before any check (a map without S/T in its YAML).
@@ -450,17 +450,14 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _scenes(args: argparse.Namespace) -> int:
-    from planner.scene_cli import run_scenes
+    from planner.cli.scenes import run_scenes
 
     return int(run_scenes(args))
 
 
 def _convert(args: argparse.Namespace) -> int:
-    from planner.scene_cli import run_convert
+    from planner.cli.scenes import run_convert
 
     return int(run_convert(args))
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
 
