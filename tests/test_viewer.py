@@ -16,8 +16,8 @@ import pytest
 from planner.colony.params import COLONY_PARAMS
 from tests.viewer_fixtures import connect, wait_for
 from viewer.app import host_warning, start_server
-from viewer.camera import camera_preset
-from viewer.drawing import LAYERS, dash_segments, pheromone_points, polyline_segments
+from viewer.draw.camera import camera_preset
+from viewer.draw.drawing import LAYERS, dash_segments, pheromone_points, polyline_segments
 from viewer.panels import control_value, grid_from_gui
 from viewer.stats import stats_markdown
 
@@ -458,7 +458,7 @@ def test_colony_runs_to_its_budget_then_replays(tab):
 def test_plot_data_is_binned_and_heat_is_safe():
     from types import SimpleNamespace
 
-    from viewer.colors import heat
+    from viewer.draw.colors import heat
     from viewer.stats import PLOT_POINTS, SERIES, plot_data
 
     n = 5000

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from tests.viewer_fixtures import wait_for
-from viewer.corridors import LAYER, MAX_K, corridor_label
+from viewer.draw.corridors import LAYER, MAX_K, corridor_label
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 

@@ -485,7 +485,7 @@ def test_upload_other_formats(tab, app, fmt, name):
 
 def test_dash_segments_vectorised_equals_the_loop():
     """The vectorised dashes (an edit re-dashes every link) are the per-link loop's, bit for bit."""
-    from viewer.primitives import dash_segments
+    from viewer.draw.primitives import dash_segments
 
     def loop(segments, dash, gap):
         out, period = [], dash + gap

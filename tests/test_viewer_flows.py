@@ -301,7 +301,7 @@ def test_race_two_colonies_one_plot(tab):
 
 def test_pheromone_bars_in_3d(tab):
     """Issue 9 (pheromone you can read): a bar per candidate point, height ~ pheromone."""
-    from viewer.drawing import pheromone_points
+    from viewer.draw.drawing import pheromone_points
 
     browser, s, _ = tab
     step_colony(browser, s, 3)
@@ -406,7 +406,7 @@ def test_ants_walk_at_slow_speeds(tab):
 def test_dijkstra_as_in_a_textbook(tab):
     """Issue 9 item 10: tentative distances on the nodes, M and N listed, the current node
     highlighted."""
-    from viewer import colors
+    from viewer.draw import colors
 
     browser, s, _ = tab
     settled(s)

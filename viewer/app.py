@@ -28,7 +28,7 @@ import viser
 
 from planner.formats.userscenes import UserScenes
 from planner.scene.model import Scene, SceneError, load_scene
-from viewer.camera import camera_preset, set_view
+from viewer.draw.camera import camera_preset, set_view
 from viewer.session import Session
 
 log = logging.getLogger("antlink.viewer")

@@ -1,7 +1,7 @@
 """Scene nodes of editing: the polygon being drawn, the selection, a drag's ghost, the gizmo
 that moves an obstacle or a vertex, and the robot's inflated obstacles.
 
-They live under ``/edit``, outside the ``/antlink`` tree that :class:`viewer.drawing.Drawing`
+They live under ``/edit``, outside the ``/antlink`` tree that :class:`viewer.draw.drawing.Drawing`
 rebuilds on every scene change, so they are created once per session and afterwards only
 assigned (viser sends the changed props, not the node). Only the session's worker calls in.
 """
@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from viewer import colors
-from viewer.primitives import lift, polyline_segments, set_cloud
+from viewer.draw import colors
+from viewer.draw.primitives import lift, polyline_segments, set_cloud
 
 ROOT = "/edit"
 

@@ -17,8 +17,9 @@ import viser
 
 from planner.colony.params import COLONY_PARAMS, Param
 from planner.runs.lessons import LESSONS
-from viewer import colors, downloads, stats
-from viewer.drawing import LAYERS
+from viewer import downloads, stats
+from viewer.draw import colors
+from viewer.draw.drawing import LAYERS
 from viewer.edit_panel import EditPanel
 
 GRID_OPTIONS: tuple[str, ...] = ("paper", "5", "11", "21", "41", "101")

@@ -17,7 +17,7 @@ import numpy as np
 from planner.colony.colony import ColonySnapshot
 from planner.runs.pipeline import grid_yardstick
 from planner.runs.run import Phase, RunState
-from viewer.corridors import draw_corridors
+from viewer.draw.corridors import draw_corridors
 from viewer.pacing import PLOT_HZ
 from viewer.stats import inspector_markdown
 

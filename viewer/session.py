@@ -1,13 +1,13 @@
 """One viewer session (a browser tab, or the shared one): a run, its GUI, its one worker.
 
 The session is the composition root: a :class:`planner.runs.run.Run` (the stepping, viewer-free),
-a :class:`~viewer.requests.RequestQueue` the callbacks write to, a :class:`~viewer.drawing.Drawing`
-and a :class:`~viewer.stats.StatsView` (the views), the :class:`~viewer.panels.Panels` (the
-controls) and one worker thread. The worker is the only thing that touches the run and the
-only writer of the session's handles (viser does not lock concurrent writes to one handle):
-it takes the pending requests, serves them with :mod:`viewer.handlers`, advances the run at
-the chosen pace and draws within the frame budget (:mod:`viewer.pacing`). It sleeps on the
-queue's condition when paused: an idle session costs no CPU.
+a :class:`~viewer.requests.RequestQueue` the callbacks write to, a
+:class:`~viewer.draw.drawing.Drawing` and a :class:`~viewer.stats.StatsView` (the views), the
+:class:`~viewer.panels.Panels` (the controls) and one worker thread. The worker is the only thing
+that touches the run and the only writer of the session's handles (viser does not lock concurrent
+writes to one handle): it takes the pending requests, serves them with :mod:`viewer.handlers`,
+advances the run at the chosen pace and draws within the frame budget (:mod:`viewer.pacing`). It
+sleeps on the queue's condition when paused: an idle session costs no CPU.
 
 Nothing a browser sends may kill the worker: every request is served inside ``try``; a
 refused value is a one-line warning in the log and a notification to the browser that sent it.
@@ -31,7 +31,7 @@ from planner.runs.run import Phase, Run, RunState
 from planner.scene.model import Scene
 from planner.search.route import Route
 from viewer import handlers, render
-from viewer.drawing import Drawing
+from viewer.draw.drawing import Drawing
 from viewer.editor import Editor
 from viewer.pacing import PLAYING, Pacer, frame_rates, step_interval
 from viewer.panels import Panels

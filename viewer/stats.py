@@ -22,9 +22,9 @@ import viser.uplot
 
 from planner.runs.race import race_summary
 from planner.runs.run import Phase, RunState
-from viewer import colors
-from viewer.corridors import stats_rows as corridor_stats_rows
-from viewer.corridors import status_suffix
+from viewer.draw import colors
+from viewer.draw.corridors import stats_rows as corridor_stats_rows
+from viewer.draw.corridors import status_suffix
 
 PLOT_POINTS = 300
 """The convergence plot is binned to at most this many points: it is re-sent whole."""

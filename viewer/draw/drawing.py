@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from viewer import colors, labels
-from viewer.primitives import (
+from viewer.draw import colors, labels
+from viewer.draw.primitives import (
     dash_segments,
     lift,
     pheromone_bars,
@@ -137,10 +137,10 @@ class Drawing:
     # ------------------------------------------------------------------ static scene
     def build_scene(self, scene: Any, free_space: Any, keep: bool = False) -> bool:
         """(Re)create every node for a scene (True); with ``keep`` (an edit: same field) only
-        redraw what the obstacles change (:mod:`viewer.edit_redraw`; False)."""
+        redraw what the obstacles change (:mod:`viewer.draw.redraw`; False)."""
         import trimesh  # ~0.5 s to import (it pulls in scipy): at the first drawing, not at start
 
-        from viewer import edit_redraw  # (it imports this module)
+        from viewer.draw import redraw as edit_redraw  # (it imports this module)
         if (keep and self.nodes and tuple(float(v) for v in scene.bounds) == self.bounds
                 and edit_redraw.update_obstacles(self, scene, free_space)):
             return False

@@ -8,7 +8,7 @@ pale, and the leader (the winner at the end) is drawn thick in gold. So a class 
 paper's corridor (#0) lose to one around an obstacle on the other side.
 
 Nodes are made once per scene (K at most the declared maximum) and afterwards only assigned,
-like every other layer (viewer/drawing.py).
+like every other layer (viewer/draw/drawing.py).
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from planner.colony.params import PARAMS_BY_NAME
-from viewer import colors
-from viewer.drawing import ROOT, Drawing
-from viewer.primitives import dash_segments, lift, polyline_segments
+from viewer.draw import colors
+from viewer.draw.drawing import ROOT, Drawing
+from viewer.draw.primitives import dash_segments, lift, polyline_segments
 
 LAYER = "corridors"
 MAX_K = int(PARAMS_BY_NAME["corridors"].hi)
@@ -82,7 +82,7 @@ def corridor_label(k: int, snap: Any, alive: bool, leader: bool, done: bool) -> 
 
 
 class CorridorsView:
-    """The corridors layer of one :class:`~viewer.drawing.Drawing` (same worker thread)."""
+    """The corridors layer of one :class:`~viewer.draw.drawing.Drawing` (same worker thread)."""
 
     def __init__(self, drawing: Drawing) -> None:
         self.d = drawing

@@ -21,12 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from viewer.primitives import lift
+from viewer.draw.primitives import lift
 
 
 def _name(key: str) -> str:
-    """A node's scene name (``viewer.drawing`` imports this module: ROOT is read late)."""
-    from viewer.drawing import ROOT
+    """A node's scene name (``viewer.draw.drawing`` imports this module: ROOT is read late)."""
+    from viewer.draw.drawing import ROOT
 
     return f"{ROOT}/{key}"
 
@@ -74,7 +74,7 @@ def sync_labels(d: Any) -> None:
 def set_distance_labels(d: Any, pts: np.ndarray) -> None:
     """One label per graph node (small graphs only: hundreds of labels would bury a scene
     like forest), emptied and hidden; they are moved to ``pts`` when first shown."""
-    from viewer.drawing import MAX_AUTO_LABELS
+    from viewer.draw.drawing import MAX_AUTO_LABELS
 
     n = len(pts) if len(pts) <= MAX_AUTO_LABELS else 0
     # Labels already there are kept, not re-added (a label costs ~2 ms to create).

@@ -13,7 +13,7 @@ import numpy as np
 import shapely
 
 from planner.runs.history import incoming_pheromone
-from viewer import colors
+from viewer.draw import colors
 
 
 def lift(points2d: np.ndarray, z: float) -> np.ndarray:

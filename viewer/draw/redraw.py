@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 import shapely
 
-from viewer import colors
-from viewer.drawing import MAX_AUTO_LABELS, ROOT
-from viewer.labels import set_label_target
-from viewer.primitives import dash_segments, lift, polygon_edges
+from viewer.draw import colors
+from viewer.draw.drawing import MAX_AUTO_LABELS, ROOT
+from viewer.draw.labels import set_label_target
+from viewer.draw.primitives import dash_segments, lift, polygon_edges
 
 
 def update_obstacles(d: Any, scene: Any, free_space: Any) -> bool:
@@ -67,7 +67,7 @@ def update_obstacles(d: Any, scene: Any, free_space: Any) -> bool:
     was = d._shown("labels", "labels")
     if not d._labels_chosen:
         d.visible["labels"] = len(mids) <= MAX_AUTO_LABELS
-    set_label_target(d, mids)  # moved now only while shown (viewer.labels)
+    set_label_target(d, mids)  # moved now only while shown (viewer.draw.labels)
     shown = d._shown("labels", "labels")
     if shown != was:
         for h in d.layers["labels"]:
