@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     from tests.chromium import play_to, shoot, viewer_tab
-    from viewer.map_files import load_with_endpoints
+    from viewer.edit.map_files import load_with_endpoints
 
     # the load of antlink serve: once, the flags applied first
     scene, _ = load_with_endpoints(args.map, start=args.start, target=args.target)

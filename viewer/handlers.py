@@ -37,7 +37,7 @@ SNAP_BACK_S = 0.6
 
 def serve(s: Session, kind: str, value: Any, client: Any) -> None:
     """Run the handler of one request; failures become notifications, never crashes."""
-    from viewer.edit_handlers import EDITING
+    from viewer.edit.handlers import EDITING
     from viewer.teaching import TEACHING
 
     handler = HANDLERS.get(kind) or TEACHING.get(kind) or EDITING.get(kind)

@@ -20,7 +20,7 @@ from planner.runs.lessons import LESSONS
 from viewer import downloads, stats
 from viewer.draw import colors
 from viewer.draw.drawing import LAYERS
-from viewer.edit_panel import EditPanel
+from viewer.edit.panel import EditPanel
 
 GRID_OPTIONS: tuple[str, ...] = ("paper", "5", "11", "21", "41", "101")
 """Lambda grids offered in the dropdown ("paper" = {0.1, ..., 1.0}, N = N evenly spaced)."""

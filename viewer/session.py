@@ -32,7 +32,7 @@ from planner.scene.model import Scene
 from planner.search.route import Route
 from viewer import handlers, render
 from viewer.draw.drawing import Drawing
-from viewer.editor import Editor
+from viewer.edit.editor import Editor
 from viewer.pacing import PLAYING, Pacer, frame_rates, step_interval
 from viewer.panels import Panels
 from viewer.requests import RequestQueue

@@ -434,7 +434,7 @@ def _serve(args: argparse.Namespace) -> int:
         return _fail(f"--port {args.port}: must be 0..65535")
     from planner.cli.scenes import map_options
     from planner.runs.problem import problem_for
-    from viewer.map_files import load_with_endpoints, placed_note  # no viser: fails fast
+    from viewer.edit.map_files import load_with_endpoints, placed_note  # no viser: fails fast
 
     # Loaded once, the flags applied before any check (a map without S/T in its YAML).
     scene, placed = load_with_endpoints(args.scene, radius=args.radius, start=args.start,

@@ -47,7 +47,7 @@ CORRIDOR_GHOST: Rgb = (185, 185, 215)
 GRID_OPT: Rgb = (170, 120, 20)
 RACE_B: Rgb = (0, 150, 200)
 RACE_B_ITER: Rgb = (120, 200, 230)
-# Editing (viewer/edit_view.py): the polygon being drawn, the selection, a drag's ghost, the
+# Editing (viewer/edit/view.py): the polygon being drawn, the selection, a drag's ghost, the
 # robot's inflated obstacles (translucent, around the real ones).
 DRAFT: Rgb = (255, 140, 0)
 DRAFT_REFUSED: Rgb = INVALID

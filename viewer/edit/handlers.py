@@ -23,8 +23,8 @@ from planner.scene.edit import (
     move_vertex,
 )
 from planner.scene.model import Scene, SceneError
-from viewer import edit_files
-from viewer.editor import PICK_UNITS, _obstacle_at, obstacle_under
+from viewer.edit import files as edit_files
+from viewer.edit.editor import PICK_UNITS, _obstacle_at, obstacle_under
 
 if TYPE_CHECKING:
     from viewer.session import Session

@@ -4,8 +4,8 @@ The geometry is :mod:`planner.scene.edit` (pure, validated like a scene file); t
 :class:`~planner.scene.edit.EditStack`, rebuilds the problem and restarts the run after every edit,
 and autosaves the edited scene into the user scene directory (:mod:`planner.formats.userscenes`)
 once the user pauses. The handlers that turn clicks and drags into edits are in
-:mod:`viewer.edit_handlers`, those of files (save, download, upload, random) in
-:mod:`viewer.edit_files`. Everything here runs in the session's worker (one writer), except
+:mod:`viewer.edit.handlers`, those of files (save, download, upload, random) in
+:mod:`viewer.edit.files`. Everything here runs in the session's worker (one writer), except
 :meth:`Editor.flush` when a tab closes (its worker has stopped by then).
 """
 
@@ -26,7 +26,7 @@ from planner.runs.problem import Problem, problem_for
 from planner.scene.cspace import inflated_outlines
 from planner.scene.edit import EditStack
 from planner.scene.model import Scene, SceneError
-from viewer.edit_view import EditView
+from viewer.edit.view import EditView
 
 if TYPE_CHECKING:
     from viewer.session import Session

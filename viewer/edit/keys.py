@@ -6,7 +6,7 @@ Ctrl/Cmd+Shift+Z or Ctrl/Cmd+Y redoes. A trigger records the button's own reques
 editor serves a key exactly like a click, and refuses it in the same words when the state does
 not allow it (a trigger can be forged, or overtake the worker); a held key's repeats do not
 pile up (:meth:`~viewer.requests.RequestQueue.put` ``once``). A command is disabled whenever
-its button is (:meth:`~viewer.edit_panel.EditPanel.show_state`): the browser then binds no key
+its button is (:meth:`~viewer.edit.panel.EditPanel.show_state`): the browser then binds no key
 for it and viser drops its triggers, so a key does nothing where its button cannot be pressed.
 
 Scope follows the GUI the panel is built in, like its buttons: ``client.gui`` registers a
@@ -27,7 +27,7 @@ class Shortcut:
     """One key of one Edit tab button."""
 
     button: str
-    """The :class:`~viewer.edit_panel.EditPanel` button it presses (also its request kind)."""
+    """The :class:`~viewer.edit.panel.EditPanel` button it presses (also its request kind)."""
     key: str
     """viser's ``HotkeyKey``."""
     modifier: str | None

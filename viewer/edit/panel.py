@@ -2,7 +2,7 @@
 scenes, save/download/upload.
 
 Like every panel, its callbacks only record a request for the session's worker
-(:mod:`viewer.editor` serves them); writes made by the worker itself do not come back.
+(:mod:`viewer.edit.editor` serves them); writes made by the worker itself do not come back.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from typing import Any
 import viser
 
 from planner.scene.edit import MAX_DRAWN_VERTICES
-from viewer import edit_keys
-from viewer.edit_files import Uploads
+from viewer.edit import keys as edit_keys
+from viewer.edit.files import Uploads
 
 RANDOM_OBSTACLES = (3, 40, 12)
 """Range and default of the Random button's obstacle count."""

@@ -5,8 +5,8 @@ An upload is checked like a file given to ``antlink solve`` (it is loaded with
 :func:`planner.scene.model.load_scene` from a private temporary directory, so every limit and check
 of the loader applies), plus the viewer's own limits: its size and obstacle count. A ROS map
 comes as one zip of its YAML and image, or as the YAML and the image one after the other
-(either first; :class:`viewer.map_files.MapParts` keeps the first until the second comes);
-its image is read from the upload only (:mod:`viewer.map_files`).
+(either first; :class:`viewer.edit.map_files.MapParts` keeps the first until the second comes);
+its image is read from the upload only (:mod:`viewer.edit.map_files`).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from typing import TYPE_CHECKING, Any
 
 from planner.formats.userscenes import PREFIX, UserScenes, check_name, scene_bytes
 from planner.scene.model import Scene, SceneError, load_scene
-from viewer.editor import open_scene, show_choices
-from viewer.map_files import (
+from viewer.edit.editor import open_scene, show_choices
+from viewer.edit.map_files import (
     IMAGE_SUFFIXES,
     MAP_SUFFIXES,
     MapParts,
