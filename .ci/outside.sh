@@ -101,7 +101,7 @@ with tarfile.open(sdist) as tar:
     names = {m.name.split("/", 1)[1] for m in tar.getmembers() if "/" in m.name and m.isfile()}
 need = {"LICENSE", "README.md", "pyproject.toml", "planner/__init__.py", "planner/colony/_kernel.c",
         "planner/py.typed", "planner/formats/__init__.py", "viewer/app.py", "scenes/paper.json",
-        "scenes/warehouse.yaml", "scenes/warehouse.pgm", "tests/conftest.py", "tests/helpers.py",
+        "scenes/warehouse.yaml", "scenes/warehouse.pgm", "tests/conftest.py", "tests/support/helpers.py",
         "docs/install.md"}
 need |= {line.strip() for line in open(tracked) if line.strip()}
 missing = sorted(need - names)

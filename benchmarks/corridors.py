@@ -10,7 +10,7 @@ Tables (markdown, for docs/aco-results.md):
 * ``shipped``: every shipped scene, K in 1, 2, 4, 8, 16, ``--refine``, seeds 0-2: the median
   final length, its gap to the global optimum, and the median CPU time of the colonies
   (``time.process_time``) next to that of the candidates (Yen on the finer graph).
-* ``heldout``: scenes made by ``tests/heldout_scenes.py`` (random convex obstacles and
+* ``heldout``: scenes made by ``tests/support/heldout_scenes.py`` (random convex obstacles and
   game-map-like city blocks, never tuned on), four random queries each, K = 1 and 8 with
   ``--refine``: median of 3 seeds against the global optimum.
 * ``time``: the paper scene at the defaults (the paper's Table I), K = 1 against K = 8:
@@ -36,7 +36,7 @@ from planner.freespace.build import build_free_space  # noqa: E402
 from planner.runs.problem import problem_for, scene_names  # noqa: E402
 from planner.scene.model import scene_from_dict  # noqa: E402
 from planner.search.route import plan_route  # noqa: E402
-from tests.heldout_scenes import city_scene, queries, random_scene  # noqa: E402
+from tests.support.heldout_scenes import city_scene, queries, random_scene  # noqa: E402
 
 KS = (1, 2, 4, 8, 16)
 SEEDS = (0, 1, 2)

@@ -8,7 +8,7 @@ Run from the repository root::
     python benchmarks/edit_redraw.py --scenes forest-150    # 150 random obstacles, 200 m field
 
 A real server on a free loopback port and a websocket client speaking viser's protocol
-(``tests/viewer_fixtures.py``). Each edit goes through the same requests the Edit tab sends:
+(``tests/support/viewer_fixtures.py``). Each edit goes through the same requests the Edit tab sends:
 *add* (Draw obstacle, three ground clicks, Close polygon), *move* (click the obstacle in edit
 mode, drag end of its gizmo), *corner* (click a corner, drag end) and *delete* (click, Delete
 selected). The edits are drawn from a seeded generator and checked with ``planner.scene.edit``
@@ -48,7 +48,7 @@ from planner.scene.edit import (  # noqa: E402
     move_vertex,
 )
 from planner.scene.model import SceneError, list_scenes  # noqa: E402
-from tests.viewer_fixtures import connect, wait_for  # noqa: E402
+from tests.support.viewer_fixtures import connect, wait_for  # noqa: E402
 
 KINDS = ("add", "move", "corner", "delete")
 

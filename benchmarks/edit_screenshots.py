@@ -35,8 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--height", type=int, default=960)
     args = ap.parse_args(argv)
 
-    from tests.chromium import to_screen, viewer_tab
-    from tests.viewer_fixtures import wait_for
+    from tests.support.chromium import to_screen, viewer_tab
+    from tests.support.viewer_fixtures import wait_for
 
     args.out.mkdir(parents=True, exist_ok=True)
     with viewer_tab("paper", args.width, args.height, 120_000,

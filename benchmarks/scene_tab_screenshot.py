@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iteration", type=int, default=40, help="shoot at about this iteration")
     args = ap.parse_args(argv)
 
-    from tests.chromium import play_to, shoot, viewer_tab
+    from tests.support.chromium import play_to, shoot, viewer_tab
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with viewer_tab(args.scene, 1280, 960, 120_000, prefix="antlink-shots-") as tab:

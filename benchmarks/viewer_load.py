@@ -8,12 +8,12 @@ Run from the repository root::
 
 A real server on a free loopback port in this process; the clients run in a separate process
 (as browsers would), each a websocket client speaking viser's protocol
-(``tests/viewer_fixtures.py``) that decodes every frame it receives, like a browser minus the
-rendering. Each client gets its own session (the default per-tab mode) on the paper scene with
-40 ants (Table I), the Dijkstra animation off and a budget large enough never to finish during
-the run. Each load is measured at unlimited speed and at a capped speed (``--speed``, default
-60 it/s, a slider setting). Sessions are driven through ``Session.request``, the same entry
-point the GUI callbacks use.
+(``tests/support/viewer_fixtures.py``) that decodes every frame it receives, like a browser minus
+the rendering. Each client gets its own session (the default per-tab mode) on the paper scene with
+40 ants (Table I), the Dijkstra animation off and a budget large enough never to finish during the
+run. Each load is measured at unlimited speed and at a capped speed (``--speed``, default 60 it/s, a
+slider setting). Sessions are driven through ``Session.request``, the same entry point the GUI
+callbacks use.
 
 Figures: colony iterations per second per session, frames drawn per session, what reached each
 client (websocket messages, ``/antlink/ants`` point updates, KiB/s), and this server process's
@@ -37,7 +37,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from tests.viewer_fixtures import FakeBrowser, wait_for  # noqa: E402
+from tests.support.viewer_fixtures import FakeBrowser, wait_for  # noqa: E402
 
 
 # ---------------------------------------------------------------- client process

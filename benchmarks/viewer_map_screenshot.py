@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--height", type=int, default=960)
     args = ap.parse_args(argv)
 
-    from tests.chromium import play_to, shoot, viewer_tab
+    from tests.support.chromium import play_to, shoot, viewer_tab
     from viewer.edit.map_files import load_with_endpoints
 
     # the load of antlink serve: once, the flags applied first

@@ -7,7 +7,7 @@ import tempfile
 
 import pytest
 
-from tests.viewer_fixtures import connect
+from tests.support.viewer_fixtures import connect
 
 # Servers started without a scenes_dir (and their subprocesses) must not read or write the
 # user's real scene directory.

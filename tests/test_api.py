@@ -20,7 +20,7 @@ from planner.runs.paths import clean_path
 from planner.runs.pipeline import free_space_for, grid_yardstick, prepare, solve
 from planner.runs.problem import problem_for
 from planner.scene.model import SceneError, load_scene, scene_from_dict
-from tests.helpers import ROOT
+from tests.support.helpers import ROOT
 
 PAPER_DIJKSTRA = 229.0611
 PAPER_OPTIMUM = 168.3719

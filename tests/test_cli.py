@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from planner.cli.main import main
-from tests.helpers import path_is_free, polyline_length
+from tests.support.helpers import path_is_free, polyline_length
 
 
 def run_json(capsys, *argv):

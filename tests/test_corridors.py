@@ -22,7 +22,7 @@ from planner.runs.problem import problem_for, scene_names
 from planner.scene.model import scene_from_dict
 from planner.search.optimum import corridor_optimum
 from planner.search.route import plan_route
-from tests.heldout_scenes import city_scene, queries, random_scene
+from tests.support.heldout_scenes import city_scene, queries, random_scene
 
 
 def _route(name: str):

@@ -18,7 +18,7 @@ from planner.scene.cspace import GROWTH, clearance, configuration_scene, inflate
 from planner.scene.model import SceneError, list_scenes, load_scene, scene_from_dict
 from planner.scene.random import random_scene
 from planner.search.route import plan_route
-from tests.helpers import make_scene, paper_dict
+from tests.support.helpers import make_scene, paper_dict
 
 SCENES = [p.stem for p in list_scenes()]
 SLACK = 1e-9

@@ -12,7 +12,7 @@ from shapely.geometry import box
 from planner.freespace.build import build_free_space
 from planner.scene.model import SceneError, scene_from_dict
 from planner.search.route import plan_route
-from tests.helpers import make_scene, paper_dict, path_is_free
+from tests.support.helpers import make_scene, paper_dict, path_is_free
 
 SQUARE = [[4, 4], [6, 4], [6, 6], [4, 6]]
 

@@ -13,8 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from tests.chromium import CHROMIUM, MISSING, viewer_tab
-from tests.viewer_fixtures import wait_for
+from tests.support.chromium import CHROMIUM, MISSING, viewer_tab
+from tests.support.viewer_fixtures import wait_for
 
 pytestmark = [
     pytest.mark.skipif(not CHROMIUM.exists(), reason=MISSING),

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import pytest
 
-from tests.chromium import CHROMIUM, MISSING, viewer_tab
-from tests.slam_map import ROOM, slam_pgm, slam_yaml, zip_bytes
-from tests.viewer_fixtures import wait_for
+from tests.support.chromium import CHROMIUM, MISSING, viewer_tab
+from tests.support.slam_map import ROOM, slam_pgm, slam_yaml, zip_bytes
+from tests.support.viewer_fixtures import wait_for
 
 pytestmark = [
     pytest.mark.skipif(not CHROMIUM.exists(), reason=MISSING),

@@ -14,7 +14,7 @@ import sys
 
 import pytest
 
-from tests.helpers import ROOT
+from tests.support.helpers import ROOT
 
 EXAMPLES = ROOT / "examples"
 FILES = ("path.csv", "path.geojson", "path.yaml")

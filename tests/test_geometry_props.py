@@ -31,7 +31,7 @@ from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
 from planner.scene.model import SceneError, scene_from_dict
 from planner.search.route import plan_route
-from tests.helpers import path_is_free
+from tests.support.helpers import path_is_free
 from tests.test_degenerate import check_cells
 
 SIZE = 100.0

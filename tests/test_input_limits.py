@@ -15,8 +15,8 @@ import sys
 
 import pytest
 
-from tests.big_scenes import grid_forest_scene, star_polygon_scene
-from tests.helpers import ROOT, paper_dict
+from tests.support.big_scenes import grid_forest_scene, star_polygon_scene
+from tests.support.helpers import ROOT, paper_dict
 
 LIMIT_S = 60  # generous for a loaded 2-core machine; a hang or a 50 MB parse would exceed it
 

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from planner.cli.main import main
-from tests.helpers import paper_dict
+from tests.support.helpers import paper_dict
 
 SQUARE = [[4, 4], [6, 4], [6, 6], [4, 6]]
 

@@ -164,7 +164,7 @@ def test_obstacle_distance_equals_shapely(make: str, seed: int) -> None:
 
     from planner.geometry import ObstacleDistance
     from planner.scene.model import scene_from_dict
-    from tests.big_scenes import grid_forest_scene, star_polygon_scene
+    from tests.support.big_scenes import grid_forest_scene, star_polygon_scene
 
     if make == "shipped":
         polys = [o for p in list_scenes() for o in problem_for(p.stem).scene.obstacles]

@@ -14,7 +14,7 @@ from shapely.geometry import Polygon
 
 from planner.jsonfile import JSONFileError, read_json_file
 from planner.scene.model import MAX_COORD, MIN_SIZE, SceneError, scene_from_dict
-from tests.helpers import paper_dict
+from tests.support.helpers import paper_dict
 
 SETTINGS = settings(max_examples=60, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])

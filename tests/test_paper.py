@@ -10,7 +10,7 @@ import pytest
 from planner.freespace.build import build_free_space
 from planner.scene.model import load_scene, scene_from_dict
 from planner.search.route import plan_route
-from tests.helpers import paper_dict, path_is_free, polyline_length
+from tests.support.helpers import paper_dict, path_is_free, polyline_length
 
 PUBLISHED_EDGES = """S-V1 S-V8 V1-V2 V1-V8 V1-V15 V2-V3 V2-V15 V3-V4 V4-V5 V5-V6 V5-V12 V6-V7
 V6-V12 V7-V8 V7-V9 V8-V9 V9-V10 V10-V19 V11-V13 V11-V20 V11-T V12-V13 V13-V14 V14-V16 V14-V17

@@ -37,8 +37,8 @@ from planner.runs.paths import (
 from planner.scene.cspace import clearance
 from planner.scene.model import Scene, list_scenes, load_scene
 from planner.scene.random import random_scene
-from tests.helpers import path_is_free
-from tests.viewer_fixtures import wait_for
+from tests.support.helpers import path_is_free
+from tests.support.viewer_fixtures import wait_for
 
 KINDS = ("colony", "dijkstra", "global")
 SUFFIXES = (".csv", ".geojson", ".yaml")

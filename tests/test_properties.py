@@ -13,7 +13,7 @@ from shapely.geometry import LineString, Point, box
 from planner.freespace.build import build_free_space
 from planner.scene.model import Scene, SceneError, scene_from_dict
 from planner.search.route import plan_route
-from tests.helpers import enters_obstacle, path_is_free
+from tests.support.helpers import enters_obstacle, path_is_free
 
 SIZE = 100.0
 

@@ -22,7 +22,7 @@ import pytest
 import shapely
 
 from planner.cli.main import main
-from tests.slam_map import FREE_S, FREE_T, ROOM, write_slam_map
+from tests.support.slam_map import FREE_S, FREE_T, ROOM, write_slam_map
 from viewer.edit.map_files import load_with_endpoints
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")

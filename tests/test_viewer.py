@@ -1,6 +1,6 @@
 """The viewer against a real server on port 0, driven through viser's websocket protocol.
 
-Each test connects its own FakeBrowser (tests/viewer_fixtures.py), so each gets a fresh
+Each test connects its own FakeBrowser (tests/support/viewer_fixtures.py), so each gets a fresh
 per-tab session from one module-wide server; shared mode gets its own server.
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from planner.colony.params import COLONY_PARAMS
-from tests.viewer_fixtures import connect, wait_for
+from tests.support.viewer_fixtures import connect, wait_for
 from viewer.app import host_warning, start_server
 from viewer.draw.camera import camera_preset
 from viewer.draw.drawing import LAYERS, dash_segments, pheromone_points, polyline_segments

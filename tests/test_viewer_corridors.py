@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.viewer_fixtures import wait_for
+from tests.support.viewer_fixtures import wait_for
 from viewer.draw.corridors import LAYER, MAX_K, corridor_label
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from planner.scene.model import load_scene
-from tests.viewer_fixtures import connect, send_upload, wait_for
+from tests.support.viewer_fixtures import connect, send_upload, wait_for
 
 # A tab's last frame may be queued as it closes (viewer/app.py says why that is expected).
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")

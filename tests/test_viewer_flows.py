@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.viewer_fixtures import connect, wait_for
+from tests.support.viewer_fixtures import connect, wait_for
 from viewer.app import start_server
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")

@@ -14,8 +14,8 @@ import logging
 import pytest
 
 from planner.scene.model import load_scene
+from tests.support.viewer_fixtures import connect, wait_for
 from tests.test_viewer_edit import SQUARE, draw, ground_click, n_obstacles, select, settle
-from tests.viewer_fixtures import connect, wait_for
 from viewer.edit.keys import SHORTCUTS
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")

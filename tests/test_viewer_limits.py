@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from planner.colony.params import PARAMS_BY_NAME
-from tests.viewer_fixtures import FakeBrowser, wait_for
+from tests.support.viewer_fixtures import FakeBrowser, wait_for
 from viewer.app import bind_error, run_server
 from viewer.panels import param_label
 

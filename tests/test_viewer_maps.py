@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from planner.scene.cspace import clearance
-from tests.viewer_fixtures import wait_for
+from tests.support.viewer_fixtures import wait_for
 
 
 def test_picker_offers_and_opens_the_ros_map(tab):

@@ -19,8 +19,8 @@ import pytest
 import shapely
 
 from planner.scene.model import load_scene
-from tests.slam_map import FREE_S, FREE_T, ROOM, slam_pgm, slam_yaml, zip_bytes
-from tests.viewer_fixtures import send_upload, wait_for
+from tests.support.slam_map import FREE_S, FREE_T, ROOM, slam_pgm, slam_yaml, zip_bytes
+from tests.support.viewer_fixtures import send_upload, wait_for
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 

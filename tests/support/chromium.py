@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from tests.viewer_fixtures import wait_for
+from tests.support.viewer_fixtures import wait_for
 
 CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
