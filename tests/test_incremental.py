@@ -196,7 +196,7 @@ def test_the_corner_angle_rejection_only_rejects_blocked_segments(seed):
 def test_the_editors_edits_rebuild_like_a_fresh_build():
     """The viewer's edit functions (``planner.scene.edit``), merges with overlapped obstacles
     included, chained on forest and maze through ``problem_for(edited, base=...)``."""
-    from planner.scene.model import edit
+    from planner.scene import edit
 
     for name in ("forest", "maze"):
         scene = load_scene(name)

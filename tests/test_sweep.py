@@ -21,8 +21,7 @@ from planner.cli.main import main
 from planner.study.design import Study, StudyError, params_key
 from planner.study.engine import load_scenes, run_study, run_task
 from planner.study.store import TIMING_COLUMNS, StudyStore
-
-from .helpers import ROOT
+from tests.support.helpers import ROOT
 
 TINY = {"iterations": [20], "ants": [6]}
 

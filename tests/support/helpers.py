@@ -11,7 +11,7 @@ from shapely.geometry import LineString
 
 from planner.scene.model import Scene, scene_from_dict
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "scenes" / "paper.json"
 
 
