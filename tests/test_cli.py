@@ -129,12 +129,12 @@ def test_help_still_exits_0(capsys):
 
 def test_internal_error_is_one_line_exit_1(monkeypatch, capsys):
     """A genuine bug is not "invalid input": exit 1, one line, a pointer to --debug."""
-    import planner.cli.main as cli
+    import planner.cli.scenes as scenes_command
 
     def broken(args):
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(cli, "_scenes", broken)
+    monkeypatch.setattr(scenes_command, "run_scenes", broken)
     assert main(["scenes"]) == 1
     err = capsys.readouterr().err
     assert err.startswith("antlink: internal error: ZeroDivisionError: float division by zero")
@@ -173,7 +173,7 @@ def test_scenes_lists_every_shipped_scene(capsys):
 
 
 def test_gap_of_two_equal_optima_prints_as_zero_not_minus_zero():
-    from planner.cli.main import _fmt_pct
+    from planner.cli.solve import fmt_pct
 
-    assert _fmt_pct(-1e-13) == "0.0000 %"  # corridor == global up to rounding
-    assert _fmt_pct(-0.5) == "-0.5000 %" and _fmt_pct(None) == "-"
+    assert fmt_pct(-1e-13) == "0.0000 %"  # corridor == global up to rounding
+    assert fmt_pct(-0.5) == "-0.5000 %" and fmt_pct(None) == "-"

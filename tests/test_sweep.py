@@ -119,14 +119,17 @@ def test_bad_study_file_is_one_line_exit_2(content, fragment, capsys, tmp_path):
 
 def test_every_colony_parameter_has_a_list_flag():
     """The flags are generated from planner/colony/params.py: one per parameter but the seed."""
-    from planner.cli.main import _parser
+    import argparse
+
+    from planner.cli.sweep import add_sweep_arguments
     from planner.colony.params import COLONY_PARAMS
 
-    sweep = _parser(["sweep"])._subparsers._group_actions[0].choices["sweep"]
-    by_dest = {a.dest: a for a in sweep._actions}
+    sweep = argparse.ArgumentParser()
+    add_sweep_arguments(sweep)
     for p in COLONY_PARAMS:
-        if p.name != "seed":
-            assert by_dest[p.name].nargs == "+" and p.flag in by_dest[p.name].option_strings
+        if p.name != "seed":  # each flag takes a list: two values given, two values read
+            value = ("on" if p.default else "off") if p.kind == "bool" else str(p.default)
+            assert len(getattr(sweep.parse_args([p.flag, value, value]), p.name)) == 2, p.flag
 
 
 def test_config_file_and_flags_give_the_same_study(tmp_path, capsys):

@@ -1,7 +1,6 @@
 """``antlink convert`` and ``antlink scenes [list|new]``: scene files in and out.
 
-Kept out of ``planner/cli/main.py`` (shared by every command) so that its edits stay small. The
-scene loader (numpy, shapely) is imported only when a command runs, so that building the parser
+The scene loader (numpy, shapely) is imported only when a command runs, so that building the parser
 for ``antlink --help`` stays light. Output files are written whole or not at all
 (:func:`planner.atomic.write_files`); one that cannot be written (a missing directory, no
 permission, a full disk) is one line naming it and exit status 1, as the CLI's contract has it
@@ -17,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from planner.atomic import write_files
-from planner.cli.main import cannot_write
+from planner.cli.common import add_map_arguments, cannot_write, map_options
 from planner.formats import (
     STDIN,
     WRITABLE,
@@ -26,44 +25,31 @@ from planner.formats import (
     scene_text,
     sidecar_path,
 )
-from planner.scene.errors import MAX_MAP_CELLS, SceneError
+from planner.scene.errors import SceneError
 
 if TYPE_CHECKING:  # planner.scene.model imports numpy and shapely, which 'antlink --help' need not
     from planner.scene.model import Scene
 
-__all__ = ["add_map_arguments", "add_convert_arguments", "add_scenes_arguments",
-           "map_options", "run_convert", "run_scenes"]
+__all__ = ["add_commands", "add_convert_arguments", "add_scenes_arguments", "run_convert",
+           "run_scenes"]
 
 
-
-def _cells(text: str) -> int:
-    """``--max-cells``: a whole number >= 1 (``1e7`` and ``10_000_000`` too)."""
-    try:
-        value = float(text.replace("_", "")) if not text.strip().isdigit() else int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid number of cells: {text!r}") from None
-    if value != value or value < 1 or value != int(value) or value > 1e12:
-        raise argparse.ArgumentTypeError(f"must be a whole number from 1 to 1e12, got {text!r}")
-    return int(value)
-
-
-def add_map_arguments(parser: argparse.ArgumentParser) -> None:
-    """What a ROS map's unknown cells are and the largest map read (solve, convert)."""
-    parser.add_argument("--unknown", choices=("occupied", "free"),
-                        help="a ROS map's unknown cells (default: the YAML's 'unknown', else "
-                             "occupied)")
-    parser.add_argument("--max-cells", type=_cells, default=None, metavar="N",
-                        help=f"largest ROS map read or written, in cells (default "
-                             f"{MAX_MAP_CELLS:,}; memory and time grow with it)")
-
-
-def map_options(args: argparse.Namespace) -> dict[str, Any]:
-    """The map arguments as ``load_scene`` keywords: ``load_scene(path, **map_options(args))``."""
-    return {"unknown": getattr(args, "unknown", None),
-            "max_cells": getattr(args, "max_cells", None)}
+def add_commands(sub: Any) -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
+    """The ``convert`` and ``scenes`` subparsers of ``sub`` (``add_subparsers()``)."""
+    convert = sub.add_parser("convert", help="convert a scene between JSON, GeoJSON and WKT "
+                             "(or from a ROS map)", description="Read a scene in any format "
+                             "(docs/scene-format.md) and write it as JSON, GeoJSON or WKT.")
+    add_convert_arguments(convert)
+    convert.set_defaults(func=run_convert, subparser=convert)
+    scenes = sub.add_parser("scenes", help="list the shipped scenes, or make a random one "
+                            "('scenes new --random N --seed S')")
+    add_scenes_arguments(scenes)
+    scenes.set_defaults(func=run_scenes, subparser=scenes)
+    return convert, scenes
 
 
 def add_convert_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``antlink convert``: input, output, format and the map flags."""
     parser.add_argument("input", help="scene file (JSON, GeoJSON, WKT, ROS map YAML), shipped "
                                       "scene name, or '-' (standard input: JSON, GeoJSON, WKT)")
     parser.add_argument("output", help="file to write ('-': standard output)")
@@ -84,6 +70,7 @@ def add_convert_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_scenes_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``antlink scenes``: ``list`` (default) or ``new --random N``."""
     parser.add_argument("action", nargs="?", choices=("list", "new"), default="list",
                         help="list the shipped scenes (default) or make a new one")
     parser.add_argument("--random", type=int, metavar="N",
@@ -151,6 +138,7 @@ def _input_resolution(name: str) -> float | None:
 
 
 def run_convert(args: argparse.Namespace) -> int:
+    """Handler of ``antlink convert``; returns the exit code."""
     from planner.scene.model import load_scene
 
     fmt = _output_format(args.output, args.format)
@@ -200,6 +188,7 @@ def _write_map(scene: Scene, args: argparse.Namespace) -> int:
 
 
 def run_scenes(args: argparse.Namespace) -> int:
+    """Handler of ``antlink scenes``: the shipped scenes, one line each, or a new one."""
     from planner.scene.model import list_scenes, load_scene
 
     if args.action == "new":

@@ -13,15 +13,32 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from planner.colony.params import PARAMS_BY_NAME, _arg_type  # the declaration's own flag parser
-from planner.study.design import SWEPT_PARAMS, Study, StudyError
+from planner.colony.params import PARAMS_BY_NAME, arg_type  # the declaration's own flag parser
 
-__all__ = ["add_sweep_arguments", "add_engine_arguments", "run_sweep", "finish_study"]
+if TYPE_CHECKING:
+    from planner.study.design import Study
+
+__all__ = ["add_command", "add_sweep_arguments", "add_engine_arguments", "run_sweep",
+           "study_from_args", "finish_study"]
 
 STUDY_MAX_BYTES = 1024 * 1024
 STUDY_MAX_DEPTH = 4
+
+
+def add_command(sub: Any, flags: bool = True) -> argparse.ArgumentParser:
+    """The ``sweep`` subparser of ``sub`` (``add_subparsers()``); its flags (one list-valued
+    flag per colony parameter) only with ``flags``."""
+    sweep = sub.add_parser("sweep", help="a parameter study: lists of colony parameters x "
+                           "scenes x seeds, on every core or a Dask cluster",
+                           description="Run the cartesian product of colony parameter lists "
+                           "over scenes and seeds; resumable (DIR/study.sqlite), with a "
+                           "report (DIR/report/index.html). See docs/sweeps.md.")
+    if flags:
+        add_sweep_arguments(sweep)
+    sweep.set_defaults(func=run_sweep, subparser=sweep)
+    return sweep
 
 
 def _int_in(lo: int, hi: int) -> Callable[[str], int]:
@@ -64,6 +81,8 @@ def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
 
 def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``antlink sweep``: one list-valued flag per colony parameter."""
+    from planner.study.design import SWEPT_PARAMS
+
     parser.add_argument("scenes", nargs="*", metavar="SCENE",
                         help="scene names or JSON paths (default: the config's, else every "
                              "shipped scene)")
@@ -72,7 +91,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
                              "flags override it")
     parser.add_argument("--seeds", type=_int_in(1, 1_000_000), default=None,
                         help="runs per scene and parameter set (default: 10)")
-    parser.add_argument("--seed", type=_arg_type(PARAMS_BY_NAME["seed"]), default=None,
+    parser.add_argument("--seed", type=arg_type(PARAMS_BY_NAME["seed"]), default=None,
                         help="root of the per-run seeds (numpy SeedSequence entropy; default 0)")
     parser.add_argument("--out", type=Path, default=Path("sweep-out"), metavar="DIR",
                         help="study directory: study.sqlite (resumable) and report/ "
@@ -95,7 +114,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
                                help=help_text)
         else:
             metavar = "N|paper" if p.kind == "grid" else name.upper()
-            group.add_argument(*flags, dest=name, nargs="+", type=_arg_type(p), default=None,
+            group.add_argument(*flags, dest=name, nargs="+", type=arg_type(p), default=None,
                                metavar=metavar, help=help_text)
 
 
@@ -105,6 +124,8 @@ def study_from_args(ns: argparse.Namespace) -> Study:
     Raises:
         StudyError: invalid study (one line, naming the file and the key or value).
     """
+    from planner.study.design import SWEPT_PARAMS, Study, StudyError
+
     data: dict[str, Any] = {}
     if ns.study_config:
         from planner.jsonfile import JSONFileError, read_json_file
@@ -135,7 +156,8 @@ def study_from_args(ns: argparse.Namespace) -> Study:
 
 def run_sweep(ns: argparse.Namespace) -> int:
     """Handler of ``antlink sweep``; returns the exit status."""
-    from planner.scene.model import SceneError
+    from planner.scene.errors import SceneError
+    from planner.study.design import StudyError
     from planner.study.engine import Interrupted, run_study
 
     prog = "antlink sweep"

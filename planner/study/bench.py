@@ -1,4 +1,4 @@
-"""``antlink bench``: variants x grids x seeds of the colony over scenes.
+"""The study behind ``antlink bench``: variants x grids x seeds of the colony over scenes.
 
 Writes ``runs.csv`` (one row per run) and ``summary.csv`` into ``--out``, prints a summary table
 (best, median, worst length, median gap to the corridor and global optima, median iteration of
@@ -10,32 +10,31 @@ A preset of the study engine behind ``antlink sweep`` (``planner/study/engine.py
 scenes x variants x grids x refines on one set of base parameters, seeds ``--seed`` ..
 ``--seed + N - 1``; runs go to ``--out/study.sqlite`` as they finish, so an interrupted bench
 resumes where it stopped, and run on every core (``--workers``, ``--scheduler``).
+
+The command line (flags, exit codes) is ``planner/cli/bench.py``; this module builds the study
+(:func:`bench_study`) and writes its tables and plot (:func:`write_bench`).
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import statistics
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from planner.cli.sweep import add_engine_arguments
-from planner.colony.params import (
-    PARAMS_BY_NAME,
-    add_colony_arguments,
-    colony_params_from_args,
-    format_number,
-)
-from planner.study.design import Study, StudyError, params_key
+from planner.colony.params import ColonyParams, GridValue
+from planner.study.design import Study, params_key
 from planner.study.engine import gap_pct
 from planner.study.store import StudyStore
 
-__all__ = ["add_bench_arguments", "run_bench", "parse_grid"]
+if TYPE_CHECKING:
+    from planner.study.engine import SceneInfo, StudyOutcome
+
+__all__ = ["bench_study", "write_bench", "RUN_FIELDS", "SUMMARY_FIELDS"]
 
 RUN_FIELDS = (
     "scene", "variant", "grid", "refine", "seed", "length", "best_iteration", "iterations",
@@ -51,95 +50,32 @@ GRID_OPTIMUM_RTOL = 1e-9
 """A run counts as "at the grid optimum" within this relative tolerance."""
 
 
-def parse_grid(text: str) -> int | str:
-    """``"paper"`` or an int N in the declared grid range (argparse type)."""
-    decl = PARAMS_BY_NAME["grid"]
-    if text in decl.choices:
-        return text
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer or paper") from None
-    lo, hi = decl.bounds
-    if not lo <= value <= hi:
-        raise argparse.ArgumentTypeError(
-            f"{text!r}: out of range [{format_number(lo)}, {format_number(hi)}]")
-    return value
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be at least 1")
-    return value
-
-
-def add_bench_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``antlink bench``; every colony flag sets the base parameters."""
-    parser.add_argument("scenes", nargs="*", metavar="SCENE",
-                        help="scene names or JSON paths (default: every shipped scene)")
-    parser.add_argument("--seeds", type=_positive, default=10,
-                        help="runs per configuration, seeds --seed .. --seed + N - 1 "
-                             "(default: 10)")
-    parser.add_argument("--variants", nargs="+", choices=("classic", "improved"),
-                        default=["classic", "improved"], help="variants to run (default: both)")
-    parser.add_argument("--grids", nargs="+", type=parse_grid, default=[11, "paper"],
-                        metavar="N|paper", help="lambda grids to run (default: 11 paper)")
-    parser.add_argument("--refines", nargs="+", choices=("off", "on"), default=None,
-                        help="refine settings to run (default: as --refine / --no-refine)")
-    parser.add_argument("--out", type=Path, default=Path("bench-out"),
-                        help="output directory for runs.csv, summary.csv, convergence.png")
-    parser.add_argument("--no-plot", action="store_true", help="skip the convergence PNG")
-    add_engine_arguments(parser)
-    add_colony_arguments(parser)
-
-
 def _fmt(x: float | None, digits: int = 4) -> str:
     return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
 
 
-def bench_study(ns: argparse.Namespace) -> Study:
-    """The study ``antlink bench`` runs: its variants x grids x refines on the base parameters.
+def bench_study(base: ColonyParams, scenes: Sequence[str], seeds: int,
+                variants: Sequence[str], grids: Sequence[GridValue],
+                refines: Sequence[bool] | None = None) -> Study:
+    """The study ``antlink bench`` runs: its variants x grids x refines on the base parameters
+    (``refines`` None: the base's ``refine`` alone).
 
-    Seeds are consecutive (``--seed`` .. ``--seed + N - 1``), as bench always documented, so
-    a bench run is the same runs as ``antlink solve --seed K`` for each K.
+    Seeds are consecutive (``base.seed`` .. ``base.seed + seeds - 1``), as bench always
+    documented, so a bench run is the same runs as ``antlink solve --seed K`` for each K.
     """
-    base = colony_params_from_args(ns).to_dict()
-    refines = [base["refine"]] if ns.refines is None else [r == "on" for r in ns.refines]
-    params = {k: (v,) for k, v in base.items() if k != "seed"}
-    params.update(variant=tuple(ns.variants), grid=tuple(ns.grids), refine=tuple(refines))
-    return Study(scenes=tuple(ns.scenes), params=params, seeds=ns.seeds, seed=base["seed"],
+    values = base.to_dict()
+    params: dict[str, Any] = {k: (v,) for k, v in values.items() if k != "seed"}
+    params.update(variant=tuple(variants), grid=tuple(grids),
+                  refine=tuple([values["refine"]] if refines is None else refines))
+    return Study(scenes=tuple(scenes), params=params, seeds=seeds, seed=values["seed"],
                  seeding="consecutive")
 
 
-def run_bench(ns: argparse.Namespace) -> int:
-    """Run the benchmark described by ``ns`` (from :func:`add_bench_arguments`); exit status.
-
-    A preset of the study engine (``planner/study/engine.py``): runs go to ``--out/study.sqlite`` as
-    they finish (a re-run resumes), on every core by default.
-    """
-    from planner.study.engine import Interrupted, load_scenes, run_study
-
-    try:
-        study = bench_study(ns)
-        scenes = load_scenes(study.scenes)
-    except (ValueError, OSError) as exc:  # SceneError and StudyError are ValueErrors
-        print(f"antlink bench: {exc}", file=sys.stderr)
-        return 2
-    try:
-        outcome = run_study(study, ns.out, workers=ns.workers, scheduler=ns.scheduler,
-                            task_seconds=ns.task_seconds, scenes=scenes)
-    except Interrupted as exc:
-        print(f"antlink bench: {exc} in {ns.out}; run the same command again to resume",
-              file=sys.stderr)
-        return 130
-    except StudyError as exc:
-        print(f"antlink bench: {exc}", file=sys.stderr)
-        return 2
-    with StudyStore(ns.out) as store:
+def write_bench(study: Study, scenes: list[SceneInfo], outcome: StudyOutcome, out: Path,
+                plot: bool = True) -> None:
+    """The stored runs of a finished bench study as ``out/runs.csv`` and ``out/summary.csv``,
+    the summary table printed, and (``plot``, with matplotlib) ``out/convergence.png``."""
+    with StudyStore(out) as store:
         stored = store.rows(outcome.keys)
     order = {pk: i for i, pk in enumerate(params_key(v) for v in study.variants())}
     names = {s.hash: i for i, s in enumerate(scenes)}
@@ -158,21 +94,20 @@ def run_bench(ns: argparse.Namespace) -> int:
         })
         key = (r["scene"], r["variant"], _grid(r["grid"]), r["refine"])
         histories.setdefault(key, []).append(r["history"])
-    with open(ns.out / "runs.csv", "w", newline="") as fh:
+    with open(out / "runs.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=RUN_FIELDS)
         writer.writeheader()
         writer.writerows(rows)
     summary = _summarise(rows)
-    with open(ns.out / "summary.csv", "w", newline="") as fh:
+    with open(out / "summary.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=SUMMARY_FIELDS)
         writer.writeheader()
         writer.writerows(summary)
     _print_summary(summary)
-    print(f"wrote {ns.out / 'runs.csv'} and {ns.out / 'summary.csv'} "
+    print(f"wrote {out / 'runs.csv'} and {out / 'summary.csv'} "
           f"(every run: {outcome.store_path})")
-    if not ns.no_plot:
-        _plot(histories, ns.out / "convergence.png")
-    return 0
+    if plot:
+        _plot(histories, out / "convergence.png")
 
 
 def _grid(value: Any) -> int | str:
@@ -261,13 +196,3 @@ def _plot(histories: dict[tuple, list[list[float]]], path: Path) -> None:
     plt.close(fig)
     print(f"wrote {path}")
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point (``python -m planner.study.bench``); the CLI calls run_bench."""
-    parser = argparse.ArgumentParser(prog="antlink bench", description=__doc__.splitlines()[0])
-    add_bench_arguments(parser)
-    return run_bench(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
