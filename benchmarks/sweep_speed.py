@@ -75,15 +75,15 @@ def main() -> int:
                     help="each pool worker in its own session (see the docstring)")
     args = ap.parse_args()
     if args.sessions:
-        import planner.study.engine as sweep
+        import planner.study.backends as backends
 
-        plain = sweep._ignore_sigint
+        plain = backends.ignore_sigint
 
         def own_session() -> None:
             plain()
             os.setsid()
 
-        sweep._ignore_sigint = own_session
+        backends.ignore_sigint = own_session  # the pool's initializer, looked up at start
     study = Study(scenes=("paper", "forest"),
                   params={"alpha": [0.5, 0.9, 1.2, 1.6, 2.0], "ants": [20],
                           "iterations": [args.iterations]}, seeds=args.seeds)

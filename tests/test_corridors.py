@@ -200,7 +200,8 @@ def test_run_steps_k_corridors_and_colony_a_stays_the_dijkstra_corridor() -> Non
 
 
 def test_sweep_runs_k_corridors_from_the_parents_candidates() -> None:
-    from planner.study.engine import load_scenes, run_task
+    from planner.study.backends import run_task
+    from planner.study.engine import load_scenes
 
     info = load_scenes(["paper"])[0]
     portals = info.corridors_for(3)

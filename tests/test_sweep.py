@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 from planner.cli.main import main
+from planner.study.backends import run_task
 from planner.study.design import Study, StudyError, params_key
-from planner.study.engine import load_scenes, run_study, run_task
+from planner.study.engine import load_scenes, run_study
 from planner.study.store import TIMING_COLUMNS, StudyStore
 from tests.support.helpers import ROOT
 
@@ -219,7 +220,7 @@ def test_scheduler_local_starts_a_local_cluster(tmp_path, capsys):
 
 def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
-    monkeypatch.setattr("planner.study.engine.CONNECT_TIMEOUT_S", 1)
+    monkeypatch.setattr("planner.study.backends.CONNECT_TIMEOUT_S", 1)
     assert main(["sweep", "paper", "--iterations", "20", "--seeds", "1", "--out",
                  str(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2
     err = capsys.readouterr().err
@@ -306,10 +307,10 @@ def test_a_dead_worker_loses_only_its_tasks_and_the_study_completes(tmp_path, pa
                                                                     monkeypatch):
     import functools
 
-    import planner.study.engine as sweep
+    from planner.study.backends import Pool
 
     dying = functools.partial(_dying_once, str(tmp_path / "died"))
-    monkeypatch.setattr(sweep._Pool, "submit", lambda self, task: self._ex.submit(dying, task))
+    monkeypatch.setattr(Pool, "submit", lambda self, task: self.executor.submit(dying, task))
     st = Study(scenes=("paper",), params={**TINY, "alpha": [0.5, 2.0]}, seeds=3)
     log = io.StringIO()
     out = run_study(st, tmp_path / "s", workers=2, progress=False, scenes=paper_scenes,

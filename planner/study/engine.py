@@ -3,12 +3,9 @@
 A :class:`~planner.study.design.Study` is cut into *tasks*: a chunk of run indices of one
 (scene, parameters) pair, sized from measured run times to take about ``task_seconds`` (1 s)
 each, so that scheduling costs little next to the work and the last tasks still spread over
-the workers. The tasks run on one of three back ends:
-
-* ``workers == 1``: in this process (no pickling; the reference for the others);
-* otherwise a local process pool (``concurrent.futures``, all cores by default);
-* ``scheduler``: a Dask distributed cluster (``"local"`` starts a ``LocalCluster``, any other
-  value is the address of a running scheduler); ``dask`` is imported only then.
+the workers. The tasks run on one of three back ends (``planner/study/backends.py``, with
+the task itself): in this process (``workers == 1``), a local process pool, or a Dask cluster
+(``scheduler``).
 
 Each run's seed is fixed by the study (``Study.run_seeds``), never by the task or worker, so
 every back end and every number of workers gives the same rows. Finished tasks are written to
@@ -18,29 +15,25 @@ interrupted study (Ctrl-C, a killed process or worker) loses only the tasks in f
 
 from __future__ import annotations
 
-import functools
 import math
 import os
-import signal
 import sys
 import time
 from collections import deque
-from collections.abc import Callable
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from planner.study.backends import backend_factory
 from planner.study.design import Study, StudyError, params_key, scene_hash
 from planner.study.store import StudyStore
 
-__all__ = ["run_study", "run_task", "StudyOutcome", "SceneInfo", "load_scenes", "gap_pct",
-           "Interrupted"]
+__all__ = ["run_study", "StudyOutcome", "SceneInfo", "load_scenes", "gap_pct", "Interrupted",
+           "Progress"]
 
 TASK_SECONDS = 1.0
 """Default target duration of one task (the issue asks for 0.5-2 s)."""
-CONNECT_TIMEOUT_S = 10
-"""How long ``--scheduler ADDRESS`` waits for the scheduler before giving up."""
 MAX_POOL_RESTARTS = 3
 """A worker that dies (OOM killer, kill -9) breaks the pool; rebuild it this often at most."""
 
@@ -95,146 +88,6 @@ class StudyOutcome:
     keys: set[tuple[str, str]]
     store_path: Path
     unreachable: list[str]
-
-
-# ------------------------------------------------------------------------------- the worker
-_SCENES: dict[str, Any] = {}  # per process: scene hash -> (scene, portals), built once
-
-
-def _scene_for(task: dict[str, Any]) -> tuple[Any, Any]:
-    h = task["hash"]
-    if h not in _SCENES:
-        import numpy as np
-
-        from planner.scene.cspace import configuration_scene
-        from planner.scene.model import scene_from_dict
-
-        # The parent planned the route; the worker needs only the obstacles and the portals.
-        scene = scene_from_dict(task["scene"], source=task["scene"].get("name", "scene"))
-        scene = configuration_scene(scene)  # a robot radius: the colony sees grown obstacles
-        _SCENES[h] = (scene, np.asarray(task["portals"], dtype=float).reshape(-1, 2, 2))
-    return _SCENES[h]
-
-
-def run_task(task: dict[str, Any]) -> dict[str, Any]:
-    """Run one task (a chunk of seeds of one scene and parameter set); plain data out.
-
-    ``task``: ``scene`` (the scene as a dict), ``hash``, ``start``, ``target``, ``portals``
-    (the route's links, from the parent), ``params`` (colony parameters without the seed),
-    ``runs`` (``[run_index, seed]`` pairs). Returns ``results`` (one dict per run),
-    ``wall_s`` and ``cpu_s`` of the whole task inside the worker.
-    """
-    from planner.colony.params import ColonyParams
-    from planner.runs.pipeline import run_colonies
-
-    t0, c0 = time.perf_counter(), time.process_time()
-    scene, portals = _scene_for(task)
-    # --corridors K: the K candidates' portals (from the parent); else the route's alone,
-    # on which the search is the paper's single colony bit for bit
-    corridors = task.get("corridors") or [portals]
-    out = []
-    for index, seed in task["runs"]:
-        params = ColonyParams.from_dict({**task["params"], "seed": seed})
-        c1 = time.process_time()
-        r, _ = run_colonies(task["start"], task["target"], corridors, scene.obstacles, params)
-        out.append({"run_index": index, "seed": seed, "length": r["length"],
-                    "best_iteration": r["best_iteration"], "iterations": r["iterations"],
-                    "restarts": r["restarts"], "history": r["history"],
-                    "elapsed_s": r["elapsed_s"], "cpu_s": time.process_time() - c1})
-    return {"results": out, "wall_s": time.perf_counter() - t0,
-            "cpu_s": time.process_time() - c0}
-
-
-def _ignore_sigint() -> None:
-    # Ctrl-C goes to the whole process group: the parent alone decides what to do with it.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-# ------------------------------------------------------------------------------ back ends
-class _Serial:
-    """Runs each task at submit time, in this process."""
-
-    workers = 1
-
-    def submit(self, task: dict[str, Any]) -> Any:
-        from concurrent.futures import Future
-
-        fut: Future = Future()
-        fut.set_result(run_task(task))
-        return fut
-
-    def wait(self, futures: list[Any]) -> list[Any]:
-        return list(futures)
-
-    def close(self, abort: bool = False) -> None:
-        pass
-
-
-class _Pool:
-    """A local process pool; a worker's death breaks it (``BrokenProcessPool``)."""
-
-    def __init__(self, workers: int) -> None:
-        from concurrent.futures import ProcessPoolExecutor
-
-        self.workers = workers
-        self._ex = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
-
-    def submit(self, task: dict[str, Any]) -> Any:
-        return self._ex.submit(run_task, task)
-
-    def wait(self, futures: list[Any]) -> list[Any]:
-        from concurrent.futures import FIRST_COMPLETED, wait
-
-        return list(wait(futures, return_when=FIRST_COMPLETED).done)
-
-    def close(self, abort: bool = False) -> None:
-        if abort:
-            for proc in list(getattr(self._ex, "_processes", {}).values()):
-                proc.terminate()  # in-flight work is lost anyway; do not wait for it
-        # Always join the executor's manager thread (it ends at once once the workers are
-        # gone): left running, it wrote to a closed wake-up pipe at interpreter exit, and a
-        # Ctrl-C of a study ended with an OSError traceback.
-        self._ex.shutdown(wait=True, cancel_futures=True)
-
-
-class _Dask:
-    """A Dask distributed cluster: ``"local"`` starts a LocalCluster, else an address."""
-
-    def __init__(self, scheduler: str, workers: int, log: TextIO) -> None:
-        try:
-            from dask.distributed import Client, LocalCluster
-        except ImportError:
-            raise StudyError("--scheduler needs Dask: pip install 'antlink[dask]'") from None
-        self._cluster = None
-        if scheduler == "local":
-            self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                         processes=True, host="127.0.0.1",
-                                         dashboard_address="127.0.0.1:8787")
-            self._client = Client(self._cluster)
-        else:
-            try:
-                self._client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
-            except (OSError, ValueError, TypeError) as exc:
-                raise StudyError(f"--scheduler {scheduler}: cannot connect "
-                                 f"({' '.join(str(exc).split())[:200]})") from None
-        info = self._client.scheduler_info()
-        self.workers = max(1, sum(w.get("nthreads", 1) for w in info["workers"].values()))
-        assert self._client.scheduler is not None  # None only before the client connects
-        print(f"sweep: Dask scheduler {self._client.scheduler.address}, {self.workers} "
-              f"worker threads, dashboard {self._client.dashboard_link}", file=log)
-
-    def submit(self, task: dict[str, Any]) -> Any:
-        return self._client.submit(run_task, task, pure=False)
-
-    def wait(self, futures: list[Any]) -> list[Any]:
-        from dask.distributed import wait
-
-        return list(wait(futures, return_when="FIRST_COMPLETED").done)
-
-    def close(self, abort: bool = False) -> None:
-        self._client.close()
-        if self._cluster is not None:
-            self._cluster.close()
 
 
 # ------------------------------------------------------------------------------- progress
@@ -418,13 +271,7 @@ def _execute(work: deque, store: StudyStore, study: Study, workers: int,
     if not work:
         return 0, 0, 0.0
     remaining = sum(len(w[3]) for w in work)
-    make: Callable[[], Any]
-    if scheduler is not None:
-        make = functools.partial(_Dask, scheduler, workers, log)
-    elif serial:
-        make = _Serial
-    else:
-        make = functools.partial(_Pool, workers)
+    make = backend_factory(scheduler, workers, serial, log)
     backend = make()
     grids: dict[tuple[str, Any], float] = {}
     per_unit: list[float] = []  # measured seconds per cost unit (all finished runs)
