@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -28,7 +28,7 @@ from planner.runs.paths import (
     path_format,
     path_properties,
 )
-from planner.scene.model import Scene, load_scene
+from planner.scene.model import Scene, load_scene, scene_from_dict
 
 if TYPE_CHECKING:
     from planner.runs.pipeline import Solution
@@ -257,20 +257,18 @@ def plan(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None = 
 
 def _scene(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None,
            target: Sequence[float] | None, radius: float | None) -> Scene:
-    """The scene with the given S, T and radius (each None: the scene's own)."""
+    """The scene with the given S, T and radius (each None: the scene's own), validated in one
+    step as the loader validates a file's overrides: a Scene object's with its ``to_dict``
+    form, so new S/T are checked against the new radius, not the old one."""
     if not isinstance(scene, Scene):
         if not isinstance(scene, (str, os.PathLike)):
             raise TypeError(f"scene must be a name, a path or a Scene, got "
                             f"{type(scene).__name__}")
         return load_scene(os.fspath(scene), radius=radius, start=start, target=target)
-    s = scene.start if start is None else start
-    t = scene.target if target is None else target
-    if radius is not None and radius != scene.radius:
-        # The new S/T are checked against the new radius, not the old one.
-        return replace(scene, radius=0.0).with_endpoints(s, t).with_radius(radius)
-    if start is None and target is None:
+    if start is None and target is None and radius in (None, scene.radius):
         return scene
-    return scene.with_endpoints(s, t)
+    return scene_from_dict(scene.to_dict(), source=scene.source, radius=radius, start=start,
+                           target=target)
 
 
 def _array(points: Any, tol: float) -> np.ndarray:

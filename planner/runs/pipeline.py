@@ -9,6 +9,8 @@ same number:
   ``sweep``'s scenes, :func:`planner.plan` and the viewer (``planner.runs.problem.problem_for``);
 * :func:`prepare` (free space + S/T -> :class:`~planner.search.route.Route`): ``solve``, ``plan``,
   ``sweep``;
+* :func:`colony_obstacles` (scene -> the configuration scene's obstacles, no free space):
+  ``sweep``'s workers, which get the route's portals from their parent;
 * :func:`grid_yardstick` (the best path the colony's lambda grid holds): ``solve``,
   ``plan`` and every row of ``sweep``;
 * :func:`run_colonies` (the colony on K corridors, K = 1 the paper's single colony):
@@ -34,8 +36,8 @@ if TYPE_CHECKING:
     from planner.search.grid_optimum import GridOptimum
     from planner.search.route import Route
 
-__all__ = ["Solution", "Prepared", "free_space_for", "prepare", "grid_yardstick",
-           "run_colonies", "solve", "route_data"]
+__all__ = ["Solution", "Prepared", "free_space_for", "colony_obstacles", "prepare",
+           "grid_yardstick", "run_colonies", "solve", "route_data"]
 
 
 @dataclass(frozen=True)
@@ -82,6 +84,19 @@ def free_space_for(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
     from planner.scene.cspace import configuration_scene
 
     return build_free_space(configuration_scene(scene), base=base)
+
+
+def colony_obstacles(scene: Scene) -> tuple[Any, ...]:
+    """The obstacles the colony avoids on ``scene``: its configuration scene's (grown by the
+    robot radius; the scene's own for radius 0), those :attr:`Prepared.obstacles` holds, without
+    building the free space.
+
+    Raises:
+        SceneError: S or T too close to an obstacle for the radius.
+    """
+    from planner.scene.cspace import configuration_scene
+
+    return tuple(configuration_scene(scene).obstacles)
 
 
 def prepare(scene: Scene, free_space: FreeSpace | None = None) -> Prepared:

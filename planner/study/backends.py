@@ -55,7 +55,7 @@ def backend_factory(scheduler: str | None, workers: int, serial: bool,
 
 
 # ------------------------------------------------------------------------------- the worker
-_SCENES: dict[str, Any] = {}  # per process: scene hash -> (scene, portals), built once
+_SCENES: dict[str, Any] = {}  # per process: scene hash -> (obstacles, portals), built once
 
 
 def _scene_for(task: dict[str, Any]) -> tuple[Any, Any]:
@@ -63,13 +63,14 @@ def _scene_for(task: dict[str, Any]) -> tuple[Any, Any]:
     if h not in _SCENES:
         import numpy as np
 
-        from planner.scene.cspace import configuration_scene
+        from planner.runs.pipeline import colony_obstacles
         from planner.scene.model import scene_from_dict
 
         # The parent planned the route; the worker needs only the obstacles and the portals.
         scene = scene_from_dict(task["scene"], source=task["scene"].get("name", "scene"))
-        scene = configuration_scene(scene)  # a robot radius: the colony sees grown obstacles
-        _SCENES[h] = (scene, np.asarray(task["portals"], dtype=float).reshape(-1, 2, 2))
+        # a robot radius: the colony sees grown obstacles (the pipeline's configuration step)
+        _SCENES[h] = (colony_obstacles(scene),
+                      np.asarray(task["portals"], dtype=float).reshape(-1, 2, 2))
     return _SCENES[h]
 
 
@@ -85,7 +86,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     from planner.runs.pipeline import run_colonies
 
     t0, c0 = time.perf_counter(), time.process_time()
-    scene, portals = _scene_for(task)
+    obstacles, portals = _scene_for(task)
     # --corridors K: the K candidates' portals (from the parent); else the route's alone,
     # on which the search is the paper's single colony bit for bit
     corridors = task.get("corridors") or [portals]
@@ -93,7 +94,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     for index, seed in task["runs"]:
         params = ColonyParams.from_dict({**task["params"], "seed": seed})
         c1 = time.process_time()
-        r, _ = run_colonies(task["start"], task["target"], corridors, scene.obstacles, params)
+        r, _ = run_colonies(task["start"], task["target"], corridors, obstacles, params)
         out.append({"run_index": index, "seed": seed, "length": r["length"],
                     "best_iteration": r["best_iteration"], "iterations": r["iterations"],
                     "restarts": r["restarts"], "history": r["history"],
