@@ -100,8 +100,20 @@ def test_serve_a_slam_map_without_flags_places_s_and_t(tmp_path):
     assert "--start X Y --target X Y" in placed[0]
 
 
+def _counted(monkeypatch, target: str) -> list:
+    """Count the calls of the function at ``target`` (a dotted name looked up at call time)."""
+    import importlib
+
+    module, name = target.rsplit(".", 1)
+    real = getattr(importlib.import_module(module), name)
+    calls: list = []
+    monkeypatch.setattr(target, lambda *a, **k: calls.append(1) or real(*a, **k))
+    return calls
+
+
 def test_serve_loads_the_scene_once_with_every_flag(tmp_path, monkeypatch):
-    """--start/--target/--radius/--unknown reach the one load; the server gets that Scene."""
+    """--start/--target/--radius/--unknown reach the one load; the server gets that Scene, and
+    its session reads no file and builds no free space again (one route: the session's)."""
     import viewer.app
 
     path = write_slam_map(tmp_path)
@@ -111,12 +123,21 @@ def test_serve_loads_the_scene_once_with_every_flag(tmp_path, monkeypatch):
         seen.update(kw, scene=scene)
         return 0
 
+    reads = _counted(monkeypatch, "planner.formats.read_scene_data")
+    builds = _counted(monkeypatch, "planner.freespace.build.build_free_space")
+    routes = _counted(monkeypatch, "planner.runs.run.plan_route")  # the session's S/T
     monkeypatch.setattr(viewer.app, "run_server", fake_run_server)
     assert main(["serve", str(path), "--start", *map(str, FREE_S), "--target",
                  *map(str, FREE_T), "--radius", "0.1", "--unknown", "free", "--port", "0"]) == 0
     scene = seen["scene"]
     assert (scene.start, scene.target, scene.radius) == (FREE_S, FREE_T, 0.1)
     assert "start" not in seen and "target" not in seen  # applied once, in the load
+    assert (len(reads), len(builds), len(routes)) == (1, 1, 0)
+    app = viewer.app.start_server(scene, port=0, shared=True, scenes_dir=tmp_path / "user")
+    try:
+        assert (len(reads), len(builds), len(routes)) == (1, 1, 1)
+    finally:
+        app.stop()
     # --unknown free: the unknown space around the room is no obstacle (by default it is)
     occupied = load_with_endpoints(path, start=FREE_S, target=FREE_T)[0]
     assert shapely.union_all(scene.obstacles).area < 0.5 * shapely.union_all(
