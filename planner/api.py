@@ -3,6 +3,9 @@
 ``plan`` runs the same pipeline as ``antlink solve`` (``planner.runs.pipeline.solve``), so its
 numbers are the command's: ``plan("paper").length`` is ``antlink solve paper``'s colony length.
 docs/api.md documents it with a runnable example.
+
+It sits on the runs floor (``planner.runs``) and may import it and the floors below; the command
+line (``planner.cli``) imports it, never the reverse.
 """
 
 from __future__ import annotations

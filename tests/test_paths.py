@@ -438,8 +438,7 @@ def _download(browser, s, which: str, button: str) -> tuple[str, bytes]:
     before = len(browser.of_type("FileTransferStartDownload"))
     browser.set_value(s.panels.path_which, which)
     wait_for(lambda: s.panels.path_which.value == which)
-    browser.send("GuiUpdateMessage", uuid=s.panels.path_download._impl.uuid,
-                 updates={"value": button})
+    browser.set_value(s.panels.path_download, button)  # a button group's value: the button
     start = wait_for(lambda: browser.of_type("FileTransferStartDownload")[before:])[0]
     uuid = start["transfer_uuid"]
 
@@ -493,7 +492,6 @@ def test_viewer_download_before_the_colony_says_what_to_do(tab):
     assert s.phase == "dijkstra" and s.snapshot is None  # a new tab waits for Play
     browser.set_value(s.panels.path_which, "colony (best so far)")
     wait_for(lambda: s.panels.path_which.value == "colony (best so far)")
-    browser.send("GuiUpdateMessage", uuid=s.panels.path_download._impl.uuid,
-                 updates={"value": "CSV"})
+    browser.set_value(s.panels.path_download, "CSV")
     wait_for(lambda: "No path to download" in browser.notifications())
     assert not browser.of_type("FileTransferStartDownload") and s.errors == 0
