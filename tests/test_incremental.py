@@ -177,19 +177,19 @@ def test_route_optima_are_computed_on_first_read_and_kept():
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 2**32 - 1))
 def test_the_corner_angle_rejection_only_rejects_blocked_segments(seed):
-    """``_Wedges`` drops candidates before the exact test: each one it drops must be one the
+    """``Wedges`` drops candidates before the exact test: each one it drops must be one the
     exact test blocks (vertex pairs of random grid scenes, touching L shapes included)."""
-    from planner.freespace.build import _Obstacles, _vertices, _Wedges
+    from planner.freespace.links import Obstacles, Wedges, vertices
 
     loc = frame.local_scene(random_scene(seed))
-    verts = _vertices(loc.scene)
+    verts = vertices(loc.scene)
     assume(len(verts) >= 2)
     a, b = np.triu_indices(len(verts), 1)
     segs = np.stack([verts[a], verts[b]], axis=1)
-    wedges = _Wedges(loc.scene, verts)
+    wedges = Wedges(loc.scene, verts)
     into = wedges.into(a, segs[:, 1] - segs[:, 0]) | wedges.into(b, segs[:, 0] - segs[:, 1])
     assert into.any()
-    clear = _Obstacles(loc.scene, loc, verts)._clear(segs[into])
+    clear = Obstacles(loc.scene, loc, verts).clear(segs[into])
     assert not clear.any()
 
 

@@ -2,11 +2,11 @@
 
 The expensive part of building link lines is answering two kinds of local questions:
 
-* is a candidate segment clear of every obstacle (``_Obstacles.clear``)? The answer depends
+* is a candidate segment clear of every obstacle (``links.Obstacles.clear``)? The answer depends
   only on the obstacles that meet the segment;
-* what are the free sectors around a point where a link may end (``_Corners.prepare``), and
+* what are the free sectors around a point where a link may end (``prune.Corners.prepare``), and
   do given link directions there cut them into parts of at most 180 degrees
-  (``_Corners.ok``)? The answers depend only on the obstacles within the probe radius ``r0``
+  (``prune.Corners.ok``)? The answers depend only on the obstacles within the probe radius ``r0``
   (1e-4 of the field's extent) plus tol of the point.
 
 An edit (an obstacle added, moved or deleted, a vertex moved) changes a few obstacles of the
@@ -27,7 +27,7 @@ from shapely.geometry import Polygon
 from planner.freespace.frame import LocalScene
 
 R0 = 1e-4
-"""The corner probes' reach, as a fraction of the field's extent (``_Corners.prepare``)."""
+"""The corner probes' reach, as a fraction of the field's extent (``prune.Corners.prepare``)."""
 
 
 class LinkMemo:
@@ -145,7 +145,7 @@ class LinkMemo:
         self._prunes[rnd] = (np.array(links), rank, np.array(removed), keys[rows], rows)
 
     def base_prune(self, rnd: int) -> tuple | None:
-        """The base scene's prune of round ``rnd`` (for ``freespace._prune_again``), or None."""
+        """The base scene's prune of round ``rnd`` (for ``planner.freespace.prune``), or None."""
         return self._base_prunes.get(rnd)
 
     @property
