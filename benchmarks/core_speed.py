@@ -76,19 +76,19 @@ def _cpu_wall(fn):
 def measure_one(spec: str, repeats: int) -> dict:
     """Measure one scene in this process (called in a child process)."""
     from planner.freespace.build import build_free_space
-    from planner.freespace.frame import _CACHE
+    from planner.freespace.frame import clear_cache as clear_local_scenes
     from planner.scene.model import scene_from_dict
-    from planner.search.optimum import _VIS_CACHE
     from planner.search.route import plan_route
+    from planner.search.visibility import clear_cache as clear_visibility_graphs
 
     data = _scene_data(spec)
     load_c, load_w, scene = _cpu_wall(lambda: scene_from_dict(data, source=spec))
     builds = []
     for _ in range(repeats):
-        _CACHE.clear()
+        clear_local_scenes()
         builds.append(_cpu_wall(lambda: build_free_space(scene)))
     build_c, build_w, fs = sorted(builds, key=lambda r: r[0])[len(builds) // 2]
-    _VIS_CACHE.clear()
+    clear_visibility_graphs()
     def query(s, t):  # noqa: ANN001, ANN202
         route = plan_route(fs, s, t)
         _ = route.corridor, route.global_opt  # computed on first use: count them in

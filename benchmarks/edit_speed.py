@@ -112,7 +112,7 @@ def measure(name: str, edits: int, seed: int) -> list[dict]:
                 scene = scene_from_dict(edit(data, kind, rng), source=f"{name}-{kind}")
             except SceneError:
                 continue
-            frame._CACHE.clear()  # an edited scene is new to every cache
+            frame.clear_cache()  # an edited scene is new to every cache
             c0, w0 = time.process_time(), time.perf_counter()
             try:
                 problem = problem_for(scene, base=base)
@@ -120,7 +120,7 @@ def measure(name: str, edits: int, seed: int) -> list[dict]:
                 continue
             route = plan_route(problem.free_space, scene.start, scene.target)
             cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-            frame._CACHE.clear()
+            frame.clear_cache()
             c1 = time.process_time()
             full = build_free_space(scene)
             plan_route(full, scene.start, scene.target)

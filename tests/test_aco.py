@@ -290,7 +290,7 @@ def test_refine_reaches_interior_optimum() -> None:
     portals = np.array([[(10, -10), (10, 7)], [(20, 3), (20, 30)], [(30, -5), (30, 12.3)],
                         [(40, 17), (40, 1.7)], [(50, -3), (50, 40)]], dtype=float)
     s0, t0 = np.array([0.0, 0.0]), np.array([60.0, 25.0])
-    from planner.search.optimum import corridor_optimum
+    from planner.search.funnel import corridor_optimum
 
     best = corridor_optimum(s0, t0, portals).length
     fine = grid_optimum(s0, t0, portals, np.linspace(0, 1, 2001))

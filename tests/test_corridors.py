@@ -20,7 +20,7 @@ from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
 from planner.runs.problem import problem_for, scene_names
 from planner.scene.model import scene_from_dict
-from planner.search.optimum import corridor_optimum
+from planner.search.funnel import corridor_optimum
 from planner.search.route import plan_route
 from tests.support.heldout_scenes import city_scene, queries, random_scene
 

@@ -42,7 +42,7 @@ def assert_same(inc: FreeSpace, full: FreeSpace) -> None:
 
 def fresh(scene: Scene) -> FreeSpace:
     """A build from scratch (no cached local scene either)."""
-    frame._CACHE.clear()
+    frame.clear_cache()
     return build_free_space(scene)
 
 
@@ -95,7 +95,7 @@ def check_chain(scene: Scene, rng: np.random.Generator, edits: int) -> int:
             full = fresh(new)
         except SceneError:  # e.g. S or T enclosed: the base build refuses it too
             continue
-        frame._CACHE.clear()
+        frame.clear_cache()
         inc = build_free_space(new, base=fs)
         assert_same(inc, full)
         r_inc = plan_route(inc, new.start, new.target)

@@ -21,7 +21,7 @@ from planner.formats.userscenes import PREFIX as USER_PREFIX
 from planner.runs.problem import problem_for, scene_names
 from planner.runs.run import Phase
 from planner.scene.model import SceneError
-from planner.search.optimum import visibility_graph
+from planner.search.visibility import visibility_graph
 from viewer.downloads import on_path_download
 from viewer.draw.camera import set_view
 from viewer.panels import control_value

@@ -130,6 +130,11 @@ def local_scene(scene: Scene) -> LocalScene:
     return out
 
 
+def clear_cache() -> None:
+    """Forget every cached LocalScene (a benchmark or test that times a build from scratch)."""
+    _CACHE.clear()
+
+
 def _make_local(scene: Scene) -> LocalScene:
     frame = Frame.of(scene.bounds)
     tol = tolerance(scene.bounds) / frame.scale

@@ -206,7 +206,7 @@ def _add_corridors(data: dict[str, Any], prepared: Prepared, params: ColonyParam
     """``corridors`` (the K tried, planner/corridors), ``winner``, ``aco`` (the winner's
     colony; with K = 1 the paper's single colony) and ``optimum.best_corridor_length``."""
     from planner.colony.corridor_search import candidate_corridors
-    from planner.search.optimum import corridor_optimum
+    from planner.search.funnel import corridor_optimum
 
     fs, route = prepared.free_space, prepared.route
     cands = candidate_corridors(fs, route, params.corridors)

@@ -11,7 +11,9 @@ import numpy as np
 from planner.freespace.build import FreeSpace
 from planner.freespace.graph import MidpointGraph, attach_endpoints
 from planner.search.dijkstra import DijkstraResult, dijkstra
-from planner.search.optimum import Optimum, corridor_optimum, global_optimum
+from planner.search.funnel import corridor_optimum
+from planner.search.optimum import Optimum
+from planner.search.visibility import global_optimum
 
 
 @dataclass(frozen=True)
