@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.colony.corridor_search import CorridorSearch, candidate_corridors
+from planner.colony.corridor_search import CorridorSearch
 from planner.colony.params import ColonyParams
 from planner.runs.problem import problem_for
+from planner.search.corridors import candidate_corridors
 from planner.search.route import plan_route
 
 

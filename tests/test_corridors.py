@@ -11,7 +11,6 @@ from planner.cli.main import main
 from planner.colony.colony import Colony, run_colony
 from planner.colony.corridor_search import (
     CorridorSearch,
-    candidate_corridors,
     corridor_seeds,
     pilot_iterations,
     run_corridors,
@@ -20,6 +19,7 @@ from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
 from planner.runs.problem import problem_for, scene_names
 from planner.scene.model import scene_from_dict
+from planner.search.corridors import candidate_corridors
 from planner.search.funnel import corridor_optimum
 from planner.search.route import plan_route
 from tests.support.heldout_scenes import city_scene, queries, random_scene

@@ -27,10 +27,10 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import numpy as np
 
-    from planner.colony.corridor_search import Corridor
     from planner.colony.params import ColonyParams, GridValue
     from planner.freespace.build import FreeSpace
     from planner.scene.model import Scene
+    from planner.search.corridors import Corridor
     from planner.search.grid_optimum import GridOptimum
     from planner.search.route import Route
 
@@ -124,12 +124,13 @@ def run_colonies(start: Sequence[float], target: Sequence[float],
     single colony, bit for bit): the ``"aco"`` object of ``antlink solve --json`` and one
     row per corridor (see :func:`planner.colony.corridor_search.run_corridors`).
 
-    ``corridors``: :class:`~planner.colony.corridor_search.Corridor` candidates, or plain portal
+    ``corridors``: :class:`~planner.search.corridors.Corridor` candidates, or plain portal
     arrays ``(n, 2, 2)`` (a sweep worker gets them as data from its parent).
     """
     import numpy as np
 
-    from planner.colony.corridor_search import Corridor, run_corridors
+    from planner.colony.corridor_search import run_corridors
+    from planner.search.corridors import Corridor
 
     cands = [c if isinstance(c, Corridor) else
              Corridor(rank, (), np.asarray(c, dtype=float).reshape(-1, 2, 2), float("nan"))
@@ -205,7 +206,7 @@ def _add_corridors(data: dict[str, Any], prepared: Prepared, params: ColonyParam
                    colony: bool) -> None:
     """``corridors`` (the K tried, planner/corridors), ``winner``, ``aco`` (the winner's
     colony; with K = 1 the paper's single colony) and ``optimum.best_corridor_length``."""
-    from planner.colony.corridor_search import candidate_corridors
+    from planner.search.corridors import candidate_corridors
     from planner.search.funnel import corridor_optimum
 
     fs, route = prepared.free_space, prepared.route

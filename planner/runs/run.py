@@ -33,12 +33,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.colony.colony import Colony, ColonySnapshot
-from planner.colony.corridor_search import CorridorSearch, CorridorSnapshot, candidate_corridors
+from planner.colony.corridor_search import CorridorSearch, CorridorSnapshot
 from planner.colony.params import ColonyParams
 from planner.freespace.build import FreeSpace
 from planner.freespace.graph import MidpointGraph
 from planner.runs.history import History
 from planner.scene.model import SceneError
+from planner.search.corridors import candidate_corridors
 from planner.search.dijkstra import settle
 from planner.search.route import Route, plan_route
 

@@ -74,7 +74,7 @@ class SceneInfo:
     def corridors_for(self, k: int) -> list:
         """The portals (as lists) of the ``k`` candidate corridors of this scene's route."""
         if k not in self.corridor_portals:
-            from planner.colony.corridor_search import candidate_corridors
+            from planner.search.corridors import candidate_corridors
 
             cands = candidate_corridors(self.free_space, self.route, k)
             self.corridor_portals[k] = [c.portals.tolist() for c in cands]
