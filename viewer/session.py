@@ -26,6 +26,7 @@ from typing import Any
 from planner.colony.colony import Colony, ColonySnapshot
 from planner.colony.params import ColonyParams
 from planner.formats.userscenes import UserScenes
+from planner.freespace.graph import link_name
 from planner.runs.problem import Problem, problem_for, scene_names
 from planner.runs.run import Phase, Run, RunState
 from planner.scene.model import Scene
@@ -296,7 +297,7 @@ class Session:
     def link_names(self) -> list[str]:
         """V names of the links the current route crosses, in order."""
         route = self.route
-        return [] if route is None else [f"V{i + 1}" for i in route.link_ids]
+        return [] if route is None else [link_name(i) for i in route.link_ids]
 
     def stepped(self) -> None:
         self._rate.append(time.monotonic())

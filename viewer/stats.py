@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import viser.uplot
 
+from planner.freespace.graph import link_name
 from planner.runs.race import race_summary
 from planner.runs.run import Phase, RunState
 from viewer.draw import colors
@@ -63,7 +64,7 @@ def link_names(state: RunState) -> list[str]:
     route = state.route
     if route is None:
         return []
-    return [f"V{i + 1}" for i in route.link_ids]
+    return [link_name(i) for i in route.link_ids]
 
 
 def race_markdown(state: RunState, revealed: bool, grid_a: float, grid_b: float) -> list[

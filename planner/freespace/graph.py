@@ -10,6 +10,14 @@ import numpy as np
 from planner.freespace.build import FreeSpace
 
 
+def link_name(k: int) -> str:
+    """The name of 0-based link line ``k`` in the papers' numbering: ``"V1"`` for link 0.
+
+    The midpoint graph's node names, the viewer's labels and its route list all read it.
+    """
+    return f"V{k + 1}"
+
+
 @dataclass(frozen=True)
 class MidpointGraph:
     """Nodes V1..Vn (link midpoints, in link order), then S (index n) and T (index n + 1).
@@ -66,6 +74,6 @@ def attach_endpoints(fs: FreeSpace, start: Sequence[float], target: Sequence[flo
     for (i, j), d in zip(edges, w.tolist()):
         adj[i].append((j, d))
         adj[j].append((i, d))
-    names = tuple(f"V{k + 1}" for k in range(n)) + ("S", "T")
+    names = tuple(link_name(k) for k in range(n)) + ("S", "T")
     return MidpointGraph(names=names, points=points, edges=tuple(edges),
                          weights=tuple(w.tolist()), adjacency=tuple(tuple(a) for a in adj))

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from planner.freespace.graph import link_name
 from viewer.draw.primitives import lift
 
 
@@ -54,18 +55,18 @@ def sync_labels(d: Any) -> None:
     same[:n] = (before[:n] == mids[:n]).all(axis=1)
     shown = d._shown("labels", "labels")
     for k in np.flatnonzero(~same).tolist():
-        key, pos = f"labels/V{k + 1}", tuple(lift(mids[k], z))
+        key, pos = f"labels/{link_name(k)}", tuple(lift(mids[k], z))
         if key in d.nodes:
             d.nodes[key].position = pos
         else:
-            d.nodes[key] = d.api.add_label(_name(key), f"V{k + 1}", position=pos,
+            d.nodes[key] = d.api.add_label(_name(key), link_name(k), position=pos,
                                            anchor="bottom-center", font_screen_scale=0.75,
                                            visible=shown)
-    k = len(mids) + 1
-    while f"labels/V{k}" in d.nodes:
-        d.nodes.pop(f"labels/V{k}").remove()
+    k = len(mids)
+    while f"labels/{link_name(k)}" in d.nodes:
+        d.nodes.pop(f"labels/{link_name(k)}").remove()
         k += 1
-    keys = [f"labels/V{k + 1}" for k in range(len(mids))]
+    keys = [f"labels/{link_name(k)}" for k in range(len(mids))]
     d.layer_keys["labels"] = keys
     d.layers["labels"] = [d.nodes[k] for k in keys]
     d.label_points = mids
