@@ -76,25 +76,18 @@ def draw_walk(s: Session) -> bool:
 
 
 def grid_length(s: Session, state: RunState, snap: ColonySnapshot | None) -> float:
-    """The grid optimum of this route on ``snap``'s grid (cached; NaN before a colony)."""
+    """The grid optimum of this route on ``snap``'s grid (kept by the route; NaN before a
+    colony)."""
     route = state.route
     if route is None or not route.reachable or snap is None:
         return math.nan
     if not len(route.portals):
         return float(route.dijkstra.length)
-    grid = np.asarray(snap.grid_values)
-    key = (state.route_version, grid.shape, hash(grid.tobytes()))
-    hit = s.grid_cache.get(key)
-    if hit is None:
-        try:
-            hit = float(grid_yardstick(route, grid).length)  # the CLI's and sweep's yardstick
-        except ValueError:
-            log.warning("%s: grid optimum unavailable", s.name)
-            hit = math.nan
-        if len(s.grid_cache) > 8:
-            s.grid_cache.clear()
-        s.grid_cache[key] = hit
-    return hit
+    try:  # the CLI's and sweep's yardstick
+        return float(grid_yardstick(route, np.asarray(snap.grid_values)).length)
+    except ValueError:
+        log.warning("%s: grid optimum unavailable", s.name)
+        return math.nan
 
 
 def reference_lengths(s: Session, state: RunState) -> tuple[float, float, float]:

@@ -100,7 +100,6 @@ class Session:
         self.drawn_dj: tuple[Any, ...] = ()
         self.drawn_colony: tuple[Any, ...] = ()
         self.heat = (math.nan, math.nan)
-        self.grid_cache: dict[tuple[Any, ...], float] = {}
         self._closed_endpoints: dict[str, tuple[float, float]] = {}
         self._thread = threading.Thread(target=self._run_worker, name=f"antlink-{name}",
                                         daemon=True)

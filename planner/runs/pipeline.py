@@ -9,8 +9,8 @@ same number:
   ``sweep``'s scenes, :func:`planner.plan` and the viewer (``planner.runs.problem.problem_for``);
 * :func:`prepare` (free space + S/T -> :class:`~planner.search.route.Route`): ``solve``, ``plan``,
   ``sweep``;
-* :func:`grid_yardstick` (the best path the colony's lambda grid holds): ``solve``,
-  ``plan`` and every row of ``sweep``;
+* :func:`grid_yardstick` (the best path the colony's lambda grid holds, kept by the route):
+  ``solve``, ``plan``, every row of ``sweep`` and the viewer's stats;
 * :func:`run_colonies` (the colony on K corridors, K = 1 the paper's single colony):
   ``solve``, ``plan`` and ``sweep``'s workers;
 * :func:`solve` (all of it, as the ``antlink solve --json`` object): ``solve`` and ``plan``.
@@ -101,7 +101,7 @@ def grid_yardstick(route: Route, grid: GridValue | np.ndarray) -> GridOptimum:
     """The shortest path whose points all lie on the colony's lambda grid (the best any
     colony on this grid can find; the colony never sees it). ``grid``: a grid value of the
     colony parameters (``11``, ``"paper"``) or the lambdas themselves (``(G,)`` or one row
-    per link).
+    per link). Computed and kept by the route (:meth:`~planner.search.route.Route.grid_optimum`).
 
     Raises:
         ValueError: for an unreachable route or a malformed grid.
@@ -109,12 +109,9 @@ def grid_yardstick(route: Route, grid: GridValue | np.ndarray) -> GridOptimum:
     import numpy as np
 
     from planner.colony.colony import grid_lambdas
-    from planner.search.grid_optimum import grid_optimum
 
-    if not route.reachable:
-        raise ValueError("no path from S to T: no grid optimum")
     lam = grid if isinstance(grid, np.ndarray) else grid_lambdas(grid)
-    return grid_optimum(route.start, route.target, route.portals, lam)
+    return route.grid_optimum(lam)
 
 
 def run_colonies(start: Sequence[float], target: Sequence[float],

@@ -1,4 +1,5 @@
-"""A planning query: S and T on a free-space model, answered with Dijkstra and both optima."""
+"""A planning query: S and T on a free-space model, answered with Dijkstra, both optima and the
+best path of a lambda grid (the grid optimum)."""
 
 from __future__ import annotations
 
@@ -12,8 +13,12 @@ from planner.freespace.build import FreeSpace
 from planner.freespace.graph import MidpointGraph, attach_endpoints
 from planner.search.dijkstra import DijkstraResult, dijkstra
 from planner.search.funnel import corridor_optimum
+from planner.search.grid_optimum import GridOptimum, grid_optimum
 from planner.search.optimum import Optimum
 from planner.search.visibility import global_optimum
+
+_GRIDS_KEPT = 16
+"""Grid optima a Route keeps (then it starts again): a run uses one or two grids."""
 
 
 @dataclass(frozen=True)
@@ -25,7 +30,8 @@ class Route:
 
     The two optima are yardsticks a front end reveals later, and the global one needs the
     scene's visibility graph (seconds on a big scene): they are worked out when first read
-    (then kept), so that an edit's new links and Dijkstra route show at once.
+    (then kept), so that an edit's new links and Dijkstra route show at once. The grid
+    optimum of a lambda grid (:meth:`grid_optimum`) is kept likewise, per grid.
     """
 
     start: tuple[float, float]
@@ -35,6 +41,10 @@ class Route:
     link_ids: tuple[int, ...]
     portals: np.ndarray
     free_space: FreeSpace = field(repr=False, compare=False)
+    # grid_optimum's answers by lambda grid (shape, bytes); the only state a Route changes,
+    # and only by adding what a pure function of its fields gives.
+    _grids: dict[tuple[tuple[int, ...], bytes], GridOptimum] = field(
+        default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def reachable(self) -> bool:
@@ -59,6 +69,30 @@ class Route:
         assert corridor is not None  # T is reachable: there is a corridor
         return global_optimum(self.free_space.scene, self.start, self.target,
                               bound=corridor.length)
+
+    def grid_optimum(self, lambdas: np.ndarray) -> GridOptimum:
+        """The shortest path through the Dijkstra corridor's links whose points all lie on the
+        lambda grid ``lambdas`` (``(G,)``, or one row per link): the best any colony on that
+        grid can find (the colony never sees it). Worked out once per grid, then kept.
+
+        The grid's lambdas, not a grid value (``11``, ``"paper"``): those are the colony's
+        (``planner.colony.colony.grid_lambdas``); ``planner.runs.pipeline.grid_yardstick``
+        takes either.
+
+        Raises:
+            ValueError: for an unreachable route or a malformed grid.
+        """
+        if not self.reachable:
+            raise ValueError("no path from S to T: no grid optimum")
+        lam = np.asarray(lambdas, dtype=float)
+        key = (lam.shape, lam.tobytes())
+        hit = self._grids.get(key)
+        if hit is None:
+            hit = grid_optimum(self.start, self.target, self.portals, lam)
+            if len(self._grids) >= _GRIDS_KEPT:  # a viewer's grid slider makes many
+                self._grids.clear()
+            self._grids[key] = hit
+        return hit
 
 
 def plan_route(fs: FreeSpace, start: Sequence[float], target: Sequence[float]) -> Route:

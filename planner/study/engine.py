@@ -426,7 +426,6 @@ def _execute(work: deque, store: StudyStore, study: Study, workers: int,
     else:
         make = functools.partial(_Pool, workers)
     backend = make()
-    grids: dict[tuple[str, Any], float] = {}
     per_unit: list[float] = []  # measured seconds per cost unit (all finished runs)
     in_flight: dict[Any, tuple] = {}
     ran = tasks = restarts = 0
@@ -465,7 +464,7 @@ def _execute(work: deque, store: StudyStore, study: Study, workers: int,
                         in_flight[fut] = (s, v, pk, chunk)
                         broken = True
                         continue
-                    rows = [_row(s, v, pk, r, grids) for r in res["results"]]
+                    rows = [_row(s, v, pk, r) for r in res["results"]]
                     store.add_runs(rows)
                     for r in res["results"]:
                         per_unit.append(r["elapsed_s"] / _cost(s, v))
@@ -502,14 +501,11 @@ def _label(v: dict[str, Any], study: Study) -> str:
     return " ".join(f"{n}={v[n]}" for n in study.swept)[:60]
 
 
-def _row(s: SceneInfo, v: dict[str, Any], pk: str, r: dict[str, Any],
-         grids: dict[tuple[str, Any], float]) -> dict[str, Any]:
-    key = (s.hash, v["grid"])
-    if key not in grids:  # the yardstick of this grid; the colony never sees it
-        from planner.runs.pipeline import grid_yardstick
+def _row(s: SceneInfo, v: dict[str, Any], pk: str, r: dict[str, Any]) -> dict[str, Any]:
+    from planner.runs.pipeline import grid_yardstick
 
-        grids[key] = grid_yardstick(s.route, v["grid"]).length
-    g = grids[key]
+    # the yardstick of this grid (kept by the route); the colony never sees it
+    g = grid_yardstick(s.route, v["grid"]).length
     return {"scene": s.name, "scene_hash": s.hash, "params": pk, **v, **r,
             "dijkstra": s.dijkstra, "grid_optimum": g, "corridor": s.corridor,
             "global_optimum": s.global_opt, "gap_grid_pct": gap_pct(r["length"], g),
