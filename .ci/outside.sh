@@ -140,8 +140,8 @@ need = ["planner/__init__.py", "planner/_version.py", "planner/py.typed",
         "planner/formats/__init__.py", "planner/formats/rosmap.py", "viewer/app.py",
         "antlink_scenes/paper.json", "antlink_scenes/warehouse.pgm"]
 missing = [n for n in need if n not in names]
-if not any(n.startswith("planner/_kernel.") and n.endswith(".so") for n in names):
-    missing.append("planner/_kernel.*.so (the compiled loop)")
+if not any(n.startswith("planner/colony/_kernel.") and n.endswith(".so") for n in names):
+    missing.append("planner/colony/_kernel.*.so (the compiled loop)")
 if not any(n.endswith(".dist-info/licenses/LICENSE") for n in names):
     missing.append("*.dist-info/licenses/LICENSE")
 top = sorted({n.split("/")[0] for n in names})
