@@ -19,6 +19,7 @@ from planner.colony.params import PARAMS_BY_NAME, arg_type  # the declaration's 
 
 if TYPE_CHECKING:
     from planner.study.design import Study
+    from planner.study.engine import StudyOutcome
 
 __all__ = ["add_command", "add_sweep_arguments", "add_engine_arguments", "run_sweep",
            "study_from_args", "finish_study"]
@@ -176,7 +177,8 @@ def run_sweep(ns: argparse.Namespace) -> int:
     return 0
 
 
-def finish_study(study: Study, outcome: Any, out: Path, report: bool = True) -> list[dict]:
+def finish_study(study: Study, outcome: StudyOutcome, out: Path, report: bool = True
+                 ) -> list[dict]:
     """Print the one-screen summary, write ``out/report/``; returns the study's rows."""
     from planner.study.report import aggregate, summary_lines, write_report
     from planner.study.store import StudyStore
