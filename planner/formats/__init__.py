@@ -23,6 +23,7 @@ from typing import Any
 
 from planner.atomic import write_files  # re-exported: rosmap and older callers import it here
 from planner.jsonfile import JSONFileError, decode_text, parse_json, read_limited
+from planner.scene.errors import MAX_DEPTH, MAX_FILE_BYTES, MAX_VALUES, SceneError
 
 __all__ = ["FORMATS", "WRITABLE", "STDIN", "SceneData", "format_of", "read_scene_data",
            "read_scene_bytes", "read_stdin", "scene_text", "scene_files", "sidecar_path",
@@ -74,8 +75,6 @@ def read_scene_data(path: str | Path, *, unknown: str | None = None,
     Raises:
         SceneError: one line naming the file and the problem.
     """
-    from planner.scene.model import MAX_FILE_BYTES, SceneError
-
     src = str(path)
     try:
         fmt = format_of(path)
@@ -105,8 +104,6 @@ def read_stdin(*, unknown: str | None = None, start: Sequence[float] | None = No
     Raises:
         SceneError: one line (source ``<stdin>``).
     """
-    from planner.scene.model import MAX_FILE_BYTES, SceneError
-
     try:
         stream = sys.stdin.buffer
         raw = stream.read(MAX_FILE_BYTES + 1)
@@ -133,8 +130,6 @@ def read_scene_bytes(src: str, raw: bytes, fmt: str, *, unknown: str | None = No
     Raises:
         SceneError: one line naming ``src`` and the problem.
     """
-    from planner.scene.model import MAX_DEPTH, MAX_VALUES, SceneError
-
     if unknown is not None:
         raise SceneError(f"{src}: unknown cells are a ROS map's ('--unknown'); this is "
                          f"a {fmt.upper() if fmt == 'wkt' else 'JSON'} scene")
@@ -238,8 +233,6 @@ def finish(src: str, out: dict[str, Any], fmt: str, points: list, obstacles: lis
     hints = hints or {}
     missing = [r for r in ("start", "target") if given.get(r) is None and r not in out]
     if missing:
-        from planner.scene.model import SceneError
-
         flags = " and ".join(f"--{r} X Y" for r in missing)
         what = hints.get(missing[0] if len(missing) == 1 else "both", " or ".join(missing))
         raise SceneError(f"{src}: no {what}: {'add one or ' if len(missing) == 1 else ''}"

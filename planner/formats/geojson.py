@@ -21,6 +21,7 @@ import shapely
 from shapely.geometry import box, mapping
 
 from planner.formats import SceneData, finish
+from planner.scene.errors import MAX_OBSTACLES, SceneError
 
 __all__ = ["is_geojson", "scene_data_from_geojson", "geojson_from_scene"]
 
@@ -38,12 +39,6 @@ def is_geojson(data: Any) -> bool:
     return isinstance(data, dict) and data.get("type") in _GEOJSON_TYPES
 
 
-def _error(msg: str) -> Exception:
-    from planner.scene.model import SceneError
-
-    return SceneError(msg)
-
-
 def _kind(value: Any) -> str:
     return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
             type(None): "null"}.get(type(value), "a number")
@@ -52,19 +47,19 @@ def _kind(value: Any) -> str:
 def _ring(src: str, where: str, ring: Any) -> list:
     """A closed GeoJSON ring as the loader's open vertex list (z dropped)."""
     if not isinstance(ring, list) or len(ring) < 4:
-        raise _error(f"{src}: {where}: a polygon ring must be a list of at least 4 positions "
-                     f"(closed: the last repeats the first), got "
-                     f"{len(ring) if isinstance(ring, list) else _kind(ring)}"
-                     f"{' positions' if isinstance(ring, list) else ''}")
+        raise SceneError(f"{src}: {where}: a polygon ring must be a list of at least 4 positions "
+                         f"(closed: the last repeats the first), got "
+                         f"{len(ring) if isinstance(ring, list) else _kind(ring)}"
+                         f"{' positions' if isinstance(ring, list) else ''}")
     out = []
     for j, p in enumerate(ring, 1):
         if not isinstance(p, list) or len(p) not in (2, 3):
-            raise _error(f"{src}: {where}, position {j}: must be [x, y] (or [x, y, z]), got "
-                         f"{_kind(p)}")
+            raise SceneError(f"{src}: {where}, position {j}: must be [x, y] (or [x, y, z]), got "
+                             f"{_kind(p)}")
         out.append(p[:2])
     if out[0] != out[-1]:
-        raise _error(f"{src}: {where}: the ring is not closed (GeoJSON repeats the first "
-                     f"position at the end)")
+        raise SceneError(f"{src}: {where}: the ring is not closed (GeoJSON repeats the first "
+                         f"position at the end)")
     return out[:-1]
 
 
@@ -73,30 +68,30 @@ def _polygons(src: str, where: str, geom: dict) -> list[tuple[str, list]]:
     if geom["type"] == "GeometryCollection":
         members = geom.get("geometries")
         if not isinstance(members, list):
-            raise _error(f"{src}: {where}: 'geometries' must be a list, got {_kind(members)}")
+            raise SceneError(f"{src}: {where}: 'geometries' must be a list, got {_kind(members)}")
         out = []
         for k, g in enumerate(members, 1):
             at = f"{where}, geometry {k}"
             if not isinstance(g, dict) or g.get("type") not in ("Polygon", "MultiPolygon"):
                 shown = g.get("type") if isinstance(g, dict) else None
-                raise _error(f"{src}: {at}: a GeometryCollection of obstacles holds Polygons "
-                             f"and MultiPolygons, got {str(shown)[:40] if shown else _kind(g)}")
+                raise SceneError(f"{src}: {at}: a GeometryCollection of obstacles holds Polygons "
+                                 f"and MultiPolygons, got {str(shown)[:40] if shown else _kind(g)}")
             out += _polygons(src, at, g)
         return out
     coords = geom.get("coordinates")
     polys = [coords] if geom["type"] == "Polygon" else coords
     if not isinstance(polys, list) or (geom["type"] == "MultiPolygon" and not polys):
-        raise _error(f"{src}: {where}: 'coordinates' must be a non-empty list, got "
-                     f"{_kind(polys)}")
+        raise SceneError(f"{src}: {where}: 'coordinates' must be a non-empty list, got "
+                         f"{_kind(polys)}")
     out = []
     for k, rings in enumerate(polys, 1):
         at = where if geom["type"] == "Polygon" else f"{where}, polygon {k}"
         if not isinstance(rings, list) or not rings:
-            raise _error(f"{src}: {at}: a polygon must be a non-empty list of rings")
+            raise SceneError(f"{src}: {at}: a polygon must be a non-empty list of rings")
         if len(rings) > 1:
-            raise _error(f"{src}: {at}: has {len(rings) - 1} hole(s); obstacles with holes "
-                         f"are not supported (draw the inside as free space around separate "
-                         f"obstacles)")
+            raise SceneError(f"{src}: {at}: has {len(rings) - 1} hole(s); obstacles with holes "
+                             f"are not supported (draw the inside as free space around separate "
+                             f"obstacles)")
         out.append((at, _ring(src, at, rings[0])))
     return out
 
@@ -107,23 +102,21 @@ def _features(src: str, data: dict) -> tuple[list, str]:
     if kind == "FeatureCollection":
         features = data.get("features")
         if not isinstance(features, list):
-            raise _error(f"{src}: GeoJSON 'features' must be a list, got {_kind(features)}")
+            raise SceneError(f"{src}: GeoJSON 'features' must be a list, got {_kind(features)}")
         return features, "feature {i}"
     if kind == "Feature":
         return [data], "the feature"
     if kind in _GEOMETRIES:
         return [{"type": "Feature", "properties": None, "geometry": data}], "the geometry"
-    raise _error(f"{src}: GeoJSON of type {str(kind)[:40]!r}: a scene is a FeatureCollection "
-                 f"(obstacle Polygons, start/target Points), a Feature or a Polygon, "
-                 f"MultiPolygon or GeometryCollection of obstacles")
+    raise SceneError(f"{src}: GeoJSON of type {str(kind)[:40]!r}: a scene is a FeatureCollection "
+                     f"(obstacle Polygons, start/target Points), a Feature or a Polygon, "
+                     f"MultiPolygon or GeometryCollection of obstacles")
 
 
 def scene_data_from_geojson(data: dict, src: str,
                             given: Mapping[str, Any] | None = None) -> SceneData:
     """The JSON form of a GeoJSON scene (raises SceneError, one line); ``given``: the caller's
     start/target, which replace the file's (which may then be missing)."""
-    from planner.scene.model import MAX_OBSTACLES
-
     features, naming = _features(src, data)
     out: dict[str, Any] = {"name": data.get("name", Path(src).stem or "scene")}
     for key in ("description", "radius"):
@@ -137,14 +130,14 @@ def scene_data_from_geojson(data: dict, src: str,
     for i, f in enumerate(features, 1):
         where = naming.format(i=i)
         if not isinstance(f, dict) or f.get("type") != "Feature":
-            raise _error(f"{src}: {where}: must be an object with \"type\": \"Feature\"")
+            raise SceneError(f"{src}: {where}: must be an object with \"type\": \"Feature\"")
         props = f.get("properties") or {}
         geom = f.get("geometry")
         if not isinstance(props, dict):
-            raise _error(f"{src}: {where}: 'properties' must be an object or null")
+            raise SceneError(f"{src}: {where}: 'properties' must be an object or null")
         if not isinstance(geom, dict) or not isinstance(geom.get("type"), str):
-            raise _error(f"{src}: {where}: needs a geometry object with a 'type', got "
-                         f"{_kind(geom)}")
+            raise SceneError(f"{src}: {where}: needs a geometry object with a 'type', got "
+                             f"{_kind(geom)}")
         role = props.get("role", "obstacle")
         kind = geom["type"]
         shown = repr(role[:40]) if isinstance(role, str) else _kind(role)
@@ -155,22 +148,22 @@ def scene_data_from_geojson(data: dict, src: str,
                 labels.append(at)
                 points.extend(ring)
             if len(obstacles) > MAX_OBSTACLES:
-                raise _error(f"{src}: more than {MAX_OBSTACLES} obstacles (the limit)")
+                raise SceneError(f"{src}: more than {MAX_OBSTACLES} obstacles (the limit)")
         elif kind == "Polygon" and role == "bounds":
             if "bounds" in out:
-                raise _error(f"{src}: {where}: a second bounds polygon")
+                raise SceneError(f"{src}: {where}: a second bounds polygon")
             out["bounds"] = _bounds(src, where, _polygons(src, where, geom)[0][1])
         elif kind == "Point" and role in ("start", "target"):
             if role in out:
-                raise _error(f"{src}: {where}: a second {role} point")
+                raise SceneError(f"{src}: {where}: a second {role} point")
             p = geom.get("coordinates")
             if not isinstance(p, list) or len(p) not in (2, 3):
-                raise _error(f"{src}: {where}: 'coordinates' must be [x, y], got {_kind(p)}")
+                raise SceneError(f"{src}: {where}: 'coordinates' must be [x, y], got {_kind(p)}")
             out[role] = p[:2]
         elif kind == "LineString" and role == "link":
             line = geom.get("coordinates")
             if not isinstance(line, list) or len(line) != 2:
-                raise _error(f"{src}: {where}: a link is a LineString of 2 positions")
+                raise SceneError(f"{src}: {where}: a link is a LineString of 2 positions")
             links.append([p[:2] if isinstance(p, list) else p for p in line])
             link_labels.append(where)
         else:
@@ -180,8 +173,8 @@ def scene_data_from_geojson(data: dict, src: str,
                                    "the field (role 'bounds')",
                         "MultiPolygon": "a MultiPolygon is obstacles (no role)",
                         "GeometryCollection": "a GeometryCollection is obstacles (no role)"}
-            raise _error(f"{src}: {where}: not part of a scene ("
-                         f"{expected.get(kind, 'use Polygon, MultiPolygon, Point, LineString')})")
+            hint = expected.get(kind, "use Polygon, MultiPolygon, Point, LineString")
+            raise SceneError(f"{src}: {where}: not part of a scene ({hint})")
     return finish(src, out, "geojson", points, obstacles, labels, links, link_labels, given,
                   _HINTS)
 
@@ -190,10 +183,10 @@ def _bounds(src: str, where: str, ring: list) -> Any:
     try:
         poly = shapely.Polygon([(float(x), float(y)) for x, y in ring])
     except (TypeError, ValueError):
-        raise _error(f"{src}: {where}: positions must be numbers") from None
+        raise SceneError(f"{src}: {where}: positions must be numbers") from None
     rect = box(*poly.bounds)
     if not (poly.is_valid and poly.area > 0 and poly.equals(rect)):
-        raise _error(f"{src}: {where}: the bounds must be an axis-aligned rectangle")
+        raise SceneError(f"{src}: {where}: the bounds must be an axis-aligned rectangle")
     return list(poly.bounds)
 
 

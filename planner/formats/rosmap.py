@@ -66,10 +66,6 @@ _DEFAULTS = {"negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196, "mode":
 _EPS = 1e-9  # cell units: outlines are on the integer lattice, so this is only rounding
 
 
-def _error(msg: str) -> SceneError:
-    return SceneError(msg)
-
-
 def _show(value: Any) -> str:
     """A YAML value in a message: scalars as written, containers by kind (a YAML file can
     alias one list into an exponentially large tree that repr would walk)."""
@@ -83,7 +79,7 @@ def _number(src: str, key: str, value: Any, lo: float, hi: float, open_lo: bool 
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
             value) or value < lo or value > hi or (open_lo and value == lo):
         rng = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
-        raise _error(f"{src}: '{key}' must be a number in {rng}, got {_show(value)}")
+        raise SceneError(f"{src}: '{key}' must be a number in {rng}, got {_show(value)}")
     return float(value)
 
 
@@ -91,7 +87,7 @@ def _read_yaml(src: str, path: Path) -> dict[str, Any]:
     try:
         raw = read_limited(path, MAX_YAML_BYTES, "YAML file")
     except JSONFileError as exc:
-        raise _error(str(exc)) from None
+        raise SceneError(str(exc)) from None
     return parse_map_yaml(src, raw)
 
 
@@ -105,26 +101,26 @@ def parse_map_yaml(src: str, raw: bytes) -> dict[str, Any]:
     import yaml
 
     if len(raw) > MAX_YAML_BYTES:
-        raise _error(f"{src}: {len(raw)} bytes, more than the limit of {MAX_YAML_BYTES} "
-                     f"bytes for a map YAML")
+        raise SceneError(f"{src}: {len(raw)} bytes, more than the limit of {MAX_YAML_BYTES} "
+                         f"bytes for a map YAML")
     try:
         data = yaml.safe_load(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
-        raise _error(f"{src}: not UTF-8 text (byte offset {exc.start})") from None
+        raise SceneError(f"{src}: not UTF-8 text (byte offset {exc.start})") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1} column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc)
-        raise _error(f"{src}: invalid YAML{where}: {' '.join(str(problem).split())}") from None
+        raise SceneError(f"{src}: invalid YAML{where}: {' '.join(str(problem).split())}") from None
     if not isinstance(data, dict):
-        raise _error(f"{src}: a ROS map YAML must be a mapping of keys (image, resolution, "
-                     f"origin, ...), got {type(data).__name__}")
+        raise SceneError(f"{src}: a ROS map YAML must be a mapping of keys (image, resolution, "
+                         f"origin, ...), got {type(data).__name__}")
     return data
 
 
 def _check_max_cells(max_cells: Any) -> int:
     if isinstance(max_cells, bool) or not isinstance(max_cells, int) or max_cells < 1:
-        raise _error(f"--max-cells must be a whole number >= 1, got {_show(max_cells)}")
+        raise SceneError(f"--max-cells must be a whole number >= 1, got {_show(max_cells)}")
     return max_cells
 
 
@@ -138,7 +134,7 @@ def occupancy_grid(src: str, image: Path, negate: bool, occupied: float, free: f
     try:
         raw = read_limited(image, max(MAX_IMAGE_BYTES, 4 * max_cells), "map image")
     except JSONFileError as exc:
-        raise _error(f"{src}: image: {exc}") from None
+        raise SceneError(f"{src}: image: {exc}") from None
     try:
         with Image.open(io.BytesIO(raw)) as im:
             w, h = im.size
@@ -147,7 +143,7 @@ def occupancy_grid(src: str, image: Path, negate: bool, occupied: float, free: f
                                 f"the limit of {max_cells} cells (raise it with --max-cells "
                                 f"{w * h})", (w, h), max_cells)
             if w == 0 or h == 0:
-                raise _error(f"{src}: image {image.name} is empty ({w} x {h})")
+                raise SceneError(f"{src}: image {image.name} is empty ({w} x {h})")
             if im.mode in ("I;16", "I;16B", "I;16L", "I"):
                 v = np.asarray(im, dtype=np.float32) / (65535.0 if im.mode != "I" else
                                                         max(1.0, float(np.asarray(im).max())))
@@ -156,13 +152,13 @@ def occupancy_grid(src: str, image: Path, negate: bool, occupied: float, free: f
             else:  # colour: the channels' mean, as map_server does
                 v = np.asarray(im.convert("RGB"), dtype=np.float32).mean(axis=2) / 255.0
     except (UnidentifiedImageError, Image.DecompressionBombError) as exc:
-        raise _error(f"{src}: image {image.name}: not a readable image "
-                     f"({' '.join(str(exc).split())[:120]})") from None
+        raise SceneError(f"{src}: image {image.name}: not a readable image "
+                         f"({' '.join(str(exc).split())[:120]})") from None
     except SceneError:  # the size check above (a ValueError too)
         raise
     except (OSError, SyntaxError, ValueError) as exc:  # truncated or corrupt pixel data
-        raise _error(f"{src}: image {image.name}: cannot decode "
-                     f"({' '.join(str(exc).split())[:120]})") from None
+        raise SceneError(f"{src}: image {image.name}: cannot decode "
+                         f"({' '.join(str(exc).split())[:120]})") from None
     p = v if negate else 1.0 - v
     # the thresholds as float32 too, so a pixel exactly at a threshold classifies as in float
     blocked = p > np.float32(occupied)
@@ -423,17 +419,17 @@ def _map_keys(src: str, y: dict[str, Any]) -> tuple[float, float, float]:
     """resolution, origin x, origin y of a map YAML (validated)."""
     for key in ("resolution", "origin"):
         if key not in y:
-            raise _error(f"{src}: missing '{key}'")
+            raise SceneError(f"{src}: missing '{key}'")
     res = _number(src, "resolution", y["resolution"], 0.0, 1e9, open_lo=True)
     origin = y["origin"]
     if not isinstance(origin, list) or len(origin) not in (2, 3):
         shown = f"{len(origin)} values" if isinstance(origin, list) else _show(origin)
-        raise _error(f"{src}: 'origin' must be [x, y, yaw], got {shown}")
+        raise SceneError(f"{src}: 'origin' must be [x, y, yaw], got {shown}")
     ox = _number(src, "origin x", origin[0], -1e12, 1e12)
     oy = _number(src, "origin y", origin[1], -1e12, 1e12)
     if len(origin) == 3 and _number(src, "origin yaw", origin[2], -10, 10) != 0.0:
-        raise _error(f"{src}: 'origin' yaw {origin[2]} is not supported (only unrotated "
-                     f"maps, yaw 0)")
+        raise SceneError(f"{src}: 'origin' yaw {origin[2]} is not supported (only unrotated "
+                         f"maps, yaw 0)")
     return res, ox, oy
 
 
@@ -474,20 +470,20 @@ def map_grid(path: str | Path, *, unknown: str | None = None,
     path = Path(path)
     y = _read_yaml(src, path)
     if "image" not in y or not isinstance(y["image"], str) or not y["image"].strip():
-        raise _error(f"{src}: missing 'image' (the occupancy grid's file name)")
+        raise SceneError(f"{src}: missing 'image' (the occupancy grid's file name)")
     res, ox, oy = _map_keys(src, y)
     opts = {**_DEFAULTS, **{k: y[k] for k in _DEFAULTS if k in y}}
     if opts["mode"] not in ("trinary", "scale"):
-        raise _error(f"{src}: 'mode' {_show(opts['mode'])} is not supported (trinary or scale)")
+        raise SceneError(f"{src}: 'mode' {_show(opts['mode'])} is not supported (trinary or scale)")
     if opts["negate"] not in (0, 1, True, False):
-        raise _error(f"{src}: 'negate' must be 0 or 1, got {_show(opts['negate'])}")
+        raise SceneError(f"{src}: 'negate' must be 0 or 1, got {_show(opts['negate'])}")
     occupied = _number(src, "occupied_thresh", opts["occupied_thresh"], 0.0, 1.0)
     free = _number(src, "free_thresh", opts["free_thresh"], 0.0, 1.0)
     if free > occupied:
-        raise _error(f"{src}: 'free_thresh' {free:g} is above 'occupied_thresh' {occupied:g}")
+        raise SceneError(f"{src}: 'free_thresh' {free:g} is above 'occupied_thresh' {occupied:g}")
     mode = unknown if unknown is not None else y.get("unknown", "occupied")
     if mode not in ("occupied", "free"):
-        raise _error(f"{src}: 'unknown' must be occupied or free, got {_show(mode)}")
+        raise SceneError(f"{src}: 'unknown' must be occupied or free, got {_show(mode)}")
     image = (path.parent / y["image"]).resolve() if not Path(y["image"]).is_absolute() \
         else Path(y["image"])
     blocked = occupancy_grid(src, image, bool(opts["negate"]), occupied, free,
@@ -524,14 +520,14 @@ def read_map(path: str | Path, *, unknown: str | None = None,
             p = y[key]
             if not (isinstance(p, list) and len(p) == 2 and all(
                     isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)):
-                raise _error(f"{src}: '{key}' must be [x, y] (two numbers, metres), got "
-                             f"{_show(p)}")
+                raise SceneError(f"{src}: '{key}' must be [x, y] (two numbers, metres), got "
+                                 f"{_show(p)}")
             out[key] = list(p)
     for key, kinds in (("radius", (int, float)), ("name", (str,)), ("description", (str,))):
         if key in y:
             if isinstance(y[key], bool) or not isinstance(y[key], kinds):
-                raise _error(f"{src}: '{key}' must be a {'number' if key == 'radius' else 'string'}"
-                             f", got {_show(y[key])}")
+                kind = "number" if key == "radius" else "string"
+                raise SceneError(f"{src}: '{key}' must be a {kind}, got {_show(y[key])}")
             out[key] = y[key]
     missing = tuple(k for k, given in (("start", start), ("target", target))
                     if given is None and k not in out)
@@ -645,12 +641,12 @@ def write_map(scene: Any, yaml_path: str | Path, resolution: float | None = None
     xmin, ymin, xmax, ymax = scene.bounds
     res = max(xmax - xmin, ymax - ymin) / 400 if resolution is None else float(resolution)
     if not (math.isfinite(res) and res > 0):
-        raise _error(f"{yaml_path}: the map resolution must be a number > 0, got {res:g}")
+        raise SceneError(f"{yaml_path}: the map resolution must be a number > 0, got {res:g}")
     w, h = math.ceil((xmax - xmin) / res - 1e-9), math.ceil((ymax - ymin) / res - 1e-9)
     if w * h > max_cells:
-        raise _error(f"{yaml_path}: {w} x {h} cells at resolution {res:g}, more than the "
-                     f"limit of {max_cells} cells; use a coarser --resolution (or raise "
-                     f"--max-cells)")
+        raise SceneError(f"{yaml_path}: {w} x {h} cells at resolution {res:g}, more than the "
+                         f"limit of {max_cells} cells; use a coarser --resolution (or raise "
+                         f"--max-cells)")
     top = ymin + h * res
     blocked = _raster(scene.obstacles, xmin, top, w, h, res)
     blocked[:, (xmin + (np.arange(w) + 1) * res) > xmax + 1e-9 * res] = True

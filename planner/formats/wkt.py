@@ -43,6 +43,7 @@ from shapely.errors import GEOSException
 from shapely.geometry import box
 
 from planner.formats import SceneData, finish
+from planner.scene.errors import MAX_OBSTACLES, SceneError
 
 __all__ = ["scene_data_from_wkt", "wkt_from_scene", "sidecar_text", "read_sidecar",
            "SIDECAR_KEYS"]
@@ -65,21 +66,15 @@ _HINTS_WKT = {"start": "start (a GEOMETRYCOLLECTION's first POINT is S)",
                       "POINTs are S and T)"}
 
 
-def _error(msg: str) -> Exception:
-    from planner.scene.model import SceneError
-
-    return SceneError(msg)
-
-
 def _parse(src: str, at: str, text: str) -> Any:
     try:
         geom = shapely.from_wkt(text)
     except (GEOSException, ValueError) as exc:
         reason = " ".join(str(exc).split()).removeprefix("ParseException: ")
         where = f"{at}: " if at else ""
-        raise _error(f"{src}: {where}invalid WKT: {reason[:200]}") from None
+        raise SceneError(f"{src}: {where}invalid WKT: {reason[:200]}") from None
     if geom is None or (geom.is_empty and at):
-        raise _error(f"{src}: {at or 'the geometry'}: empty geometry")
+        raise SceneError(f"{src}: {at or 'the geometry'}: empty geometry")
     if shapely.has_z(geom):
         geom = shapely.force_2d(geom)
     return geom
@@ -115,29 +110,27 @@ def scene_data_from_wkt(text: str, src: str, given: Mapping[str, Any] | None = N
 
 def _rings_of(src: str, where: str, geom: Any, obstacles: list, labels: list[str],
               points: list) -> None:
-    from planner.scene.model import MAX_OBSTACLES
-
     parts = list(getattr(geom, "geoms", [geom]))
     for k, poly in enumerate(parts, 1):
         at = where if len(parts) == 1 else f"{where}, polygon {k}"
         if poly.is_empty:
-            raise _error(f"{src}: {at}: empty polygon")
+            raise SceneError(f"{src}: {at}: empty polygon")
         if poly.interiors:
-            raise _error(f"{src}: {at}: has {len(poly.interiors)} hole(s); obstacles with "
-                         f"holes are not supported")
+            raise SceneError(f"{src}: {at}: has {len(poly.interiors)} hole(s); obstacles with "
+                             f"holes are not supported")
         ring = [list(p) for p in poly.exterior.coords[:-1]]
         obstacles.append(ring)
         labels.append(at)
         points.extend(ring)
     if len(obstacles) > MAX_OBSTACLES:
-        raise _error(f"{src}: more than {MAX_OBSTACLES} obstacles (the limit)")
+        raise SceneError(f"{src}: more than {MAX_OBSTACLES} obstacles (the limit)")
 
 
 def _geometry_scene(text: str, src: str, given: dict[str, Any],
                     extra: dict[str, Any]) -> SceneData:
     """One standard WKT geometry (and the sidecar's fields) as the JSON form."""
     if not text.strip():
-        raise _error(f"{src}: the file is empty (expected a WKT geometry)")
+        raise SceneError(f"{src}: the file is empty (expected a WKT geometry)")
     geom = _parse(src, "", text)
     out: dict[str, Any] = {"name": Path(src).stem or "scene", **extra}
     obstacles: list = []
@@ -153,7 +146,7 @@ def _geometry_scene(text: str, src: str, given: dict[str, Any],
         for i, g in enumerate(geom.geoms, 1):
             at = f"geometry {i} ({g.geom_type.upper()})"
             if g.is_empty:
-                raise _error(f"{src}: {at}: empty geometry")
+                raise SceneError(f"{src}: {at}: empty geometry")
             if g.geom_type in ("Polygon", "MultiPolygon"):
                 _rings_of(src, at, g, obstacles, labels, points)
             elif g.geom_type == "Point":
@@ -162,15 +155,15 @@ def _geometry_scene(text: str, src: str, given: dict[str, Any],
                 links.append(_link(src, at, g, "a LINESTRING is a link"))
                 link_labels.append(at)
             else:
-                raise _error(f"{src}: {at}: not part of a scene (POINTs S and T, POLYGONs, "
-                             f"LINESTRING links)")
+                raise SceneError(f"{src}: {at}: not part of a scene (POINTs S and T, POLYGONs, "
+                                 f"LINESTRING links)")
     else:
-        raise _error(f"{src}: a WKT scene is a POLYGON, MULTIPOLYGON or GEOMETRYCOLLECTION, "
-                     f"got {kind.upper()}")
+        raise SceneError(f"{src}: a WKT scene is a POLYGON, MULTIPOLYGON or GEOMETRYCOLLECTION, "
+                         f"got {kind.upper()}")
     if len(found) not in (0, 2):
-        raise _error(f"{src}: {len(found)} POINT{'' if len(found) == 1 else 's'}; a scene's "
-                     f"GEOMETRYCOLLECTION holds two, S first, then T (or none, with --start "
-                     f"and --target)")
+        raise SceneError(f"{src}: {len(found)} POINT{'' if len(found) == 1 else 's'}; a scene's "
+                         f"GEOMETRYCOLLECTION holds two, S first, then T (or none, with --start "
+                         f"and --target)")
     if found:
         out["start"], out["target"] = found
     return finish(src, out, "wkt", points, obstacles, labels, links, link_labels, given,
@@ -188,7 +181,7 @@ def _tagged_scene(text: str, src: str, given: dict[str, Any]) -> SceneData:
     for n, line in enumerate(text.splitlines(), 1):
         at = f"line {n}"
         if len(line) > MAX_LINE:
-            raise _error(f"{src}: {at}: longer than {MAX_LINE} characters")
+            raise SceneError(f"{src}: {at}: longer than {MAX_LINE} characters")
         if not line.strip() or line.lstrip().startswith("#"):
             continue
         m = _HEAD.match(line)
@@ -200,43 +193,43 @@ def _tagged_scene(text: str, src: str, given: dict[str, Any]) -> SceneData:
             except ValueError:
                 value = None
             if not isinstance(value, str):
-                raise _error(f"{src}: {at}: {word} needs a JSON string (\"...\"), got "
-                             f"{rest[:40]!r}")
+                raise SceneError(f"{src}: {at}: {word} needs a JSON string (\"...\"), got "
+                                 f"{rest[:40]!r}")
             out[word.lower()] = value
             continue
         if word == "RADIUS":
             try:
                 out["radius"] = float(rest)
             except ValueError:
-                raise _error(f"{src}: {at}: RADIUS needs a number, got {rest[:40]!r}") from None
+                raise SceneError(f"{src}: {at}: RADIUS needs a number, got {rest[:40]!r}") from None
             continue
         if word in _WKT_TYPES:
             word, rest = "OBSTACLE", line
         if word not in _ROLES:
-            raise _error(f"{src}: {at}: expected a WKT geometry or one of NAME, DESCRIPTION, "
-                         f"RADIUS, BOUNDS, START, TARGET, OBSTACLE, LINK; got {word[:20]!r}")
+            raise SceneError(f"{src}: {at}: expected a WKT geometry or one of NAME, DESCRIPTION, "
+                             f"RADIUS, BOUNDS, START, TARGET, OBSTACLE, LINK; got {word[:20]!r}")
         geom = _parse(src, at, rest)
         kind = geom.geom_type
         want = _ROLES[word]
         if word == "OBSTACLE":
             if kind not in ("Polygon", "MultiPolygon"):
-                raise _error(f"{src}: {at}: an obstacle is a POLYGON or MULTIPOLYGON, got "
-                             f"{kind.upper()}")
+                raise SceneError(f"{src}: {at}: an obstacle is a POLYGON or MULTIPOLYGON, got "
+                                 f"{kind.upper()}")
             _rings_of(src, at, geom, obstacles, labels, points)
             continue
         if kind != want:
-            raise _error(f"{src}: {at}: {word} needs a {str(want).upper()}, got "
-                         f"{kind.upper()}")
+            raise SceneError(f"{src}: {at}: {word} needs a {str(want).upper()}, got "
+                             f"{kind.upper()}")
         key = word.lower()
         if word == "LINK":
             links.append(_link(src, at, geom, "a LINK is a LINESTRING"))
             link_labels.append(at)
             continue
         if key in out:
-            raise _error(f"{src}: {at}: a second {word}")
+            raise SceneError(f"{src}: {at}: a second {word}")
         if word == "BOUNDS":
             if geom.interiors or not geom.equals(box(*geom.bounds)):
-                raise _error(f"{src}: {at}: BOUNDS must be an axis-aligned rectangle")
+                raise SceneError(f"{src}: {at}: BOUNDS must be an axis-aligned rectangle")
             out["bounds"] = list(geom.bounds)
         else:
             out[key] = [geom.x, geom.y]
@@ -261,14 +254,14 @@ def read_sidecar(path: Path) -> dict[str, Any] | None:
     try:
         data = read_json_file(path, max_bytes=1024 * 1024, max_depth=4, max_values=100)
     except JSONFileError as exc:
-        raise _error(str(exc)) from None
+        raise SceneError(str(exc)) from None
     if not isinstance(data, dict):
-        raise _error(f"{path}: a WKT scene's sidecar must be a JSON object of "
-                     f"{', '.join(SIDECAR_KEYS)}")
+        raise SceneError(f"{path}: a WKT scene's sidecar must be a JSON object of "
+                         f"{', '.join(SIDECAR_KEYS)}")
     bad = sorted(str(k) for k in data if k not in SIDECAR_KEYS)
     if bad:
-        raise _error(f"{path}: unknown field(s) {', '.join(repr(k[:40]) for k in bad[:5])} "
-                     f"(a WKT scene's sidecar holds {', '.join(SIDECAR_KEYS)})")
+        raise SceneError(f"{path}: unknown field(s) {', '.join(repr(k[:40]) for k in bad[:5])} "
+                         f"(a WKT scene's sidecar holds {', '.join(SIDECAR_KEYS)})")
     return data
 
 
@@ -306,5 +299,5 @@ def _link(src: str, at: str, geom: Any, what: str) -> list[list[float]]:
     """A link's two end points from a LINESTRING (``what``: how the message names it)."""
     coords = [list(p) for p in geom.coords]
     if len(coords) != 2:
-        raise _error(f"{src}: {at}: {what} of 2 points, got {len(coords)}")
+        raise SceneError(f"{src}: {at}: {what} of 2 points, got {len(coords)}")
     return coords

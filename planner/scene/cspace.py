@@ -42,7 +42,8 @@ import shapely
 from shapely.geometry import Point, Polygon, box
 
 from planner.geometry import tolerance
-from planner.scene.model import Scene, SceneError, _fmt, _num, check_obstacles
+from planner.scene.errors import SceneError, fmt_num, fmt_point
+from planner.scene.model import Scene, check_obstacles
 
 __all__ = ["JOIN_STYLE", "QUAD_SEGS", "GROWTH", "configuration_scene", "inflated_outlines",
            "check_clearance", "clearance", "cut_holes"]
@@ -136,14 +137,14 @@ def check_clearance(scene: Scene, what: str, point: Sequence[float]) -> None:
     inf = _inflated(scene)
     x, y = float(point[0]), float(point[1])
     label = {"start": "start S", "target": "target T"}.get(what, what)
-    where = f"{scene.source}: {label} {_fmt((x, y))}"
+    where = f"{scene.source}: {label} {fmt_point((x, y))}"
     tol = tolerance(scene.bounds)
     xmin, ymin, xmax, ymax = scene.bounds
     gap, wall = min((x - xmin, "left"), (xmax - x, "right"), (y - ymin, "bottom"),
                     (ymax - y, "top"))
     if gap < r - tol:
         raise SceneError(f"{where} is {gap:.6g} from the {wall} wall, closer than the robot "
-                         f"radius {_num(r)}")
+                         f"radius {fmt_num(r)}")
     if inf.tree is None:
         return
     pt = Point(x, y)
@@ -156,14 +157,14 @@ def check_clearance(scene: Scene, what: str, point: Sequence[float]) -> None:
     d = float(dist[i])
     if d < r:
         raise SceneError(f"{where} is {d:.6g} from obstacle {i + 1}, closer than the robot "
-                         f"radius {_num(r)}")
+                         f"radius {fmt_num(r)}")
     if inf.grown[i].contains(pt):
         raise SceneError(f"{where} is {d:.6g} from obstacle {i + 1}, inside its outline "
-                         f"grown by the robot radius {_num(r)} (grown by {GROWTH * r:.6g} so "
+                         f"grown by the robot radius {fmt_num(r)} (grown by {GROWTH * r:.6g} so "
                          f"that its rounded corners, polygons, stay outside the radius)")
     # only where grown obstacles meeting at a point were joined by a tolerance more
     raise SceneError(f"{where} lies where the obstacles inflated by the robot radius "
-                     f"{_num(r)} meet (nearest: obstacle {i + 1}, {d:.6g} away)")
+                     f"{fmt_num(r)} meet (nearest: obstacle {i + 1}, {d:.6g} away)")
 
 
 def _inflated(scene: Scene) -> _Inflated:
@@ -208,7 +209,7 @@ def _build(scene: Scene, join: str = JOIN_STYLE, quad_segs: int = QUAD_SEGS) -> 
         parts = _filled(shapely.intersection(joined, field), tol)
     rings = [[list(p) for p in shapely.get_coordinates(shapely.get_exterior_ring(g))[:-1]
               .tolist()] for g in parts.tolist()]
-    source = f"{scene.source} (robot radius {_num(r)}, configuration space)"
+    source = f"{scene.source} (robot radius {fmt_num(r)}, configuration space)"
     obstacles = check_obstacles(source, inner, rings)
     tree = shapely.STRtree(np.array(obstacles, dtype=object)) if obstacles else None
     return _Inflated(inner, obstacles, tuple(grown.tolist()), tree)

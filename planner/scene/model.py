@@ -5,10 +5,11 @@ names the file, the field, obstacle or vertex, and the problem, so the CLI can p
 Obstacle and vertex numbers in messages are 1-based, as a user counts them in the file.
 
 The loader scales: every check is linear or uses an STRtree (no pair loops over vertices or
-obstacles), and the sizes it accepts are bounded by the ``MAX_*`` limits below, so a file
-cannot make it run for minutes or exhaust memory. Coordinates are accepted in the range of
-``docs/scene-format.md``; sizes (areas, widths) are measured in the field's normalised frame
-(lower-left corner at 0, longest side 1), so nothing overflows inside that range.
+obstacles), and the sizes it accepts are bounded by the ``MAX_*`` limits
+(:mod:`planner.scene.errors`), so a file cannot make it run for minutes or exhaust memory.
+Coordinates are accepted in the range of ``docs/scene-format.md``; sizes (areas, widths) are
+measured in the field's normalised frame (lower-left corner at 0, longest side 1), so nothing
+overflows inside that range.
 """
 
 from __future__ import annotations
@@ -28,37 +29,26 @@ from shapely.geometry import Point, Polygon, box
 
 from planner.geometry import CLEAR_OF, ENDS_ONLY, tolerance
 from planner.jsonfile import HugeNumber, number_text, quote
-from planner.scene.errors import SceneError  # defined there (no numpy: the CLI catches it early)
+from planner.scene.errors import (
+    MAX_COORD,
+    MAX_DESCRIPTION,
+    MAX_LINKS,
+    MAX_NAME,
+    MAX_OBSTACLES,
+    MAX_OFFSET,
+    MAX_TOTAL_VERTICES,
+    MAX_VERTICES,
+    MIN_SIZE,
+    SceneError,
+    fmt_list,
+    fmt_num,
+    fmt_point,
+)
 
 XY = tuple[float, float]
 Link = tuple[XY, XY]
 
 _SCENE_DIR = Path(__file__).resolve().parent.parent / "scenes"
-
-# Limits (docs/scene-format.md, "Limits"). Each one is far above what a drawn scene needs and
-# low enough that loading stays within seconds and a few hundred MB.
-MAX_FILE_BYTES = 16 * 1024 * 1024
-"""Largest scene file read (a 10 000-obstacle forest is about 1.5 MB)."""
-MAX_DEPTH = 32
-"""Deepest JSON nesting (a scene needs 4 levels; ``results`` may use the rest)."""
-MAX_VALUES = 1_000_000
-"""Most JSON values in a file (a 10 000-obstacle forest holds about 200 000)."""
-MAX_OBSTACLES = 10_000
-MAX_VERTICES = 10_000
-"""Vertices of one obstacle."""
-MAX_TOTAL_VERTICES = 100_000
-"""Vertices of all obstacles together."""
-MAX_LINKS = 1_000
-"""Explicit links (hand-drawn scenes; automatic links have no such limit)."""
-MAX_NAME = 200
-MAX_DESCRIPTION = 10_000
-
-MAX_COORD = 1e100
-"""Largest accepted |coordinate|."""
-MIN_SIZE = 1e-100
-"""Smallest accepted width and height of the field."""
-MAX_OFFSET = 1e9
-"""A field may lie at most this many times its size (longest side) from the origin."""
 
 _KEYS = {"name", "description", "bounds", "obstacles", "start", "target", "links", "radius"}
 _IGNORED = {"results"}  # the viewer's export stores its run here; the loader ignores it
@@ -294,12 +284,12 @@ def _radius(source: str, value: Any, bounds: tuple[float, ...]) -> float:
                          f"got {number_text(value)}")
     r = float(value)
     if r < 0:
-        raise SceneError(f"{source}: the robot radius ('radius') must be >= 0, got {_num(r)}")
+        raise SceneError(f"{source}: the robot radius ('radius') must be >= 0, got {fmt_num(r)}")
     side = min(bounds[2] - bounds[0], bounds[3] - bounds[1])
     if 2 * r >= side:
-        raise SceneError(f"{source}: robot radius {_num(r)} is too large for the field "
-                         f"{_fmt_list(bounds)}: it must be below half its shorter side "
-                         f"({_num(side / 2)})")
+        raise SceneError(f"{source}: robot radius {fmt_num(r)} is too large for the field "
+                         f"{fmt_list(bounds)}: it must be below half its shorter side "
+                         f"({fmt_num(side / 2)})")
     return r + 0.0  # -0.0 is 0
 
 
@@ -361,7 +351,7 @@ def _short(value: Any) -> bool:
 def _bounds(source: str, raw: Any) -> tuple[float, float, float, float]:
     bounds = tuple(_numbers(source, "bounds", raw, 4))
     xmin, ymin, xmax, ymax = bounds
-    shown = _fmt_list(bounds)
+    shown = fmt_list(bounds)
     if not (xmin < xmax and ymin < ymax):
         raise SceneError(f"{source}: field 'bounds' must be [xmin, ymin, xmax, ymax] with "
                          f"xmin < xmax and ymin < ymax, got {shown}")
@@ -436,8 +426,8 @@ def _obstacles(source: str, raw: list, frame: _Frame) -> tuple[Polygon, ...]:
                | (pts[:, 1] > ymax))
     if outside.any():
         j = int(np.argmax(outside))
-        raise SceneError(f"{source}: {where(j)} {_fmt(pts[j])} lies outside the bounds "
-                         f"{_fmt_list(frame.bounds)}")
+        raise SceneError(f"{source}: {where(j)} {fmt_point(pts[j])} lies outside the bounds "
+                         f"{fmt_list(frame.bounds)}")
     _check_repeats(source, pts, owner)
 
     norm_rings = shapely.linearrings(frame.norm(pts), indices=owner)
@@ -483,8 +473,8 @@ def _check_repeats(source: str, pts: np.ndarray, owner: np.ndarray) -> None:
         if first != j:
             hint = " (do not repeat the first vertex at the end)" \
                 if j == len(ring) and first == 1 else ""
-            raise SceneError(f"{source}: obstacle {i + 1}, vertex {j} {_fmt(p)} repeats vertex "
-                             f"{first}{hint}")
+            raise SceneError(f"{source}: obstacle {i + 1}, vertex {j} {fmt_point(p)} repeats "
+                             f"vertex {first}{hint}")
 
 
 _AT = re.compile(r"\[\s*([-+0-9.eE]+|nan|inf)\s+([-+0-9.eE]+|nan|inf)\s*\]")
@@ -514,16 +504,16 @@ def _explain(reason: str, pts: np.ndarray, frame: _Frame) -> str:
         incident = {vertex, (vertex - 1) % n}
         others = [k for k in near if k not in incident]
         if others:
-            return f"vertex {vertex + 1} {_fmt(pts[vertex])} touches edge {edge(others[0])}"
+            return f"vertex {vertex + 1} {fmt_point(pts[vertex])} touches edge {edge(others[0])}"
         return (f"edges {edge((vertex - 1) % n)} and {edge(vertex)} overlap "
                 f"(the boundary folds back at vertex {vertex + 1})")
     for x in near:
         for y in near:
             if x < y and (y - x) % n not in (1, n - 1):
-                return f"edge {edge(x)} crosses edge {edge(y)} at {_fmt(at)}"
+                return f"edge {edge(x)} crosses edge {edge(y)} at {fmt_point(at)}"
     if len(near) >= 2:
         x, y = sorted(near[:2])
-        return f"edges {edge(x)} and {edge(y)} overlap near {_fmt(at)}"
+        return f"edges {edge(x)} and {edge(y)} overlap near {fmt_point(at)}"
     return reason  # pragma: no cover - GEOS names a point on two edges
 
 
@@ -564,8 +554,8 @@ def _check_disjoint(source: str, obstacles: tuple[Polygon, ...]) -> None:
             if points:
                 pt = points[0]
                 raise SceneError(f"{source}: obstacles {a + 1} and {b + 1} touch at the single "
-                                 f"point {_fmt((pt.x, pt.y))}, a zero-width gap: separate them "
-                                 f"or let them share an edge")
+                                 f"point {fmt_point((pt.x, pt.y))}, a zero-width gap: separate "
+                                 f"them or let them share an edge")
 
 
 def _check_point(source: str, what: str, value: Any, bounds: tuple[float, ...],
@@ -575,8 +565,8 @@ def _check_point(source: str, what: str, value: Any, bounds: tuple[float, ...],
     x, y = _numbers(source, what, value, 2)
     xmin, ymin, xmax, ymax = bounds
     if not (xmin <= x <= xmax and ymin <= y <= ymax):
-        raise SceneError(f"{source}: {what} {_fmt((x, y))} lies outside the bounds "
-                         f"{_fmt_list(bounds)}")
+        raise SceneError(f"{source}: {what} {fmt_point((x, y))} lies outside the bounds "
+                         f"{fmt_list(bounds)}")
     if not obstacles:
         return (x, y)
     pt = Point(x, y)
@@ -592,7 +582,7 @@ def _check_point(source: str, what: str, value: Any, bounds: tuple[float, ...],
                 if math.dist((vx, vy), (x, y)) <= tol:
                     return (float(vx), float(vy))
         elif o.contains(pt):
-            raise SceneError(f"{source}: {what} {_fmt((x, y))} lies inside obstacle {i + 1}")
+            raise SceneError(f"{source}: {what} {fmt_point((x, y))} lies inside obstacle {i + 1}")
     return (x, y)
 
 
@@ -647,14 +637,14 @@ def _links(source: str, raw: Any, bounds: tuple[float, ...],
                     p = flat[j]
                     end = "AB"[e]
                     if outside[j]:
-                        raise SceneError(f"{source}: link {k + 1}, end {end} {_fmt(p)} lies "
+                        raise SceneError(f"{source}: link {k + 1}, end {end} {fmt_point(p)} lies "
                                          f"outside the bounds")
-                    raise SceneError(f"{source}: link {k + 1}, end {end} {_fmt(p)} is neither "
+                    raise SceneError(f"{source}: link {k + 1}, end {end} {fmt_point(p)} is neither "
                                      f"on an obstacle nor on a wall")
             if k in crosses:
                 a, b = out[k]
-                raise SceneError(f"{source}: link {k + 1} {_fmt(a)}-{_fmt(b)} crosses obstacle "
-                                 f"{crosses[k] + 1}")
+                raise SceneError(f"{source}: link {k + 1} {fmt_point(a)}-{fmt_point(b)} crosses "
+                                 f"obstacle {crosses[k] + 1}")
             if along_wall[k]:
                 raise SceneError(f"{source}: link {k + 1} runs along a wall")
             if k in crossing:
@@ -694,20 +684,6 @@ def _first_bad(tree: shapely.STRtree | None, others: np.ndarray, segs: np.ndarra
         if k not in out or j < out[k]:
             out[k] = j
     return out
-
-
-def _num(v: float) -> str:
-    """Short (``%g``) where that is exact, else every digit (so 1e15 + 200 is not 1e+15)."""
-    short = f"{v:g}"
-    return short if float(short) == v else repr(float(v))
-
-
-def _fmt(p: Sequence[float] | np.ndarray) -> str:
-    return "(" + ", ".join(map(_num, p)) + ")"
-
-
-def _fmt_list(values: Sequence[float]) -> str:
-    return "[" + ", ".join(map(_num, values)) + "]"
 
 
 def _scene_dir() -> Path:

@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 import shapely
 
-from planner.scene.model import MAX_OBSTACLES, Scene, SceneError, scene_from_dict
+from planner.scene.errors import MAX_OBSTACLES, SceneError
+from planner.scene.model import Scene, scene_from_dict
 
 __all__ = ["random_scene", "MAX_RANDOM_OBSTACLES"]
 
