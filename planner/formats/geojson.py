@@ -21,6 +21,7 @@ import shapely
 from shapely.geometry import box, mapping
 
 from planner.formats import SceneData, finish
+from planner.scene.checks import kind_of
 from planner.scene.errors import MAX_OBSTACLES, SceneError
 
 __all__ = ["is_geojson", "scene_data_from_geojson", "geojson_from_scene"]
@@ -39,23 +40,18 @@ def is_geojson(data: Any) -> bool:
     return isinstance(data, dict) and data.get("type") in _GEOJSON_TYPES
 
 
-def _kind(value: Any) -> str:
-    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
-            type(None): "null"}.get(type(value), "a number")
-
-
 def _ring(src: str, where: str, ring: Any) -> list:
     """A closed GeoJSON ring as the loader's open vertex list (z dropped)."""
     if not isinstance(ring, list) or len(ring) < 4:
         raise SceneError(f"{src}: {where}: a polygon ring must be a list of at least 4 positions "
                          f"(closed: the last repeats the first), got "
-                         f"{len(ring) if isinstance(ring, list) else _kind(ring)}"
+                         f"{len(ring) if isinstance(ring, list) else kind_of(ring)}"
                          f"{' positions' if isinstance(ring, list) else ''}")
     out = []
     for j, p in enumerate(ring, 1):
         if not isinstance(p, list) or len(p) not in (2, 3):
             raise SceneError(f"{src}: {where}, position {j}: must be [x, y] (or [x, y, z]), got "
-                             f"{_kind(p)}")
+                             f"{kind_of(p)}")
         out.append(p[:2])
     if out[0] != out[-1]:
         raise SceneError(f"{src}: {where}: the ring is not closed (GeoJSON repeats the first "
@@ -68,21 +64,22 @@ def _polygons(src: str, where: str, geom: dict) -> list[tuple[str, list]]:
     if geom["type"] == "GeometryCollection":
         members = geom.get("geometries")
         if not isinstance(members, list):
-            raise SceneError(f"{src}: {where}: 'geometries' must be a list, got {_kind(members)}")
+            raise SceneError(f"{src}: {where}: 'geometries' must be a list, got {kind_of(members)}")
         out = []
         for k, g in enumerate(members, 1):
             at = f"{where}, geometry {k}"
             if not isinstance(g, dict) or g.get("type") not in ("Polygon", "MultiPolygon"):
                 shown = g.get("type") if isinstance(g, dict) else None
+                got = str(shown)[:40] if shown else kind_of(g)
                 raise SceneError(f"{src}: {at}: a GeometryCollection of obstacles holds Polygons "
-                                 f"and MultiPolygons, got {str(shown)[:40] if shown else _kind(g)}")
+                                 f"and MultiPolygons, got {got}")
             out += _polygons(src, at, g)
         return out
     coords = geom.get("coordinates")
     polys = [coords] if geom["type"] == "Polygon" else coords
     if not isinstance(polys, list) or (geom["type"] == "MultiPolygon" and not polys):
         raise SceneError(f"{src}: {where}: 'coordinates' must be a non-empty list, got "
-                         f"{_kind(polys)}")
+                         f"{kind_of(polys)}")
     out = []
     for k, rings in enumerate(polys, 1):
         at = where if geom["type"] == "Polygon" else f"{where}, polygon {k}"
@@ -102,7 +99,7 @@ def _features(src: str, data: dict) -> tuple[list, str]:
     if kind == "FeatureCollection":
         features = data.get("features")
         if not isinstance(features, list):
-            raise SceneError(f"{src}: GeoJSON 'features' must be a list, got {_kind(features)}")
+            raise SceneError(f"{src}: GeoJSON 'features' must be a list, got {kind_of(features)}")
         return features, "feature {i}"
     if kind == "Feature":
         return [data], "the feature"
@@ -137,10 +134,10 @@ def scene_data_from_geojson(data: dict, src: str,
             raise SceneError(f"{src}: {where}: 'properties' must be an object or null")
         if not isinstance(geom, dict) or not isinstance(geom.get("type"), str):
             raise SceneError(f"{src}: {where}: needs a geometry object with a 'type', got "
-                             f"{_kind(geom)}")
+                             f"{kind_of(geom)}")
         role = props.get("role", "obstacle")
         kind = geom["type"]
-        shown = repr(role[:40]) if isinstance(role, str) else _kind(role)
+        shown = repr(role[:40]) if isinstance(role, str) else kind_of(role)
         where = f"{where} ({kind[:40]}{'' if role == 'obstacle' else ', role ' + shown})"
         if kind in _GEOMETRIES and role == "obstacle":
             for at, ring in _polygons(src, where, geom):
@@ -158,7 +155,7 @@ def scene_data_from_geojson(data: dict, src: str,
                 raise SceneError(f"{src}: {where}: a second {role} point")
             p = geom.get("coordinates")
             if not isinstance(p, list) or len(p) not in (2, 3):
-                raise SceneError(f"{src}: {where}: 'coordinates' must be [x, y], got {_kind(p)}")
+                raise SceneError(f"{src}: {where}: 'coordinates' must be [x, y], got {kind_of(p)}")
             out[role] = p[:2]
         elif kind == "LineString" and role == "link":
             line = geom.get("coordinates")

@@ -14,10 +14,8 @@ overflows inside that range.
 
 from __future__ import annotations
 
-import json
 import math
 import re
-import unicodedata
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -25,34 +23,39 @@ from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import Point, Polygon, box
+from shapely.geometry import Polygon, box
 
 from planner.geometry import CLEAR_OF, ENDS_ONLY, tolerance
-from planner.jsonfile import HugeNumber, number_text, quote
+from planner.jsonfile import quote
+from planner.scene.checks import (
+    NUMBER,
+    XY,
+    check_bounds,
+    check_numbers,
+    check_point,
+    check_radius,
+    check_text,
+    kind_of,
+)
 from planner.scene.errors import (
     MAX_COORD,
     MAX_DESCRIPTION,
     MAX_LINKS,
     MAX_NAME,
     MAX_OBSTACLES,
-    MAX_OFFSET,
     MAX_TOTAL_VERTICES,
     MAX_VERTICES,
-    MIN_SIZE,
     SceneError,
     fmt_list,
-    fmt_num,
     fmt_point,
 )
 
-XY = tuple[float, float]
 Link = tuple[XY, XY]
 
 _SCENE_DIR = Path(__file__).resolve().parent.parent / "scenes"
 
 _KEYS = {"name", "description", "bounds", "obstacles", "start", "target", "links", "radius"}
 _IGNORED = {"results"}  # the viewer's export stores its run here; the loader ignores it
-_NUMBER = (int, float)
 
 
 @dataclass(frozen=True)
@@ -94,8 +97,8 @@ class Scene:
         real = self.inflated_from
         if real is not None:  # one-line messages about R and the real obstacle first
             real.with_endpoints(start, target)
-        s = _check_point(self.source, "start", start, self.bounds, self.obstacles)
-        t = _check_point(self.source, "target", target, self.bounds, self.obstacles)
+        s = check_point(self.source, "start", start, self.bounds, self.obstacles)
+        t = check_point(self.source, "target", target, self.bounds, self.obstacles)
         out = replace(self, start=s, target=t)
         if self.radius:
             from planner.scene.cspace import check_clearance
@@ -108,7 +111,7 @@ class Scene:
         """A copy with another robot radius, validated like the file's ``radius``: finite,
         >= 0, smaller than half the field's shorter side, and S and T at least ``radius``
         from every obstacle and wall."""
-        r = _radius(self.source, radius, self.bounds)
+        r = check_radius(self.source, radius, self.bounds)
         out = replace(self, radius=r)
         if r:
             from planner.scene.cspace import check_clearance
@@ -210,7 +213,7 @@ def scene_from_dict(data: Any, source: str = "<memory>", *, radius: float | None
     """Validate a decoded JSON scene and build a :class:`Scene` (``radius``, ``start`` and
     ``target`` replace the data's when given)."""
     if not isinstance(data, dict):
-        raise SceneError(f"{source}: the scene must be a JSON object, got {_kind(data)}")
+        raise SceneError(f"{source}: the scene must be a JSON object, got {kind_of(data)}")
     overrides: dict[str, Any] = {k: list(v) for k, v in (("start", start), ("target", target))
                                  if v is not None}
     if radius is not None:
@@ -224,18 +227,18 @@ def scene_from_dict(data: Any, source: str = "<memory>", *, radius: float | None
     for key in ("name", "bounds", "obstacles", "start", "target"):
         if key not in data:
             raise SceneError(f"{source}: missing field '{key}'")
-    name = _text(source, "name", data["name"], MAX_NAME, multiline=False)
+    name = check_text(source, "name", data["name"], MAX_NAME, multiline=False)
     if not name.strip():
         raise SceneError(f"{source}: field 'name' must be a non-empty string")
-    description = _text(source, "description", data.get("description", ""), MAX_DESCRIPTION,
-                        multiline=True)
+    description = check_text(source, "description", data.get("description", ""), MAX_DESCRIPTION,
+                             multiline=True)
 
-    bounds = _bounds(source, data["bounds"])
+    bounds = check_bounds(source, data["bounds"])
 
     raw = data["obstacles"]
     if not isinstance(raw, list):
         raise SceneError(f"{source}: field 'obstacles' must be a list of polygons, "
-                         f"got {_kind(raw)}")
+                         f"got {kind_of(raw)}")
     if len(raw) > MAX_OBSTACLES:
         raise SceneError(f"{source}: {len(raw)} obstacles, more than the limit of "
                          f"{MAX_OBSTACLES}")
@@ -247,8 +250,8 @@ def scene_from_dict(data: Any, source: str = "<memory>", *, radius: float | None
     obstacles = _obstacles(source, raw, frame)
     _check_disjoint(source, obstacles)
 
-    start = _check_point(source, "start", data["start"], bounds, obstacles)
-    target = _check_point(source, "target", data["target"], bounds, obstacles)
+    start = check_point(source, "start", data["start"], bounds, obstacles)
+    target = check_point(source, "target", data["target"], bounds, obstacles)
 
     links = None
     if "links" in data:
@@ -268,107 +271,10 @@ def check_obstacles(source: str, bounds: tuple[float, float, float, float],
     """Validate obstacle vertex lists inside ``bounds`` exactly as the loader does (simple,
     non-degenerate, inside the field, pairwise disjoint or sharing edges) and return them as
     counter-clockwise polygons; for geometry made by the program (inflated obstacles, maps)."""
-    frame = _Frame(_bounds(source, list(bounds)))
+    frame = _Frame(check_bounds(source, list(bounds)))
     obstacles = _obstacles(source, rings, frame)
     _check_disjoint(source, obstacles)
     return obstacles
-
-
-def _radius(source: str, value: Any, bounds: tuple[float, ...]) -> float:
-    """The robot radius: a finite number >= 0 that leaves room in the field."""
-    if isinstance(value, bool) or not isinstance(value, _NUMBER):
-        raise SceneError(f"{source}: the robot radius ('radius') must be a number >= 0, got "
-                         f"{json.dumps(value) if _short(value) else _kind(value)}")
-    if isinstance(value, HugeNumber) or not math.isfinite(value):
-        raise SceneError(f"{source}: the robot radius ('radius') must be a finite number >= 0, "
-                         f"got {number_text(value)}")
-    r = float(value)
-    if r < 0:
-        raise SceneError(f"{source}: the robot radius ('radius') must be >= 0, got {fmt_num(r)}")
-    side = min(bounds[2] - bounds[0], bounds[3] - bounds[1])
-    if 2 * r >= side:
-        raise SceneError(f"{source}: robot radius {fmt_num(r)} is too large for the field "
-                         f"{fmt_list(bounds)}: it must be below half its shorter side "
-                         f"({fmt_num(side / 2)})")
-    return r + 0.0  # -0.0 is 0
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return "a number"
-    return {dict: "an object", list: "a list", tuple: "a list", str: "a string",
-            bool: "a boolean", type(None): "null"}.get(type(value), f"a {type(value).__name__}")
-
-
-def _text(source: str, key: str, value: Any, limit: int, multiline: bool) -> str:
-    """A printable string field: no control characters (``multiline`` allows newline and
-    tab), no unpaired surrogates, at most ``limit`` characters."""
-    if not isinstance(value, str):
-        what = "a non-empty string" if key == "name" else "a string"
-        raise SceneError(f"{source}: field '{key}' must be {what}, got {_kind(value)}")
-    if len(value) > limit:
-        raise SceneError(f"{source}: field '{key}' has {len(value)} characters, more than the "
-                         f"limit of {limit}")
-    allowed = "\n\t" if multiline else ""
-    for pos, ch in enumerate(value):
-        if ch in allowed or (ch.isascii() and ch.isprintable()):
-            continue
-        cat = unicodedata.category(ch)
-        if cat in ("Cc", "Cs"):
-            what = "an unpaired surrogate" if cat == "Cs" else "a control character"
-            raise SceneError(f"{source}: field '{key}' holds {what} "
-                             f"{ascii(ch)[1:-1]} at character {pos + 1} (only printable text)")
-    return value
-
-
-def _numbers(source: str, what: str, value: Any, count: int) -> list[float]:
-    if not isinstance(value, (list, tuple)) or len(value) != count:
-        raise SceneError(f"{source}: {what} must be a list of {count} numbers, got "
-                         f"{json.dumps(value) if _short(value) else _kind(value)}")
-    out = []
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, _NUMBER):
-            raise SceneError(f"{source}: {what} must hold numbers, got "
-                             f"{json.dumps(v) if _short(v) else _kind(v)}")
-        if isinstance(v, HugeNumber) or (math.isfinite(v) and abs(v) > MAX_COORD):
-            raise SceneError(f"{source}: {what} holds {number_text(v)}, outside the accepted "
-                             f"coordinate range |c| <= {MAX_COORD:g}")
-        if not math.isfinite(v):
-            raise SceneError(f"{source}: {what} holds a non-finite number ({v})")
-        out.append(float(v))
-    return out
-
-
-def _short(value: Any) -> bool:
-    if isinstance(value, (list, dict)) and len(value) > 8:
-        return False
-    try:
-        return len(json.dumps(value)) < 60
-    except (TypeError, ValueError, RecursionError):
-        return False
-
-
-def _bounds(source: str, raw: Any) -> tuple[float, float, float, float]:
-    bounds = tuple(_numbers(source, "bounds", raw, 4))
-    xmin, ymin, xmax, ymax = bounds
-    shown = fmt_list(bounds)
-    if not (xmin < xmax and ymin < ymax):
-        raise SceneError(f"{source}: field 'bounds' must be [xmin, ymin, xmax, ymax] with "
-                         f"xmin < xmax and ymin < ymax, got {shown}")
-    width, height = xmax - xmin, ymax - ymin
-    if min(width, height) < MIN_SIZE:
-        side = "width" if width < MIN_SIZE else "height"
-        raise SceneError(f"{source}: field 'bounds' {shown}: {side} "
-                         f"{min(width, height):g} is below the smallest accepted size "
-                         f"{MIN_SIZE:g}")
-    size = max(width, height)
-    far = max(abs(v) for v in bounds)
-    if far > MAX_OFFSET * size:
-        raise SceneError(f"{source}: field 'bounds' {shown}: the field is {size:g} across but "
-                         f"reaches {far:g} from the origin, more than {MAX_OFFSET:g} times its "
-                         f"size (too few digits left for its geometry); shift the scene "
-                         f"toward the origin")
-    return bounds  # type: ignore[return-value]
 
 
 class _Frame:
@@ -388,16 +294,16 @@ class _Frame:
 def _vertex_list(source: str, where: str, raw: Any) -> list:
     """The obstacle's vertex list after the structural checks (count, types)."""
     if not isinstance(raw, list):
-        raise SceneError(f"{source}: {where} must be a list of [x, y] vertices, got {_kind(raw)}")
+        raise SceneError(f"{source}: {where} must be a list of [x, y] vertices, got {kind_of(raw)}")
     if len(raw) < 3:
         raise SceneError(f"{source}: {where} has {len(raw)} vertices, a polygon needs at least 3")
     if len(raw) > MAX_VERTICES:
         raise SceneError(f"{source}: {where} has {len(raw)} vertices, more than the limit of "
                          f"{MAX_VERTICES}")
-    if not all(type(v) is list and len(v) == 2 and type(v[0]) in _NUMBER
-               and type(v[1]) in _NUMBER for v in raw):
+    if not all(type(v) is list and len(v) == 2 and type(v[0]) in NUMBER
+               and type(v[1]) in NUMBER for v in raw):
         for j, v in enumerate(raw, 1):  # slow path: name the bad vertex
-            _numbers(source, f"{where}, vertex {j}", v, 2)
+            check_numbers(source, f"{where}, vertex {j}", v, 2)
     return raw
 
 
@@ -420,7 +326,7 @@ def _obstacles(source: str, raw: list, frame: _Frame) -> tuple[Polygon, ...]:
     if bad.any():
         j = int(np.argmax(bad))
         i = int(owner[j])
-        _numbers(source, where(j), raw[i][j - offsets[i]], 2)
+        check_numbers(source, where(j), raw[i][j - offsets[i]], 2)
     xmin, ymin, xmax, ymax = frame.bounds
     outside = ((pts[:, 0] < xmin) | (pts[:, 0] > xmax) | (pts[:, 1] < ymin)
                | (pts[:, 1] > ymax))
@@ -558,39 +464,11 @@ def _check_disjoint(source: str, obstacles: tuple[Polygon, ...]) -> None:
                                  f"them or let them share an edge")
 
 
-def _check_point(source: str, what: str, value: Any, bounds: tuple[float, ...],
-                 obstacles: Sequence[Polygon]) -> XY:
-    if hasattr(value, "tolist"):
-        value = value.tolist()
-    x, y = _numbers(source, what, value, 2)
-    xmin, ymin, xmax, ymax = bounds
-    if not (xmin <= x <= xmax and ymin <= y <= ymax):
-        raise SceneError(f"{source}: {what} {fmt_point((x, y))} lies outside the bounds "
-                         f"{fmt_list(bounds)}")
-    if not obstacles:
-        return (x, y)
-    pt = Point(x, y)
-    tol = tolerance(bounds)
-    # Only obstacles within tol of the point matter (inside or near the boundary).
-    near = np.flatnonzero(shapely.dwithin(np.array(obstacles, dtype=object), pt, tol))
-    for i in near.tolist():
-        o = obstacles[i]
-        if o.exterior.distance(pt) <= tol:
-            # Within rounding of a vertex: snap onto it, so that paths leaving along the
-            # obstacle's edges are exactly on them rather than 1e-12 inside.
-            for vx, vy in o.exterior.coords[:-1]:
-                if math.dist((vx, vy), (x, y)) <= tol:
-                    return (float(vx), float(vy))
-        elif o.contains(pt):
-            raise SceneError(f"{source}: {what} {fmt_point((x, y))} lies inside obstacle {i + 1}")
-    return (x, y)
-
-
 def _links(source: str, raw: Any, bounds: tuple[float, ...],
            obstacles: tuple[Polygon, ...]) -> tuple[Link, ...]:
     if not isinstance(raw, list):
         raise SceneError(f"{source}: field 'links' must be a list of [[x, y], [x, y]], "
-                         f"got {_kind(raw)}")
+                         f"got {kind_of(raw)}")
     if len(raw) > MAX_LINKS:
         raise SceneError(f"{source}: {len(raw)} links, more than the limit of {MAX_LINKS}")
     field = box(*bounds)
@@ -600,8 +478,8 @@ def _links(source: str, raw: Any, bounds: tuple[float, ...],
         where = f"link {k}"
         if not isinstance(item, list) or len(item) != 2:
             raise SceneError(f"{source}: {where} must be [[x, y], [x, y]]")
-        a = tuple(_numbers(source, f"{where}, end A", item[0], 2))
-        b = tuple(_numbers(source, f"{where}, end B", item[1], 2))
+        a = tuple(check_numbers(source, f"{where}, end A", item[0], 2))
+        b = tuple(check_numbers(source, f"{where}, end B", item[1], 2))
         if math.dist(a, b) <= tol:
             raise SceneError(f"{source}: {where} has zero length")
         out.append((a, b))  # type: ignore[arg-type]
