@@ -3,7 +3,7 @@
     python benchmarks/radius_cost.py [--radii 2 5] [--scenes paper forest ...]
 
 For each shipped scene and radius, three ways to grow the obstacles: antlink's (round joins,
-3 segments per quarter turn, grown so that the chords keep R: planner/scene/cspace.py), mitre joins
+3 segments per quarter turn, grown so that the chords keep R: planner/scene/inflate.py), mitre joins
 (limit 2) and round joins with 8 segments (grown likewise). Each row gives the
 vertices of the configuration scene, the time to build its free space (``time.process_time``
 and wall) and its global optimum. Results go into docs/free-space.md, "Robot radius".
@@ -17,7 +17,7 @@ import time
 from dataclasses import replace
 
 from planner.freespace.build import build_free_space
-from planner.scene import cspace
+from planner.scene import cspace, inflate
 from planner.scene.model import list_scenes, load_scene
 from planner.search.route import plan_route
 
@@ -48,7 +48,8 @@ def main() -> None:
                 continue
             verts, cpus, walls, lengths = [str(_vertices(base.obstacles))], [], [], []
             for _, join, q in VARIANTS:
-                inf = cspace._build(scene, join=join, quad_segs=q)
+                inf = inflate.inflate(scene.source, scene.bounds, scene.obstacles, scene.radius,
+                                      join=join, quad_segs=q)
                 cs = replace(cspace.configuration_scene(scene), bounds=inf.bounds,
                              obstacles=inf.obstacles)
                 verts.append(str(_vertices(cs.obstacles)))

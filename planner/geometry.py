@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon
+from shapely.geometry import Polygon, box
 
 # DE-9IM: the segment's interior meets neither the interior nor the boundary of the other
 # geometry. A segment may end on an obstacle (its endpoints are its boundary) but not graze it.
@@ -95,6 +95,32 @@ def _split(poly: Polygon, most: int, cuts: tuple[set[float], set[float]], depth:
         for part in shapely.get_parts(poly.intersection(h)):
             if part.geom_type == "Polygon" and part.area > 0:
                 out += _split(part, most, cuts, depth + 1)
+    return out
+
+
+def cut_holes(poly: Polygon) -> list[Polygon]:
+    """A polygon with holes as hole-free pieces that share edges (scenes have no holes).
+
+    Each hole is cut by a vertical line through it, placed in the middle of the widest gap
+    between the polygon's vertices' x over the hole, so that no piece meets another at a
+    single vertex (which the loader refuses as a zero-width gap). Grown obstacles around a
+    room, or a ring of obstacles around S, keep the free space inside them this way.
+    """
+    if not poly.interiors:
+        return [poly]
+    hole = poly.interiors[0]
+    hx0, _, hx1, _ = hole.bounds
+    xs = np.unique(np.concatenate([np.asarray(r.coords)[:, 0]
+                                   for r in (poly.exterior, *poly.interiors)]))
+    xs = np.concatenate([[hx0], xs[(xs > hx0) & (xs < hx1)], [hx1]])
+    k = int(np.argmax(np.diff(xs)))
+    x = 0.5 * (xs[k] + xs[k + 1])
+    xmin, ymin, xmax, ymax = poly.bounds
+    out: list[Polygon] = []
+    for side in (box(xmin - 1, ymin - 1, x, ymax + 1), box(x, ymin - 1, xmax + 1, ymax + 1)):
+        for g in shapely.get_parts(poly.intersection(side)).tolist():
+            if g.geom_type == "Polygon" and g.area > 0:
+                out.extend(cut_holes(g))
     return out
 
 

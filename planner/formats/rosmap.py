@@ -42,8 +42,8 @@ import shapely
 from shapely.geometry.polygon import orient
 
 from planner.formats import SceneData, write_files
+from planner.geometry import cut_holes
 from planner.jsonfile import JSONFileError, read_limited
-from planner.scene.cspace import cut_holes
 from planner.scene.errors import MAX_MAP_CELLS, MapTooBig, MissingEndpoints, SceneError
 
 __all__ = ["read_map", "map_grid", "MapGrid", "parse_map_yaml", "write_map", "map_resolution",

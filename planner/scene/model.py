@@ -44,6 +44,7 @@ from planner.scene.errors import (
     SceneError,
     fmt_point,
 )
+from planner.scene.inflate import check_clearance
 from planner.scene.obstacles import BATCH, check_obstacles
 
 Link = tuple[XY, XY]
@@ -97,10 +98,8 @@ class Scene:
         t = check_point(self.source, "target", target, self.bounds, self.obstacles)
         out = replace(self, start=s, target=t)
         if self.radius:
-            from planner.scene.cspace import check_clearance
-
-            check_clearance(self, "start", s)
-            check_clearance(self, "target", t)
+            check_clearance(self.source, self.bounds, self.obstacles, self.radius, "start", s)
+            check_clearance(self.source, self.bounds, self.obstacles, self.radius, "target", t)
         return out
 
     def with_radius(self, radius: float) -> Scene:
@@ -110,10 +109,8 @@ class Scene:
         r = check_radius(self.source, radius, self.bounds)
         out = replace(self, radius=r)
         if r:
-            from planner.scene.cspace import check_clearance
-
-            check_clearance(out, "start", self.start)
-            check_clearance(out, "target", self.target)
+            check_clearance(self.source, self.bounds, self.obstacles, r, "start", self.start)
+            check_clearance(self.source, self.bounds, self.obstacles, r, "target", self.target)
         return out
 
     def to_dict(self) -> dict[str, Any]:
