@@ -51,8 +51,8 @@ PAPER_DYNAMICS = {"restart": "off", "mmas": "off", "local_search": "off"}
 
 def paper_route():
     """S, T, portals, obstacles of the paper scene's Dijkstra route (the lead's API)."""
+    from planner.formats.load import load_scene
     from planner.freespace.build import build_free_space
-    from planner.scene.model import load_scene
     from planner.search.route import plan_route
 
     scene = load_scene("paper")
@@ -153,8 +153,8 @@ def headline(repeats: int, cli_runs: int) -> list[str]:
 
 def scenes_table(repeats: int) -> list[str]:
     """Every shipped scene, default colony: colony CPU time per kernel (median / best)."""
+    from planner.formats.load import list_scenes
     from planner.runs.problem import problem_for
-    from planner.scene.model import list_scenes
     from planner.search.route import plan_route
 
     lines = [f"load average at start {os.getloadavg()[0]:.2f}", "",

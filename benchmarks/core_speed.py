@@ -47,7 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 def _scene_data(spec: str) -> dict:
     from make_scenes import make_big_forest, make_circle, make_forest, make_star, make_wavy
 
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     if spec in ("paper", "paper-auto"):
         data = load_scene("paper").to_dict()

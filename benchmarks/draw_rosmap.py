@@ -18,9 +18,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
+from planner.formats.load import load_scene  # noqa: E402
 from planner.runs.problem import problem_for  # noqa: E402
 from planner.scene.cspace import inflated_outlines  # noqa: E402
-from planner.scene.model import load_scene  # noqa: E402
 from planner.search.route import plan_route  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

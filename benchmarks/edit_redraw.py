@@ -41,13 +41,14 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from planner.formats.load import list_scenes  # noqa: E402
 from planner.scene.edit import (  # noqa: E402
     add_obstacle,
     delete_obstacle,
     move_obstacle,
     move_vertex,
 )
-from planner.scene.model import SceneError, list_scenes  # noqa: E402
+from planner.scene.model import SceneError  # noqa: E402
 from tests.support.viewer_fixtures import connect, wait_for  # noqa: E402
 
 KINDS = ("add", "move", "corner", "delete")

@@ -66,7 +66,8 @@ def edit(data: dict, kind: str, rng: np.random.Generator) -> dict:
 def _scene(name: str):  # noqa: ANN202 - a Scene
     """A shipped scene, or ``forest-N``: ``make_forest(seed=1000 + N, count=N)`` (as in
     core_speed.py) in the shipped forest's 200 m field."""
-    from planner.scene.model import load_scene, scene_from_dict
+    from planner.formats.load import load_scene
+    from planner.scene.model import scene_from_dict
 
     if name.startswith("forest-"):
         sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -24,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from planner.scene.model import load_scene  # noqa: E402
+from planner.formats.load import load_scene  # noqa: E402
 from tests.support.big_scenes import grid_forest_scene, star_polygon_scene  # noqa: E402
 
 SCENES = [

@@ -93,7 +93,7 @@ def reliability(seeds: int) -> list[str]:
 
 def scenes(seeds: int) -> list[str]:
     """Gap decomposition of every shipped scene and each variant's gap to its grid optimum."""
-    from planner.scene.model import list_scenes
+    from planner.formats.load import list_scenes
     from planner.search.grid_optimum import gap_decomposition
 
     lines = ["| scene | links | Dijkstra | grid optimum | corridor | global | Dijkstra->grid "
@@ -200,8 +200,8 @@ SWEEP = {
 
 
 def _route(name: str):
+    from planner.formats.load import load_scene
     from planner.freespace.build import build_free_space
-    from planner.scene.model import load_scene
     from planner.search.route import plan_route
 
     scene = load_scene(name)
@@ -335,8 +335,8 @@ def main(argv: list[str] | None = None) -> int:
             ns.out.write_text("\n".join(lines) + "\n")
         return 0
 
+    from planner.formats.load import load_scene
     from planner.freespace.build import build_free_space
-    from planner.scene.model import load_scene
     from planner.search.route import plan_route
 
     scene = load_scene("paper")

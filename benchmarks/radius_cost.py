@@ -16,9 +16,9 @@ import os
 import time
 from dataclasses import replace
 
+from planner.formats.load import list_scenes, load_scene
 from planner.freespace.build import build_free_space
 from planner.scene import cspace, inflate
-from planner.scene.model import list_scenes, load_scene
 from planner.search.route import plan_route
 
 VARIANTS = (("round 3", "round", 3), ("mitre", "mitre", 3), ("round 8", "round", 8))

@@ -20,8 +20,10 @@ from planner._version import __version__
 
 if TYPE_CHECKING:
     from planner.api import Optima, Result, plan
+    from planner.formats.load import load_scene
     from planner.runs.paths import clean_path
-    from planner.scene.model import Scene, SceneError, load_scene
+    from planner.scene.errors import SceneError
+    from planner.scene.model import Scene
 
 __all__ = ["__version__", "plan", "Result", "Optima", "load_scene", "Scene", "SceneError",
            "clean_path"]
@@ -30,9 +32,9 @@ _LAZY = {
     "plan": "planner.api",
     "Result": "planner.api",
     "Optima": "planner.api",
-    "load_scene": "planner.scene.model",
+    "load_scene": "planner.formats.load",
     "Scene": "planner.scene.model",
-    "SceneError": "planner.scene.model",
+    "SceneError": "planner.scene.errors",
     "clean_path": "planner.runs.paths",
 }
 

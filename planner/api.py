@@ -18,6 +18,7 @@ import numpy as np
 
 from planner.atomic import write_files
 from planner.colony.params import ColonyParams, GridValue
+from planner.formats.load import load_scene
 from planner.runs.paths import (
     PATH_KINDS,
     clean_path,
@@ -28,7 +29,7 @@ from planner.runs.paths import (
     path_format,
     path_properties,
 )
-from planner.scene.model import Scene, load_scene
+from planner.scene.model import Scene
 
 if TYPE_CHECKING:
     from planner.runs.pipeline import Solution

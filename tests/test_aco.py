@@ -320,8 +320,8 @@ def test_paper_table() -> None:
 
 @cache
 def _scene_route(name: str):
+    from planner.formats.load import load_scene
     from planner.freespace.build import build_free_space
-    from planner.scene.model import load_scene
     from planner.search.route import plan_route
 
     scene = load_scene(name)
@@ -331,7 +331,7 @@ def _scene_route(name: str):
 
 def _scene_names() -> list[str]:
     try:
-        from planner.scene.model import list_scenes
+        from planner.formats.load import list_scenes
     except ImportError:  # pragma: no cover - planner core not there yet
         return []
     return [p.stem if hasattr(p, "stem") else str(p) for p in list_scenes()]

@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 
 import planner
+from planner.formats.load import load_scene
 from planner.geometry import tolerance
 from planner.runs.paths import clean_path
 from planner.runs.pipeline import free_space_for, grid_yardstick, prepare, solve
 from planner.runs.problem import problem_for
-from planner.scene.model import SceneError, load_scene, scene_from_dict
+from planner.scene.model import SceneError, scene_from_dict
 from tests.support.helpers import ROOT
 
 PAPER_DIJKSTRA = 229.0611

@@ -54,7 +54,7 @@ def test_moved_start_and_target(capsys):
                        "--no-colony")
     assert code == 0
     assert r["dijkstra"]["path"][0] == [10, 10] and r["dijkstra"]["path"][-1] == [190, 190]
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     assert path_is_free(load_scene("paper"), r["optimum"]["global_path"])
 
@@ -163,7 +163,7 @@ def test_installed_console_script_runs():
 
 
 def test_scenes_lists_every_shipped_scene(capsys):
-    from planner.scene.model import list_scenes
+    from planner.formats.load import list_scenes
 
     assert main(["scenes"]) == 0
     out = capsys.readouterr().out

@@ -13,10 +13,11 @@ from hypothesis import strategies as st
 from planner.cli.main import main
 from planner.colony.colony import run_colony
 from planner.colony.params import ColonyParams
+from planner.formats.load import list_scenes, load_scene
 from planner.runs.problem import problem_for
 from planner.scene.cspace import clearance, configuration_scene, inflated_outlines
 from planner.scene.inflate import GROWTH
-from planner.scene.model import SceneError, list_scenes, load_scene, scene_from_dict
+from planner.scene.model import SceneError, scene_from_dict
 from planner.scene.random import random_scene
 from planner.search.route import plan_route
 from tests.support.helpers import make_scene, paper_dict

@@ -131,7 +131,7 @@ def test_free_space_with_no_obstacles():
 def test_funnel_with_collinear_portals_sharing_an_endpoint():
     # In the maze the route crosses (40,158)-(0,158), then (40,162)-(40,200) and
     # (40,162)-(118,166): a zero-width funnel along x = 40 that must not be crossed early.
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     scene = load_scene("maze")
     route = check(scene)
@@ -144,7 +144,7 @@ def test_funnel_with_collinear_portals_sharing_an_endpoint():
 def test_start_or_target_on_a_paper_obstacle_edge_has_a_global_optimum(point):
     # (91.11108, 144.44446) is the audit's reproducer: on O1's edge (100,140)-(60,160) but for
     # rounding; the global optimum came back None while Dijkstra had a route.
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     scene = load_scene("paper")
     fs = build_free_space(scene)
@@ -157,7 +157,7 @@ def test_start_or_target_on_a_paper_obstacle_edge_has_a_global_optimum(point):
 
 
 def test_random_points_on_paper_edges_all_solve():
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     scene = load_scene("paper")
     fs = build_free_space(scene)

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
+from planner.formats.load import load_scene
 from planner.scene.edit import (
     MAX_DRAWN_VERTICES,
     EditStack,
@@ -18,7 +19,7 @@ from planner.scene.edit import (
     move_obstacle,
     move_vertex,
 )
-from planner.scene.model import SceneError, load_scene, scene_from_dict
+from planner.scene.model import SceneError, scene_from_dict
 
 SQUARE = [(90.0, 90.0), (110.0, 90.0), (110.0, 110.0), (90.0, 110.0)]
 

@@ -13,11 +13,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
+from planner.atomic import write_files
 from planner.cli.main import main
-from planner.formats import scene_files, scene_text, write_files
+from planner.formats.load import list_scenes, load_scene
 from planner.formats.rosmap import grid_polygons
+from planner.formats.write import scene_files, scene_text
 from planner.runs.problem import problem_for
-from planner.scene.model import SceneError, list_scenes, load_scene
+from planner.scene.model import SceneError
 from planner.scene.random import random_scene
 from planner.search.route import plan_route
 

@@ -10,8 +10,8 @@ import pytest
 
 from planner.cli.main import main
 from planner.colony.colony import PAPER_GRID, grid_lambdas
+from planner.formats.load import list_scenes
 from planner.geometry import path_length
-from planner.scene.model import list_scenes
 from planner.search.grid_optimum import gap_decomposition, grid_optimum
 
 

@@ -19,10 +19,11 @@ import shapely
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from planner.formats.load import load_scene
 from planner.freespace import frame
 from planner.freespace.build import FreeSpace, build_free_space
 from planner.runs.problem import problem_for
-from planner.scene.model import Scene, SceneError, load_scene, scene_from_dict
+from planner.scene.model import Scene, SceneError, scene_from_dict
 from planner.search.route import plan_route
 from tests.test_geometry_props import CLOSED, OPEN, boxes, make
 from tests.test_properties import random_scene

@@ -497,5 +497,5 @@ def test_integer_coordinates_load_like_floats_up_to_the_limit(tmp_path):
     edge["bounds"][2] = 2 * 10**100
     path.write_text(json.dumps(edge))
     with pytest.raises(SceneError, match="outside the accepted coordinate range"):
-        from planner.scene.model import load_scene
+        from planner.formats.load import load_scene
         load_scene(path)

@@ -111,7 +111,7 @@ def test_console_script_prints_no_traceback(tmp_path):
 
 def test_loader_does_not_import_the_free_space_model():
     """scene.py -> freespace.py -> scene.py was an import circle; the loader stands alone."""
-    code = ("import sys, planner.scene.model; "
+    code = ("import sys, planner.formats.load; "
             "sys.exit('planner.freespace.build' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 

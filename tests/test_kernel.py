@@ -17,8 +17,8 @@ import pytest
 from planner.colony import colony as aco
 from planner.colony.colony import Colony
 from planner.colony.params import ColonyParams
+from planner.formats.load import list_scenes
 from planner.runs.problem import problem_for
-from planner.scene.model import list_scenes
 from planner.search.route import plan_route
 
 needs_c = pytest.mark.skipif(aco._compiled is None and not os.environ.get("CI"),

@@ -143,7 +143,7 @@ def test_limits_are_consistent():
 
 def test_json_round_trip_of_a_loaded_scene(tmp_path):
     """to_dict writes a file the loader accepts again, unchanged."""
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     s = load_scene("paper")
     path = tmp_path / "again.json"

@@ -21,11 +21,12 @@ import yaml
 from PIL import Image
 
 from planner.cli.main import main
-from planner.formats import scene_text
 from planner.formats.geojson import geojson_from_scene
+from planner.formats.load import load_scene
 from planner.formats.rosmap import write_map
 from planner.formats.wkt import sidecar_text
-from planner.scene.model import SceneError, load_scene
+from planner.formats.write import scene_text
+from planner.scene.model import SceneError
 
 ROOT = Path(__file__).resolve().parent.parent
 SQUARES = [[[2, 2], [4, 2], [4, 8], [2, 8]], [[6, 2], [8, 2], [8, 8], [6, 8]]]

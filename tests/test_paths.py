@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 import planner
 from planner.atomic import write_files
 from planner.cli.main import main
+from planner.formats.load import list_scenes, load_scene
 from planner.geometry import tolerance
 from planner.runs.paths import (
     PathFormatError,
@@ -35,7 +36,7 @@ from planner.runs.paths import (
     zero_segments,
 )
 from planner.scene.cspace import clearance
-from planner.scene.model import Scene, list_scenes, load_scene
+from planner.scene.model import Scene
 from planner.scene.random import random_scene
 from tests.support.helpers import path_is_free
 from tests.support.viewer_fixtures import wait_for

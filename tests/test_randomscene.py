@@ -9,8 +9,9 @@ import pytest
 import shapely
 
 from planner.cli.main import main
+from planner.formats.load import load_scene
 from planner.runs.problem import problem_for
-from planner.scene.model import SceneError, load_scene, scene_from_dict
+from planner.scene.model import SceneError, scene_from_dict
 from planner.scene.random import random_scene
 from planner.search.route import plan_route
 

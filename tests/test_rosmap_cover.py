@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from planner.cli.main import main
+from planner.formats.load import load_scene
 from planner.formats.rosmap import TOLERANCE
-from planner.scene.model import load_scene
 
 FREE, OCCUPIED, UNKNOWN = 254, 0, 205
 RES = 0.05

@@ -172,7 +172,7 @@ def test_a_run_equals_antlink_solve_with_its_seed(tmp_path, paper_scenes):
     """A stored run is the colony ``antlink solve --seed K`` runs (same numbers)."""
     from planner.colony.colony import run_colony
     from planner.colony.params import ColonyParams
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     st = Study(scenes=("paper",), params={**TINY, "variant": ["classic"]}, seeds=1)
     run_study(st, tmp_path, workers=1, progress=False, scenes=paper_scenes)

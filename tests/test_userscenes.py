@@ -6,6 +6,7 @@ import os
 
 import pytest
 
+from planner.formats.load import load_scene
 from planner.formats.userscenes import (
     MAX_AUTOSAVES,
     UserScenes,
@@ -14,7 +15,7 @@ from planner.formats.userscenes import (
     default_dir,
 )
 from planner.scene.edit import add_obstacle
-from planner.scene.model import SceneError, load_scene
+from planner.scene.model import SceneError
 
 
 @pytest.fixture

@@ -240,7 +240,8 @@ def test_export_reopens_with_antlink_solve(tab, tmp_path):
     wait_for(lambda: s.endpoints["S"] == (20.0, 100.0))
     path = tmp_path / "export.json"
     path.write_text(json.dumps(s.export()))
-    from planner.scene.model import SceneError, load_scene
+    from planner.formats.load import load_scene
+    from planner.scene.model import SceneError
 
     try:
         scene = load_scene(path)

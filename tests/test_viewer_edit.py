@@ -14,7 +14,7 @@ import logging
 import numpy as np
 import pytest
 
-from planner.scene.model import load_scene
+from planner.formats.load import load_scene
 from tests.support.viewer_fixtures import connect, send_upload, wait_for
 
 # A tab's last frame may be queued as it closes (viewer/app.py says why that is expected).
@@ -471,7 +471,7 @@ def test_random_button(tab, app):
 @pytest.mark.parametrize("fmt, name", [("geojson", "maze.geojson"), ("wkt", "maze.wkt")])
 def test_upload_other_formats(tab, app, fmt, name):
     """Whatever load_scene reads (world's GeoJSON and WKT) uploads too, loading the same."""
-    from planner.formats import scene_text
+    from planner.formats.write import scene_text
 
     browser, s, _ = tab
     settle(s)

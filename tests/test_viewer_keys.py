@@ -13,7 +13,7 @@ import logging
 
 import pytest
 
-from planner.scene.model import load_scene
+from planner.formats.load import load_scene
 from tests.support.viewer_fixtures import connect, wait_for
 from tests.test_viewer_edit import SQUARE, draw, ground_click, n_obstacles, select, settle
 from viewer.edit.keys import SHORTCUTS

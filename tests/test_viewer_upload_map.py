@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import shapely
 
-from planner.scene.model import load_scene
+from planner.formats.load import load_scene
 from tests.support.slam_map import FREE_S, FREE_T, ROOM, slam_pgm, slam_yaml, zip_bytes
 from tests.support.viewer_fixtures import send_upload, wait_for
 

@@ -26,8 +26,9 @@ from typing import Any
 
 import viser
 
+from planner.formats.load import load_scene
 from planner.formats.userscenes import UserScenes
-from planner.scene.model import Scene, SceneError, load_scene
+from planner.scene.model import Scene, SceneError
 from viewer.draw.camera import camera_preset, set_view
 from viewer.session import Session
 

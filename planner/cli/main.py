@@ -282,8 +282,8 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 def _solve(args: argparse.Namespace) -> int:
     from planner.cli.scenes import map_options
     from planner.colony.params import colony_params_from_args
+    from planner.formats.load import load_scene
     from planner.runs.pipeline import solve
-    from planner.scene.model import load_scene
 
     which = _path_request(args)
     if args.path_out and not os.path.isdir(os.path.dirname(args.path_out) or "."):

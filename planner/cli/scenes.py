@@ -18,14 +18,8 @@ from typing import TYPE_CHECKING, Any
 
 from planner.atomic import write_files
 from planner.cli.main import cannot_write
-from planner.formats import (
-    STDIN,
-    WRITABLE,
-    format_of,
-    scene_files,
-    scene_text,
-    sidecar_path,
-)
+from planner.formats.detect import STDIN, WRITABLE, format_of, sidecar_path
+from planner.formats.write import scene_files, scene_text
 from planner.scene.errors import MAX_MAP_CELLS, SceneError
 
 if TYPE_CHECKING:  # planner.scene.model imports numpy and shapely, which 'antlink --help' need not
@@ -138,7 +132,7 @@ def _write(scene: Scene, out: str, fmt: str, source: str | None = None) -> None:
 
 def _input_resolution(name: str) -> float | None:
     """The resolution of the input when it is a ROS map (kept on a map -> map conversion)."""
-    from planner.scene.model import scene_path
+    from planner.formats.load import scene_path
 
     if name == "-":
         return None
@@ -151,7 +145,7 @@ def _input_resolution(name: str) -> float | None:
 
 
 def run_convert(args: argparse.Namespace) -> int:
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     fmt = _output_format(args.output, args.format)
     if args.resolution is not None and fmt != "rosmap":
@@ -173,8 +167,8 @@ def run_convert(args: argparse.Namespace) -> int:
 
 def _write_map(scene: Scene, args: argparse.Namespace) -> int:
     """A ROS map (YAML + PGM), then read back: S or T in a blocked cell is refused."""
+    from planner.formats.load import load_scene
     from planner.formats.rosmap import MAX_CELLS, write_map
-    from planner.scene.model import load_scene
 
     out = Path(args.output)
     if out == Path("-") or out.is_dir():
@@ -200,7 +194,7 @@ def _write_map(scene: Scene, args: argparse.Namespace) -> int:
 
 
 def run_scenes(args: argparse.Namespace) -> int:
-    from planner.scene.model import list_scenes, load_scene
+    from planner.formats.load import list_scenes, load_scene
 
     if args.action == "new":
         return _new(args)

@@ -20,7 +20,7 @@ from typing import Any
 import shapely
 from shapely.geometry import box, mapping
 
-from planner.formats import SceneData, finish
+from planner.formats.common import SceneData, finish
 from planner.scene.checks import kind_of
 from planner.scene.errors import MAX_OBSTACLES, SceneError
 

@@ -41,7 +41,8 @@ import numpy as np
 import shapely
 from shapely.geometry.polygon import orient
 
-from planner.formats import SceneData, write_files
+from planner.atomic import write_files
+from planner.formats.common import SceneData
 from planner.geometry import cut_holes
 from planner.jsonfile import JSONFileError, read_limited
 from planner.scene.errors import MAX_MAP_CELLS, MapTooBig, MissingEndpoints, SceneError

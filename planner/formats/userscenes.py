@@ -27,7 +27,9 @@ import time
 from pathlib import Path
 
 from planner.atomic import write_files
-from planner.scene.model import Scene, SceneError, load_scene
+from planner.formats.load import load_scene
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
 
 __all__ = ["UserScenes", "default_dir", "check_name", "atomic_write", "PREFIX",
            "MAX_AUTOSAVES"]

@@ -42,7 +42,7 @@ import shapely
 from shapely.errors import GEOSException
 from shapely.geometry import box
 
-from planner.formats import SceneData, finish
+from planner.formats.common import SceneData, finish
 from planner.scene.errors import MAX_OBSTACLES, SceneError
 
 __all__ = ["scene_data_from_wkt", "wkt_from_scene", "sidecar_text", "read_sidecar",

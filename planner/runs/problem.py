@@ -18,9 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from planner.formats.load import list_scenes, load_scene
 from planner.freespace.build import FreeSpace
 from planner.runs.pipeline import free_space_for
-from planner.scene.model import Scene, list_scenes, load_scene
+from planner.scene.model import Scene
 
 log = logging.getLogger("antlink")
 

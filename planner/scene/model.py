@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -49,7 +48,6 @@ from planner.scene.obstacles import BATCH, check_obstacles
 
 Link = tuple[XY, XY]
 
-_SCENE_DIR = Path(__file__).resolve().parent.parent / "scenes"
 
 _KEYS = {"name", "description", "bounds", "obstacles", "start", "target", "links", "radius"}
 _IGNORED = {"results"}  # the viewer's export stores its run here; the loader ignores it
@@ -128,76 +126,6 @@ class Scene:
         if self.radius:  # absent means 0: scenes without a robot radius keep their files
             data["radius"] = self.radius
         return data
-
-
-SCENE_SUFFIXES = (".json", ".geojson", ".wkt", ".yaml")
-"""Suffixes of shipped scene files (a ROS map is its ``.yaml``; the image lies beside it)."""
-
-
-def list_scenes() -> list[Path]:
-    """The shipped scene files, sorted by name (from a checkout or an installed package)."""
-    d = _scene_dir()
-    return sorted((p for p in d.iterdir() if p.suffix in SCENE_SUFFIXES and p.is_file()),
-                  key=lambda p: (p.stem, p.suffix))
-
-
-def scene_path(name: str) -> Path:
-    """Resolve a scene given as a file path or as the name of a shipped scene (``paper``)."""
-    p = Path(name)
-    try:
-        if p.suffix in SCENE_SUFFIXES and p.exists():
-            return p
-        if "/" not in name and "\\" not in name:
-            named = p.suffix in SCENE_SUFFIXES  # "paper.json": that file of the shipped ones
-            for suffix in (p.suffix,) if named else SCENE_SUFFIXES:
-                shipped = _scene_dir() / f"{p.stem if named else name}{suffix}"
-                if shipped.exists():
-                    return shipped
-        if p.exists() or p.is_symlink():
-            return p
-    except (OSError, ValueError) as exc:  # a name too long, a NUL byte
-        raise SceneError(f"{quote(name, 60)}: not a usable file name "
-                         f"({getattr(exc, 'strerror', None) or exc})") from None
-    names = ", ".join(q.stem for q in list_scenes())
-    raise SceneError(f"{quote(name, 60) if _odd(name) else name}: no such scene file or "
-                     f"shipped scene (shipped: {names})")
-
-
-def _odd(text: str) -> bool:
-    return len(text) > 60 or not text.isprintable()
-
-
-def load_scene(name_or_path: str | Path, *, radius: float | None = None,
-               start: Sequence[float] | None = None, target: Sequence[float] | None = None,
-               unknown: str | None = None, max_cells: int | None = None) -> Scene:
-    """Load and validate a scene from a file path or a shipped scene's name (``"-"``: from
-    standard input: JSON, GeoJSON or WKT, by content).
-
-    The file is read with the limits of :mod:`planner.jsonfile` (regular files only, at most
-    ``MAX_FILE_BYTES``, UTF-8, nesting at most ``MAX_DEPTH``, no duplicate keys). ``radius``,
-    ``start`` and ``target`` override the file's (``antlink solve --radius/--start/--target``)
-    before anything is checked, in every format: a file's S too close for its radius can still
-    be moved, and a file without S and T (plain GeoJSON or WKT polygons, a SLAM map) is a
-    scene once they are given. GeoJSON, WKT and ROS map_server maps (``.yaml``) are read too
-    (:mod:`planner.formats`); ``unknown`` (``"occupied"``/``"free"``) is what a map's unknown
-    cells are, and ``max_cells`` (default ``planner.formats.rosmap.MAX_CELLS``) the largest
-    map image read.
-    """
-    from planner.formats import STDIN, read_scene_data, read_stdin, relabel
-
-    if str(name_or_path) == "-":
-        found = read_stdin(unknown=unknown, start=start, target=target)
-        source = STDIN
-    else:
-        path = scene_path(str(name_or_path))
-        found = read_scene_data(path, unknown=unknown, start=start, target=target,
-                                radius=radius, max_cells=max_cells)
-        source = str(path)
-    try:
-        return scene_from_dict(found.data, source=source, radius=radius, start=start,
-                               target=target)
-    except SceneError as exc:
-        raise SceneError(relabel(str(exc), found)) from None
 
 
 def scene_from_dict(data: Any, source: str = "<memory>", *, radius: float | None = None,
@@ -357,12 +285,3 @@ def _first_bad(tree: shapely.STRtree | None, others: np.ndarray, segs: np.ndarra
     return out
 
 
-def _scene_dir() -> Path:
-    if _SCENE_DIR.is_dir():
-        return _SCENE_DIR
-    try:  # installed as a package: scenes ship as the antlink_scenes package data
-        from importlib.resources import files
-
-        return Path(str(files("antlink_scenes")))
-    except ModuleNotFoundError:  # pragma: no cover - broken install
-        return _SCENE_DIR

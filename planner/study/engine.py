@@ -302,8 +302,8 @@ def load_scenes(names: tuple[str, ...] | list[str]) -> list[SceneInfo]:
     Raises:
         SceneError: for a scene that does not load (a ValueError, one line).
     """
+    from planner.formats.load import list_scenes, load_scene
     from planner.runs.pipeline import prepare
-    from planner.scene.model import list_scenes, load_scene
 
     names = list(names) or [str(p) for p in list_scenes()]
     out, seen = [], set()

@@ -2,7 +2,7 @@
 last autosave, and the autosave itself (into :mod:`planner.formats.userscenes`'s directory).
 
 An upload is checked like a file given to ``antlink solve`` (it is loaded with
-:func:`planner.scene.model.load_scene` from a private temporary directory, so every limit and check
+:func:`planner.formats.load.load_scene` from a private temporary directory, so every limit and check
 of the loader applies), plus the viewer's own limits: its size and obstacle count. A ROS map
 comes as one zip of its YAML and image, or as the YAML and the image one after the other
 (either first; :class:`viewer.edit.map_files.MapParts` keeps the first until the second comes);
@@ -18,8 +18,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from planner.formats.load import load_scene
 from planner.formats.userscenes import PREFIX, UserScenes, check_name, scene_bytes
-from planner.scene.model import Scene, SceneError, load_scene
+from planner.scene.model import Scene, SceneError
 from viewer.edit.editor import open_scene, show_choices
 from viewer.edit.map_files import (
     IMAGE_SUFFIXES,

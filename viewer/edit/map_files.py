@@ -2,7 +2,7 @@
 other, and S and T placed on free ground when a map has none (``antlink serve map.yaml``,
 an upload). No viser here: ``antlink serve`` loads its scene with it before importing viser.
 
-An uploaded map is read by the same loader as a file (:func:`planner.scene.model.load_scene`) from
+An uploaded map is read by the same loader as a file (:func:`planner.formats.load.load_scene`) from
 a private temporary directory holding only the uploaded files. The YAML's ``image:`` is
 resolved inside that bundle only: an absolute name or one with ``..`` is refused before the
 loader runs, and so is a name that is not one of the uploaded files, so an upload can never
@@ -32,10 +32,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from planner.formats.load import load_scene
 from planner.formats.rosmap import MAX_CELLS, parse_map_yaml
 from planner.formats.rosmap import blocked_runs as _runs
 from planner.scene.errors import MapTooBig, MissingEndpoints
-from planner.scene.model import Scene, SceneError, load_scene
+from planner.scene.model import Scene, SceneError
 
 __all__ = ["MAP_SUFFIXES", "IMAGE_SUFFIXES", "MAX_ZIP_MEMBERS", "MapParts", "bundle_from_zip",
            "bundle_image", "read_map_bundle", "load_with_endpoints", "map_free_cells",
@@ -216,7 +217,7 @@ def load_with_endpoints(name_or_path: str | Path, *, radius: float | None = None
                         target: Sequence[float] | None = None,
                         unknown: str | None = None,
                         max_cells: int | None = None) -> tuple[Scene, tuple[str, ...]]:
-    """:func:`planner.scene.model.load_scene`, except that a ROS map with no start or target (in
+    """:func:`planner.formats.load.load_scene`, except that a ROS map with no start or target (in
     its YAML or given) gets them placed on free ground (:func:`free_endpoints`).
 
     Returns the scene and the names of the end points placed (empty: none).
