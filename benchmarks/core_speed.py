@@ -77,7 +77,7 @@ def measure_one(spec: str, repeats: int) -> dict:
     """Measure one scene in this process (called in a child process)."""
     from planner.freespace.build import build_free_space
     from planner.freespace.frame import _CACHE
-    from planner.scene.model import scene_from_dict
+    from planner.scene.validate import scene_from_dict
     from planner.search.optimum import _VIS_CACHE
     from planner.search.route import plan_route
 

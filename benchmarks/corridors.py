@@ -34,7 +34,7 @@ from planner.colony.corridor_search import candidate_corridors, run_corridors  #
 from planner.colony.params import ColonyParams  # noqa: E402
 from planner.freespace.build import build_free_space  # noqa: E402
 from planner.runs.problem import problem_for, scene_names  # noqa: E402
-from planner.scene.model import scene_from_dict  # noqa: E402
+from planner.scene.validate import scene_from_dict  # noqa: E402
 from planner.search.route import plan_route  # noqa: E402
 from tests.support.heldout_scenes import city_scene, queries, random_scene  # noqa: E402
 

@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from planner.formats.load import load_scene  # noqa: E402
 from planner.freespace.build import build_free_space  # noqa: E402
-from planner.scene.model import scene_from_dict  # noqa: E402
+from planner.scene.validate import scene_from_dict  # noqa: E402
 from planner.search.route import plan_route  # noqa: E402
 
 

@@ -48,7 +48,7 @@ from planner.scene.edit import (  # noqa: E402
     move_obstacle,
     move_vertex,
 )
-from planner.scene.model import SceneError  # noqa: E402
+from planner.scene.errors import SceneError  # noqa: E402
 from tests.support.viewer_fixtures import connect, wait_for  # noqa: E402
 
 KINDS = ("add", "move", "corner", "delete")

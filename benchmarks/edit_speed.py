@@ -67,7 +67,7 @@ def _scene(name: str):  # noqa: ANN202 - a Scene
     """A shipped scene, or ``forest-N``: ``make_forest(seed=1000 + N, count=N)`` (as in
     core_speed.py) in the shipped forest's 200 m field."""
     from planner.formats.load import load_scene
-    from planner.scene.model import scene_from_dict
+    from planner.scene.validate import scene_from_dict
 
     if name.startswith("forest-"):
         sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -85,7 +85,8 @@ def measure(name: str, edits: int, seed: int) -> list[dict]:
     from planner.freespace import frame
     from planner.freespace.build import build_free_space
     from planner.runs.problem import problem_for
-    from planner.scene.model import SceneError, scene_from_dict
+    from planner.scene.errors import SceneError
+    from planner.scene.validate import scene_from_dict
     from planner.search.route import plan_route
 
     shipped = _scene(name)

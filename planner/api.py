@@ -246,7 +246,7 @@ def plan(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None = 
     Raises:
         ValueError: an unknown colony parameter, or a value out of its declared range (naming
             it and the range).
-        planner.scene.model.SceneError: an unknown or invalid scene, S or T inside an obstacle,
+        planner.scene.errors.SceneError: an unknown or invalid scene, S or T inside an obstacle,
             outside the field or too close for the radius (a ValueError, one line).
     """
     from planner.runs.pipeline import solve

@@ -20,7 +20,8 @@ from planner.geometry import tolerance
 from planner.runs.paths import clean_path
 from planner.runs.pipeline import free_space_for, grid_yardstick, prepare, solve
 from planner.runs.problem import problem_for
-from planner.scene.model import SceneError, scene_from_dict
+from planner.scene.errors import SceneError
+from planner.scene.validate import scene_from_dict
 from tests.support.helpers import ROOT
 
 PAPER_DIJKSTRA = 229.0611

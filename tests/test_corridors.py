@@ -19,7 +19,7 @@ from planner.colony.corridor_search import (
 from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
 from planner.runs.problem import problem_for, scene_names
-from planner.scene.model import scene_from_dict
+from planner.scene.validate import scene_from_dict
 from planner.search.optimum import corridor_optimum
 from planner.search.route import plan_route
 from tests.support.heldout_scenes import city_scene, queries, random_scene

@@ -16,9 +16,10 @@ from planner.colony.params import ColonyParams
 from planner.formats.load import list_scenes, load_scene
 from planner.runs.problem import problem_for
 from planner.scene.cspace import clearance, configuration_scene, inflated_outlines
+from planner.scene.errors import SceneError
 from planner.scene.inflate import GROWTH
-from planner.scene.model import SceneError, scene_from_dict
 from planner.scene.random import random_scene
+from planner.scene.validate import scene_from_dict
 from planner.search.route import plan_route
 from tests.support.helpers import make_scene, paper_dict
 

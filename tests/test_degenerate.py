@@ -10,7 +10,8 @@ import shapely
 from shapely.geometry import box
 
 from planner.freespace.build import build_free_space
-from planner.scene.model import SceneError, scene_from_dict
+from planner.scene.errors import SceneError
+from planner.scene.validate import scene_from_dict
 from planner.search.route import plan_route
 from tests.support.helpers import make_scene, paper_dict, path_is_free
 

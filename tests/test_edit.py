@@ -19,7 +19,8 @@ from planner.scene.edit import (
     move_obstacle,
     move_vertex,
 )
-from planner.scene.model import SceneError, scene_from_dict
+from planner.scene.errors import SceneError
+from planner.scene.validate import scene_from_dict
 
 SQUARE = [(90.0, 90.0), (110.0, 90.0), (110.0, 110.0), (90.0, 110.0)]
 

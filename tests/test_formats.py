@@ -19,7 +19,7 @@ from planner.formats.load import list_scenes, load_scene
 from planner.formats.rosmap import grid_polygons
 from planner.formats.write import scene_files, scene_text
 from planner.runs.problem import problem_for
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 from planner.scene.random import random_scene
 from planner.search.route import plan_route
 

@@ -29,7 +29,8 @@ from shapely.geometry import LineString, Point, box
 from planner.colony.colony import run_colony
 from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
-from planner.scene.model import SceneError, scene_from_dict
+from planner.scene.errors import SceneError
+from planner.scene.validate import scene_from_dict
 from planner.search.route import plan_route
 from tests.support.helpers import path_is_free
 from tests.test_degenerate import check_cells

@@ -23,7 +23,9 @@ from planner.formats.load import load_scene
 from planner.freespace import frame
 from planner.freespace.build import FreeSpace, build_free_space
 from planner.runs.problem import problem_for
-from planner.scene.model import Scene, SceneError, scene_from_dict
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
+from planner.scene.validate import scene_from_dict
 from planner.search.route import plan_route
 from tests.test_geometry_props import CLOSED, OPEN, boxes, make
 from tests.test_properties import random_scene

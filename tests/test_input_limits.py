@@ -331,7 +331,7 @@ def test_3000_vertex_polygon_solves(tmp_path):
 
 def test_10000_obstacles_load_without_refusal():
     """The loader accepts the documented maximum (building it is the free space's job)."""
-    from planner.scene.model import scene_from_dict
+    from planner.scene.validate import scene_from_dict
 
     s = scene_from_dict(grid_forest_scene(10_000), source="forest.json")
     assert len(s.obstacles) == 10_000
@@ -477,7 +477,8 @@ def test_undecodable_file_name_is_printed_escaped(tmp_path):
 def test_integer_coordinates_load_like_floats_up_to_the_limit(tmp_path):
     """A scene written with long integer literals is accepted exactly where the same scene
     written as floats is (|c| <= 1e100; 10**100 itself included, 2 * 10**100 refused)."""
-    from planner.scene.model import SceneError, scene_from_dict
+    from planner.scene.errors import SceneError
+    from planner.scene.validate import scene_from_dict
 
     k = 10**38
     data = scaled_paper(1.0, 0.0)

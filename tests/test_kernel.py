@@ -163,7 +163,7 @@ def test_obstacle_distance_equals_shapely(make: str, seed: int) -> None:
     import shapely
 
     from planner.geometry import ObstacleDistance
-    from planner.scene.model import scene_from_dict
+    from planner.scene.validate import scene_from_dict
     from tests.support.big_scenes import grid_forest_scene, star_polygon_scene
 
     if make == "shipped":

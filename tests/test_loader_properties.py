@@ -14,7 +14,7 @@ from shapely.geometry import Polygon
 
 from planner.jsonfile import JSONFileError, read_json_file
 from planner.scene.errors import MAX_COORD, MIN_SIZE, SceneError
-from planner.scene.model import scene_from_dict
+from planner.scene.validate import scene_from_dict
 from tests.support.helpers import paper_dict
 
 SETTINGS = settings(max_examples=60, deadline=None,

@@ -26,7 +26,7 @@ from planner.formats.load import load_scene
 from planner.formats.rosmap import write_map
 from planner.formats.wkt import sidecar_text
 from planner.formats.write import scene_text
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 
 ROOT = Path(__file__).resolve().parent.parent
 SQUARES = [[[2, 2], [4, 2], [4, 8], [2, 8]], [[6, 2], [8, 2], [8, 8], [6, 8]]]

@@ -9,7 +9,7 @@ import pytest
 
 from planner.formats.load import load_scene
 from planner.freespace.build import build_free_space
-from planner.scene.model import scene_from_dict
+from planner.scene.validate import scene_from_dict
 from planner.search.route import plan_route
 from tests.support.helpers import paper_dict, path_is_free, polyline_length
 

@@ -11,7 +11,9 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
 
 from planner.freespace.build import build_free_space
-from planner.scene.model import Scene, SceneError, scene_from_dict
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
+from planner.scene.validate import scene_from_dict
 from planner.search.route import plan_route
 from tests.support.helpers import enters_obstacle, path_is_free
 

@@ -11,8 +11,9 @@ import shapely
 from planner.cli.main import main
 from planner.formats.load import load_scene
 from planner.runs.problem import problem_for
-from planner.scene.model import SceneError, scene_from_dict
+from planner.scene.errors import SceneError
 from planner.scene.random import random_scene
+from planner.scene.validate import scene_from_dict
 from planner.search.route import plan_route
 
 

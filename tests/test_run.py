@@ -14,7 +14,7 @@ from planner.colony.params import ColonyParams
 from planner.runs.problem import problem_for
 from planner.runs.result import result_dict
 from planner.runs.run import DijkstraTrace, Phase, Run
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 from planner.search.dijkstra import dijkstra
 
 FAST = ColonyParams(ants=8, iterations=6)

@@ -15,7 +15,7 @@ from planner.formats.userscenes import (
     default_dir,
 )
 from planner.scene.edit import add_obstacle
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 
 
 @pytest.fixture

@@ -241,7 +241,7 @@ def test_export_reopens_with_antlink_solve(tab, tmp_path):
     path = tmp_path / "export.json"
     path.write_text(json.dumps(s.export()))
     from planner.formats.load import load_scene
-    from planner.scene.model import SceneError
+    from planner.scene.errors import SceneError
 
     try:
         scene = load_scene(path)

@@ -28,7 +28,8 @@ import viser
 
 from planner.formats.load import load_scene
 from planner.formats.userscenes import UserScenes
-from planner.scene.model import Scene, SceneError
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
 from viewer.draw.camera import camera_preset, set_view
 from viewer.session import Session
 

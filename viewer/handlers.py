@@ -20,7 +20,7 @@ from planner.colony.params import PARAMS_BY_NAME, validate_viewer_value
 from planner.formats.userscenes import PREFIX as USER_PREFIX
 from planner.runs.problem import problem_for, scene_names
 from planner.runs.run import Phase
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 from planner.search.optimum import visibility_graph
 from viewer.downloads import on_path_download
 from viewer.draw.camera import set_view

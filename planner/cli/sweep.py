@@ -135,7 +135,7 @@ def study_from_args(ns: argparse.Namespace) -> Study:
 
 def run_sweep(ns: argparse.Namespace) -> int:
     """Handler of ``antlink sweep``; returns the exit status."""
-    from planner.scene.model import SceneError
+    from planner.scene.errors import SceneError
     from planner.study.engine import Interrupted, run_study
 
     prog = "antlink sweep"

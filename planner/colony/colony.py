@@ -55,7 +55,7 @@ import numpy as np
 
 from planner.colony.params import ColonyParams
 from planner.geometry import frozen, obstacle_distance_for, path_length
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 
 try:  # the compiled iteration loop (planner/colony/_kernel.c), built at install; numpy: reference
     from planner.colony import _kernel as _compiled

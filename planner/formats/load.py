@@ -2,7 +2,7 @@
 format, validated into a :class:`~planner.scene.model.Scene`.
 
 Every format is read into the antlink JSON form (a dict) and validated by
-:func:`planner.scene.model.scene_from_dict`, so one set of checks, limits and one-line
+:func:`planner.scene.validate.scene_from_dict`, so one set of checks, limits and one-line
 messages serves all of them; a message that names an obstacle or a link also names where it
 came from (the GeoJSON feature, the WKT geometry or line: :func:`relabel`). The format is
 chosen by the file's extension and, for any other name or standard input (``-``), by its
@@ -26,7 +26,8 @@ from planner.formats.rosmap import MAX_CELLS, read_map
 from planner.formats.wkt import read_sidecar, scene_data_from_wkt
 from planner.jsonfile import JSONFileError, decode_text, parse_json, quote, read_limited
 from planner.scene.errors import MAX_DEPTH, MAX_FILE_BYTES, MAX_VALUES, SceneError
-from planner.scene.model import Scene, scene_from_dict
+from planner.scene.model import Scene
+from planner.scene.validate import scene_from_dict
 
 __all__ = ["SCENE_SUFFIXES", "load_scene", "scene_path", "list_scenes", "read_scene_data",
            "read_scene_bytes", "read_stdin", "relabel"]

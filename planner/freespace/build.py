@@ -25,7 +25,8 @@ from planner.freespace.cells import decompose, decompose_again
 from planner.freespace.frame import LocalScene, local_scene
 from planner.freespace.linkmemo import R0, LinkMemo, segment_keys
 from planner.geometry import CLEAR_OF_T, frozen, split_polygons
-from planner.scene.model import Scene, SceneError
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
 
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree

@@ -38,7 +38,7 @@ from planner.colony.params import ColonyParams
 from planner.freespace.build import FreeSpace
 from planner.freespace.graph import MidpointGraph
 from planner.runs.history import History
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 from planner.search.dijkstra import settle
 from planner.search.route import Route, plan_route
 

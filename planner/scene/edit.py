@@ -2,9 +2,9 @@
 
 Every edit takes a :class:`~planner.scene.model.Scene` and returns a new one (scenes are immutable),
 validated exactly like a scene file: the edited scene goes through
-:func:`planner.scene.model.scene_from_dict`, so an edit is refused for the same reasons a file is
+:func:`planner.scene.validate.scene_from_dict`, so an edit is refused for the same reasons a file is
 (a self-intersecting polygon, a vertex outside the bounds, S or T covered, a single-point touch)
-and with the same one-line :class:`~planner.scene.model.SceneError`, worded for the obstacle the
+and with the same one-line :class:`~planner.scene.errors.SceneError`, worded for the obstacle the
 user touched ("the new obstacle", "the moved obstacle"). An obstacle that comes to overlap
 others is merged with them into one polygon (shapely ``union``): that is what drawing over an
 obstacle means. A merge that would enclose free space (a ring of obstacles) is refused: the
@@ -26,7 +26,9 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from planner.scene.model import Scene, SceneError, scene_from_dict
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
+from planner.scene.validate import scene_from_dict
 
 __all__ = ["add_obstacle", "move_obstacle", "delete_obstacle", "move_vertex", "EditStack",
            "MAX_DRAWN_VERTICES"]

@@ -21,7 +21,8 @@ import numpy as np
 import shapely
 
 from planner.scene.errors import MAX_OBSTACLES, SceneError
-from planner.scene.model import Scene, scene_from_dict
+from planner.scene.model import Scene
+from planner.scene.validate import scene_from_dict
 
 __all__ = ["random_scene", "MAX_RANDOM_OBSTACLES"]
 

@@ -107,7 +107,7 @@ def _scene_for(task: dict[str, Any]) -> tuple[Any, Any]:
         import numpy as np
 
         from planner.scene.cspace import configuration_scene
-        from planner.scene.model import scene_from_dict
+        from planner.scene.validate import scene_from_dict
 
         # The parent planned the route; the worker needs only the obstacles and the portals.
         scene = scene_from_dict(task["scene"], source=task["scene"].get("name", "scene"))

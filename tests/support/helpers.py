@@ -9,7 +9,8 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString
 
-from planner.scene.model import Scene, scene_from_dict
+from planner.scene.model import Scene
+from planner.scene.validate import scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "scenes" / "paper.json"

@@ -25,7 +25,8 @@ from planner.formats.userscenes import UserScenes
 from planner.runs.problem import Problem, problem_for
 from planner.scene.cspace import inflated_outlines
 from planner.scene.edit import EditStack
-from planner.scene.model import Scene, SceneError
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
 from viewer.edit.view import EditView
 
 if TYPE_CHECKING:

@@ -20,7 +20,8 @@ from typing import TYPE_CHECKING, Any
 
 from planner.formats.load import load_scene
 from planner.formats.userscenes import PREFIX, UserScenes, check_name, scene_bytes
-from planner.scene.model import Scene, SceneError
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
 from viewer.edit.editor import open_scene, show_choices
 from viewer.edit.map_files import (
     IMAGE_SUFFIXES,

@@ -22,7 +22,8 @@ from planner.scene.edit import (
     move_obstacle,
     move_vertex,
 )
-from planner.scene.model import Scene, SceneError
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
 from viewer.edit import files as edit_files
 from viewer.edit.editor import PICK_UNITS, _obstacle_at, obstacle_under
 

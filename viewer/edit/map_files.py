@@ -35,8 +35,8 @@ from typing import Any
 from planner.formats.load import load_scene
 from planner.formats.rosmap import MAX_CELLS, parse_map_yaml
 from planner.formats.rosmap import blocked_runs as _runs
-from planner.scene.errors import MapTooBig, MissingEndpoints
-from planner.scene.model import Scene, SceneError
+from planner.scene.errors import MapTooBig, MissingEndpoints, SceneError
+from planner.scene.model import Scene
 
 __all__ = ["MAP_SUFFIXES", "IMAGE_SUFFIXES", "MAX_ZIP_MEMBERS", "MapParts", "bundle_from_zip",
            "bundle_image", "read_map_bundle", "load_with_endpoints", "map_free_cells",
