@@ -16,7 +16,7 @@ from PIL import Image
 from planner.atomic import write_files
 from planner.cli.main import main
 from planner.formats.load import list_scenes, load_scene
-from planner.formats.rosmap import grid_polygons
+from planner.formats.outlines import grid_polygons
 from planner.formats.write import scene_files, scene_text
 from planner.runs.problem import problem_for
 from planner.scene.errors import SceneError

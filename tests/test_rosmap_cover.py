@@ -21,7 +21,7 @@ from PIL import Image
 
 from planner.cli.main import main
 from planner.formats.load import load_scene
-from planner.formats.rosmap import TOLERANCE
+from planner.formats.outlines import TOLERANCE
 
 FREE, OCCUPIED, UNKNOWN = 254, 0, 205
 RES = 0.05

@@ -33,8 +33,8 @@ from pathlib import Path
 from typing import Any
 
 from planner.formats.load import load_scene
+from planner.formats.outlines import blocked_runs as _runs
 from planner.formats.rosmap import MAX_CELLS, parse_map_yaml
-from planner.formats.rosmap import blocked_runs as _runs
 from planner.scene.errors import MapTooBig, MissingEndpoints, SceneError
 from planner.scene.model import Scene
 
