@@ -1,4 +1,5 @@
-"""Small geometric helpers shared by the planner modules: predicates, tolerance, lengths."""
+"""Small geometric helpers shared by the planner modules: predicates, tolerance, lengths, holes
+cut open (a leaf: numpy and shapely only)."""
 
 from __future__ import annotations
 
