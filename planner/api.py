@@ -21,6 +21,7 @@ import numpy as np
 
 from planner.atomic import write_files
 from planner.colony.params import ColonyParams, GridValue
+from planner.formats.load import load_scene
 from planner.runs.paths import (
     PATH_KINDS,
     clean_path,
@@ -31,7 +32,8 @@ from planner.runs.paths import (
     path_format,
     path_properties,
 )
-from planner.scene.model import Scene, load_scene, scene_from_dict
+from planner.scene.model import Scene
+from planner.scene.validate import scene_from_dict
 
 if TYPE_CHECKING:
     from planner.runs.pipeline import Solution
@@ -248,7 +250,7 @@ def plan(scene: str | os.PathLike[str] | Scene, start: Sequence[float] | None = 
     Raises:
         ValueError: an unknown colony parameter, or a value out of its declared range (naming
             it and the range).
-        planner.scene.model.SceneError: an unknown or invalid scene, S or T inside an obstacle,
+        planner.scene.errors.SceneError: an unknown or invalid scene, S or T inside an obstacle,
             outside the field or too close for the radius (a ValueError, one line).
     """
     from planner.runs.pipeline import solve

@@ -123,7 +123,7 @@ def test_serve_loads_the_scene_once_with_every_flag(tmp_path, monkeypatch):
         seen.update(kw, scene=scene)
         return 0
 
-    reads = _counted(monkeypatch, "planner.formats.read_scene_data")
+    reads = _counted(monkeypatch, "planner.formats.load.read_scene_data")
     builds = _counted(monkeypatch, "planner.freespace.build.build_free_space")
     routes = _counted(monkeypatch, "planner.runs.run.plan_route")  # the session's S/T
     monkeypatch.setattr(viewer.app, "run_server", fake_run_server)

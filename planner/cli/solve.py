@@ -68,8 +68,8 @@ def run_solve(args: argparse.Namespace) -> int:
     """Handler of ``antlink solve``: load, plan, print (a table or ``--json``), write
     ``--path-out``; returns the exit code (:data:`EXIT_NO_PATH` when T cannot be reached)."""
     from planner.colony.params import colony_params_from_args
+    from planner.formats.load import load_scene
     from planner.runs.pipeline import solve
-    from planner.scene.model import load_scene
 
     which = _path_request(args)
     if args.path_out and not os.path.isdir(os.path.dirname(args.path_out) or "."):

@@ -64,7 +64,7 @@ def _scene_for(task: dict[str, Any]) -> tuple[Any, Any]:
         import numpy as np
 
         from planner.runs.pipeline import colony_obstacles
-        from planner.scene.model import scene_from_dict
+        from planner.scene.validate import scene_from_dict
 
         # The parent planned the route; the worker needs only the obstacles and the portals.
         scene = scene_from_dict(task["scene"], source=task["scene"].get("name", "scene"))
