@@ -70,7 +70,7 @@ def test_solve_help_lists_the_colony_and_map_flags():
 def test_the_viewer_imports_trimesh_only_to_draw():
     """``antlink serve`` answers before a browser connects; trimesh (~0.5 s, it pulls in scipy)
     is first needed by the first drawing of a scene, so importing the app must not load it."""
-    code = ("import sys, viewer.app, viewer.session, viewer.draw.redraw, viewer.edit.view; "
+    code = ("import sys, viewer.app, viewer.session, viewer.draw.obstacles, viewer.edit.view; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('trimesh', 'scipy')))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)

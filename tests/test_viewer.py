@@ -17,7 +17,8 @@ from planner.colony.params import COLONY_PARAMS
 from tests.support.viewer_fixtures import connect, wait_for
 from viewer.app import host_warning, start_server
 from viewer.draw.camera import camera_preset
-from viewer.draw.drawing import LAYERS, dash_segments, pheromone_points, polyline_segments
+from viewer.draw.layers import LAYERS
+from viewer.draw.primitives import dash_segments, pheromone_points, polyline_segments
 from viewer.panels import control_value, grid_from_gui
 from viewer.stats import stats_markdown
 

@@ -296,12 +296,12 @@ def test_race_two_colonies_one_plot(tab):
     browser.set_value(s.panels.race, False)
     wait_for(lambda: s.run.params_b is None)
     settled(s)
-    assert len(s.drawing.nodes["ants_b"].points) == 0 and not s.panels.lane.visible
+    assert "ants_b" not in s.drawing.nodes and not s.panels.lane.visible  # lane B went
 
 
 def test_pheromone_bars_in_3d(tab):
     """Issue 9 (pheromone you can read): a bar per candidate point, height ~ pheromone."""
-    from viewer.draw.drawing import pheromone_points
+    from viewer.draw.primitives import pheromone_points
 
     browser, s, _ = tab
     step_colony(browser, s, 3)

@@ -19,7 +19,7 @@ from planner.colony.params import COLONY_PARAMS, Param
 from planner.runs.lessons import LESSONS
 from viewer import downloads, stats
 from viewer.draw import colors
-from viewer.draw.drawing import LAYERS
+from viewer.draw.layers import LAYERS
 from viewer.edit.panel import EditPanel
 
 GRID_OPTIONS: tuple[str, ...] = ("paper", "5", "11", "21", "41", "101")

@@ -17,7 +17,6 @@ import numpy as np
 from planner.colony.colony import ColonySnapshot
 from planner.runs.pipeline import grid_yardstick
 from planner.runs.run import Phase, RunState
-from viewer.draw.corridors import draw_corridors
 from viewer.pacing import PLOT_HZ
 from viewer.stats import inspector_markdown
 
@@ -54,7 +53,7 @@ def draw_frame(s: Session) -> None:
             else:
                 s.drawing.clear_colony()
                 s.heat = (math.nan, math.nan)
-            draw_corridors(s.drawing, state)
+            s.drawing.set_corridors(state)
             s.drawn_colony = colony_key
     s.dirty = s.walk is not None
     s.draw_count += 1

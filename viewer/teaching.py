@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from planner.runs.lessons import load_lesson
 from viewer import handlers as h
-from viewer.draw.drawing import DEFAULT_HIDDEN
+from viewer.draw.layers import DEFAULT_HIDDEN
 
 if TYPE_CHECKING:
     from viewer.session import Session

@@ -8,24 +8,27 @@ pale, and the leader (the winner at the end) is drawn thick in gold. So a class 
 paper's corridor (#0) lose to one around an obstacle on the other side.
 
 Nodes are made once per scene (K at most the declared maximum) and afterwards only assigned,
-like every other layer (viewer/draw/drawing.py).
+like every other layer (viewer/draw/drawing.py); the :class:`CorridorsView` is owned by the
+Drawing.
 """
 
 from __future__ import annotations
 
 import math
-import weakref
 from typing import Any
 
 import numpy as np
 
 from planner.colony.params import PARAMS_BY_NAME
 from viewer.draw import colors
-from viewer.draw.drawing import ROOT, Drawing
+from viewer.draw.layers import Visibility, node_name
+from viewer.draw.nodes import NodeGroup
 from viewer.draw.primitives import dash_segments, lift, polyline_segments
 
 LAYER = "corridors"
-MAX_K = int(PARAMS_BY_NAME["corridors"].hi)
+_K_HI = PARAMS_BY_NAME["corridors"].hi
+assert _K_HI is not None  # K is declared with a range: its top is how many nodes are made
+MAX_K = int(_K_HI)
 WINNER: colors.Rgb = (240, 180, 0)
 PALETTE: tuple[colors.Rgb, ...] = (
     (30, 90, 230), (200, 40, 160), (0, 150, 140), (150, 90, 30), (110, 60, 200),
@@ -82,28 +85,44 @@ def corridor_label(k: int, snap: Any, alive: bool, leader: bool, done: bool) -> 
 
 
 class CorridorsView:
-    """The corridors layer of one :class:`~viewer.draw.drawing.Drawing` (same worker thread)."""
+    """The corridors layer of a drawing: ``corridors/0 ..`` (the K best paths and their
+    labels) and ``corridors/winner`` under ``/antlink`` of ``api``, made at the first K > 1
+    iteration of a scene."""
 
-    def __init__(self, drawing: Drawing) -> None:
-        self.d = drawing
+    def __init__(self, api: Any, visibility: Visibility) -> None:
+        self.visibility = visibility
+        self.group = NodeGroup(api, visibility)
+        self.unit = 1.0
+        self.wall = 0.0
+
+    def build(self, unit: float, wall: float) -> None:
+        """A new scene (its nodes already removed with the whole tree)."""
+        self.group.forget()
+        self.unit, self.wall = unit, wall
 
     def _made(self) -> bool:
-        # build_scene starts a new nodes dict (and removes every node under ROOT)
-        return f"{LAYER}/winner" in self.d.nodes
+        return f"{LAYER}/winner" in self.group
 
     def _ensure(self) -> None:
-        d = self.d
         if self._made():
             return
-        u = d.unit
+        group, u = self.group, self.unit
         for k in range(MAX_K):
-            d._segments(LAYER, f"{LAYER}/{k}", np.zeros((0, 2, 2)),
-                        PALETTE[k % len(PALETTE)], 1.25 * u, 2.5)
-            d._add(LAYER, f"{LAYER}/{k}/label", d.api.add_label(
-                f"{ROOT}/{LAYER}/{k}/label", "", position=(0.0, 0.0, 0.0),
+            group.segments(LAYER, f"{LAYER}/{k}", np.zeros((0, 2, 2)),
+                           PALETTE[k % len(PALETTE)], 1.25 * u, 2.5)
+            group.add(LAYER, f"{LAYER}/{k}/label", group.api.add_label(
+                node_name(f"{LAYER}/{k}/label"), "", position=(0.0, 0.0, 0.0),
                 anchor="bottom-center", font_screen_scale=0.8))
-            d.nodes[f"{LAYER}/{k}/label"].visible = False
-        d._segments(LAYER, f"{LAYER}/winner", np.zeros((0, 2, 2)), WINNER, 1.3 * u, 6.0)
+            group[f"{LAYER}/{k}/label"].visible = False
+        group.segments(LAYER, f"{LAYER}/winner", np.zeros((0, 2, 2)), WINNER, 1.3 * u, 6.0)
+
+    def update(self, state: Any) -> None:
+        """Draw ``state.corridors`` (a run with K > 1), or clear the layer."""
+        search = getattr(state, "corridors", None)
+        if search is None or state.route is None:
+            self.clear()
+        else:
+            self.show(search, state.route.start, state.route.target)
 
     def clear(self) -> None:
         """No corridors (K = 1, a new route, or no path)."""
@@ -111,21 +130,21 @@ class CorridorsView:
             return  # never drawn in this scene: nothing to clear
         for k in range(MAX_K):
             self._hide(k)
-        self.d.set_segments(f"{LAYER}/winner", np.zeros((0, 2, 2)), WINNER, 1.3 * self.d.unit)
+        self.group.set_segments(f"{LAYER}/winner", np.zeros((0, 2, 2)), WINNER, 1.3 * self.unit)
 
     def _hide(self, k: int) -> None:
-        d = self.d
+        group = self.group
         key = f"{LAYER}/{k}"
-        if len(d.nodes[key].points):
-            d.set_segments(key, np.zeros((0, 2, 2)), PALETTE[k % len(PALETTE)], 1.25 * d.unit)
-        d.nodes[f"{key}/label"].visible = False
+        if len(group[key].points):
+            group.set_segments(key, np.zeros((0, 2, 2)), PALETTE[k % len(PALETTE)],
+                               1.25 * self.unit)
+        group[f"{key}/label"].visible = False
 
     def show(self, search: Any, start: Any, target: Any) -> None:
         """Draw a :class:`~planner.colony.corridor_search.CorridorSnapshot`."""
         self._ensure()
-        d = self.d
-        u = d.unit
-        shown = d.visible.get(LAYER, True)
+        group, u = self.group, self.unit
+        shown = self.visibility.layers.get(LAYER, True)
         for k in range(MAX_K):
             if k >= len(search.corridors):
                 self._hide(k)
@@ -144,36 +163,15 @@ class CorridorsView:
                 segs = dash_segments(segs, 2.0 * u, 1.5 * u)
                 rgb = _pale(rgb)
             # lifted apart by rank so overlapping corridors do not z-fight
-            d.set_segments(f"{LAYER}/{k}", segs, rgb, (1.25 + 0.01 * k) * u)
-            label = d.nodes[f"{LAYER}/{k}/label"]
+            group.set_segments(f"{LAYER}/{k}", segs, rgb, (1.25 + 0.01 * k) * u)
+            label = group[f"{LAYER}/{k}/label"]
             label.text = corridor_label(k, snap, alive, k == search.leader, search.done)
             label.position = tuple(float(v) for v in lift(
-                label_anchor(path, k, len(search.corridors)), d.wall + 1.5 * u))
+                label_anchor(path, k, len(search.corridors)), self.wall + 1.5 * u))
             label.visible = shown
         best = search.snapshots[search.leader]
         winner = polyline_segments(best.best_path) if best is not None else np.zeros((0, 2, 2))
-        d.set_segments(f"{LAYER}/winner", winner, WINNER, 1.3 * u)
-
-
-_VIEWS: weakref.WeakKeyDictionary[Drawing, CorridorsView] = weakref.WeakKeyDictionary()
-
-
-def view_for(drawing: Drawing) -> CorridorsView:
-    """The corridors layer of ``drawing`` (made on first use)."""
-    view = _VIEWS.get(drawing)
-    if view is None:
-        view = _VIEWS[drawing] = CorridorsView(drawing)
-    return view
-
-
-def draw_corridors(drawing: Drawing, state: Any) -> None:
-    """Draw ``state.corridors`` (a run with K > 1), or clear the layer."""
-    search = getattr(state, "corridors", None)
-    view = view_for(drawing)
-    if search is None or state.route is None:
-        view.clear()
-    else:
-        view.show(search, state.route.start, state.route.target)
+        group.set_segments(f"{LAYER}/winner", winner, WINNER, 1.3 * u)
 
 
 def status_suffix(state: Any) -> str:
