@@ -149,12 +149,12 @@ class CorridorsView:
             if k >= len(search.corridors):
                 self._hide(k)
                 continue
-            c = search.corridors[k]
+            corridor = search.corridors[k]
             snap = search.snapshots[k]
             if snap is not None:
                 path = np.asarray(snap.best_path)
             else:
-                mids = np.asarray(c.portals).mean(axis=1).reshape(-1, 2)
+                mids = np.asarray(corridor.portals).mean(axis=1).reshape(-1, 2)
                 path = np.vstack([start, mids, target])
             segs = polyline_segments(path)
             alive = search.alive[k]

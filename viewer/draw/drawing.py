@@ -193,12 +193,12 @@ class Drawing:
         # Start and target: a gizmo held on the ground plane, with a ball and a label.
         limits = ((xmin, xmax), (ymin, ymax), (0.0, 0.0))
         for key, pos, rgb in (("S", scene.start, colors.START), ("T", scene.target, colors.TARGET)):
-            g = api.add_transform_controls(
+            gizmo = api.add_transform_controls(
                 node_name(key), scale=0.09 * extent,
                 position=(float(pos[0]), float(pos[1]), 0.0),
                 active_axes=(True, True, False), disable_rotations=True,
                 translation_limits=limits, depth_test=False)
-            self.gizmos[key] = static.keep(None, key, g)
+            self.gizmos[key] = static.keep(None, key, gizmo)
             static.keep(None, f"{key}/ball", api.add_icosphere(
                 node_name(f"{key}/ball"), radius=2.6 * u, color=rgb, position=(0.0, 0.0, 2.6 * u)))
             static.keep(None, f"{key}/label", api.add_label(
@@ -251,9 +251,9 @@ class Drawing:
         if revealed is not None:
             self.set_revealed(revealed)
         u, static = self.unit, self.static
-        g = route.graph
-        pts = np.asarray(g.points, dtype=np.float64).reshape(-1, 2)
-        edges = np.asarray(g.edges, dtype=np.int64).reshape(-1, 2)
+        graph = route.graph
+        pts = np.asarray(graph.points, dtype=np.float64).reshape(-1, 2)
+        edges = np.asarray(graph.edges, dtype=np.int64).reshape(-1, 2)
         static.set_segments("graph", pts[edges] if len(edges) else np.zeros((0, 2, 2)),
                             colors.GRAPH_EDGE, 0.5 * u)
         corridor = route.corridor.path if route.corridor is not None else None
@@ -274,8 +274,7 @@ class Drawing:
         tours under the colony).
         """
         u, static = self.unit, self.static
-        g = route.graph
-        pts = np.asarray(g.points, dtype=np.float64).reshape(-1, 2)
+        pts = np.asarray(route.graph.points, dtype=np.float64).reshape(-1, 2)
         cols = np.broadcast_to(np.asarray(colors.DIJKSTRA_N, np.uint8), (len(pts), 3)).copy()
         tree = np.zeros((0, 2, 2))
         self.settled = set() if step is None else {int(i) for i in step.order}

@@ -112,33 +112,33 @@ class Labels:
         self.dist_placed = False
         for i in range(n):
             key = f"dist/{i}"
-            h = group.handles.get(key)
-            if h is None:
-                h = group.api.add_label(node_name(key), "", anchor="top-center",
+            label = group.handles.get(key)
+            if label is None:
+                label = group.api.add_label(node_name(key), "", anchor="top-center",
                                         font_screen_scale=0.7, visible=False)
-            elif h.text:
-                h.text = ""
-            if h.visible:
-                h.visible = False
-            group.keep("dijkstra", key, h)
-            self.dist_labels.append(h)
+            elif label.text:
+                label.text = ""
+            if label.visible:
+                label.visible = False
+            group.keep("dijkstra", key, label)
+            self.dist_labels.append(label)
 
     def show_distances(self, step: Any | None, settled: Set[int], finished: bool) -> None:
         """Tentative distances on the nodes: "∞" unreached, "✓ d" settled, "▶ d" current."""
         show = not finished and step is not None and self.visibility.layers["dijkstra"]
         if show and not self.dist_placed:
-            for h, p in zip(self.dist_labels, self.dist_points):
-                h.position = tuple(lift(p, self.z))
+            for label, p in zip(self.dist_labels, self.dist_points):
+                label.position = tuple(lift(p, self.z))
             self.dist_placed = True
-        for i, h in enumerate(self.dist_labels):
+        for i, label in enumerate(self.dist_labels):
             if not show or step is None:
-                if h.visible:
-                    h.visible = False
+                if label.visible:
+                    label.visible = False
                 continue
             dist = float(step.dist[i])
             mark = "▶ " if i == step.settled else ("✓ " if i in settled else "")
             text = f"{mark}{dist:.1f}" if math.isfinite(dist) else "∞"
-            if h.text != text:
-                h.text = text
-            if not h.visible:
-                h.visible = True
+            if label.text != text:
+                label.text = text
+            if not label.visible:
+                label.visible = True
