@@ -113,7 +113,7 @@ def select(s, i: int, j: int | None = None) -> None:
 
 
 LINKS = "/antlink/links"
-"""The link lines' node (viewer.draw.drawing: ROOT + "/links")."""
+"""The link lines' node (viewer.draw.layers.node_name("links"))."""
 
 
 def one_edit(s, browser, kind: str, rng: np.random.Generator) -> dict | None:
