@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from planner.freespace.graph import link_name
 from viewer.draw.layers import MAX_AUTO_LABELS, Visibility, node_name
 from viewer.draw.nodes import NodeGroup
 from viewer.draw.primitives import lift
@@ -80,16 +81,16 @@ class Labels:
         same[:n] = (before[:n] == mids[:n]).all(axis=1)
         shown = self.shown
         for k in np.flatnonzero(~same).tolist():
-            key, pos = f"labels/V{k + 1}", tuple(lift(mids[k], self.z))
+            key, pos = f"labels/{link_name(k)}", tuple(lift(mids[k], self.z))
             if key in group:
                 group[key].position = pos
             else:
                 group.keep("labels", key, group.api.add_label(
-                    node_name(key), f"V{k + 1}", position=pos, anchor="bottom-center",
+                    node_name(key), link_name(k), position=pos, anchor="bottom-center",
                     font_screen_scale=0.75, visible=shown))
-        k = len(mids) + 1
-        while f"labels/V{k}" in group:
-            group.remove(f"labels/V{k}")
+        k = len(mids)
+        while f"labels/{link_name(k)}" in group:
+            group.remove(f"labels/{link_name(k)}")
             k += 1
         self.points = mids
 
