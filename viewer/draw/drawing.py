@@ -96,14 +96,18 @@ class Drawing:
     @property
     def layer_keys(self) -> dict[str, list[str]]:
         """Layer -> the keys of its nodes."""
-        return {layer: [k for group in self._groups() for k in group.keys_in(layer)]
-                for layer in LAYERS}
+        out: dict[str, list[str]] = {layer: [] for layer in LAYERS}
+        for group in self._groups():
+            for key, layer in group.layer_of.items():
+                if layer is not None:
+                    out[layer].append(key)
+        return out
 
     @property
     def layers(self) -> dict[str, list[Any]]:
         """Layer -> the handles of its nodes (``layers["obstacles"]``: the meshes in order)."""
-        return {layer: [group[k] for group in self._groups() for k in group.keys_in(layer)]
-                for layer in LAYERS}
+        nodes = self.nodes
+        return {layer: [nodes[k] for k in keys] for layer, keys in self.layer_keys.items()}
 
     @property
     def dist_labels(self) -> list[Any]:
