@@ -27,7 +27,8 @@ from planner.freespace.linkmemo import LinkMemo
 from planner.freespace.links import automatic_links
 from planner.freespace.rings import ring_points
 from planner.geometry import frozen
-from planner.scene.model import Scene, SceneError
+from planner.scene.errors import SceneError
+from planner.scene.model import Scene
 
 
 @dataclass(frozen=True)
