@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 import shapely
 
-from planner.colony.colony import DIST_REG, H_MIN, OBSTACLE_REG, TAU_MIN_REL, grid_lambdas
+from planner.colony.constants import DIST_REG, H_MIN, OBSTACLE_REG, TAU_MIN_REL
+from planner.colony.graph import grid_lambdas
 from planner.colony.params import ColonyParams
 
 

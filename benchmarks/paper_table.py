@@ -280,9 +280,9 @@ ABLATIONS = [
 
 
 def ablate(seeds: int) -> list[str]:
-    """Refine's implementation constants, one change at a time (planner.colony.colony module
-    constants)."""
-    import planner.colony.colony as aco
+    """Refine's implementation constants, one change at a time (planner.colony.constants,
+    which the colony reads as attributes)."""
+    import planner.colony.constants as aco
 
     routes = {n: _route(n) for n in ("forest", "maze", "touching")}
     lines = ["| change | " + " | ".join(routes) + " |", "|---|" + "---|" * len(routes)]

@@ -382,5 +382,6 @@ def test_obstacle_distances_vectorised() -> None:
     pts = PORTALS[:, 0][:, None] + (PORTALS[:, 1] - PORTALS[:, 0])[:, None] * np.linspace(
         0, 1, 11)[None, :, None]
     expect = [[union.distance(shapely.Point(*p)) for p in row] for row in pts]
-    np.testing.assert_allclose(c._dob, expect, atol=1e-12)
-    assert c._dob[0, 0] == 0.0
+    dob = c.state.layers.obstacle_distance
+    np.testing.assert_allclose(dob, expect, atol=1e-12)
+    assert dob[0, 0] == 0.0

@@ -8,6 +8,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.colony.colony import Colony, tour_stagnation
+from planner.colony.graph import edge_ids, grid_lambdas, layer_distances, layer_points
+from planner.colony.local_search import (
+    descend,
+    descend_lists,
+    distance_lists,
+    local_search,
+    segment_shift,
+    segment_shift_lists,
+)
 from planner.colony.params import ColonyParams
 from tests.test_aco import OBSTACLES, PORTALS, S, T
 
@@ -159,19 +168,26 @@ def test_paper_dynamics_ignore_beta_once_stagnated() -> None:
     assert all(float(c.step().iter_best_history[-1]) == stuck for _ in range(5))
 
 
-def _tour_length(c: Colony, idx: np.ndarray) -> float:
-    return float(sum(c._D[k, idx[k], idx[k + 1]] for k in range(len(idx) - 1)))
+def _distances(start, target, portals: np.ndarray, grid: int | str) -> np.ndarray:
+    """The distances ``D (n + 1, G, G)`` of a colony's layered graph on ``grid``."""
+    rows = np.tile(grid_lambdas(grid), (len(portals), 1))
+    return layer_distances(layer_points(np.asarray(start, float), np.asarray(target, float),
+                                        np.asarray(portals, float), rows))
+
+
+def _tour_length(D: np.ndarray, idx: np.ndarray) -> float:
+    return float(sum(D[k, idx[k], idx[k + 1]] for k in range(len(idx) - 1)))
 
 
 def test_segment_shift_is_the_best_shift_of_any_run() -> None:
     """The vectorised scoring of every run l..r against a brute force over all runs."""
-    c = Colony(S, T, PORTALS, OBSTACLES, ColonyParams())
-    n, G = c._n, c._G
+    D = _distances(S, T, PORTALS, ColonyParams().grid)
+    n, G = len(PORTALS), D.shape[1]
     rng = np.random.default_rng(7)
     for trial in range(25):
         idx = np.zeros(n + 2, dtype=np.intp)
         idx[1:-1] = rng.integers(0, G, n) if trial % 3 else rng.integers(0, 2, n) * (G - 1)
-        base = _tour_length(c, idx)
+        base = _tour_length(D, idx)
         best = 0.0
         for d in (1, -1):
             for lo in range(1, n + 1):
@@ -179,31 +195,31 @@ def test_segment_shift_is_the_best_shift_of_any_run() -> None:
                     j = idx.copy()
                     j[lo : hi + 1] += d
                     if j[1:-1].min() >= 0 and j[1:-1].max() < G:
-                        best = max(best, base - _tour_length(c, j))
+                        best = max(best, base - _tour_length(D, j))
         moved = idx.copy()
-        assert c._segment_shift(moved) == (best > 0.0)
-        assert base - _tour_length(c, moved) == pytest.approx(best, abs=1e-9)
+        assert segment_shift(D, moved) == (best > 0.0)
+        assert base - _tour_length(D, moved) == pytest.approx(best, abs=1e-9)
 
 
 def test_local_search_result_is_a_local_optimum() -> None:
-    c = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(grid="paper"))
-    n, G = c._n, c._G
+    D = _distances(S, T, PORTALS, "paper")
+    n, G = len(PORTALS), D.shape[1]
     rng = np.random.default_rng(3)
     for _ in range(10):
         idx = np.zeros(n + 2, dtype=np.intp)
         idx[1:-1] = rng.integers(0, G, n)
-        edges = c._edge_ids_of(idx)
-        start = float(c._Dflat.take(edges).sum())
-        out, length = c._local_search(edges, start)
+        edges = edge_ids(idx, G)
+        start = float(D.reshape(-1).take(edges).sum())
+        out, length = local_search(D, edges, start)
         assert length <= start
-        assert length == pytest.approx(float(c._Dflat.take(out).sum()))
+        assert length == pytest.approx(float(D.reshape(-1).take(out).sum()))
         best = np.zeros(n + 2, dtype=np.intp)
         best[1:-1] = out[:-1] % G
         for k in range(1, n + 1):  # no single point move shortens it
             for j in range(G):
                 t = best.copy()
                 t[k] = j
-                assert _tour_length(c, t) >= length - 1e-9
+                assert _tour_length(D, t) >= length - 1e-9
 
 
 @pytest.mark.parametrize("n, grid", [(1, 5), (2, 11), (6, "paper"), (13, 11), (30, 4)])
@@ -215,18 +231,19 @@ def test_list_descent_makes_the_numpy_descents_moves(n: int, grid: int | str) ->
     ys = rng.uniform(-20.0, 20.0, n) if n != 13 else np.zeros(n)  # 13: a symmetric corridor
     portals = np.array([[(10.0 * (k + 1), y - 15.0), (10.0 * (k + 1), y + 15.0)]
                         for k, y in enumerate(ys)])
-    c = Colony((0.0, 0.0), (10.0 * (n + 1), 3.0), portals, (), ColonyParams(grid=grid))
-    G = c._G
+    D = _distances((0.0, 0.0), (10.0 * (n + 1), 3.0), portals, grid)
+    G = D.shape[1]
+    lists = distance_lists(D)
     for trial in range(30):
         idx = np.zeros(n + 2, dtype=np.intp)
         idx[1:-1] = rng.integers(0, G, n) if trial % 3 else rng.integers(0, 2, n) * (G - 1)
         ref = idx.copy()
-        c._descend(ref)
+        descend(D, ref)
         pts = idx.tolist()
-        c._descend_py(pts)
+        descend_lists(lists, pts)
         assert pts == ref.tolist()
         shifted_ref, shifted = idx.copy(), idx.tolist()
-        assert c._segment_shift(shifted_ref) == c._segment_shift_py(shifted)
+        assert segment_shift(D, shifted_ref) == segment_shift_lists(lists[0], shifted)
         assert shifted == shifted_ref.tolist()
 
 
@@ -234,8 +251,9 @@ def test_mmas_lower_limit_holds() -> None:
     c = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(iterations=60))
     for _ in range(60):
         snap = c.step()
-        assert snap.pheromone.min() >= c._tau_min * (1 - 1e-12)
-        assert c._tau_min <= c._tau_max
+        trail = c.state.trail
+        assert snap.pheromone.min() >= trail.tau_min * (1 - 1e-12)
+        assert trail.tau_min <= trail.tau_max
     off = Colony(S, T, PORTALS, OBSTACLES, ColonyParams(iterations=60, mmas="off")).run()
     assert off.pheromone.min() < snap.pheromone.min()  # the paper's dynamics let trails die
 
@@ -245,7 +263,6 @@ def test_mmas_lower_limit_holds() -> None:
 def test_colony_reaches_the_grid_optimum_on_random_corridors(n: int, G: int, seed: int) -> None:
     """Random corridors (no obstacles): the default colony, m 10 and Nc 100, ends at the exact
     grid optimum, and never below it (the yardstick is computed outside the colony)."""
-    from planner.colony.colony import grid_lambdas
     from planner.search.grid_optimum import grid_optimum
 
     rng = np.random.default_rng(seed)
@@ -263,7 +280,8 @@ def test_colony_reaches_the_grid_optimum_on_random_corridors(n: int, G: int, see
 def test_a_colony_too_large_for_memory_is_refused_in_one_line(capsys):
     """--grid 1001 on forest (31 links) asked for 3.3 GB; it is bad input now (exit 2)."""
     from planner.cli.main import main
-    from planner.colony.colony import MAX_EDGES, ColonyTooLarge, check_colony_size
+    from planner.colony.constants import MAX_EDGES
+    from planner.colony.graph import ColonyTooLarge, check_colony_size
 
     check_colony_size(6, 1001)  # the paper route at the largest grid still runs (7 M edges)
     with pytest.raises(ColonyTooLarge, match="use --grid 500 or less"):

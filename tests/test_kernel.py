@@ -1,5 +1,5 @@
 """The compiled iteration loop (planner/colony/_kernel.c) against the numpy reference
-(planner/colony/colony.py).
+(the phases of planner/colony/colony.py).
 
 Both kernels must give the same run, bit for bit: the same tours, lengths, pheromone, best,
 histories and restarts, whatever the variant, parameters, grid, colony size or route length,
@@ -14,27 +14,27 @@ from functools import cache
 import numpy as np
 import pytest
 
-from planner.colony import colony as aco
+from planner.colony import kernel as bridge
 from planner.colony.colony import Colony
 from planner.colony.params import ColonyParams
 from planner.runs.problem import problem_for
 from planner.scene.model import list_scenes
 from planner.search.route import plan_route
 
-needs_c = pytest.mark.skipif(aco._compiled is None and not os.environ.get("CI"),
+needs_c = pytest.mark.skipif(bridge.compiled is None and not os.environ.get("CI"),
                              reason="planner.colony._kernel is not built")
 
 
 def test_the_compiled_kernel_is_built_in_ci() -> None:
     """CI installs with a C compiler: a silent fall-back to numpy must not pass there."""
     if os.environ.get("CI"):
-        assert aco._compiled is not None
-        assert aco.default_kernel() == "c"
+        assert bridge.compiled is not None
+        assert bridge.default_kernel() == "c"
 
 
 def test_environment_forces_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("ANTLINK_KERNEL", "numpy")
-    assert aco.default_kernel() == "numpy"
+    assert bridge.default_kernel() == "numpy"
 
 
 def test_unknown_kernel_is_refused() -> None:
@@ -148,7 +148,7 @@ def test_structural_change_restarts_both_the_same() -> None:
 
 def test_degenerate_routes_run_on_either_kernel() -> None:
     """No links (S and T in one cell) and S == T are handled before any kernel."""
-    for kernel in aco.KERNELS if aco._compiled is not None else ("numpy",):
+    for kernel in bridge.KERNELS if bridge.compiled is not None else ("numpy",):
         c = Colony([0, 0], [3, 4], np.zeros((0, 2, 2)), (), ColonyParams(iterations=5),
                    kernel=kernel)
         assert c.run().best_length == 5.0
