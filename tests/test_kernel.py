@@ -37,6 +37,50 @@ def test_environment_forces_the_reference(monkeypatch: pytest.MonkeyPatch) -> No
     assert bridge.default_kernel() == "numpy"
 
 
+@needs_c
+def test_the_compiled_layout_is_the_bridges() -> None:
+    """The C side's named fields (its LAYOUT, made from _kernel.c's tables) are the bridge's:
+    a field added on one side only fails here (and at import of planner.colony.kernel)."""
+    assert bridge.compiled is not None
+    assert bridge.compiled.LAYOUT == bridge.LAYOUT
+    assert set(bridge.LAYOUT) == {"f64", "i64", "buffers"}
+    for names in (bridge.F64.names, bridge.I64.names, [b for b, _ in bridge.BUFFERS]):
+        assert len(set(names)) == len(names)
+
+
+def test_a_state_field_missing_or_extra_is_refused() -> None:
+    values = dict.fromkeys(bridge.F64.names, 1.0)
+    assert bridge.F64.unpack(bridge.F64.pack(values)) == values
+    with pytest.raises(ValueError, match="alpha"):
+        bridge.F64.pack({k: v for k, v in values.items() if k != "alpha"})
+    with pytest.raises(ValueError, match="extra"):
+        bridge.F64.pack({**values, "extra": 0.0})
+
+
+@needs_c
+def test_the_compiled_loop_refuses_arguments_off_its_layout() -> None:
+    """Wrong lengths of the state arrays, a missing buffer or a wrong item size: an error,
+    never a read past an array."""
+    assert bridge.compiled is not None
+    capsule = np.random.default_rng(0).bit_generator.capsule
+    f64 = np.zeros(len(bridge.F64.names))
+    i64 = np.zeros(len(bridge.I64.names), dtype=np.int64)
+    buffers = {name: np.zeros(4, dtype=np.float64 if size == 8 else np.int8)
+               for name, size in bridge.BUFFERS}
+    with pytest.raises(ValueError, match="disagree"):
+        bridge.compiled.run_iterations(capsule, buffers, f64[:-1], i64)
+    with pytest.raises(ValueError, match="disagree"):
+        bridge.compiled.run_iterations(capsule, buffers, f64, np.zeros(len(i64) + 1, np.int64))
+    with pytest.raises(ValueError, match="disagree"):
+        bridge.compiled.run_iterations(capsule, {k: v for k, v in buffers.items()
+                                                 if k != "tau"}, f64, i64)
+    with pytest.raises(KeyError, match="tau"):
+        bridge.compiled.run_iterations(capsule, {("x" if k == "tau" else k): v
+                                                 for k, v in buffers.items()}, f64, i64)
+    with pytest.raises(ValueError, match="new_best"):
+        bridge.compiled.run_iterations(capsule, {**buffers, "new_best": np.zeros(4)}, f64, i64)
+
+
 def test_unknown_kernel_is_refused() -> None:
     with pytest.raises(ValueError, match="kernel 'fortran'"):
         Colony([0, 0], [1, 1], np.zeros((0, 2, 2)), (), ColonyParams(), kernel="fortran")

@@ -1,9 +1,10 @@
-/* The colony's compiled iteration loop (planner/colony/colony.py, Colony._iterate and its phases).
+/* The colony's compiled iteration loop (planner/colony/colony.py, Colony.iterate and its phases).
  *
  * It runs whole iterations of the layered-graph colony: construct (every ant's walk by the
  * roulette table), evaluate, local search (ours), pheromone (formulas 14-15 with the MMAS
  * limits, or 6-7 for classic), stagnation (measure, restart). It does exactly the float
- * operations of the numpy reference in aco.py, in the same order (sequential and numpy-style
+ * operations of the numpy reference (construct.py, local_search.py, pheromone.py,
+ * stagnation.py under planner/colony/), in the same order (sequential and numpy-style
  * pairwise sums, the same searchsorted semantics, first minimum / maximum), so a run is the
  * same with either; tests/test_kernel.py compares them. Compile without FMA contraction.
  *
@@ -103,7 +104,7 @@ typedef struct {
     i64 *jpt;         /* m scratch: the point of each ant on the previous layer */
 } K;
 
-/* the point-move descent with segment shifts on layer points idx (n+2), as _descend_py */
+/* the segment shift on layer points idx (n+2), as local_search.segment_shift_lists */
 static int segment_shift(K *k, i64 *idx)
 {
     const i64 n = k->n, G = k->G, G2 = G * G;
@@ -146,6 +147,7 @@ static int segment_shift(K *k, i64 *idx)
 #undef DD
 }
 
+/* the point-move descent with segment shifts, as local_search.descend_lists */
 static void descend(K *k, i64 *idx, i64 max_sweeps)
 {
     const i64 n = k->n, G = k->G, G2 = G * G;
@@ -236,8 +238,8 @@ static i64 lookup(K *k, i64 r, double q)
 }
 
 /* one construct phase (formulas 4 / 10 / 12): every ant's walk into E, from the uniforms of
-   this iteration (u0: the roulette, u1: greedy if <= q0), as aco.py's _fill_queries and
-   _construct compute them */
+   this iteration (u0: the roulette, u1: greedy if <= q0), as construct.py's
+   Ants._fill_queries and Ants.construct compute them */
 static void construct(K *k, double q0)
 {
     const i64 n = k->n, G = k->G, m = k->m, G2 = G * G;
@@ -264,52 +266,140 @@ static void construct(K *k, double q0)
     for (i64 a = 0; a < m; a++) k->E[n * m + a] = n * G2 + jp[a] * G;  /* to T (point 0) */
 }
 
+/* ------------------------------------------------------------------ the named layouts
+   The bridge (planner/colony/kernel.py) passes two scalar arrays and a dict of buffers, each
+   field named. The tables below are the C side's one copy of those names; the module
+   exports them as LAYOUT, which kernel.py compares with its own at import (and
+   tests/test_kernel.py checks), so a field added on one side only fails loudly. */
+
+/* float64 state: inputs, and (marked *) written back */
+#define F64_FIELDS(X) \
+    X(ALPHA, "alpha") X(RHO, "rho") X(TAU0, "tau0") X(Q, "q") X(DELTA, "delta") \
+    X(GLOBAL_FLOOR, "global_floor") X(LS_WINDOW, "ls_window") X(H_LOG, "h_log") \
+    X(H_MAX, "h_max") X(RESTART_STAGNATION, "restart_stagnation") X(P_DEC, "p_dec") \
+    X(AVG1, "avg1") X(TAU_FLOOR, "tau_floor") \
+    /* * */ X(BEST_LENGTH, "best_length") X(RB_LENGTH, "rb_length") X(TAU_MAX, "tau_max") \
+    X(DEP_MAX, "dep_max") X(TAU_MIN, "tau_min") X(Q0_LAST, "q0_last")
+
+/* int64 state: inputs, and (marked *) written back */
+#define I64_FIELDS(X) \
+    X(N, "n") X(G, "G") X(M, "m") X(IT_FROM, "it_from") X(IT_TO, "it_to") \
+    X(ITERATIONS, "iterations") X(IMPROVED, "improved") X(MMAS, "mmas") \
+    X(RESTART, "restart") X(LOCAL_SEARCH, "local_search") X(GLOBAL_MODE, "global_mode") \
+    X(INITIAL_ANT, "initial_ant") X(RESTART_PATIENCE, "restart_patience") \
+    X(RESTART_IDLE, "restart_idle") X(LS_MAX_SWEEPS, "ls_max_sweeps") X(REFINE, "refine") \
+    X(REFINE_PATIENCE, "refine_patience") X(LAST_REFINE, "last_refine") \
+    /* * */ X(BEST_ITERATION, "best_iteration") X(RB_ITERATION, "rb_iteration") \
+    X(LAST_RESTART, "last_restart") X(RESTARTS, "restarts") \
+    X(NEXT_ITERATION, "next_iteration") X(ITER_BEST, "iter_best") \
+    X(ITER_WORST, "iter_worst") X(REFINE_DUE, "refine_due")
+
+/* the buffers: name and item size (8: float64 or int64, 1: int8) */
+#define BUFFER_FIELDS(X) \
+    X(TAU, "tau", 8) X(H, "H", 8) X(W, "W", 8) X(TABLE, "table", 8) X(D, "D", 8) \
+    X(DRAWS, "draws", 8) X(E, "E", 8) X(LENGTHS, "lengths", 8) X(CNT, "cnt", 8) \
+    X(KEEP, "keep", 8) X(CLOGC, "clogc", 8) X(CLOG, "clog", 8) X(MID, "mid", 8) \
+    X(BEST_IDX, "best_idx", 8) X(RB_EDGES, "rb_edges", 8) X(OUT_ITER_BEST, "iter_best", 8) \
+    X(OUT_STAG, "stag", 8) X(OUT_BEST_ROWS, "best_rows", 8) X(OUT_NEW_BEST, "new_best", 1) \
+    X(OUT_RESTARTED, "restarted", 1) X(LS_IDX, "ls_idx", 8) X(LS_C, "ls_c", 8) \
+    X(LS_PRE, "ls_pre", 8) X(LS_CUR, "ls_cur", 8) X(LS_SH, "ls_sh", 8) X(STAMP, "stamp", 8)
+
+#define AS_F(id, name) F_##id,
+#define AS_I(id, name) I_##id,
+#define AS_B(id, name, size) B_##id,
+enum { F64_FIELDS(AS_F) F_COUNT };
+enum { I64_FIELDS(AS_I) I_COUNT };
+enum { BUFFER_FIELDS(AS_B) B_COUNT };
+#define NAME2(id, name) name,
+#define NAME3(id, name, size) name,
+#define SIZE3(id, name, size) size,
+static const char *const f64_names[F_COUNT] = { F64_FIELDS(NAME2) };
+static const char *const i64_names[I_COUNT] = { I64_FIELDS(NAME2) };
+static const char *const buffer_names[B_COUNT] = { BUFFER_FIELDS(NAME3) };
+static const Py_ssize_t buffer_sizes[B_COUNT] = { BUFFER_FIELDS(SIZE3) };
+
+/* a writable C-contiguous buffer with items of `size` bytes, or an exception */
+static int get_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t size, const char *what)
+{
+    if (PyObject_GetBuffer(obj, view, PyBUF_WRITABLE | PyBUF_ND) < 0) return -1;
+    if (!PyBuffer_IsContiguous(view, 'C') || view->itemsize != size) {
+        PyErr_Format(PyExc_ValueError, "%s: a C-contiguous writable buffer of %zd-byte items "
+                     "is wanted", what, size);
+        PyBuffer_Release(view);
+        view->obj = NULL;
+        return -1;
+    }
+    return 0;
+}
+
 static PyObject *run_iterations(PyObject *self, PyObject *args)
 {
     (void)self;
-    enum { NB = 28 };
-    Py_buffer b[NB];
-    i64 n, G, m, it_from, it_to;
-    PyObject *capsule;
+    Py_buffer b[B_COUNT], fb, ib_;
+    PyObject *capsule, *buffers, *f64obj, *i64obj;
     PyObject *ret = NULL;
+    i64 *seledges = NULL, *jpt = NULL;
+    int8_t *okbuf = NULL;
     memset(b, 0, sizeof(b));
-    /* see planner/colony/colony.py, Colony._run_compiled, for the order of the buffers */
-    if (!PyArg_ParseTuple(args, "LLLLLO"
-                          "w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*w*",
-                          &n, &G, &m, &it_from, &it_to, &capsule,
-                          &b[0], &b[1], &b[2], &b[3], &b[4], &b[5], &b[6], &b[7], &b[8], &b[9],
-                          &b[10], &b[11], &b[12], &b[13], &b[14], &b[15], &b[16], &b[17], &b[18],
-                          &b[19], &b[20], &b[21], &b[22], &b[23], &b[24], &b[25], &b[26], &b[27]))
+    memset(&fb, 0, sizeof(fb));
+    memset(&ib_, 0, sizeof(ib_));
+    /* run_iterations(capsule, buffers, f64, i64): see planner/colony/kernel.py */
+    if (!PyArg_ParseTuple(args, "OO!OO", &capsule, &PyDict_Type, &buffers, &f64obj, &i64obj))
         return NULL;
+    if (get_buffer(f64obj, &fb, 8, "f64 state") < 0 || get_buffer(i64obj, &ib_, 8, "i64 state") < 0)
+        goto done;
+    if (fb.len != F_COUNT * 8 || ib_.len != I_COUNT * 8) {
+        PyErr_Format(PyExc_ValueError, "state arrays of %zd and %zd values: the layout has %d "
+                     "and %d (planner/colony/kernel.py and _kernel.c disagree)",
+                     fb.len / 8, ib_.len / 8, (int)F_COUNT, (int)I_COUNT);
+        goto done;
+    }
+    if (PyDict_Size(buffers) != B_COUNT) {
+        PyErr_Format(PyExc_ValueError, "%zd buffers: the layout has %d (planner/colony/kernel.py "
+                     "and _kernel.c disagree)", PyDict_Size(buffers), (int)B_COUNT);
+        goto done;
+    }
+    for (int i = 0; i < B_COUNT; i++) {
+        PyObject *obj = PyDict_GetItemString(buffers, buffer_names[i]);  /* borrowed */
+        if (obj == NULL) {
+            PyErr_Format(PyExc_KeyError, "buffer '%s' is missing", buffer_names[i]);
+            goto done;
+        }
+        if (get_buffer(obj, &b[i], buffer_sizes[i], buffer_names[i]) < 0) goto done;
+    }
     /* the generator's capsule (BitGenerator.capsule): numpy's documented C access */
     bitgen_t *bg = PyCapsule_GetPointer(capsule, "BitGenerator");
-    if (bg == NULL) {
-        for (int i = 0; i < NB; i++) PyBuffer_Release(&b[i]);
-        return NULL;
-    }
+    if (bg == NULL) goto done;
+    double *ds = fb.buf;
+    i64 *is = ib_.buf;
+    const i64 n = is[I_N], G = is[I_G], m = is[I_M], it_from = is[I_IT_FROM], it_to = is[I_IT_TO];
     K k;
     k.n = n; k.G = G; k.m = m;
-    k.tau = b[0].buf; k.H = b[1].buf; k.W = b[2].buf; k.table = b[3].buf; k.D = b[4].buf;
-    k.draws = b[5].buf; k.E = b[6].buf; k.lengths = b[7].buf; k.cnt = b[8].buf;
-    k.keep = b[9].buf; k.clogc = b[10].buf; k.clog_buf = b[11].buf; k.mid = b[12].buf;
-    k.best_idx = b[13].buf; k.rb_edges = b[14].buf; k.out_iter_best = b[15].buf;
-    k.out_stag = b[16].buf; k.out_best_idx = b[17].buf; k.out_new_best = b[18].buf;
-    k.out_restart = b[19].buf; k.ls_idx = b[20].buf; k.ls_c = b[21].buf; k.ls_pre = b[22].buf;
-    k.ls_cur = b[23].buf; k.ls_sh = b[24].buf; k.stamp = b[27].buf;
-    /* b[25]: float64 state, b[26]: int64 state (layout: Colony._run_compiled) */
-    double *ds = b[25].buf;
-    i64 *is = b[26].buf;
-    const double alpha = ds[0], rho = ds[1], tau0 = ds[2], q = ds[3], delta = ds[4];
-    const double global_floor = ds[5], ls_window = ds[6], h_log = ds[7], h_max = ds[8];
-    const double restart_stag = ds[9], p_dec = ds[10], avg1 = ds[11];
-    double best_length = ds[12], rb_length = ds[13], tau_max = ds[14], dep_max = ds[15];
-    double tau_min = ds[16];
-    const i64 Nc = is[0], improved = is[1], mmas = is[2], restart_on = is[3], ls_on = is[4];
-    const i64 mode = is[5];  /* 0 floor, 1 classic, 2 paper */
-    const i64 initial_ant = is[6], restart_patience = is[7], restart_idle = is[8];
-    const i64 ls_max_sweeps = is[9], refine_on = is[10], refine_patience = is[11];
-    i64 best_iteration = is[12], rb_iteration = is[13], last_restart = is[14];
-    i64 restarts = is[15], last_refine = is[16];
+    k.tau = b[B_TAU].buf; k.H = b[B_H].buf; k.W = b[B_W].buf; k.table = b[B_TABLE].buf;
+    k.D = b[B_D].buf; k.draws = b[B_DRAWS].buf; k.E = b[B_E].buf; k.lengths = b[B_LENGTHS].buf;
+    k.cnt = b[B_CNT].buf; k.keep = b[B_KEEP].buf; k.clogc = b[B_CLOGC].buf;
+    k.clog_buf = b[B_CLOG].buf; k.mid = b[B_MID].buf; k.best_idx = b[B_BEST_IDX].buf;
+    k.rb_edges = b[B_RB_EDGES].buf; k.out_iter_best = b[B_OUT_ITER_BEST].buf;
+    k.out_stag = b[B_OUT_STAG].buf; k.out_best_idx = b[B_OUT_BEST_ROWS].buf;
+    k.out_new_best = b[B_OUT_NEW_BEST].buf; k.out_restart = b[B_OUT_RESTARTED].buf;
+    k.ls_idx = b[B_LS_IDX].buf; k.ls_c = b[B_LS_C].buf; k.ls_pre = b[B_LS_PRE].buf;
+    k.ls_cur = b[B_LS_CUR].buf; k.ls_sh = b[B_LS_SH].buf; k.stamp = b[B_STAMP].buf;
+    const double alpha = ds[F_ALPHA], rho = ds[F_RHO], tau0 = ds[F_TAU0], q = ds[F_Q];
+    const double delta = ds[F_DELTA], global_floor = ds[F_GLOBAL_FLOOR];
+    const double ls_window = ds[F_LS_WINDOW], h_log = ds[F_H_LOG], h_max = ds[F_H_MAX];
+    const double restart_stag = ds[F_RESTART_STAGNATION], p_dec = ds[F_P_DEC], avg1 = ds[F_AVG1];
+    const double tau_floor = ds[F_TAU_FLOOR];  /* TAU_MIN_REL * tau0 */
+    double best_length = ds[F_BEST_LENGTH], rb_length = ds[F_RB_LENGTH];
+    double tau_max = ds[F_TAU_MAX], dep_max = ds[F_DEP_MAX], tau_min = ds[F_TAU_MIN];
+    const i64 Nc = is[I_ITERATIONS], improved = is[I_IMPROVED], mmas = is[I_MMAS];
+    const i64 restart_on = is[I_RESTART], ls_on = is[I_LOCAL_SEARCH];
+    const i64 mode = is[I_GLOBAL_MODE];  /* 0 floor, 1 classic, 2 paper */
+    const i64 initial_ant = is[I_INITIAL_ANT], restart_patience = is[I_RESTART_PATIENCE];
+    const i64 restart_idle = is[I_RESTART_IDLE], ls_max_sweeps = is[I_LS_MAX_SWEEPS];
+    const i64 refine_on = is[I_REFINE], refine_patience = is[I_REFINE_PATIENCE];
+    const i64 last_refine = is[I_LAST_REFINE];
+    i64 best_iteration = is[I_BEST_ITERATION], rb_iteration = is[I_RB_ITERATION];
+    i64 last_restart = is[I_LAST_RESTART], restarts = is[I_RESTARTS];
     i64 ib = 0, iw = 0, stop_refine = 0, it = it_from;
     double q0_last = 0.0;
     k.alpha = alpha;
@@ -318,9 +408,9 @@ static PyObject *run_iterations(PyObject *self, PyObject *args)
     const i64 G2 = G * G, NE = (n + 1) * G2, nG = n * G;
     (void)nG;
     i64 *sel = k.ls_idx;  /* reuse: n+2 ints; the selected tour's edges go into rb-style array */
-    i64 *seledges = malloc(sizeof(i64) * (size_t)(n + 1));
-    i64 *jpt = malloc(sizeof(i64) * (size_t)(m > 0 ? m : 1));
-    int8_t *okbuf = malloc((size_t)(n > 0 ? n : 1));
+    seledges = malloc(sizeof(i64) * (size_t)(n + 1));
+    jpt = malloc(sizeof(i64) * (size_t)(m > 0 ? m : 1));
+    okbuf = malloc((size_t)(n > 0 ? n : 1));
     if (!seledges || !jpt || !okbuf) {
         PyErr_NoMemory();
         goto done;
@@ -404,7 +494,7 @@ static PyObject *run_iterations(PyObject *self, PyObject *args)
             if (mmas) {
                 if (deposit > dep_max) dep_max = deposit;
                 tau_max = tau0 > dep_max ? tau0 : dep_max;
-                /* _mmas_ratio(_q0_next(it)) */
+                /* pheromone.mmas_ratio(q0_next(it)) */
                 double q0n = delta * (double)(Nc - it - 1) / (double)Nc;
                 if (q0n < 0.0) q0n = 0.0;
                 double ratio;
@@ -420,7 +510,7 @@ static PyObject *run_iterations(PyObject *self, PyObject *args)
                 }
                 tau_min = tau_max * ratio;
             } else {
-                tau_min = ds[17];  /* TAU_MIN_REL * tau0 */
+                tau_min = tau_floor;
             }
         } else {
             /* classic: every ant deposits Q / L_k; bincount sums in (block, ant) order */
@@ -434,7 +524,7 @@ static PyObject *run_iterations(PyObject *self, PyObject *args)
                 }
             for (i64 e = 0; e < NE; e++) tau[e] *= 1.0 - rho;
             for (i64 e = 0; e < NE; e++) tau[e] += rho * dep[e];
-            tau_min = ds[17];
+            tau_min = tau_floor;
         }
         for (i64 e = 0; e < NE; e++) if (tau[e] < tau_min) tau[e] = tau_min;
         /* --- stagnation: measure, record, respond */
@@ -472,22 +562,29 @@ static PyObject *run_iterations(PyObject *self, PyObject *args)
             break;
         }
     }
-    ds[12] = best_length; ds[13] = rb_length; ds[14] = tau_max; ds[15] = dep_max;
-    ds[16] = tau_min;
-    is[12] = best_iteration; is[13] = rb_iteration; is[14] = last_restart; is[15] = restarts;
-    ret = Py_BuildValue("LLLdL", it, ib, iw, q0_last, stop_refine);
+    ds[F_BEST_LENGTH] = best_length; ds[F_RB_LENGTH] = rb_length; ds[F_TAU_MAX] = tau_max;
+    ds[F_DEP_MAX] = dep_max; ds[F_TAU_MIN] = tau_min; ds[F_Q0_LAST] = q0_last;
+    is[I_BEST_ITERATION] = best_iteration; is[I_RB_ITERATION] = rb_iteration;
+    is[I_LAST_RESTART] = last_restart; is[I_RESTARTS] = restarts;
+    is[I_NEXT_ITERATION] = it; is[I_ITER_BEST] = ib; is[I_ITER_WORST] = iw;
+    is[I_REFINE_DUE] = stop_refine;
+    Py_INCREF(Py_None);
+    ret = Py_None;
 done:
     free(seledges);
     free(jpt);
     free(okbuf);
-    for (int i = 0; i < NB; i++)
+    for (int i = 0; i < B_COUNT; i++)
         if (b[i].obj) PyBuffer_Release(&b[i]);
+    if (fb.obj) PyBuffer_Release(&fb);
+    if (ib_.obj) PyBuffer_Release(&ib_);
     return ret;
 }
 
 static PyMethodDef methods[] = {
     {"run_iterations", run_iterations, METH_VARARGS,
-     "Run colony iterations it_from .. it_to - 1 in place (see planner/kernel.py)."},
+     "run_iterations(capsule, buffers, f64, i64): colony iterations it_from .. it_to - 1 in "
+     "place; the fields are named by LAYOUT (see planner/colony/kernel.py)."},
     {NULL, NULL, 0, NULL},
 };
 
@@ -497,4 +594,32 @@ static struct PyModuleDef module = {
     -1, methods, NULL, NULL, NULL, NULL,
 };
 
-PyMODINIT_FUNC PyInit__kernel(void) { return PyModule_Create(&module); }
+/* a tuple of the names of a table (and, for the buffers, (name, item size) pairs) */
+static PyObject *names_tuple(const char *const *names, const Py_ssize_t *sizes, int count)
+{
+    PyObject *t = PyTuple_New(count);
+    if (t == NULL) return NULL;
+    for (int i = 0; i < count; i++) {
+        PyObject *v = sizes ? Py_BuildValue("(sn)", names[i], sizes[i])
+                            : PyUnicode_FromString(names[i]);
+        if (v == NULL) { Py_DECREF(t); return NULL; }
+        PyTuple_SET_ITEM(t, i, v);
+    }
+    return t;
+}
+
+PyMODINIT_FUNC PyInit__kernel(void)
+{
+    PyObject *mod = PyModule_Create(&module);
+    if (mod == NULL) return NULL;
+    PyObject *layout = Py_BuildValue("{s:N,s:N,s:N}",
+                                     "f64", names_tuple(f64_names, NULL, F_COUNT),
+                                     "i64", names_tuple(i64_names, NULL, I_COUNT),
+                                     "buffers", names_tuple(buffer_names, buffer_sizes, B_COUNT));
+    if (layout == NULL || PyModule_AddObject(mod, "LAYOUT", layout) < 0) {
+        Py_XDECREF(layout);
+        Py_DECREF(mod);
+        return NULL;
+    }
+    return mod;
+}
