@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from planner.colony.params import PARAMS_BY_NAME, _arg_type  # the declaration's own flag parser
+from planner.colony.params import PARAMS_BY_NAME, arg_type  # the declaration's own flag parser
 from planner.study.design import SWEPT_PARAMS, Study, StudyError
 
 __all__ = ["add_sweep_arguments", "add_engine_arguments", "run_sweep", "finish_study"]
@@ -72,7 +72,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
                              "flags override it")
     parser.add_argument("--seeds", type=_int_in(1, 1_000_000), default=None,
                         help="runs per scene and parameter set (default: 10)")
-    parser.add_argument("--seed", type=_arg_type(PARAMS_BY_NAME["seed"]), default=None,
+    parser.add_argument("--seed", type=arg_type(PARAMS_BY_NAME["seed"]), default=None,
                         help="root of the per-run seeds (numpy SeedSequence entropy; default 0)")
     parser.add_argument("--out", type=Path, default=Path("sweep-out"), metavar="DIR",
                         help="study directory: study.sqlite (resumable) and report/ "
@@ -95,7 +95,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
                                help=help_text)
         else:
             metavar = "N|paper" if p.kind == "grid" else name.upper()
-            group.add_argument(*flags, dest=name, nargs="+", type=_arg_type(p), default=None,
+            group.add_argument(*flags, dest=name, nargs="+", type=arg_type(p), default=None,
                                metavar=metavar, help=help_text)
 
 

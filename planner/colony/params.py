@@ -30,6 +30,7 @@ __all__ = [
     "validate_value",
     "validate_viewer_value",
     "add_colony_arguments",
+    "arg_type",
     "colony_params_from_args",
 ]
 
@@ -297,7 +298,7 @@ assert tuple(f.name for f in fields(ColonyParams)) == tuple(p.name for p in COLO
 assert all(f.default == PARAMS_BY_NAME[f.name].default for f in fields(ColonyParams))
 
 
-def _arg_type(param: Param) -> Callable[[str], Any]:
+def arg_type(param: Param) -> Callable[[str], Any]:
     """An argparse ``type=`` callable parsing and range-checking one parameter."""
 
     def parse(text: str) -> Any:
@@ -345,7 +346,7 @@ def add_colony_arguments(parser: argparse.ArgumentParser) -> None:
                                help=help_text)
         else:
             metavar = "N|paper" if p.kind == "grid" else p.name.upper()
-            group.add_argument(p.flag, dest=p.name, default=p.default, type=_arg_type(p),
+            group.add_argument(p.flag, dest=p.name, default=p.default, type=arg_type(p),
                                metavar=metavar, help=help_text)
 
 
