@@ -7,7 +7,9 @@
 ``--compare`` times only the paper run (m 40, Nc 500, both grids), alternating run by run
 between ``planner/colony/colony.py`` and another version of that file (e.g. ``git show
 REV:planner/colony/colony.py > /tmp/old_aco.py``), so both see the same load; it reports process and
-wall time of each.
+wall time of each. A version from before the colony's split (618b304 and older: one
+self-contained file) calls the compiled loop with its old positional arguments, so compare
+it with ``ANTLINK_KERNEL=numpy`` (the reference), or time both trees' ``--headline`` instead.
 
 Routes: the paper route (scenes/paper.json, 6 link lines) at m = 10, 40, 200, and synthetic
 zig-zag corridors crossing 5, 20 and 50 link lines at m = 40. An ant-step is one ant choosing

@@ -162,7 +162,8 @@ def test_every_shipped_scene_same_run(name: str, seed: int) -> None:
 @needs_c
 @pytest.mark.parametrize("n", [1, 2, 30, 60])
 def test_long_and_short_routes_same_run(n: int) -> None:
-    """Beyond 24 links the reference descends with numpy (_descend), below with lists."""
+    """Beyond 24 links the reference descends with numpy (local_search.descend), below with
+    lists."""
     ref, fast = both(zigzag(n), iterations=60, ants=20)
     assert_same(ref.run(), fast.run())
 
