@@ -1,4 +1,4 @@
-/* The colony's compiled iteration loop (planner/colony/colony.py, Colony.iterate and its phases).
+/* The colony's compiled iteration loop (planner/colony/colony.py, Colony._iterate and its phases).
  *
  * It runs whole iterations of the layered-graph colony: construct (every ant's walk by the
  * roulette table), evaluate, local search (ours), pheromone (formulas 14-15 with the MMAS

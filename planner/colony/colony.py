@@ -18,7 +18,7 @@ Array layout (documented contract, used by the viewer):
 * Internally a tour is its ``n + 1`` flat edge ids ``k G^2 + i G + j`` (an ``(n + 1, m)``
   array for the colony); lengths, local update and deposits all work on these ids.
 
-One iteration runs ACOTSP's phases in order (:meth:`Colony.iterate`, the numpy reference):
+One iteration runs ACOTSP's phases in order (``Colony._iterate``, the numpy reference):
 construct (every ant's walk, construct.py), local search (ours, on the iteration best,
 local_search.py), statistics (lengths, best so far), pheromone update (formulas 14-15, or 6-7
 for classic, with the MMAS limits of ours, pheromone.py), search control (stagnation measure,
@@ -254,7 +254,7 @@ class Colony:
         s = self._state
         if self._kernel == "numpy" or self._problem.n == 0:
             while s.iteration < until:
-                self.iterate()
+                self._iterate()
             return
         while s.iteration < until:
             p = self._params
@@ -264,7 +264,7 @@ class Colony:
             if run_compiled(s, p, self._kbuf, s.iteration + 1, until + 1):
                 self._refine(s.iteration)
 
-    def iterate(self) -> None:
+    def _iterate(self) -> None:
         """One iteration of the numpy reference, in ACOTSP's phases: construct, local search,
         statistics, pheromone update, search control (the compiled loop runs the same)."""
         s, p = self._state, self._params

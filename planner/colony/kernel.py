@@ -1,7 +1,7 @@
 """The kernels: which iteration loop a colony runs, and the bridge to the compiled one.
 
 Two kernels run the same iterations: the numpy reference (the phases of
-:meth:`planner.colony.colony.Colony.iterate`) and a compiled loop, planner/colony/_kernel.c,
+``planner.colony.colony.Colony._iterate``) and a compiled loop, planner/colony/_kernel.c,
 built at install and used when present (``kernel="c"``, the default; ``ANTLINK_KERNEL=numpy``
 forces the reference). The compiled loop does the same float operations in the same order and
 draws the same uniforms from the same generator, so the runs are identical bit for bit
