@@ -9,8 +9,8 @@ same number:
   ``sweep``'s scenes, :func:`planner.plan` and the viewer (``planner.runs.problem.problem_for``);
 * :func:`prepare` (free space + S/T -> :class:`~planner.search.route.Route`): ``solve``, ``plan``,
   ``sweep``;
-* :func:`grid_yardstick` (the best path the colony's lambda grid holds): ``solve``,
-  ``plan`` and every row of ``sweep``;
+* :func:`grid_yardstick` (the best path the colony's lambda grid holds, kept by the route):
+  ``solve``, ``plan``, every row of ``sweep`` and the viewer's stats;
 * :func:`run_colonies` (the colony on K corridors, K = 1 the paper's single colony):
   ``solve``, ``plan`` and ``sweep``'s workers;
 * :func:`solve` (all of it, as the ``antlink solve --json`` object): ``solve`` and ``plan``.
@@ -27,10 +27,10 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import numpy as np
 
-    from planner.colony.corridor_search import Corridor
     from planner.colony.params import ColonyParams, GridValue
     from planner.freespace.build import FreeSpace
     from planner.scene.model import Scene
+    from planner.search.corridors import Corridor
     from planner.search.grid_optimum import GridOptimum
     from planner.search.route import Route
 
@@ -101,7 +101,7 @@ def grid_yardstick(route: Route, grid: GridValue | np.ndarray) -> GridOptimum:
     """The shortest path whose points all lie on the colony's lambda grid (the best any
     colony on this grid can find; the colony never sees it). ``grid``: a grid value of the
     colony parameters (``11``, ``"paper"``) or the lambdas themselves (``(G,)`` or one row
-    per link).
+    per link). Computed and kept by the route (:meth:`~planner.search.route.Route.grid_optimum`).
 
     Raises:
         ValueError: for an unreachable route or a malformed grid.
@@ -109,12 +109,9 @@ def grid_yardstick(route: Route, grid: GridValue | np.ndarray) -> GridOptimum:
     import numpy as np
 
     from planner.colony.colony import grid_lambdas
-    from planner.search.grid_optimum import grid_optimum
 
-    if not route.reachable:
-        raise ValueError("no path from S to T: no grid optimum")
     lam = grid if isinstance(grid, np.ndarray) else grid_lambdas(grid)
-    return grid_optimum(route.start, route.target, route.portals, lam)
+    return route.grid_optimum(lam)
 
 
 def run_colonies(start: Sequence[float], target: Sequence[float],
@@ -124,12 +121,13 @@ def run_colonies(start: Sequence[float], target: Sequence[float],
     single colony, bit for bit): the ``"aco"`` object of ``antlink solve --json`` and one
     row per corridor (see :func:`planner.colony.corridor_search.run_corridors`).
 
-    ``corridors``: :class:`~planner.colony.corridor_search.Corridor` candidates, or plain portal
+    ``corridors``: :class:`~planner.search.corridors.Corridor` candidates, or plain portal
     arrays ``(n, 2, 2)`` (a sweep worker gets them as data from its parent).
     """
     import numpy as np
 
-    from planner.colony.corridor_search import Corridor, run_corridors
+    from planner.colony.corridor_search import run_corridors
+    from planner.search.corridors import Corridor
 
     cands = [c if isinstance(c, Corridor) else
              Corridor(rank, (), np.asarray(c, dtype=float).reshape(-1, 2, 2), float("nan"))
@@ -205,8 +203,8 @@ def _add_corridors(data: dict[str, Any], prepared: Prepared, params: ColonyParam
                    colony: bool) -> None:
     """``corridors`` (the K tried, planner/corridors), ``winner``, ``aco`` (the winner's
     colony; with K = 1 the paper's single colony) and ``optimum.best_corridor_length``."""
-    from planner.colony.corridor_search import candidate_corridors
-    from planner.search.optimum import corridor_optimum
+    from planner.search.corridors import candidate_corridors
+    from planner.search.funnel import corridor_optimum
 
     fs, route = prepared.free_space, prepared.route
     cands = candidate_corridors(fs, route, params.corridors)
