@@ -16,9 +16,10 @@ What the wing holds, bottom to top (each module imports only those above it in t
   layouts checked against the C side at import).
 * ``colony``: ``Colony`` (step / run / set_params; one iteration as ACOTSP's named phases),
   ``run_colony``.
-* ``corridor_search``: K corridors, one colony each, under one budget.
+* ``corridor_search``: K corridors (from planner.search.corridors), one colony each, under one
+  budget (successive halving).
 
 It may import the floors below it: ``planner.geometry``, ``planner.scene`` (errors),
-``planner.search`` (corridor_search: the grid optimum); never ``planner.runs`` or above, nor
+``planner.search`` (corridor_search: the candidate corridors); never ``planner.runs`` or above, nor
 ``viewer``. This file imports nothing (``antlink --help`` must not load numpy).
 """
