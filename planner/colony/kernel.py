@@ -135,7 +135,7 @@ def run_compiled(s: ColonyState, p: ColonyParams, kb: KernelBuffers, it_from: in
     uniforms drawn from the same generator in the same order, then the Python-side
     bookkeeping (histories, the best tour's points). Returns True if a refine is due."""
     assert compiled is not None  # the colony checked at construction
-    n, G, m = s.best.n, s.G, p.ants
+    n, G, m = s.ants.n, s.G, p.ants
     trail, ctl, best, rec, lay, ants = s.trail, s.control, s.best, s.records, s.layers, s.ants
     f64 = F64.pack({
         "alpha": p.alpha, "rho": p.rho, "tau0": p.tau0, "q": p.q, "delta": p.delta,
