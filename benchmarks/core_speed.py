@@ -47,7 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 def _scene_data(spec: str) -> dict:
     from make_scenes import make_big_forest, make_circle, make_forest, make_star, make_wavy
 
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     if spec in ("paper", "paper-auto"):
         data = load_scene("paper").to_dict()
@@ -77,7 +77,7 @@ def measure_one(spec: str, repeats: int) -> dict:
     """Measure one scene in this process (called in a child process)."""
     from planner.freespace.build import build_free_space
     from planner.freespace.frame import clear_cache as clear_local_scenes
-    from planner.scene.model import scene_from_dict
+    from planner.scene.validate import scene_from_dict
     from planner.search.route import plan_route
     from planner.search.visibility import clear_cache as clear_visibility_graphs
 

@@ -17,8 +17,8 @@ import pytest
 from planner.colony import kernel as bridge
 from planner.colony.colony import Colony
 from planner.colony.params import ColonyParams
+from planner.formats.load import list_scenes
 from planner.runs.problem import problem_for
-from planner.scene.model import list_scenes
 from planner.search.route import plan_route
 
 needs_c = pytest.mark.skipif(bridge.compiled is None and not os.environ.get("CI"),
@@ -208,7 +208,7 @@ def test_obstacle_distance_equals_shapely(make: str, seed: int) -> None:
     import shapely
 
     from planner.geometry import ObstacleDistance
-    from planner.scene.model import scene_from_dict
+    from planner.scene.validate import scene_from_dict
     from tests.support.big_scenes import grid_forest_scene, star_polygon_scene
 
     if make == "shipped":

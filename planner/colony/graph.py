@@ -18,7 +18,7 @@ import numpy as np
 from planner.colony import constants
 from planner.colony.params import ColonyParams
 from planner.geometry import obstacle_distance_for
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 
 __all__ = [
     "PAPER_GRID",
