@@ -1,5 +1,5 @@
 """The compiled iteration loop (planner/colony/_kernel.c) against the numpy reference
-(planner/colony/colony.py).
+(the phases of planner/colony/colony.py).
 
 Both kernels must give the same run, bit for bit: the same tours, lengths, pheromone, best,
 histories and restarts, whatever the variant, parameters, grid, colony size or route length,
@@ -14,27 +14,71 @@ from functools import cache
 import numpy as np
 import pytest
 
-from planner.colony import colony as aco
+from planner.colony import kernel as bridge
 from planner.colony.colony import Colony
 from planner.colony.params import ColonyParams
 from planner.formats.load import list_scenes
 from planner.runs.problem import problem_for
 from planner.search.route import plan_route
 
-needs_c = pytest.mark.skipif(aco._compiled is None and not os.environ.get("CI"),
+needs_c = pytest.mark.skipif(bridge.compiled is None and not os.environ.get("CI"),
                              reason="planner.colony._kernel is not built")
 
 
 def test_the_compiled_kernel_is_built_in_ci() -> None:
     """CI installs with a C compiler: a silent fall-back to numpy must not pass there."""
     if os.environ.get("CI"):
-        assert aco._compiled is not None
-        assert aco.default_kernel() == "c"
+        assert bridge.compiled is not None
+        assert bridge.default_kernel() == "c"
 
 
 def test_environment_forces_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("ANTLINK_KERNEL", "numpy")
-    assert aco.default_kernel() == "numpy"
+    assert bridge.default_kernel() == "numpy"
+
+
+@needs_c
+def test_the_compiled_layout_is_the_bridges() -> None:
+    """The C side's named fields (its LAYOUT, made from _kernel.c's tables) are the bridge's:
+    a field added on one side only fails here (and at import of planner.colony.kernel)."""
+    assert bridge.compiled is not None
+    assert bridge.compiled.LAYOUT == bridge.LAYOUT
+    assert set(bridge.LAYOUT) == {"f64", "i64", "buffers"}
+    for names in (bridge.F64.names, bridge.I64.names, [b for b, _ in bridge.BUFFERS]):
+        assert len(set(names)) == len(names)
+
+
+def test_a_state_field_missing_or_extra_is_refused() -> None:
+    values = dict.fromkeys(bridge.F64.names, 1.0)
+    assert bridge.F64.unpack(bridge.F64.pack(values)) == values
+    with pytest.raises(ValueError, match="alpha"):
+        bridge.F64.pack({k: v for k, v in values.items() if k != "alpha"})
+    with pytest.raises(ValueError, match="extra"):
+        bridge.F64.pack({**values, "extra": 0.0})
+
+
+@needs_c
+def test_the_compiled_loop_refuses_arguments_off_its_layout() -> None:
+    """Wrong lengths of the state arrays, a missing buffer or a wrong item size: an error,
+    never a read past an array."""
+    assert bridge.compiled is not None
+    capsule = np.random.default_rng(0).bit_generator.capsule
+    f64 = np.zeros(len(bridge.F64.names))
+    i64 = np.zeros(len(bridge.I64.names), dtype=np.int64)
+    buffers = {name: np.zeros(4, dtype=np.float64 if size == 8 else np.int8)
+               for name, size in bridge.BUFFERS}
+    with pytest.raises(ValueError, match="disagree"):
+        bridge.compiled.run_iterations(capsule, buffers, f64[:-1], i64)
+    with pytest.raises(ValueError, match="disagree"):
+        bridge.compiled.run_iterations(capsule, buffers, f64, np.zeros(len(i64) + 1, np.int64))
+    with pytest.raises(ValueError, match="disagree"):
+        bridge.compiled.run_iterations(capsule, {k: v for k, v in buffers.items()
+                                                 if k != "tau"}, f64, i64)
+    with pytest.raises(KeyError, match="tau"):
+        bridge.compiled.run_iterations(capsule, {("x" if k == "tau" else k): v
+                                                 for k, v in buffers.items()}, f64, i64)
+    with pytest.raises(ValueError, match="new_best"):
+        bridge.compiled.run_iterations(capsule, {**buffers, "new_best": np.zeros(4)}, f64, i64)
 
 
 def test_unknown_kernel_is_refused() -> None:
@@ -118,7 +162,8 @@ def test_every_shipped_scene_same_run(name: str, seed: int) -> None:
 @needs_c
 @pytest.mark.parametrize("n", [1, 2, 30, 60])
 def test_long_and_short_routes_same_run(n: int) -> None:
-    """Beyond 24 links the reference descends with numpy (_descend), below with lists."""
+    """Beyond 24 links the reference descends with numpy (local_search.descend), below with
+    lists."""
     ref, fast = both(zigzag(n), iterations=60, ants=20)
     assert_same(ref.run(), fast.run())
 
@@ -148,7 +193,7 @@ def test_structural_change_restarts_both_the_same() -> None:
 
 def test_degenerate_routes_run_on_either_kernel() -> None:
     """No links (S and T in one cell) and S == T are handled before any kernel."""
-    for kernel in aco.KERNELS if aco._compiled is not None else ("numpy",):
+    for kernel in bridge.KERNELS if bridge.compiled is not None else ("numpy",):
         c = Colony([0, 0], [3, 4], np.zeros((0, 2, 2)), (), ColonyParams(iterations=5),
                    kernel=kernel)
         assert c.run().best_length == 5.0
