@@ -44,7 +44,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aco_loop_baseline import run_loop_colony  # noqa: E402
 
-from planner.colony.colony import Colony, default_kernel, run_colony  # noqa: E402
+from planner.colony.colony import Colony, run_colony  # noqa: E402
+from planner.colony.kernel import default_kernel
 from planner.colony.params import ColonyParams  # noqa: E402
 
 PAPER_DYNAMICS = {"restart": "off", "mmas": "off", "local_search": "off"}

@@ -40,7 +40,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner.colony.colony import grid_lambdas, run_colony  # noqa: E402
+from planner.colony.colony import run_colony
+from planner.colony.graph import grid_lambdas  # noqa: E402
 from planner.colony.params import ColonyParams  # noqa: E402
 
 PAPER_LENGTH = 173.8837

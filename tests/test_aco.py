@@ -11,15 +11,11 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from planner.colony.colony import (
-    PAPER_GRID,
-    Colony,
-    ColonySnapshot,
-    grid_lambdas,
-    path_length,
-    run_colony,
-)
+from planner.colony.colony import Colony, run_colony
+from planner.colony.graph import PAPER_GRID, grid_lambdas
 from planner.colony.params import ColonyParams
+from planner.colony.snapshot import ColonySnapshot
+from planner.geometry import path_length
 
 # The paper route (paper-scene.md): links 8, 7, 6, 12, 13, 11 with their published ends A -> B.
 S = np.array([20.0, 180.0])

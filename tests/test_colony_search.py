@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.colony.colony import Colony, tour_stagnation
+from planner.colony.colony import Colony
 from planner.colony.graph import edge_ids, grid_lambdas, layer_distances, layer_points
 from planner.colony.local_search import (
     descend,
@@ -18,6 +18,7 @@ from planner.colony.local_search import (
     segment_shift_lists,
 )
 from planner.colony.params import ColonyParams
+from planner.colony.stagnation import tour_stagnation
 from tests.test_aco import OBSTACLES, PORTALS, S, T
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from planner.cli.main import main
-from planner.colony.colony import PAPER_GRID, grid_lambdas
+from planner.colony.graph import PAPER_GRID, grid_lambdas
 from planner.formats.load import list_scenes
 from planner.geometry import path_length
 from planner.search.grid_optimum import gap_decomposition, grid_optimum

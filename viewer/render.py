@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from planner.colony.colony import ColonySnapshot
+from planner.colony.snapshot import ColonySnapshot
 from planner.runs.pipeline import grid_yardstick
 from planner.runs.run import Phase, RunState
 from viewer.pacing import PLOT_HZ

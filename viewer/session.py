@@ -23,8 +23,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from planner.colony.colony import Colony, ColonySnapshot
+from planner.colony.colony import Colony
 from planner.colony.params import ColonyParams
+from planner.colony.snapshot import ColonySnapshot
 from planner.formats.userscenes import UserScenes
 from planner.freespace.graph import link_name
 from planner.runs.problem import Problem, problem_for, scene_names

@@ -44,10 +44,6 @@ import numpy as np
 
 from planner.colony import constants
 from planner.colony.graph import (
-    PAPER_GRID,
-    ColonyTooLarge,
-    check_colony_size,
-    grid_lambdas,
     tour_indices,
 )
 from planner.colony.kernel import KERNELS, KernelBuffers, compiled, default_kernel, run_compiled
@@ -55,24 +51,10 @@ from planner.colony.params import ColonyParams
 from planner.colony.pheromone import best_tour_every, update_classic, update_improved
 from planner.colony.refine import refine_grid
 from planner.colony.snapshot import ColonySnapshot, LastIteration, make_snapshot
-from planner.colony.stagnation import stagnated, tour_stagnation
+from planner.colony.stagnation import stagnated
 from planner.colony.state import ColonyState, Problem, layers_for, new_state
-from planner.geometry import path_length
 
-__all__ = [
-    "KERNELS",
-    "default_kernel",
-    "Colony",
-    "ColonySnapshot",
-    "ColonyTooLarge",
-    "check_colony_size",
-    "run_colony",
-    "colony_result",
-    "grid_lambdas",
-    "path_length",
-    "PAPER_GRID",
-    "tour_stagnation",
-]
+__all__ = ["Colony", "run_colony", "colony_result"]
 
 
 class Colony:

@@ -33,8 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from planner.colony.colony import Colony, ColonySnapshot, colony_result
+from planner.colony.colony import Colony, colony_result
 from planner.colony.params import ColonyParams
+from planner.colony.snapshot import ColonySnapshot
 from planner.search.corridors import Corridor
 
 __all__ = ["CorridorSnapshot", "CorridorSearch", "corridor_seeds", "pilot_iterations",

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.colony.colony import ColonySnapshot
+from planner.colony.snapshot import ColonySnapshot
 
 __all__ = ["Frame", "History", "incoming_pheromone", "DEFAULT_MAX_BYTES"]
 

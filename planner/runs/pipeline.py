@@ -123,7 +123,7 @@ def grid_yardstick(route: Route, grid: GridValue | np.ndarray) -> GridOptimum:
     """
     import numpy as np
 
-    from planner.colony.colony import grid_lambdas
+    from planner.colony.graph import grid_lambdas
 
     lam = grid if isinstance(grid, np.ndarray) else grid_lambdas(grid)
     return route.grid_optimum(lam)

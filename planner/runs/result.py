@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.colony.colony import ColonySnapshot
+from planner.colony.snapshot import ColonySnapshot
 from planner.runs.run import RunState
 from planner.scene.model import Scene
 

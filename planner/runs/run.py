@@ -32,9 +32,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.colony.colony import Colony, ColonySnapshot
+from planner.colony.colony import Colony
 from planner.colony.corridor_search import CorridorSearch, CorridorSnapshot
 from planner.colony.params import ColonyParams
+from planner.colony.snapshot import ColonySnapshot
 from planner.freespace.build import FreeSpace
 from planner.freespace.graph import MidpointGraph
 from planner.runs.history import History
