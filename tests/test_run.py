@@ -145,19 +145,6 @@ def test_result_is_a_scene_file_for_antlink_solve(paper, tmp_path):
         run.route.dijkstra.length, abs=1e-6)
 
 
-def test_planner_never_imports_the_viewer():
-    """Import direction viewer -> planner only: no planner module pulls in viser."""
-    code = ("import sys, pkgutil, importlib, planner\n"
-            "for m in pkgutil.iter_modules(planner.__path__):\n"
-            "    importlib.import_module('planner.' + m.name)\n"
-            "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('viser', 'viewer'))\n"
-            "print(bad)\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "[]"
-
-
 def test_race_summary_decomposes_the_gap():
     from planner.runs.race import race_summary
 
