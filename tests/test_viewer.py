@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from planner.colony.params import COLONY_PARAMS
-from tests.support.viewer_fixtures import connect, wait_for
+from tests.support.viewer_fixtures import barrier, connect, wait_for
 from viewer.app import host_warning, start_server
 from viewer.draw.camera import camera_preset
 from viewer.draw.drawing import LAYERS, dash_segments, pheromone_points, polyline_segments
@@ -51,7 +51,12 @@ def test_scene_nodes_and_controls_exist(tab):
     p = s.panels
     for name in ("play", "pause", "step", "reset", "speed", "unlimited", "animate", "scene",
                  "view", "export", "stats", "plot", "legends", "status", "reveal", "ends"):
-        assert getattr(p, name) is not None
+        handles = getattr(p, name)  # a control, or a list or dict of them
+        handles = list(handles.values() if isinstance(handles, dict) else
+                       handles if isinstance(handles, list) else [handles])
+        assert handles, name
+        for h in handles:  # created, and sent to this tab
+            assert browser.gui_sent(h), name
     assert set(p.params) == {q.name for q in COLONY_PARAMS}
     assert set(p.layers) == set(LAYERS)
     assert "paper" in p.scene.options and len(p.scene.options) >= 2
@@ -113,7 +118,7 @@ def test_play_pause_and_speed(tab):
     browser.click(s.panels.pause)
     wait_for(lambda: not s.playing)
     it = s.iteration
-    time.sleep(0.3)
+    barrier(browser, s)  # the worker went round again, paused: no step
     assert s.iteration == it
     assert s.speed == 100
 
@@ -218,10 +223,9 @@ def test_export_json_download(tab):
     browser.click(s.panels.export)
     start = wait_for(lambda: browser.of_type("FileTransferStartDownload"))[0]
     assert start["filename"] == "antlink-paper.json"
-    parts = wait_for(lambda: browser.of_type("FileTransferPart"))
-    assert parts
+    downloaded = json.loads(wait_for(lambda: browser.download(start)))
     data = s.export()
-    json.dumps(data)  # serialisable
+    assert downloaded == json.loads(json.dumps(data))  # the file is the export, serialised
     # A scene file (contract 2): the scene at top level, the run under "results".
     assert data["name"] == "paper" and data["start"] == [20.0, 180.0]
     res = data["results"]
@@ -265,7 +269,7 @@ def test_two_clients_have_independent_sessions(app):
         wait_for(lambda: s1.params.beta == 5.0)
         b1.drag("/antlink/S", [(20.0, 100.0)], owner=str(c1))
         wait_for(lambda: s1.endpoints["S"] == (20.0, 100.0))
-        time.sleep(0.2)
+        barrier(b2, s2)
         assert s2.params.beta != 5.0
         assert s2.endpoints["S"] == (20.0, 180.0)
         # A gizmo message aimed at another client's node does nothing to it.
@@ -307,11 +311,16 @@ def test_garbage_from_browser_does_not_crash(tab, app):
     browser.send("GuiUpdateMessage", uuid="no-such-uuid", updates={"value": 1})
     browser.send("TransformControlsUpdateMessage", name="/antlink/S", wxyz=(1.0, 0, 0, 0),
                  position=(float("nan"), 3.0, 0.0), owner=str(cid))
-    browser.ws.send(b"\x00\x01not msgpack")
-    time.sleep(0.5)
+    barrier(browser, s)
     assert s.params.ants == 40
     assert s.speed > 0
     assert s.endpoints["S"] == (20.0, 180.0)
+    assert s.alive and s.errors == 0
+    # Not msgpack: viser drops the connection, like a closed tab; the server stays up.
+    closed = app.closed_sessions
+    browser.ws.send(b"\x00\x01not msgpack")
+    wait_for(browser.closed.is_set)
+    wait_for(lambda: app.closed_sessions > closed)
     # The server still accepts new tabs.
     b2, s2, _ = connect(app)
     b2.close()
@@ -338,8 +347,9 @@ def test_shared_mode_one_session_for_all():
             wait_for(lambda: "Invalid target T" in b2.notifications())
             assert "Invalid target T" not in b1.notifications()
             b1.close()
-            time.sleep(0.2)
-            assert app.shared_session.alive
+            wait_for(lambda: len(app.server.get_clients()) == 1)  # the server saw it go
+            barrier(b2, s2)
+            assert app.shared_session.alive and not s2.playing
             b2.click(s2.panels.play)
             wait_for(lambda: s2.playing)
             b2.close()
@@ -354,11 +364,15 @@ def test_shared_mode_one_session_for_all():
 
 # ---------------------------------------------------------------- idle and threads
 def test_idle_session_sleeps(tab):
-    _, s, _ = tab
-    assert s.wait_idle()
+    browser, s, _ = tab
+    barrier(browser, s)
     draws = s.draw_count
+    barrier(browser, s)  # a request that changes nothing draws nothing
+    assert s.draw_count == draws
+    # Time is the subject here: a worker with nothing to do must not wake up by itself (a
+    # timer); only waiting can show that it does not.
     time.sleep(0.5)
-    assert s.draw_count == draws  # nothing to do: no redraws
+    assert s.draw_count == draws
     assert s._thread.is_alive()
 
 

@@ -113,6 +113,20 @@ class FakeBrowser:
         with self._lock:
             return any(m.get("name") == name for m in self.messages)
 
+    def gui_sent(self, handle: Any) -> bool:
+        """True once this browser was sent the GUI element of ``handle``."""
+        uuid = handle._impl.uuid  # the element's id as the client knows it (viser keeps it there)
+        with self._lock:
+            return any(m.get("uuid") == uuid and str(m.get("type", "")).startswith("Gui")
+                       for m in self.messages)
+
+    def download(self, start: dict[str, Any]) -> bytes | None:
+        """The file of a ``FileTransferStartDownload`` once all its parts are here, else None."""
+        parts = [m for m in self.of_type("FileTransferPart")
+                 if m.get("transfer_uuid") == start["transfer_uuid"]]
+        data = b"".join(m["content"] for m in sorted(parts, key=lambda m: m["part_index"]))
+        return data if len(data) == start["size_bytes"] else None
+
     def send_value(self, uuid: str, value: Any) -> None:
         """Change a GUI input by uuid."""
         self.send("GuiUpdateMessage", uuid=uuid, updates={"value": value})
@@ -166,6 +180,23 @@ def connect(app: Any, timeout: float = 15.0) -> tuple[FakeBrowser, Any, Any]:
     if hasattr(session, "wait_idle"):
         session.wait_idle(timeout)
     return browser, session, cid
+
+
+def barrier(browser: FakeBrowser, session: Any, timeout: float = 30.0) -> None:
+    """Return once the session has served everything ``browser`` sent before this call, and is
+    idle: for tests that check that *nothing* happened (a sleep passes while messages still
+    wait in the socket, viser's loop or the session's queue).
+
+    It clicks Export and waits for the download: viser reads one socket's messages in order
+    and hands their callbacks to its pool in that order; each callback only records a request,
+    and the worker serves a whole batch (in ``ORDER``, Export near the end) before the next.
+    So when the download arrives, every request sent before Export has been served. Export
+    changes nothing (no redraw, no state); its download is the answer to this browser only.
+    """
+    before = len(browser.of_type("FileTransferStartDownload"))
+    browser.click(session.panels.export)
+    wait_for(lambda: len(browser.of_type("FileTransferStartDownload")) > before, timeout)
+    assert session.wait_idle(timeout * WAIT_SCALE), "the session did not become idle"
 
 
 def send_upload(browser, handle, name: str, content: bytes, parts: int = 1,
