@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -31,7 +32,12 @@ SERVER = (
     "from viewer.app import start_server\n"
     "app = start_server('paper', port=0)\n"
     "print('PORT', app.port, flush=True)\n"
-    "while True: time.sleep(60)\n"
+    "closed = 0\n"
+    "while True:\n"  # tell the test each tab whose session has ended (and freed its memory)
+    "    time.sleep(0.05)\n"
+    "    if app.closed_sessions != closed:\n"
+    "        closed = app.closed_sessions\n"
+    "        print('CLOSED', closed, flush=True)\n"
 )
 
 
@@ -41,6 +47,11 @@ def _status(pid: int, key: str) -> int:
         if line.startswith(key + ":"):
             return int(line.split()[1]) * 1024
     raise KeyError(key)
+
+
+def _collect(stream, lines: list[str]) -> None:
+    for line in stream:
+        lines.append(line)
 
 
 @pytest.fixture
@@ -54,7 +65,9 @@ def server(tmp_path):
             line = proc.stdout.readline()
             assert line, "the server exited"
         port = int(line.split()[1])
-        yield proc, port, tmp_path / "server.err"
+        lines: list[str] = []  # what the server prints from now on (its CLOSED lines)
+        threading.Thread(target=_collect, args=(proc.stdout, lines), daemon=True).start()
+        yield proc, port, tmp_path / "server.err", lines
     finally:
         proc.kill()
         proc.wait(10)
@@ -70,12 +83,12 @@ def _open_forest(port: int) -> FakeBrowser:
 
 
 def test_one_hostile_tab_is_bounded_and_freed(server):
-    proc, port, err_path = server
+    proc, port, err_path, lines = server
     # Warm-up: the scenes' free spaces are built once per server and shared by every tab
     # (server memory, not a tab's): open forest once, then measure from there.
     warm = _open_forest(port)
     warm.close()
-    time.sleep(1.0)
+    wait_for(lambda: "CLOSED 1\n" in lines)  # its session has ended
     base = _status(proc.pid, "VmRSS")
     Path(f"/proc/{proc.pid}/clear_refs").write_text("5")  # reset the peak (VmHWM)
 
@@ -97,6 +110,7 @@ def test_one_hostile_tab_is_bounded_and_freed(server):
     b.send_value(b.gui_uuid("Race: A classic vs B improved"), True)  # two such colonies
     b.send("GuiUpdateMessage", uuid=b.gui_uuid("Play"), updates={"value": True})
     peak_rss = 0
+    # Time is the subject: the peak is sampled over 8 s of the hostile tab running.
     end = time.monotonic() + 8.0
     while time.monotonic() < end:
         peak_rss = max(peak_rss, _status(proc.pid, "VmRSS"))
