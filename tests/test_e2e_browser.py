@@ -8,7 +8,6 @@ generous. Skipped, with the reason, only when the browser binary is missing.
 from __future__ import annotations
 
 import re
-import time
 
 import numpy as np
 import pytest
@@ -61,15 +60,21 @@ def test_controls_are_present(browser_page):
 
 def test_page_loads_and_canvas_renders(browser_page):
     app, page = browser_page
-    assert page.title() is not None
+    assert page.title() == "Viser"  # viser's web client is what the server serves
     client = next(iter(app.server.get_clients().values()))
-    img = None
-    for _ in range(3):  # the first render can come before the scene has arrived
-        img = client.get_render(300, 480, transport_format="png", timeout=120)
-        rgb = np.asarray(img)[..., :3].reshape(-1, 3)
-        if len(np.unique(rgb // 16, axis=0)) > 20:
-            break
-        time.sleep(1)
+
+    def colours(img) -> int:
+        return len(np.unique(np.asarray(img)[..., :3].reshape(-1, 3) // 16, axis=0))
+
+    renders: list = []
+
+    def colourful():  # the first render can come before the scene has arrived
+        renders.append(client.get_render(300, 480, transport_format="png", timeout=120))
+        return colours(renders[-1]) > 20
+
+    wait_for(colourful, timeout=120, interval=1.0,
+             describe=lambda: f"{colours(renders[-1])} colours in the last render")
+    img = renders[-1]
     rgb = np.asarray(img)[..., :3].reshape(-1, 3).astype(int)
     assert rgb.std() > 10, "canvas looks blank"
     assert len(np.unique(rgb // 16, axis=0)) > 20, "canvas shows too few colours"
@@ -85,14 +90,8 @@ def test_play_advances_the_iteration_shown(browser_page):
     # keeps the main thread busy, the DOM click is what a user's click triggers anyway.
     page.get_by_role("button", name="Play").evaluate("b => b.click()")
     wait_for(lambda: session.playing, timeout=30)
-    deadline = time.monotonic() + 90
-    shown = 0
-    while time.monotonic() < deadline:
-        shown = _iteration_shown(page) or 0
-        if shown >= 3:
-            break
-        time.sleep(0.5)
-    assert shown >= 3, f"iteration shown stayed at {shown}"
+    wait_for(lambda: (_iteration_shown(page) or 0) >= 3, timeout=90, interval=0.5,
+             describe=lambda: f"the iteration shown is {_iteration_shown(page)}")
     page.get_by_role("button", name="Pause").evaluate("b => b.click()")
     wait_for(lambda: not session.playing, timeout=30)
     assert session.wait_idle(30)
@@ -102,14 +101,8 @@ def test_play_advances_the_iteration_shown(browser_page):
     js = ("() => Object.values(window.__viserTestpoints?.uplots ?? {}).map(p => "
           "[p.chart.scales.x.min, p.chart.scales.x.max, p.chart.data[0].length, "
           "p.chart.data[0][p.chart.data[0].length - 1]])")
-    charts = []
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        charts = page.evaluate(js)
-        if charts and charts[0][3] == it:
-            break
-        time.sleep(0.5)
-    assert charts, "no uPlot chart on the page"
+    charts = wait_for(lambda: (c := page.evaluate(js)) and c[0][3] == it and c, timeout=60,
+                      interval=0.5, describe=lambda: f"the page's charts: {page.evaluate(js)}")
     xmin, xmax, n, last = charts[0]
     assert (xmin, xmax) == (0, nc) and n == it and last == it, charts
 
@@ -136,7 +129,12 @@ def test_no_console_errors_from_the_scene(browser_page):
     session.request("scene", "paper")
     wait_for(lambda: session.scene.name == "paper", timeout=60)
     assert session.wait_idle(60)
-    time.sleep(2.0)  # let the browser apply what it was sent
+    # A barrier in the browser: it answers a render request after applying (and rendering)
+    # what it was sent before; the evaluate round trip delivers the console messages logged
+    # meanwhile.
+    client = next(iter(app.server.get_clients().values()))
+    client.get_render(300, 480, transport_format="png", timeout=120)
+    page.evaluate("() => 0")
     bad = [e for e in page.console_errors if "color buffer" in e]
     assert not bad, bad
 

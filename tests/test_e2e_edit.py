@@ -15,7 +15,15 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 
-from tests.support.chromium import CHROMIUM, MISSING, Tab, to_screen, viewer_tab
+from tests.support.chromium import (
+    CHROMIUM,
+    MISSING,
+    Tab,
+    next_frames,
+    to_screen,
+    viewer_tab,
+    wait_camera,
+)
 from tests.support.viewer_fixtures import wait_for
 
 pytestmark = [
@@ -39,14 +47,14 @@ def test_draw_a_polygon_by_clicks_in_chromium(tmp_path):
         page.get_by_role("tab", name="Edit").click(force=True, timeout=60_000)
         page.get_by_role("button", name="Draw obstacle").evaluate("b => b.click()")
         wait_for(lambda: s.editor.draft == [], timeout=60)
-        time.sleep(1.0)  # the camera the browser reports settles after the first frames
+        wait_camera(tab)
         box = page.locator("canvas").first.bounding_box()
         corners = [(90.0, 90.0), (110.0, 90.0), (110.0, 110.0), (90.0, 110.0)]
         for k, (x, y) in enumerate(corners):
             px, py = to_screen(client.camera, box, (x, y, 0.0))
             page.mouse.click(px, py)
             wait_for(lambda k=k: len(s.editor.draft or ()) > k, timeout=60)
-            time.sleep(0.6)  # not a double click
+            time.sleep(0.6)  # time is the subject: closer clicks are a double click
         drawn = np.array(s.editor.draft)
         np.testing.assert_allclose(drawn, corners, atol=3.0)  # where the user clicked
         px, py = to_screen(client.camera, box, (*drawn[0], 0.0))
@@ -68,7 +76,7 @@ def test_keys_in_chromium(tmp_path):
         page, s, client = tab.page, tab.session, tab.client
         ed = s.editor
         page.get_by_role("tab", name="Edit").click(force=True, timeout=60_000)
-        time.sleep(1.0)  # the camera the browser reports settles after the first frames
+        wait_camera(tab)
 
         def click(x: float, y: float) -> None:
             box = page.locator("canvas").first.bounding_box()
@@ -80,7 +88,7 @@ def test_keys_in_chromium(tmp_path):
             for k, (x, y) in enumerate(corners):
                 click(x, y)  # a canvas click also takes the focus off the button
                 wait_for(lambda k=k: len(ed.draft or ()) > k, timeout=60)
-                time.sleep(0.6)  # not a double click
+                time.sleep(0.6)  # time is the subject: closer clicks are a double click
             ready("Cancel drawing", "Close polygon")
 
         def ready(*labels: str) -> None:
@@ -90,7 +98,7 @@ def test_keys_in_chromium(tmp_path):
             for label in labels:
                 button = page.get_by_role("button", name=label, exact=True)
                 wait_for(button.is_enabled, timeout=60, interval=0.1)
-            time.sleep(0.3)  # the hotkeys are bound after the render that enabled the buttons
+            next_frames(page)  # the hotkeys are bound after the render that enabled the buttons
 
         def focused() -> str:
             return page.evaluate("() => document.activeElement.tagName")
@@ -130,7 +138,9 @@ def test_keys_in_chromium(tmp_path):
         for key in ("Delete", "Control+Z", "Escape"):
             page.keyboard.press(key)
         assert focused() == "INPUT"
-        time.sleep(1.0)
+        # A barrier: a value typed after the keys reaches the server after whatever they sent.
+        name.fill("after the keys")
+        wait_for(lambda: s.panels.edit.name.value == "after the keys", timeout=60)
         assert s.wait_idle(60)
         assert ed.selected == 0 and len(s.scene.obstacles) == 5 and ed.stack.depth == 1
         assert s.scene.radius == 0.0
@@ -158,7 +168,7 @@ def test_drag_an_obstacle_in_chromium(tmp_path):
         page.get_by_text("edit mode (click to select)").click()
         wait_for(lambda: s.editor.enabled, timeout=60)
         assert s.wait_idle(60)
-        time.sleep(1.0)  # the camera the browser reports settles after the first frames
+        wait_camera(tab)
         box = page.locator("canvas").first.bounding_box()
         poly = s.scene.obstacles[0]
         ring0 = np.asarray(poly.exterior.coords[:-1])
@@ -170,7 +180,8 @@ def test_drag_an_obstacle_in_chromium(tmp_path):
         page.mouse.down()
         for f in np.linspace(0.0, 1.0, 12)[1:]:
             page.mouse.move(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
-            time.sleep(0.08)
+            time.sleep(0.08)  # time is the subject: a drag is motion over frames (Chromium
+            # merges the pointer moves of one frame into one)
         page.mouse.up()
         wait_for(lambda: s.editor.edits >= 1, timeout=60)
         assert s.wait_idle(60)

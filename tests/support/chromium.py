@@ -86,6 +86,32 @@ def viewer_tab(scene: Any, width: int, height: int, timeout_ms: int = 60_000,
         app.stop()
 
 
+def wait_camera(tab: Tab, mode: str = "3D", timeout: float = 60) -> None:
+    """Wait until the camera the browser reports is the viewer's ``mode`` preset: the first
+    reports are the page's default camera, then the preset as its parts apply (to_screen
+    needs the camera the browser draws with)."""
+    from viewer.draw.camera import camera_preset
+
+    pos, look, fov, _, _ = camera_preset(tab.session.scene.bounds, mode)
+
+    def there() -> bool:
+        cam = tab.client.camera
+        return bool(np.allclose(cam.position, pos, atol=1e-3)
+                    and np.allclose(cam.look_at, look, atol=1e-3)
+                    and abs(cam.fov - fov) < 1e-4)
+
+    wait_for(there, timeout, interval=0.05,
+             describe=lambda: f"camera at {tab.client.camera.position}, "
+                              f"looking at {tab.client.camera.look_at}; preset {pos}, {look}")
+
+
+def next_frames(page: Any, frames: int = 2) -> None:
+    """Return after the page has drawn ``frames`` more animation frames: what the last render
+    committed has run its effects (a hotkey binds in one) by then."""
+    page.evaluate("n => new Promise(done => { const f = k => k ? requestAnimationFrame("
+                  "() => f(k - 1)) : done(); f(n); })", frames)
+
+
 def to_screen(camera: Any, box: dict, xyz: Any) -> tuple[float, float]:
     """Page pixel of a world point seen by the browser's camera (perspective, vertical fov),
     as the browser reports the camera to the server; ``box`` is the canvas' bounding box."""

@@ -29,9 +29,10 @@ import zstandard
 WAIT_SCALE = 3.0
 
 
-def wait_for(cond: Callable[[], Any], timeout: float = 30.0, interval: float = 0.01) -> Any:
+def wait_for(cond: Callable[[], Any], timeout: float = 30.0, interval: float = 0.01,
+             describe: Callable[[], Any] | None = None) -> Any:
     """Poll ``cond`` until it returns something truthy; raise AssertionError on timeout
-    (``timeout`` x WAIT_SCALE)."""
+    (``timeout`` x WAIT_SCALE), with what ``describe()`` says about the state then."""
     timeout *= WAIT_SCALE
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -39,7 +40,8 @@ def wait_for(cond: Callable[[], Any], timeout: float = 30.0, interval: float = 0
         if value:
             return value
         time.sleep(interval)
-    raise AssertionError(f"timed out after {timeout} s waiting for {cond}")
+    state = "" if describe is None else f": {describe()}"
+    raise AssertionError(f"timed out after {timeout} s waiting for {cond}{state}")
 
 
 class FakeBrowser:
