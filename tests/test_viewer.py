@@ -163,6 +163,7 @@ def test_gizmo_move_to_valid_place_replans(tab, app):
     wait_for(lambda: s.route is not old_route and s.route.start == (20.0, 100.0))
     assert s.route.dijkstra.length != pytest.approx(old_route.dijkstra.length)
     assert s.phase == "colony" and s.snapshot is None  # colony restarted
+    barrier(browser, s)  # a refusal would be here by now
     assert not browser.notifications()
 
 

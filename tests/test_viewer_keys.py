@@ -14,7 +14,7 @@ import logging
 import pytest
 
 from planner.scene.model import load_scene
-from tests.support.viewer_fixtures import connect, wait_for
+from tests.support.viewer_fixtures import barrier, connect, wait_for
 from tests.test_viewer_edit import SQUARE, draw, ground_click, n_obstacles, select, settle
 from viewer.edit.keys import SHORTCUTS
 
@@ -141,7 +141,7 @@ def test_triggers_in_the_wrong_state_change_nothing(tab, caplog):
         wait_for(lambda: s.editor.draft == [])
         browser.click(s.panels.edit.cancel)
         wait_for(lambda: s.editor.draft is None)
-        settle(s)
+        barrier(browser, s)  # a refusal would be here by now
         assert browser.notifications().count("Not possible") == 0  # viser dropped them all
         assert "Refused" not in browser.notifications()
         for command in keys.values():
@@ -225,6 +225,6 @@ def test_a_held_key_does_not_pile_up(tab):
     for _ in range(30):
         browser.trigger(undo)
     wait_for(lambda: s.editor.stack.depth < 2)
-    settle(s)
+    barrier(browser, s)  # every repeat served, its refusal (if any) here
     assert browser.notifications().count("Refused") <= 1
     assert s.alive and s.errors == 0

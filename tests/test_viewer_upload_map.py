@@ -20,7 +20,7 @@ import shapely
 
 from planner.scene.model import load_scene
 from tests.support.slam_map import FREE_S, FREE_T, ROOM, slam_pgm, slam_yaml, zip_bytes
-from tests.support.viewer_fixtures import send_upload, wait_for
+from tests.support.viewer_fixtures import barrier, send_upload, wait_for
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 
@@ -76,6 +76,7 @@ def test_zip_with_start_and_target_in_its_yaml_keeps_them(tab):
     opened(s)
     check_working(s)
     assert s.endpoints == {"S": FREE_S, "T": FREE_T}
+    barrier(browser, s)  # a notification sent on opening would be here by now
     assert "S and T placed" not in browser.notifications()
 
 
