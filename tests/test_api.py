@@ -47,7 +47,8 @@ def test_import_planner_imports_no_numpy_and_the_api_loads_on_first_use():
 
 def test_every_name_of_all_resolves_and_others_raise_attribute_error():
     for name in planner.__all__:
-        assert getattr(planner, name) is not None
+        value = getattr(planner, name)  # an AttributeError if the lazy table misses it
+        assert (isinstance(value, str) if name == "__version__" else value.__name__ == name)
         assert name in dir(planner)
     assert planner.load_scene is load_scene
     with pytest.raises(AttributeError, match="no attribute 'nope'"):

@@ -21,8 +21,8 @@ def test_without_an_end_the_latest_update_wins() -> None:
 
 def test_forged_move_values_do_not_break_coalescing() -> None:
     items = [((), None), (None, None), (("S",), None), (("S", (1.0, 1.0), True), None)]
-    kept = latest_moves(items)
-    assert (("S", (1.0, 1.0), True), None) in kept
+    # the unreadable ones share one "?" slot (the latest of them), the real move is kept
+    assert latest_moves(items) == [(("S",), None), (("S", (1.0, 1.0), True), None)]
 
 
 def test_queue_serves_the_final_move() -> None:

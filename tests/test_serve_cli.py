@@ -49,7 +49,6 @@ def served(*args: str, cwd=None) -> Iterator[tuple[str, subprocess.Popen]]:
     proc = subprocess.Popen([sys.executable, "-m", "planner.cli", "serve", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=cwd, env=env)
-    assert proc.stdout is not None and proc.stderr is not None
     try:
         url = None
         for line in proc.stdout:

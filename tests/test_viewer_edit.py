@@ -380,11 +380,11 @@ def test_robot_radius_slider(tab, caplog):
     browser, s, _ = tab
     settle(s)
     slider = s.panels.edit.radius
-    assert slider is not None and slider.max == pytest.approx(10.0)  # 5 % of the paper field
+    assert slider.max == pytest.approx(10.0)  # 5 % of the paper field
     browser.set_value(slider, 4.0)
     wait_for(lambda: s.scene.radius == 4.0)
     settle(s)
-    assert s.editor.view.inflated is not None and s.editor.view.inflated.opacity < 1
+    assert s.editor.view.inflated.opacity < 1
     from planner.scene.cspace import inflated_outlines
 
     outlines = inflated_outlines(s.scene)
