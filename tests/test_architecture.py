@@ -180,9 +180,10 @@ def read_module(name: str, path: Path, names: dict[str, Path]) -> Module:
     bound: dict[str, str] = {}  # local name -> the project module it is bound to
 
     def reach_in(dotted: str, line: int) -> None:
-        """Record ``dotted`` if it is (or is in) a private module read from outside its
-        package: ``planner._version`` is all of planner's, ``planner.colony._kernel`` the
-        colony's."""
+        """Record ``dotted`` (a module, or a name in one) if a part of it is private and this
+        module is outside what owns that part: ``planner._version`` is all of planner's,
+        ``planner.colony._kernel`` the colony's (compiled: no ``.py`` to find it by),
+        ``planner.scene.model._fmt`` the model's alone."""
         parts = dotted.split(".")
         for k in range(1, len(parts)):
             if _is_private(parts[k]):
@@ -223,8 +224,7 @@ def read_module(name: str, path: Path, names: dict[str, Path]) -> Module:
                     reach_in(sub, node.lineno)
                 else:
                     taken.append(alias.name)
-                    if _is_private(alias.name):
-                        mod.private.append((f"{base}.{alias.name}", node.lineno))
+                    reach_in(f"{base}.{alias.name}", node.lineno)
             if taken:
                 mod.imports.append(Import(base, node.lineno, tc, tuple(taken)))
     for node in ast.walk(tree):  # module._name, read through a name bound to a project module
@@ -237,10 +237,7 @@ def read_module(name: str, path: Path, names: dict[str, Path]) -> Module:
                 continue
             target = bound[head] + ("." + rest if rest else "")
             if target in names and target != name:
-                if f"{target}.{node.attr}" in names:  # a private submodule
-                    reach_in(f"{target}.{node.attr}", node.lineno)
-                else:
-                    mod.private.append((f"{target}.{node.attr}", node.lineno))
+                reach_in(f"{target}.{node.attr}", node.lineno)
     return mod
 
 
