@@ -15,6 +15,7 @@ from tests.support.slam_map import ROOM, slam_pgm, slam_yaml, zip_bytes
 from tests.support.viewer_fixtures import wait_for
 
 pytestmark = [
+    pytest.mark.slow,  # Chromium starts in seconds and renders on the CPU
     pytest.mark.skipif(not CHROMIUM.exists(), reason=MISSING),
     pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning"),
 ]

@@ -81,6 +81,7 @@ common = settings(max_examples=200, deadline=None,
                   suppress_health_check=[HealthCheck.too_slow])
 
 
+@pytest.mark.slow
 @common
 @given(seeds)
 def test_links_cells_graph_and_paths(seed):

@@ -437,6 +437,7 @@ def test_dijkstra_as_in_a_textbook(tab):
     assert not any(h.visible for h in labels) and "search finished" in s.panels.sets.content
 
 
+@pytest.mark.slow
 def test_lesson_walks_the_papers_figures(tab):
     """Issue 9 (lesson): Fig. 1 environment, Fig. 2 Dijkstra, Fig. 3 refined, Fig. 4 plot."""
     browser, s, _ = tab

@@ -82,6 +82,7 @@ def _open_forest(port: int) -> FakeBrowser:
     return b
 
 
+@pytest.mark.slow  # 8 s of the tab running, by design
 def test_one_hostile_tab_is_bounded_and_freed(server):
     proc, port, err_path, lines = server
     # Warm-up: the scenes' free spaces are built once per server and shared by every tab
