@@ -11,7 +11,6 @@ from planner.cli.main import main
 from planner.colony.colony import Colony, run_colony
 from planner.colony.corridor_search import (
     CorridorSearch,
-    candidate_corridors,
     corridor_seeds,
     pilot_iterations,
     run_corridors,
@@ -19,8 +18,9 @@ from planner.colony.corridor_search import (
 from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
 from planner.runs.problem import problem_for, scene_names
-from planner.scene.model import scene_from_dict
-from planner.search.optimum import corridor_optimum
+from planner.scene.validate import scene_from_dict
+from planner.search.corridors import candidate_corridors
+from planner.search.funnel import corridor_optimum
 from planner.search.route import plan_route
 from tests.support.heldout_scenes import city_scene, queries, random_scene
 
@@ -200,7 +200,8 @@ def test_run_steps_k_corridors_and_colony_a_stays_the_dijkstra_corridor() -> Non
 
 
 def test_sweep_runs_k_corridors_from_the_parents_candidates() -> None:
-    from planner.study.engine import load_scenes, run_task
+    from planner.study.backends import run_task
+    from planner.study.engine import load_scenes
 
     info = load_scenes(["paper"])[0]
     portals = info.corridors_for(3)

@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 from planner.cli.main import main
+from planner.study.backends import run_task
 from planner.study.design import Study, StudyError, params_key
-from planner.study.engine import load_scenes, run_study, run_task
+from planner.study.engine import load_scenes, run_study
 from planner.study.store import TIMING_COLUMNS, StudyStore
 from tests.support.helpers import ROOT
 
@@ -119,14 +120,17 @@ def test_bad_study_file_is_one_line_exit_2(content, fragment, capsys, tmp_path):
 
 def test_every_colony_parameter_has_a_list_flag():
     """The flags are generated from planner/colony/params.py: one per parameter but the seed."""
-    from planner.cli.main import _parser
+    import argparse
+
+    from planner.cli.sweep import add_sweep_arguments
     from planner.colony.params import COLONY_PARAMS
 
-    sweep = _parser(["sweep"])._subparsers._group_actions[0].choices["sweep"]
-    by_dest = {a.dest: a for a in sweep._actions}
+    sweep = argparse.ArgumentParser()
+    add_sweep_arguments(sweep)
     for p in COLONY_PARAMS:
-        if p.name != "seed":
-            assert by_dest[p.name].nargs == "+" and p.flag in by_dest[p.name].option_strings
+        if p.name != "seed":  # each flag takes a list: two values given, two values read
+            value = ("on" if p.default else "off") if p.kind == "bool" else str(p.default)
+            assert len(getattr(sweep.parse_args([p.flag, value, value]), p.name)) == 2, p.flag
 
 
 def test_config_file_and_flags_give_the_same_study(tmp_path, capsys):
@@ -172,7 +176,7 @@ def test_a_run_equals_antlink_solve_with_its_seed(tmp_path, paper_scenes):
     """A stored run is the colony ``antlink solve --seed K`` runs (same numbers)."""
     from planner.colony.colony import run_colony
     from planner.colony.params import ColonyParams
-    from planner.scene.model import load_scene
+    from planner.formats.load import load_scene
 
     st = Study(scenes=("paper",), params={**TINY, "variant": ["classic"]}, seeds=1)
     run_study(st, tmp_path, workers=1, progress=False, scenes=paper_scenes)
@@ -216,7 +220,7 @@ def test_scheduler_local_starts_a_local_cluster(tmp_path, capsys):
 
 def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
-    monkeypatch.setattr("planner.study.engine.CONNECT_TIMEOUT_S", 1)
+    monkeypatch.setattr("planner.study.backends.CONNECT_TIMEOUT_S", 1)
     assert main(["sweep", "paper", "--iterations", "20", "--seeds", "1", "--out",
                  str(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2
     err = capsys.readouterr().err
@@ -303,10 +307,10 @@ def test_a_dead_worker_loses_only_its_tasks_and_the_study_completes(tmp_path, pa
                                                                     monkeypatch):
     import functools
 
-    import planner.study.engine as sweep
+    from planner.study.backends import Pool
 
     dying = functools.partial(_dying_once, str(tmp_path / "died"))
-    monkeypatch.setattr(sweep._Pool, "submit", lambda self, task: self._ex.submit(dying, task))
+    monkeypatch.setattr(Pool, "submit", lambda self, task: self.executor.submit(dying, task))
     st = Study(scenes=("paper",), params={**TINY, "alpha": [0.5, 2.0]}, seeds=3)
     log = io.StringIO()
     out = run_study(st, tmp_path / "s", workers=2, progress=False, scenes=paper_scenes,

@@ -9,8 +9,10 @@ same number:
   ``sweep``'s scenes, :func:`planner.plan` and the viewer (``planner.runs.problem.problem_for``);
 * :func:`prepare` (free space + S/T -> :class:`~planner.search.route.Route`): ``solve``, ``plan``,
   ``sweep``;
-* :func:`grid_yardstick` (the best path the colony's lambda grid holds): ``solve``,
-  ``plan`` and every row of ``sweep``;
+* :func:`colony_obstacles` (scene -> the configuration scene's obstacles, no free space):
+  ``sweep``'s workers, which get the route's portals from their parent;
+* :func:`grid_yardstick` (the best path the colony's lambda grid holds, kept by the route):
+  ``solve``, ``plan``, every row of ``sweep`` and the viewer's stats;
 * :func:`run_colonies` (the colony on K corridors, K = 1 the paper's single colony):
   ``solve``, ``plan`` and ``sweep``'s workers;
 * :func:`solve` (all of it, as the ``antlink solve --json`` object): ``solve`` and ``plan``.
@@ -27,15 +29,15 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import numpy as np
 
-    from planner.colony.corridor_search import Corridor
     from planner.colony.params import ColonyParams, GridValue
     from planner.freespace.build import FreeSpace
     from planner.scene.model import Scene
+    from planner.search.corridors import Corridor
     from planner.search.grid_optimum import GridOptimum
     from planner.search.route import Route
 
-__all__ = ["Solution", "Prepared", "free_space_for", "prepare", "grid_yardstick",
-           "run_colonies", "solve", "route_data"]
+__all__ = ["Solution", "Prepared", "free_space_for", "colony_obstacles", "prepare",
+           "grid_yardstick", "run_colonies", "solve", "route_data"]
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,19 @@ def free_space_for(scene: Scene, base: FreeSpace | None = None) -> FreeSpace:
     return build_free_space(configuration_scene(scene), base=base)
 
 
+def colony_obstacles(scene: Scene) -> tuple[Any, ...]:
+    """The obstacles the colony avoids on ``scene``: its configuration scene's (grown by the
+    robot radius; the scene's own for radius 0), those :attr:`Prepared.obstacles` holds, without
+    building the free space.
+
+    Raises:
+        SceneError: S or T too close to an obstacle for the radius.
+    """
+    from planner.scene.cspace import configuration_scene
+
+    return tuple(configuration_scene(scene).obstacles)
+
+
 def prepare(scene: Scene, free_space: FreeSpace | None = None) -> Prepared:
     """Free space (unless given: it must be ``free_space_for(scene)`` or one with the same
     obstacles) and the route from ``scene.start`` to ``scene.target``.
@@ -101,7 +116,7 @@ def grid_yardstick(route: Route, grid: GridValue | np.ndarray) -> GridOptimum:
     """The shortest path whose points all lie on the colony's lambda grid (the best any
     colony on this grid can find; the colony never sees it). ``grid``: a grid value of the
     colony parameters (``11``, ``"paper"``) or the lambdas themselves (``(G,)`` or one row
-    per link).
+    per link). Computed and kept by the route (:meth:`~planner.search.route.Route.grid_optimum`).
 
     Raises:
         ValueError: for an unreachable route or a malformed grid.
@@ -109,12 +124,9 @@ def grid_yardstick(route: Route, grid: GridValue | np.ndarray) -> GridOptimum:
     import numpy as np
 
     from planner.colony.colony import grid_lambdas
-    from planner.search.grid_optimum import grid_optimum
 
-    if not route.reachable:
-        raise ValueError("no path from S to T: no grid optimum")
     lam = grid if isinstance(grid, np.ndarray) else grid_lambdas(grid)
-    return grid_optimum(route.start, route.target, route.portals, lam)
+    return route.grid_optimum(lam)
 
 
 def run_colonies(start: Sequence[float], target: Sequence[float],
@@ -124,12 +136,13 @@ def run_colonies(start: Sequence[float], target: Sequence[float],
     single colony, bit for bit): the ``"aco"`` object of ``antlink solve --json`` and one
     row per corridor (see :func:`planner.colony.corridor_search.run_corridors`).
 
-    ``corridors``: :class:`~planner.colony.corridor_search.Corridor` candidates, or plain portal
+    ``corridors``: :class:`~planner.search.corridors.Corridor` candidates, or plain portal
     arrays ``(n, 2, 2)`` (a sweep worker gets them as data from its parent).
     """
     import numpy as np
 
-    from planner.colony.corridor_search import Corridor, run_corridors
+    from planner.colony.corridor_search import run_corridors
+    from planner.search.corridors import Corridor
 
     cands = [c if isinstance(c, Corridor) else
              Corridor(rank, (), np.asarray(c, dtype=float).reshape(-1, 2, 2), float("nan"))
@@ -205,8 +218,8 @@ def _add_corridors(data: dict[str, Any], prepared: Prepared, params: ColonyParam
                    colony: bool) -> None:
     """``corridors`` (the K tried, planner/corridors), ``winner``, ``aco`` (the winner's
     colony; with K = 1 the paper's single colony) and ``optimum.best_corridor_length``."""
-    from planner.colony.corridor_search import candidate_corridors
-    from planner.search.optimum import corridor_optimum
+    from planner.search.corridors import candidate_corridors
+    from planner.search.funnel import corridor_optimum
 
     fs, route = prepared.free_space, prepared.route
     cands = candidate_corridors(fs, route, params.corridors)
