@@ -31,8 +31,8 @@ LONG_MODULES: dict[str, str] = {}
 """Modules allowed over MAX_LINES, each with the reason."""
 
 LAZY_ENTRIES: dict[tuple[str, str], str] = {
-    ("planner.cli.main", "viewer.app"): "`antlink serve` starts the viewer: the one command that "
-                                        "needs it imports it when it runs",
+    ("planner.cli.serve", "viewer.app"): "`antlink serve` starts the viewer: the one command "
+                                         "that needs it imports it when it runs",
 }
 """Imports exempt from the layering, each with the reason (never one the cycles may use)."""
 
@@ -68,21 +68,6 @@ _floor("viewer", "viewer.edit", "viewer.draw", "planner.study", "planner")
 
 KNOWN: frozenset[str] = frozenset({
     # (a) cycles: one entry per import whose two ends are in the same cycle
-    "cycle: planner.cli.main -> planner.cli.scenes",
-    "cycle: planner.cli.scenes -> planner.cli.main",
-    "cycle: planner.formats -> planner.formats.geojson",
-    "cycle: planner.formats -> planner.formats.rosmap",
-    "cycle: planner.formats -> planner.formats.wkt",
-    "cycle: planner.formats -> planner.scene.model",
-    "cycle: planner.formats.geojson -> planner.formats",
-    "cycle: planner.formats.geojson -> planner.scene.model",
-    "cycle: planner.formats.rosmap -> planner.formats",
-    "cycle: planner.formats.rosmap -> planner.scene.cspace",
-    "cycle: planner.formats.wkt -> planner.formats",
-    "cycle: planner.formats.wkt -> planner.scene.model",
-    "cycle: planner.scene.cspace -> planner.scene.model",
-    "cycle: planner.scene.model -> planner.formats",
-    "cycle: planner.scene.model -> planner.scene.cspace",
     "cycle: viewer.draw.drawing -> viewer.draw.labels",
     "cycle: viewer.draw.drawing -> viewer.draw.redraw",
     "cycle: viewer.draw.labels -> viewer.draw.drawing",
@@ -97,19 +82,11 @@ KNOWN: frozenset[str] = frozenset({
     "cycle: viewer.panels -> viewer.edit.panel",
     "cycle: viewer.teaching -> viewer.handlers",
     # (b) imports into a wing above (or beside) the importer's
-    "layer: planner.cli.main -> viewer.edit.map_files",
-    "layer: planner.scene.model -> planner.formats",
-    "layer: planner.study.bench -> planner.cli.sweep",
+    "layer: planner.cli.serve -> viewer.edit.map_files",  # placing S/T on a map: a planner job
     "layer: viewer.edit.files -> viewer.handlers",
     # (c) modules over MAX_LINES
     "size: planner.colony.colony",  # 1234 lines
-    "size: planner.formats.rosmap",  # 671
-    "size: planner.freespace.build",  # 863
-    "size: planner.scene.model",  # 721
     # (d) private names read from another module
-    "private: planner.cli.sweep -> planner.colony.params._arg_type",
-    "private: planner.scene.cspace -> planner.scene.model._fmt",
-    "private: planner.scene.cspace -> planner.scene.model._num",
     "private: viewer.edit.handlers -> viewer.edit.editor._obstacle_at",
 })
 """Today's violations (issue 18): each goes once its helper's branch is merged."""
@@ -378,10 +355,12 @@ def test_the_tree_has_no_violation_beyond_the_known(project):
 
 def test_every_module_is_read(project):
     """The walk sees the subpackages and the functions' imports (a guard on the guard)."""
-    assert {"planner.colony.colony", "planner.cli.main", "viewer.draw.drawing",
-            "viewer.edit.editor", "viewer.app"} <= set(project)
-    lazy = {imp.target for imp in project["planner.cli.main"].imports}
-    assert "planner.runs.pipeline" in lazy  # imported inside cmd_solve
+    for wing in ALLOWED:  # every wing's folder or file is found, subpackages included
+        path = ROOT / Path(*wing.split("."))
+        if path.is_dir() or path.with_suffix(".py").exists():
+            assert any(m == wing or m.startswith(wing + ".") for m in project), wing
+    assert {"planner.cli.main", "viewer.app", "viewer.draw.drawing"} <= set(project)
+    # serve's import of the viewer is inside its function: read
     assert set(LAZY_ENTRIES) <= {(m, imp.target) for m in project for imp in project[m].imports}
 
 
