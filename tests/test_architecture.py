@@ -68,11 +68,6 @@ _floor("viewer", "viewer.edit", "viewer.draw", "planner.study", "planner")
 
 KNOWN: frozenset[str] = frozenset({
     # (a) cycles: one entry per import whose two ends are in the same cycle
-    "cycle: viewer.draw.drawing -> viewer.draw.labels",
-    "cycle: viewer.draw.drawing -> viewer.draw.redraw",
-    "cycle: viewer.draw.labels -> viewer.draw.drawing",
-    "cycle: viewer.draw.redraw -> viewer.draw.drawing",
-    "cycle: viewer.draw.redraw -> viewer.draw.labels",
     "cycle: viewer.edit.files -> viewer.handlers",
     "cycle: viewer.edit.handlers -> viewer.edit.files",
     "cycle: viewer.edit.panel -> viewer.edit.files",
@@ -84,8 +79,6 @@ KNOWN: frozenset[str] = frozenset({
     # (b) imports into a wing above (or beside) the importer's
     "layer: planner.cli.serve -> viewer.edit.map_files",  # placing S/T on a map: a planner job
     "layer: viewer.edit.files -> viewer.handlers",
-    # (c) modules over MAX_LINES
-    "size: planner.colony.colony",  # 1234 lines
     # (d) private names read from another module
     "private: viewer.edit.handlers -> viewer.edit.editor._obstacle_at",
 })
