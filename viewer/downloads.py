@@ -27,7 +27,7 @@ class NoPathYet(Exception):
     says what to do."""
 
 
-def current_path(s: Session, which: str) -> tuple[np.ndarray, float]:
+def current_path(session: Session, which: str) -> tuple[np.ndarray, float]:
     """The session's path ``which`` (``colony``: the best so far, over every corridor
     tried; ``dijkstra``; ``global``) and its length.
 
@@ -35,7 +35,7 @@ def current_path(s: Session, which: str) -> tuple[np.ndarray, float]:
         NoPathYet: no route from S to T, or no colony iteration yet.
         ValueError: an unknown ``which``.
     """
-    state = s.state
+    state = session.state
     route = state.route if state is not None else None
     if state is None or route is None or not route.reachable:
         raise NoPathYet("no path from S to T: move S or T")
@@ -54,7 +54,7 @@ def current_path(s: Session, which: str) -> tuple[np.ndarray, float]:
     return np.asarray(snap.best_path), float(snap.best_length)
 
 
-def path_file(s: Session, which: str, button: str) -> tuple[str, bytes]:
+def path_file(session: Session, which: str, button: str) -> tuple[str, bytes]:
     """The file name and content of the download ``button`` (a :data:`FORMATS` key) of path
     ``which`` (a :data:`PATHS` value).
 
@@ -64,23 +64,23 @@ def path_file(s: Session, which: str, button: str) -> tuple[str, bytes]:
     if button not in FORMATS:
         raise ValueError(f"unknown path format {button[:20]!r}")
     fmt, suffix = FORMATS[button]
-    points, length = current_path(s, which)
-    scene = s.scene
+    points, length = current_path(session, which)
+    scene = session.scene
     text = path_file_text(points, fmt, scene_name=scene.name, bounds=scene.bounds, which=which,
                           length=length, radius=scene.radius)
     stem = re.sub(r"[^A-Za-z0-9._-]+", "_", scene.name).strip("._") or "scene"
     return f"{stem}-{which}-path{suffix}", text.encode("utf-8")
 
 
-def on_path_download(s: Session, value: Any, client: Any) -> None:
+def on_path_download(session: Session, value: Any, client: Any) -> None:
     """Send the file of a path download request ``(path picker entry, button)``."""
     label, button = (str(v) for v in value)
     if label not in PATHS:
         raise ValueError(f"unknown path {label[:20]!r}")
     try:
-        name, data = path_file(s, PATHS[label], button)
+        name, data = path_file(session, PATHS[label], button)
     except NoPathYet as exc:
-        s.notify(client, "No path to download", str(exc), color="yellow")
+        session.notify(client, "No path to download", str(exc), color="yellow")
         return
-    for c in ([client] if client is not None else s.clients()):
+    for c in ([client] if client is not None else session.clients()):
         c.send_file_download(name, data, save_immediately=True)

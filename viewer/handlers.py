@@ -35,194 +35,194 @@ SNAP_BACK_S = 0.6
 """An invalid S/T position without a drag end is reverted after this long."""
 
 
-def serve(s: Session, kind: str, value: Any, client: Any) -> None:
+def serve(session: Session, kind: str, value: Any, client: Any) -> None:
     """Run the handler of one request; failures become notifications, never crashes."""
     from viewer.edit.handlers import EDITING
     from viewer.teaching import TEACHING
 
     handler = HANDLERS.get(kind) or TEACHING.get(kind) or EDITING.get(kind)
     if handler is None:
-        log.warning("%s: unknown request %.40r", s.name, kind)
+        log.warning("%s: unknown request %.40r", session.name, kind)
         return
     try:
-        handler(s, value, client)
+        handler(session, value, client)
     except SceneError as exc:
-        log.warning("%s: refused %s: %.160s", s.name, kind, exc)
-        s.notify(client, "Not possible", str(exc))
+        log.warning("%s: refused %s: %.160s", session.name, kind, exc)
+        session.notify(client, "Not possible", str(exc))
     except (ValueError, TypeError, KeyError, IndexError, OverflowError) as exc:
         # A browser sent something we refuse: one line, no traceback.
-        log.warning("%s: refused %s=%.80r: %.160s", s.name, kind, value, exc)
-        s.notify(client, "Refused", f"{kind}: {exc}")
+        log.warning("%s: refused %s=%.80r: %.160s", session.name, kind, value, exc)
+        session.notify(client, "Refused", f"{kind}: {exc}")
     except Exception as exc:
-        s.errors += 1
-        log.exception("%s: request %s=%.80r failed", s.name, kind, value)
-        s.notify(client, "Request failed", f"{kind}: {exc}")
+        session.errors += 1
+        log.exception("%s: request %s=%.80r failed", session.name, kind, value)
+        session.notify(client, "Request failed", f"{kind}: {exc}")
 
 
-def advance(s: Session) -> None:
+def advance(session: Session) -> None:
     """One unit of progress of the run; pauses at the end."""
-    run = s.run
+    run = session.run
     if run is None:
         return
     before = run.phase
-    s.cursor = None
+    session.cursor = None
     run.advance()
     if before is Phase.COLONY:
-        s.stepped()
+        session.stepped()
     if run.finished:
-        s.playing = False
-    s.mark_dirty()
+        session.playing = False
+    session.mark_dirty()
 
 
-def on_scene(s: Session, name: Any, client: Any) -> None:
+def on_scene(session: Session, name: Any, client: Any) -> None:
     name = str(name)
-    user = s.store is not None and name.startswith(USER_PREFIX)
+    user = session.store is not None and name.startswith(USER_PREFIX)
     if not user and name not in scene_names():
         raise SceneError(f"unknown scene {name[:60]!r}")
-    if name == s.entry:
+    if name == session.entry:
         return
-    s.playing = False
+    session.playing = False
     try:
         if user:  # the user's saved, uploaded or autosaved scene, with its own S and T
-            scene = s.store.load(name)
-            s.load(problem_for(scene), start=scene.start, target=scene.target, entry=name)
+            scene = session.store.load(name)
+            session.load(problem_for(scene), start=scene.start, target=scene.target, entry=name)
         else:
-            s.load(problem_for(name))
+            session.load(problem_for(name))
     except SceneError:
-        s.panels.scene.value = s.entry
+        session.panels.scene.value = session.entry
         raise
     if client is not None:
-        on_view(s, "3D", None)
+        on_view(session, "3D", None)
 
 
-def on_reset(s: Session, _value: Any, _client: Any) -> None:
-    s.playing = False
-    assert s.run is not None
-    s.run.animate = s.animate
-    s.run.plan()
-    s.after_plan()
+def on_reset(session: Session, _value: Any, _client: Any) -> None:
+    session.playing = False
+    assert session.run is not None
+    session.run.animate = session.animate
+    session.run.plan()
+    session.after_plan()
 
 
-def on_move(s: Session, value: Any, client: Any) -> None:
+def on_move(session: Session, value: Any, client: Any) -> None:
     """Move S or T: from a gizmo drag (``final`` at its end) or the number fields."""
     key, pos, final = value
     key = str(key)
     if key not in ("S", "T"):
         raise ValueError(f"unknown end point {key[:10]!r}")
-    run = s.run
+    run = session.run
     assert run is not None
-    run.animate = s.animate
+    run.animate = session.animate
     try:
         run.move(key, pos)
     except SceneError as exc:
         # Keep the last valid route; revert the gizmo now (drag end) or soon.
-        s.drawing.mark_endpoint(key, False)
+        session.drawing.mark_endpoint(key, False)
         if final:
-            refuse_endpoint(s, key, client, str(exc))
+            refuse_endpoint(session, key, client, str(exc))
         else:
-            s.snap_deadline[key] = (_now() + SNAP_BACK_S, client)
+            session.snap_deadline[key] = (_now() + SNAP_BACK_S, client)
         return
-    s.snap_deadline.pop(key, None)
-    was_playing = s.playing
-    s.after_plan()
+    session.snap_deadline.pop(key, None)
+    was_playing = session.playing
+    session.after_plan()
     if run.phase is Phase.NOPATH:
-        s.notify(client, "No path", "T cannot be reached from S from here.")
-    elif final and s.animate and was_playing:
-        s.playing = True  # the new search plays from its first step
+        session.notify(client, "No path", "T cannot be reached from S from here.")
+    elif final and session.animate and was_playing:
+        session.playing = True  # the new search plays from its first step
 
 
-def refuse_endpoint(s: Session, key: str, client: Any, why: str = "") -> None:
+def refuse_endpoint(session: Session, key: str, client: Any, why: str = "") -> None:
     """Tell the browser why, and put the gizmo back at the last valid place."""
-    s.snap_deadline.pop(key, None)
+    session.snap_deadline.pop(key, None)
     name = "start S" if key == "S" else "target T"
-    s.notify(client, f"Invalid {name}",
+    session.notify(client, f"Invalid {name}",
              (why or f"{name} must lie in free space inside the field") + "; moved back.")
-    run = s.run
+    run = session.run
     assert run is not None
-    s.drawing.set_endpoint(key, run.start if key == "S" else run.target, valid=True)
-    s.panels.show_endpoints(run.start, run.target)
+    session.drawing.set_endpoint(key, run.start if key == "S" else run.target, valid=True)
+    session.panels.show_endpoints(run.start, run.target)
 
 
-def on_param(s: Session, value: Any, client: Any) -> None:
+def on_param(session: Session, value: Any, client: Any) -> None:
     name, raw = value
     p = PARAMS_BY_NAME.get(str(name))
     if p is None:
         raise ValueError(f"unknown parameter {str(name)[:40]!r}")
-    run = s.run
+    run = session.run
     assert run is not None
-    lane = s.lane if run.params_b is not None else "A"
+    lane = session.lane if run.params_b is not None else "A"
     current = run.params_b if lane == "B" and run.params_b is not None else run.params
     try:
         v = validate_viewer_value(p, control_value(p, raw))
         new = current.replace(**{p.name: v})
     except (ValueError, TypeError, OverflowError) as exc:
-        log.warning("%s: refused parameter %s=%.80r: %.160s", s.name, p.name, raw, exc)
-        s.panels.show_params(current)  # put the control back
-        s.notify(client, "Invalid parameter", str(exc)[:300])
+        log.warning("%s: refused parameter %s=%.80r: %.160s", session.name, p.name, raw, exc)
+        session.panels.show_params(current)  # put the control back
+        session.notify(client, "Invalid parameter", str(exc)[:300])
         return
     if new == current:
         return
     run.set_params(lane, **{p.name: v})
     if client is None:  # not from the control itself (scripts, tests): show it there
-        s.panels.show_params(new)
-    s.mark_dirty()
+        session.panels.show_params(new)
+    session.mark_dirty()
 
 
-def on_speed(s: Session, value: Any, client: Any) -> None:
+def on_speed(session: Session, value: Any, client: Any) -> None:
     v = float(value)
     if not math.isfinite(v) or v <= 0:
         raise ValueError(f"speed must be a positive number, got {v}")
-    slider = s.panels.speed
-    s.speed = min(max(v, float(slider.min)), float(slider.max))
+    slider = session.panels.speed
+    session.speed = min(max(v, float(slider.min)), float(slider.max))
     # Write the control only for a clamped value or a request from elsewhere: writing it on
     # every drag event would race the browser's newer values (viser keeps one value).
-    if client is None or s.speed != v:
-        slider.value = int(round(s.speed))
-    s.pacer.now()
+    if client is None or session.speed != v:
+        slider.value = int(round(session.speed))
+    session.pacer.now()
 
 
-def on_unlimited(s: Session, value: Any, client: Any) -> None:
-    s.unlimited = bool(value)
+def on_unlimited(session: Session, value: Any, client: Any) -> None:
+    session.unlimited = bool(value)
     if client is None:
-        s.panels.unlimited.value = s.unlimited
-    s.pacer.now()
+        session.panels.unlimited.value = session.unlimited
+    session.pacer.now()
 
 
-def on_animate(s: Session, value: Any, client: Any) -> None:
-    s.animate = bool(value)
+def on_animate(session: Session, value: Any, client: Any) -> None:
+    session.animate = bool(value)
     if client is None:
-        s.panels.animate.value = s.animate
-    run = s.run
+        session.panels.animate.value = session.animate
+    run = session.run
     assert run is not None
-    run.animate = s.animate
-    if not s.animate and run.phase is Phase.DIJKSTRA:
+    run.animate = session.animate
+    if not session.animate and run.phase is Phase.DIJKSTRA:
         run.skip_dijkstra()
-        s.mark_dirty()
+        session.mark_dirty()
 
 
-def on_layer(s: Session, value: Any, client: Any) -> None:
+def on_layer(session: Session, value: Any, client: Any) -> None:
     key, visible = value
-    if key not in s.drawing.visible:
+    if key not in session.drawing.visible:
         raise ValueError(f"unknown layer {str(key)[:40]!r}")
     if key == "visibility" and visible:
-        show_visibility(s)
-    s.drawing.set_layer(key, bool(visible))
+        show_visibility(session)
+    session.drawing.set_layer(key, bool(visible))
     if client is None:
-        s.panels.layers[key].value = bool(visible)
+        session.panels.layers[key].value = bool(visible)
 
 
-def on_place(s: Session, value: Any, client: Any) -> None:
+def on_place(session: Session, value: Any, client: Any) -> None:
     """Arm click-to-place: the next click on the ground moves S or T there."""
     key = str(value)
     if key not in ("S", "T"):
         raise ValueError(f"unknown end point {key[:10]!r}")
-    s.placing = key
-    s.notify(client, f"Place {key}", f"Click the field where {key} should go.", color="blue")
+    session.placing = key
+    session.notify(client, f"Place {key}", f"Click the field where {key} should go.", color="blue")
 
 
-def on_click(s: Session, value: Any, client: Any) -> None:
+def on_click(session: Session, value: Any, client: Any) -> None:
     """A click in the scene: where its ray meets the ground, if click-to-place is armed."""
-    if s.placing is None:
+    if session.placing is None:
         return
     origin, direction = (np.asarray(v, dtype=np.float64).reshape(3) for v in value)
     if not (np.all(np.isfinite(origin)) and np.all(np.isfinite(direction))):
@@ -231,71 +231,71 @@ def on_click(s: Session, value: Any, client: Any) -> None:
         raise ValueError("the click did not hit the ground (look down at the field)")
     t = -origin[2] / direction[2]
     x, y = (origin + t * direction)[:2]
-    key, s.placing = s.placing, None
-    on_move(s, (key, (float(x), float(y)), True), client)
+    key, session.placing = session.placing, None
+    on_move(session, (key, (float(x), float(y)), True), client)
 
 
-def on_play(s: Session, _value: Any, _client: Any) -> None:
-    run = s.run
+def on_play(session: Session, _value: Any, _client: Any) -> None:
+    run = session.run
     assert run is not None
     if run.phase is Phase.NOPATH:
         return
-    if s.cursor is not None:  # leave the replay: back to the live run
-        s.cursor = None
-        s.panels.timeline.value = 0
+    if session.cursor is not None:  # leave the replay: back to the live run
+        session.cursor = None
+        session.panels.timeline.value = 0
     elif run.phase is Phase.DONE:
         run.restart_colony()  # play again from a fresh colony
-    s.playing = True
-    s.pacer.now()
-    s.mark_dirty()
+    session.playing = True
+    session.pacer.now()
+    session.mark_dirty()
 
 
-def on_pause(s: Session, _value: Any, _client: Any) -> None:
-    s.playing = False
-    s.walk = None
-    s.mark_dirty()
+def on_pause(session: Session, _value: Any, _client: Any) -> None:
+    session.playing = False
+    session.walk = None
+    session.mark_dirty()
 
 
-def on_step(s: Session, _value: Any, _client: Any) -> None:
-    s.playing = False
-    if s.cursor is not None:  # in a replay, Step moves on one iteration of it
+def on_step(session: Session, _value: Any, _client: Any) -> None:
+    session.playing = False
+    if session.cursor is not None:  # in a replay, Step moves on one iteration of it
         from viewer.teaching import on_seek
 
-        on_seek(s, s.cursor + 1, None)
+        on_seek(session, session.cursor + 1, None)
         return
-    run = s.run
+    run = session.run
     if run is not None and not run.finished:
-        advance(s)
+        advance(session)
 
 
-def on_view(s: Session, value: Any, client: Any) -> None:
+def on_view(session: Session, value: Any, client: Any) -> None:
     mode = str(value)
     if mode not in ("3D", "2D"):
         raise ValueError(f"unknown view {mode[:10]!r}")
-    targets = [client] if client is not None else s.clients()
+    targets = [client] if client is not None else session.clients()
     for c in targets:
-        set_view(c, s.scene.bounds, mode, s.view_nudge)
-    s.view_nudge += 1
+        set_view(c, session.scene.bounds, mode, session.view_nudge)
+    session.view_nudge += 1
 
 
-def on_export(s: Session, _value: Any, client: Any) -> None:
-    data = json.dumps(s.export(), indent=1).encode()
-    targets = [client] if client is not None else s.clients()
+def on_export(session: Session, _value: Any, client: Any) -> None:
+    data = json.dumps(session.export(), indent=1).encode()
+    targets = [client] if client is not None else session.clients()
     for c in targets:
-        c.send_file_download(f"antlink-{s.scene.name}.json", data, save_immediately=True)
+        c.send_file_download(f"antlink-{session.scene.name}.json", data, save_immediately=True)
 
 
-def show_visibility(s: Session) -> None:
+def show_visibility(session: Session) -> None:
     """Draw the scene's visibility graph (built once per scene, shared by sessions)."""
     try:
-        vg = visibility_graph(s.scene)
+        vg = visibility_graph(session.scene)
         c = np.asarray(vg.corners, dtype=np.float64).reshape(-1, 2)
         e = np.asarray(vg.edges, dtype=np.int64).reshape(-1, 2)
         edges = c[e] if len(e) else np.zeros((0, 2, 2))
     except Exception:
         log.exception("visibility graph failed")
         edges = np.zeros((0, 2, 2))
-    s.drawing.set_visibility_edges(edges)
+    session.drawing.set_visibility_edges(edges)
 
 
 def _now() -> float:

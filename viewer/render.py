@@ -27,51 +27,51 @@ if TYPE_CHECKING:
 log = logging.getLogger("antlink.viewer")
 
 
-def draw_frame(s: Session) -> None:
+def draw_frame(session: Session) -> None:
     """Push the current state to the scene nodes (one atomic frame)."""
-    state = s.state
-    if state is None or state.route is None or s.queue.closed:
+    state = session.state
+    if state is None or state.route is None or session.queue.closed:
         return
     searching = state.phase is Phase.DIJKSTRA
     dj_key = (state.route_version, state.dijkstra_index, searching)
     corridors = state.corridors.iteration if state.corridors is not None else -1
     colony_key = (state.colony_version, state.iteration, state.snapshot_b is not None,
-                  s.cursor, corridors)
-    with s.atomic():
-        if dj_key != s.drawn_dj:
-            s.drawing.set_dijkstra(state.route, state.dijkstra, finished=not searching)
-            s.drawn_dj = dj_key
-        walking = draw_walk(s)
-        if colony_key != s.drawn_colony and not walking:
+                  session.cursor, corridors)
+    with session.atomic():
+        if dj_key != session.drawn_dj:
+            session.drawing.set_dijkstra(state.route, state.dijkstra, finished=not searching)
+            session.drawn_dj = dj_key
+        walking = draw_walk(session)
+        if colony_key != session.drawn_colony and not walking:
             frame = None
-            if s.cursor is not None and s.run is not None:
-                frame = s.run.history.frame(s.cursor)
+            if session.cursor is not None and session.run is not None:
+                frame = session.run.history.frame(session.cursor)
             if frame is not None:
-                s.heat = s.drawing.set_snapshot(frame, state.route.portals)
+                session.heat = session.drawing.set_snapshot(frame, state.route.portals)
             elif state.snapshot is not None:
-                s.heat = s.drawing.set_snapshot(state.snapshot, state.route.portals,
+                session.heat = session.drawing.set_snapshot(state.snapshot, state.route.portals,
                                             state.snapshot_b)
             else:
-                s.drawing.clear_colony()
-                s.heat = (math.nan, math.nan)
-            draw_corridors(s.drawing, state)
-            s.drawn_colony = colony_key
-    s.dirty = s.walk is not None
-    s.draw_count += 1
+                session.drawing.clear_colony()
+                session.heat = (math.nan, math.nan)
+            draw_corridors(session.drawing, state)
+            session.drawn_colony = colony_key
+    session.dirty = session.walk is not None
+    session.draw_count += 1
 
 
-def draw_walk(s: Session) -> bool:
+def draw_walk(session: Session) -> bool:
     """Draw the ants part-way along their tours; True while they are still walking."""
-    if s.walk is None:
+    if session.walk is None:
         return False
-    start, duration, snap = s.walk
+    start, duration, snap = session.walk
     f = (time.monotonic() - start) / max(duration, 1e-6)
-    if f >= 1.0 or not s.playing or s.cursor is not None:
-        s.walk = None
-        s.drawing.clear_walk()
+    if f >= 1.0 or not session.playing or session.cursor is not None:
+        session.walk = None
+        session.drawing.clear_walk()
         return False
-    s.drawing.set_walk(snap, f)
-    s.dirty = True  # the next frame moves them on
+    session.drawing.set_walk(snap, f)
+    session.dirty = True  # the next frame moves them on
     return True
 
 
@@ -97,51 +97,52 @@ def grid_length(s: Session, state: RunState, snap: ColonySnapshot | None) -> flo
     return hit
 
 
-def reference_lengths(s: Session, state: RunState) -> tuple[float, float, float]:
+def reference_lengths(session: Session, state: RunState) -> tuple[float, float, float]:
     """(grid, corridor, global) optimum lengths: the grid one on colony A's grid."""
     route = state.route
     if route is None or not route.reachable:
         return (math.nan,) * 3
     corr = route.corridor.length if route.corridor is not None else math.nan
     # Hidden until revealed, and computed only then (Route computes it when first read).
-    glob = route.global_opt.length if s.revealed and route.global_opt is not None else math.nan
-    return (grid_length(s, state, state.snapshot), corr, glob)
+    revealed = session.revealed
+    glob = route.global_opt.length if revealed and route.global_opt is not None else math.nan
+    return (grid_length(session, state, state.snapshot), corr, glob)
 
 
-def draw_stats(s: Session, now: float) -> None:
-    s.stats_dirty = False
-    state = s.state
-    refs = reference_lengths(s, state) if state is not None else (math.nan,) * 3
-    grid_b = grid_length(s, state, state.snapshot_b) if state is not None else math.nan
+def draw_stats(session: Session, now: float) -> None:
+    session.stats_dirty = False
+    state = session.state
+    refs = reference_lengths(session, state) if state is not None else (math.nan,) * 3
+    grid_b = grid_length(session, state, state.snapshot_b) if state is not None else math.nan
     replay = None
-    if s.cursor is not None and s.run is not None:
-        frame = s.run.history.frame(s.cursor)
+    if session.cursor is not None and session.run is not None:
+        frame = session.run.history.frame(session.cursor)
         if frame is not None:
-            first, last = s.run.history.span()
-            replay = (frame.iteration, frame.best_length, len(s.run.history), first, last)
-    s.view.show(state, playing=s.playing, rate=s.iterations_per_second(),
-                   revealed=s.revealed, heat=s.heat, refs=refs, now=now,
+            first, last = session.run.history.span()
+            replay = (frame.iteration, frame.best_length, len(session.run.history), first, last)
+    session.view.show(state, playing=session.playing, rate=session.iterations_per_second(),
+                   revealed=session.revealed, heat=session.heat, refs=refs, now=now,
                    plot_hz=PLOT_HZ, grid_b=grid_b, replay=replay)
     if state is not None:
         nc = max(1, state.params.iterations)
-        if s.panels.timeline.max != nc:
-            s.panels.timeline.max = nc
-    show_inspector(s)
-    if s.playing:  # the plot is rate-limited: come back for it
-        s.stats_dirty = True
+        if session.panels.timeline.max != nc:
+            session.panels.timeline.max = nc
+    show_inspector(session)
+    if session.playing:  # the plot is rate-limited: come back for it
+        session.stats_dirty = True
 
 
-def show_inspector(s: Session) -> None:
-    run = s.run
-    name = s.inspecting
+def show_inspector(session: Session) -> None:
+    run = session.run
+    name = session.inspecting
     if run is None or name is None:
         text = "Pick a link to see how the next ant chooses."
-        s.drawing.set_inspected(None)
+        session.drawing.set_inspected(None)
     else:
-        layer = s.link_names().index(name)
-        lane = s.lane if run.colony_b is not None else "A"
+        layer = session.link_names().index(name)
+        lane = session.lane if run.colony_b is not None else "A"
         text = inspector_markdown(run.inspect(layer, lane), name)
         assert run.route is not None
-        s.drawing.set_inspected(run.route.portals[layer])
-    if s.panels.inspector.content != text:
-        s.panels.inspector.content = text
+        session.drawing.set_inspected(run.route.portals[layer])
+    if session.panels.inspector.content != text:
+        session.panels.inspector.content = text

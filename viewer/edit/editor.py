@@ -43,7 +43,7 @@ class Editor:
     """Edit state of one session: the stack, the polygon being drawn, the selection."""
 
     def __init__(self, session: Session, api: Any, store: UserScenes | None) -> None:
-        self.s = session
+        self.session = session
         self.view = EditView(api)
         self.store = store
         self.stack: EditStack | None = None
@@ -72,13 +72,13 @@ class Editor:
     def scene(self) -> Scene:
         """The scene being edited, with the run's S and T."""
         assert self.stack is not None
-        s = self.s
-        ends = s.endpoints
+        session = self.session
+        ends = session.endpoints
         return replace(self.stack.current, start=ends["S"], target=ends["T"])
 
     def scene_loaded(self, scene: Scene) -> None:
         """Session.load built a scene: new nodes; a new stack unless an edit loaded it."""
-        d = self.s.drawing
+        d = self.session.drawing
         if self.view.build(scene.bounds, d.unit, d.wall):
             self.view.gizmo.on_update(self._gizmo_cb)
         if not self.committing:
@@ -89,21 +89,21 @@ class Editor:
         self.selected = self.vertex = None
         self.sync_drags()
         self.view.show_inflated(_inflated(scene))
-        panel = self.s.panels.edit
+        panel = self.session.panels.edit
         b = scene.bounds
         panel.show_radius(scene.radius, max(b[2] - b[0], b[3] - b[1]))
         self.show()
 
     def _gizmo_cb(self, event: Any) -> None:
-        if not self.s.is_worker():
+        if not self.session.is_worker():
             pos = tuple(float(v) for v in list(event.target.position)[:2])
-            self.s.request("edit_drag", (pos, str(event.phase)), event.client)
+            self.session.request("edit_drag", (pos, str(event.phase)), event.client)
 
     def _mesh_drag_cb(self, event: Any) -> None:
         """An obstacle's body dragged (edit mode): where it was grabbed, where the pointer is
         on viser's camera-facing drag plane, and the camera (to bring it down to the ground)."""
         cam = getattr(getattr(event.client, "camera", None), "position", None)
-        self.s.request("mesh_drag", (str(event.target.name), tuple(event.start_position),
+        self.session.request("mesh_drag", (str(event.target.name), tuple(event.start_position),
                                      tuple(event.end_position),
                                      None if cam is None else tuple(cam), str(event.phase)),
                        event.client)
@@ -111,23 +111,23 @@ class Editor:
     def sync_drags(self) -> None:
         """Obstacle meshes are draggable exactly while edit mode is on (outside it a drag on
         an obstacle turns the camera, as anywhere else)."""
-        meshes = {id(h): h for h in self.s.drawing.layers.get("obstacles", [])}
+        meshes = {id(mesh): mesh for mesh in self.session.drawing.layers.get("obstacles", [])}
         # By identity (an id alone may be a freed mesh's): meshes removed since drop out.
-        held = {k: h for k, h in self._draggable.items() if meshes.get(k) is h}
+        held = {key: mesh for key, mesh in self._draggable.items() if meshes.get(key) is mesh}
         if not self.enabled:
-            for h in held.values():
-                h.remove_drag_callback("all")
+            for mesh in held.values():
+                mesh.remove_drag_callback("all")
             self._draggable = {}
             return
         self._draggable = held
-        for k, h in meshes.items():
-            if k not in held:
-                h.on_drag(self._mesh_drag_cb)
-                held[k] = h
+        for key, mesh in meshes.items():
+            if key not in held:
+                mesh.on_drag(self._mesh_drag_cb)
+                held[key] = mesh
 
     def show(self, status: str | None = None) -> None:
         """Buttons enabled for what can be done; the status line."""
-        panel = self.s.panels.edit
+        panel = self.session.panels.edit
         stack = self.stack
         panel.show_state(drawing=self.draft is not None, selected=self.selected is not None,
                          can_undo=bool(stack and stack.can_undo),
@@ -144,27 +144,27 @@ class Editor:
 
     def adopt(self, scene: Scene, what: str, client: Any) -> None:
         """Make ``scene`` (the stack's current one) the session's scene."""
-        s = self.s
+        session = self.session
         t0 = time.perf_counter()
-        ends = s.endpoints
+        ends = session.endpoints
         try:  # S/T are a query: keep the user's unless the scene refuses them (an undo)
             scene.with_endpoints(ends["S"], ends["T"])
             start, target = ends["S"], ends["T"]
         except SceneError:
             start, target = scene.start, scene.target
-        problem = _problem(scene, s.problem)
+        problem = _problem(scene, session.problem)
         if self.store is not None and self.entry is None:
             self.entry = self.store.new_autosave(scene.name)
         # The new route at once, the colony starting on it: planned without the Dijkstra
         # animation (whose recorded trace costs ~0.1 s on forest); later re-plans (S/T moves)
         # animate again as the checkbox says.
-        self.committing, animate, s.animate = True, s.animate, False
+        self.committing, animate, session.animate = True, session.animate, False
         try:
-            s.load(problem, start=start, target=target,
+            session.load(problem, start=start, target=target,
                    entry=self.entry or f"{scene.name} (edited)")
         finally:
-            self.committing, s.animate = False, animate
-        run = s.run
+            self.committing, session.animate = False, animate
+        run = session.run
         assert run is not None
         run.animate = animate
         self.last_edit_s = time.perf_counter() - t0
@@ -175,14 +175,14 @@ class Editor:
         links = len(problem.free_space.links)
         self.show(f"**Scene edited: colony restarted.** {what}: {links} link lines, {length} "
                   f"({1000 * self.last_edit_s:.0f} ms)")
-        s.notify(client, "Scene edited: colony restarted",
+        session.notify(client, "Scene edited: colony restarted",
                  f"{what}; link lines, cells, route and colony rebuilt.", color="blue")
         self.schedule()
 
     def refuse(self, client: Any, why: str) -> None:
         """A refused edit: one line in the log, a notification; the scene is unchanged."""
-        log.warning("%s: edit refused: %.200s", self.s.name, why)
-        self.s.notify(client, "Edit refused", why)
+        log.warning("%s: edit refused: %.200s", self.session.name, why)
+        self.session.notify(client, "Edit refused", why)
         self.show(f"*Refused:* {why}")
 
     # ------------------------------------------------------------------ selection
@@ -239,7 +239,7 @@ class Editor:
         self.pending = (self.scene, self.entry)
         if self._timer is not None:
             self._timer.cancel()
-        self._timer = threading.Timer(QUIET_S, self.s.request, ("autosave",))
+        self._timer = threading.Timer(QUIET_S, self.session.request, ("autosave",))
         self._timer.daemon = True
         self._timer.start()
 
@@ -252,11 +252,11 @@ class Editor:
         try:
             self.store.autosave(scene, entry)
         except OSError as exc:
-            log.warning("%s: autosave failed: %s", self.s.name, exc)
-            self.s.notify(None, "Autosave failed", f"{self.store.dir}: {exc}")
+            log.warning("%s: autosave failed: %s", self.session.name, exc)
+            self.session.notify(None, "Autosave failed", f"{self.store.dir}: {exc}")
             return
-        if self.s.is_worker():
-            show_choices(self.s)
+        if self.session.is_worker():
+            show_choices(self.session)
 
     def flush(self) -> None:
         """Write a pending autosave at once (the tab closes, another scene loads)."""
@@ -266,19 +266,19 @@ class Editor:
         self.write()
 
 
-def show_choices(s: Session) -> None:
-    s.panels.show_choices(s.scene_choices(), s.entry)
+def show_choices(session: Session) -> None:
+    session.panels.show_choices(session.scene_choices(), session.entry)
 
 
-def open_scene(s: Session, scene: Scene, entry: str | None, client: Any, what: str) -> None:
+def open_scene(session: Session, scene: Scene, entry: str | None, client: Any, what: str) -> None:
     """A new base scene (upload, random): a fresh run and edit stack."""
-    s.playing = False
-    s.load(problem_for(scene), start=scene.start, target=scene.target,
+    session.playing = False
+    session.load(problem_for(scene), start=scene.start, target=scene.target,
            entry=entry or scene.name)
-    show_choices(s)
-    s.notify(client, "Scene opened", f"{what}" + (f": {entry}" if entry else ""),
+    show_choices(session)
+    session.notify(client, "Scene opened", f"{what}" + (f": {entry}" if entry else ""),
              color="blue")
-    s.editor.show(f"Opened {what}.")
+    session.editor.show(f"Opened {what}.")
 
 
 def obstacle_under(scene: Scene, top: np.ndarray, ground: np.ndarray) -> int | None:

@@ -79,55 +79,56 @@ class Uploads:
         return items
 
 
-def on_random(s: Session, _value: Any, client: Any) -> None:
+def on_random(session: Session, _value: Any, client: Any) -> None:
     from planner.scene.random import random_scene
 
-    panel = s.panels.edit
+    panel = session.panels.edit
     n, seed = int(panel.random_n.value), int(panel.random_seed.value)
     scene = random_scene(n, seed)
     entry = None
-    if s.editor.store is not None:
-        entry = s.editor.store.new_autosave(f"random-{n}-{seed}")
-        s.editor.store.autosave(scene, entry)
-    open_scene(s, scene, entry, client, f"random scene ({n} obstacles, seed {seed})")
+    if session.editor.store is not None:
+        entry = session.editor.store.new_autosave(f"random-{n}-{seed}")
+        session.editor.store.autosave(scene, entry)
+    open_scene(session, scene, entry, client, f"random scene ({n} obstacles, seed {seed})")
     panel.random_seed.value = seed + 1  # the next click gives another scene
 
 
-def on_save_as(s: Session, value: Any, client: Any) -> None:
-    ed = s.editor
-    if ed.store is None:
+def on_save_as(session: Session, value: Any, client: Any) -> None:
+    editor = session.editor
+    if editor.store is None:
         raise SceneError("this server has no scene directory")
     stem = check_name(value)
-    scene = replace(ed.scene, name=stem)
-    entry = ed.store.save(scene, stem)
-    if ed.stack is not None:
-        ed.stack.apply(scene)  # the name is part of the scene (undo gives the old one back)
-    s.entry = entry
-    show_choices(s)
-    s.notify(client, "Saved", f"{entry} ({ed.store.dir / (stem + '.json')})", color="green")
-    ed.show(f"Saved as **{entry}**.")
+    scene = replace(editor.scene, name=stem)
+    entry = editor.store.save(scene, stem)
+    if editor.stack is not None:
+        editor.stack.apply(scene)  # the name is part of the scene (undo gives the old one back)
+    session.entry = entry
+    show_choices(session)
+    session.notify(client, "Saved", f"{entry} ({editor.store.dir / (stem + '.json')})",
+                   color="green")
+    editor.show(f"Saved as **{entry}**.")
 
 
-def on_download(s: Session, _value: Any, client: Any) -> None:
-    scene = s.editor.scene
-    name = Path(s.entry).name.replace(" ", "_") if s.entry else scene.name
+def on_download(session: Session, _value: Any, client: Any) -> None:
+    scene = session.editor.scene
+    name = Path(session.entry).name.replace(" ", "_") if session.entry else scene.name
     data = scene_bytes(scene)
-    for c in ([client] if client is not None else s.clients()):
+    for c in ([client] if client is not None else session.clients()):
         c.send_file_download(f"{name}.json", data, save_immediately=True)
 
 
-def on_upload(s: Session, value: Any, client: Any) -> None:
+def on_upload(session: Session, value: Any, client: Any) -> None:
     """Serve every waiting upload, each refused on its own (a notification each)."""
     from viewer.handlers import serve
 
-    uploads = s.panels.edit.uploads
+    uploads = session.panels.edit.uploads
     if value is not None:  # a request made with the file itself
         uploads.put(value, client)
     for name, content, by in uploads.take():
-        serve(s, "upload_file", (name, content), by)
+        serve(session, "upload_file", (name, content), by)
 
 
-def on_upload_file(s: Session, value: Any, client: Any) -> None:
+def on_upload_file(session: Session, value: Any, client: Any) -> None:
     """One uploaded file: a scene file, a zip (a map, or one scene file), or half a map."""
     name, content = value
     shown = Path(str(name).replace("\\", "/")).name or "upload"
@@ -142,18 +143,18 @@ def on_upload_file(s: Session, value: Any, client: Any) -> None:
                          f"{', '.join(sorted(UPLOAD_SUFFIXES))}, a ROS map's .yaml and its "
                          f"image, or a .zip of both)")
     if suffix == ".zip":
-        _open_zip(s, shown, content, client)
+        _open_zip(session, shown, content, client)
     elif suffix in MAP_SUFFIXES or suffix in IMAGE_SUFFIXES:
-        got = s.panels.edit.uploads.parts.add(shown, content)
+        got = session.panels.edit.uploads.parts.add(shown, content)
         if isinstance(got, str):
-            s.notify(client, "Map upload", got, color="blue")
-            s.editor.show(f"ROS map: {got}.")
+            session.notify(client, "Map upload", got, color="blue")
+            session.editor.show(f"ROS map: {got}.")
             return
         files, yaml_name = got
         scene, placed = read_map_bundle(files, yaml_name, yaml_name)
-        _open_upload(s, scene, yaml_name, client, placed)
+        _open_upload(session, scene, yaml_name, client, placed)
     else:
-        _open_upload(s, _scene_file(shown, suffix, content), shown, client, ())
+        _open_upload(session, _scene_file(shown, suffix, content), shown, client, ())
 
 
 def _scene_file(shown: str, suffix: str, content: bytes) -> Scene:
@@ -167,55 +168,55 @@ def _scene_file(shown: str, suffix: str, content: bytes) -> Scene:
             raise SceneError(str(exc).replace(str(path), shown)) from None
 
 
-def _open_zip(s: Session, shown: str, content: bytes, client: Any) -> None:
+def _open_zip(session: Session, shown: str, content: bytes, client: Any) -> None:
     """A zip: a ROS map (one YAML and its image), else a single scene file."""
     files = bundle_from_zip(shown, content, MAX_UPLOAD_BYTES)
     maps = sorted(n for n in files if Path(n).suffix.lower() in MAP_SUFFIXES)
     scenes = sorted(n for n in files if Path(n).suffix.lower() in UPLOAD_SUFFIXES - {".txt"})
     if len(maps) == 1:
         scene, placed = read_map_bundle(files, maps[0], shown)
-        _open_upload(s, scene, shown, client, placed)
+        _open_upload(session, scene, shown, client, placed)
     elif not maps and len(scenes) == 1:
         name = scenes[0]
         scene = _scene_file(f"{shown}/{name}", Path(name).suffix.lower(), files[name])
-        _open_upload(s, scene, Path(name).name, client, ())
+        _open_upload(session, scene, Path(name).name, client, ())
     else:
         found = f"{len(maps)} map YAML files" if maps else "no map YAML and no scene file"
         raise SceneError(f"{shown}: a zip must hold one ROS map (its .yaml and its image) or "
                          f"one scene file; found {found}")
 
 
-def _open_upload(s: Session, scene: Scene, shown: str, client: Any,
+def _open_upload(session: Session, scene: Scene, shown: str, client: Any,
                  placed: tuple[str, ...]) -> None:
     """Open an uploaded scene in the tab, kept in the scene directory under its name."""
-    ed = s.editor
+    editor = session.editor
     if len(scene.obstacles) > MAX_UPLOAD_OBSTACLES:
         raise SceneError(f"{shown}: {len(scene.obstacles)} obstacles, more than the viewer's "
                          f"upload limit of {MAX_UPLOAD_OBSTACLES} (antlink solve takes it)")
     note = placed_note(scene, placed) if placed else ""  # names the map's YAML
     scene = replace(scene, source=shown)
     entry = None
-    if ed.store is not None:
-        entry = ed.store.save(scene, _free_stem(ed.store, Path(shown).stem))
-    open_scene(s, scene, entry, client, f"uploaded {shown}")
+    if editor.store is not None:
+        entry = editor.store.save(scene, _free_stem(editor.store, Path(shown).stem))
+    open_scene(session, scene, entry, client, f"uploaded {shown}")
     if note:
-        s.notify(client, "S and T placed", f"{note}: drag them, type them in the Scene tab "
+        session.notify(client, "S and T placed", f"{note}: drag them, type them in the Scene tab "
                  f"or click to place them", color="blue")
 
 
-def on_restore(s: Session, _value: Any, client: Any) -> None:
-    ed = s.editor
-    autos = [e for e in (ed.store.entries() if ed.store else [])
+def on_restore(session: Session, _value: Any, client: Any) -> None:
+    editor = session.editor
+    autos = [e for e in (editor.store.entries() if editor.store else [])
              if e.startswith(PREFIX + "autosave-")]
     if not autos:
         raise SceneError("no autosave yet: edits are autosaved as you make them")
     from viewer.handlers import on_scene
 
-    on_scene(s, autos[0], client)
+    on_scene(session, autos[0], client)
 
 
-def on_autosave(s: Session, _value: Any, _client: Any) -> None:
-    s.editor.write()
+def on_autosave(session: Session, _value: Any, _client: Any) -> None:
+    session.editor.write()
 
 
 FILES = {

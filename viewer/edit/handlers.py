@@ -33,36 +33,36 @@ DOUBLE_CLICK_S = 0.45
 """Two clicks on one spot within this long close the polygon being drawn."""
 
 
-def on_edit_mode(s: Session, value: Any, client: Any) -> None:
-    ed = s.editor
-    ed.enabled = bool(value)
+def on_edit_mode(session: Session, value: Any, client: Any) -> None:
+    editor = session.editor
+    editor.enabled = bool(value)
     if client is None:
-        s.panels.edit.mode.value = ed.enabled
-    if not ed.enabled:
-        ed.select(None)
-    ed.sync_drags()
-    ed.show("Edit mode on: click or drag an obstacle (Shift+click deletes it)." if ed.enabled
-            else "")
+        session.panels.edit.mode.value = editor.enabled
+    if not editor.enabled:
+        editor.select(None)
+    editor.sync_drags()
+    editor.show("Edit mode on: click or drag an obstacle (Shift+click deletes it)."
+                if editor.enabled else "")
 
 
-def on_draw(s: Session, _value: Any, client: Any) -> None:
-    ed = s.editor
-    ed.select(None)
-    ed.draft = []
-    ed.view.show_draft(np.zeros((0, 2)))
-    ed.show("**Drawing:** click the corners on the ground; click the first corner, "
+def on_draw(session: Session, _value: Any, client: Any) -> None:
+    editor = session.editor
+    editor.select(None)
+    editor.draft = []
+    editor.view.show_draft(np.zeros((0, 2)))
+    editor.show("**Drawing:** click the corners on the ground; click the first corner, "
             "double-click or *Close polygon* to finish.")
-    s.notify(client, "Draw an obstacle", "Click its corners on the ground; click the first "
+    session.notify(client, "Draw an obstacle", "Click its corners on the ground; click the first "
              "corner again or double-click to close it.", color="blue")
 
 
-def on_cancel(s: Session, _value: Any, _client: Any) -> None:
-    ed = s.editor
-    if ed.draft is None:
+def on_cancel(session: Session, _value: Any, _client: Any) -> None:
+    editor = session.editor
+    if editor.draft is None:
         return
-    ed.draft = None
-    ed.view.show_draft(np.zeros((0, 2)))
-    ed.show("Drawing cancelled.")
+    editor.draft = None
+    editor.view.show_draft(np.zeros((0, 2)))
+    editor.show("Drawing cancelled.")
 
 
 def _ray(origin: Any, direction: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -74,8 +74,8 @@ def _ray(origin: Any, direction: Any) -> tuple[np.ndarray, np.ndarray]:
     return o, d
 
 
-def on_edit_click(s: Session, value: Any, client: Any) -> None:
-    ed = s.editor
+def on_edit_click(session: Session, value: Any, client: Any) -> None:
+    editor = session.editor
     origin, direction, when = value
     o, d = _ray(origin, direction)
     when = float(when)
@@ -84,100 +84,100 @@ def on_edit_click(s: Session, value: Any, client: Any) -> None:
     if d[2] >= -1e-12:
         raise ValueError("the click did not hit the ground (look down at the field)")
     ground = _on_plane(o, d, 0.0)
-    if ed.draft is not None:
-        _draw_click(s, ground, when, client)
-    elif ed.enabled:
-        ed.pick(_on_plane(o, d, ed.view.wall), ground)
+    if editor.draft is not None:
+        _draw_click(session, ground, when, client)
+    elif editor.enabled:
+        editor.pick(_on_plane(o, d, editor.view.wall), ground)
 
 
-def _draw_click(s: Session, p: np.ndarray, when: float, client: Any) -> None:
-    ed = s.editor
-    draft = ed.draft
+def _draw_click(session: Session, p: np.ndarray, when: float, client: Any) -> None:
+    editor = session.editor
+    draft = editor.draft
     assert draft is not None
-    xmin, ymin, xmax, ymax = s.scene.bounds
+    xmin, ymin, xmax, ymax = session.scene.bounds
     if not (xmin <= p[0] <= xmax and ymin <= p[1] <= ymax):
-        ed.refuse(client, f"the click at ({p[0]:.4g}, {p[1]:.4g}) lies outside the field")
+        editor.refuse(client, f"the click at ({p[0]:.4g}, {p[1]:.4g}) lies outside the field")
         return
-    r = PICK_UNITS * ed.view.unit
-    last_t, last_p = ed.last_click
-    ed.last_click = (when, p)
+    r = PICK_UNITS * editor.view.unit
+    last_t, last_p = editor.last_click
+    editor.last_click = (when, p)
     near_first = len(draft) >= 3 and math.dist(p, draft[0]) <= r
     double = (len(draft) >= 3 and 0 <= when - last_t <= DOUBLE_CLICK_S
               and math.dist(p, last_p) <= r)
     if near_first or double:
-        on_close(s, None, client)
+        on_close(session, None, client)
         return
     if draft and math.dist(p, draft[-1]) <= 1e-9 * r:
         return  # the same point twice (the second click of a double click on 2 corners)
     if len(draft) >= MAX_DRAWN_VERTICES:
-        ed.refuse(client, f"an obstacle has at most {MAX_DRAWN_VERTICES} corners")
+        editor.refuse(client, f"an obstacle has at most {MAX_DRAWN_VERTICES} corners")
         return
     draft.append((float(p[0]), float(p[1])))
-    ed.view.show_draft(np.array(draft))
-    ed.show(f"**Drawing:** {len(draft)} corner{'s' if len(draft) != 1 else ''}; click the "
+    editor.view.show_draft(np.array(draft))
+    editor.show(f"**Drawing:** {len(draft)} corner{'s' if len(draft) != 1 else ''}; click the "
             "first corner, double-click or *Close polygon* to finish.")
 
 
-def on_close(s: Session, _value: Any, client: Any) -> None:
-    ed = s.editor
-    if ed.draft is None:
+def on_close(session: Session, _value: Any, client: Any) -> None:
+    editor = session.editor
+    if editor.draft is None:
         raise SceneError("nothing is being drawn: press Draw obstacle first")
-    if len(ed.draft) < 3:
-        raise SceneError(f"a polygon needs at least 3 corners, {len(ed.draft)} clicked so far")
-    ring, ed.draft = np.array(ed.draft), None
+    if len(editor.draft) < 3:
+        raise SceneError(f"a polygon needs at least 3 corners, {len(editor.draft)} clicked so far")
+    ring, editor.draft = np.array(editor.draft), None
     try:
-        new = add_obstacle(ed.scene, ring)
+        new = add_obstacle(editor.scene, ring)
     except SceneError as exc:
-        ed.view.show_draft(ring, refused=True)
-        ed.refuse(client, str(exc))
+        editor.view.show_draft(ring, refused=True)
+        editor.refuse(client, str(exc))
         return
-    ed.view.show_draft(np.zeros((0, 2)))
-    ed.commit(new, f"obstacle {_which(new, ring)} added", client)
+    editor.view.show_draft(np.zeros((0, 2)))
+    editor.commit(new, f"obstacle {_which(new, ring)} added", client)
 
 
-def on_edit_drag(s: Session, value: Any, client: Any) -> None:
-    ed = s.editor
+def on_edit_drag(session: Session, value: Any, client: Any) -> None:
+    editor = session.editor
     pos, phase = value
-    i, j = ed.selected, ed.vertex
-    if i is None or ed.anchor is None or ed.stack is None:
+    i, j = editor.selected, editor.vertex
+    if i is None or editor.anchor is None or editor.stack is None:
         return  # a drag of a gizmo whose selection has gone
     p = np.asarray(pos, dtype=np.float64).reshape(2)
     if not np.all(np.isfinite(p)):
         raise ValueError("gizmo position is not finite")
-    ring = np.asarray(ed.stack.current.obstacles[i].exterior.coords[:-1], dtype=np.float64)
+    ring = np.asarray(editor.stack.current.obstacles[i].exterior.coords[:-1], dtype=np.float64)
     if str(phase) != "end":
-        xmin, ymin, xmax, ymax = s.scene.bounds  # the gizmo's limits: a browser keeps to them
+        xmin, ymin, xmax, ymax = session.scene.bounds  # the gizmo's limits: a browser keeps to them
         q = np.clip(p, (xmin, ymin), (xmax, ymax))
-        moved = ring + (q - ed.anchor) if j is None else _with_vertex(ring, j, q)
-        ed.view.show_ghost(moved)
+        moved = ring + (q - editor.anchor) if j is None else _with_vertex(ring, j, q)
+        editor.view.show_ghost(moved)
         return
-    ed.view.show_ghost(None)
-    delta = p - ed.anchor
-    if float(np.hypot(*delta)) <= 1e-9 * ed.view.unit:
+    editor.view.show_ghost(None)
+    delta = p - editor.anchor
+    if float(np.hypot(*delta)) <= 1e-9 * editor.view.unit:
         return
     try:
         if j is None:
-            new = move_obstacle(ed.scene, i, float(delta[0]), float(delta[1]))
+            new = move_obstacle(editor.scene, i, float(delta[0]), float(delta[1]))
             what = f"obstacle {i + 1} moved by ({delta[0]:.3g}, {delta[1]:.3g})"
         else:
-            new = move_vertex(ed.scene, i, j, p)
+            new = move_vertex(editor.scene, i, j, p)
             what = f"corner {j + 1} of obstacle {i + 1} moved"
     except SceneError as exc:
-        ed.view.place_gizmo(ed.anchor)  # back where it was
-        ed.refuse(client, str(exc))
+        editor.view.place_gizmo(editor.anchor)  # back where it was
+        editor.refuse(client, str(exc))
         return
-    before = len(ed.stack.current.obstacles)
-    ed.commit(new, what, client)
+    before = len(editor.stack.current.obstacles)
+    editor.commit(new, what, client)
     if len(new.obstacles) == before:
-        ed.select(i, j)  # keep working on it (unless a merge renumbered the obstacles)
+        editor.select(i, j)  # keep working on it (unless a merge renumbered the obstacles)
 
 
-def on_mesh_drag(s: Session, value: Any, client: Any) -> None:
+def on_mesh_drag(session: Session, value: Any, client: Any) -> None:
     """An obstacle's body dragged: selected at the start, its ghost follows the pointer on the
     ground, and the release moves it (as a drag of its gizmo does). viser runs the callbacks
     on a thread pool, so an update may come after its end: updates count only between a
     start and an end, and every event carries the grab point, so the end needs no state."""
-    ed = s.editor
+    editor = session.editor
     name, grab, end, cam, phase = value
     g = np.asarray(grab, dtype=np.float64).reshape(3)
     e = np.asarray(end, dtype=np.float64).reshape(3)
@@ -188,76 +188,77 @@ def on_mesh_drag(s: Session, value: Any, client: Any) -> None:
     phase, name = str(phase), str(name)
     if phase not in ("start", "update", "end"):
         raise ValueError(f"unknown drag phase {phase[:20]!r}")
-    if not ed.enabled or ed.draft is not None:
+    if not editor.enabled or editor.draft is not None:
         return
-    meshes = s.drawing.layers.get("obstacles", [])
+    meshes = session.drawing.layers.get("obstacles", [])
     i = next((k for k, h in enumerate(meshes) if h.name == name), None)
     if i is None:
         return  # a mesh an edit has replaced since
-    if phase == "update" and ed.dragging != name:
+    if phase == "update" and editor.dragging != name:
         return
-    ed.dragging = name if phase != "end" else None
-    if ed.selected != i or ed.vertex is not None:
-        ed.select(i)
+    editor.dragging = name if phase != "end" else None
+    if editor.selected != i or editor.vertex is not None:
+        editor.select(i)
     if phase == "start":
         return
-    assert ed.anchor is not None
-    pos = ed.anchor + (_drag_on_ground(g, e, c) - g[:2])
-    on_edit_drag(s, (tuple(pos), phase), client)
+    assert editor.anchor is not None
+    pos = editor.anchor + (_drag_on_ground(g, e, c) - g[:2])
+    on_edit_drag(session, (tuple(pos), phase), client)
 
 
-def on_delete_at(s: Session, value: Any, client: Any) -> None:
+def on_delete_at(session: Session, value: Any, client: Any) -> None:
     """Shift+click in edit mode: delete the obstacle under the pointer."""
-    ed = s.editor
+    editor = session.editor
     o, d = _ray(*value)
-    if not ed.enabled or ed.draft is not None or ed.stack is None or d[2] >= -1e-12:
+    if not editor.enabled or editor.draft is not None or editor.stack is None or d[2] >= -1e-12:
         return
-    hit = obstacle_under(ed.stack.current, _on_plane(o, d, ed.view.wall), _on_plane(o, d, 0.0))
+    hit = obstacle_under(editor.stack.current, _on_plane(o, d, editor.view.wall),
+                         _on_plane(o, d, 0.0))
     if hit is None:
-        ed.show("Shift+click on an obstacle to delete it.")
+        editor.show("Shift+click on an obstacle to delete it.")
         return
-    ed.select(hit)
-    on_delete(s, None, client)  # as if selected and Delete pressed
+    editor.select(hit)
+    on_delete(session, None, client)  # as if selected and Delete pressed
 
 
-def on_delete(s: Session, _value: Any, client: Any) -> None:
-    ed = s.editor
-    if ed.selected is None:
+def on_delete(session: Session, _value: Any, client: Any) -> None:
+    editor = session.editor
+    if editor.selected is None:
         raise SceneError("select an obstacle first (edit mode on, then click it)")
-    i = ed.selected
-    new = delete_obstacle(ed.scene, i)
-    ed.commit(new, f"obstacle {i + 1} deleted", client)
+    i = editor.selected
+    new = delete_obstacle(editor.scene, i)
+    editor.commit(new, f"obstacle {i + 1} deleted", client)
 
 
-def on_undo(s: Session, _value: Any, client: Any) -> None:
-    ed = s.editor
-    assert ed.stack is not None
-    ed.adopt(ed.stack.undo(), f"undone ({ed.stack.depth} more to undo)", client)
+def on_undo(session: Session, _value: Any, client: Any) -> None:
+    editor = session.editor
+    assert editor.stack is not None
+    editor.adopt(editor.stack.undo(), f"undone ({editor.stack.depth} more to undo)", client)
 
 
-def on_redo(s: Session, _value: Any, client: Any) -> None:
-    ed = s.editor
-    assert ed.stack is not None
-    ed.adopt(ed.stack.redo(), "redone", client)
+def on_redo(session: Session, _value: Any, client: Any) -> None:
+    editor = session.editor
+    assert editor.stack is not None
+    editor.adopt(editor.stack.redo(), "redone", client)
 
 
-def on_radius(s: Session, value: Any, client: Any) -> None:
-    ed = s.editor
+def on_radius(session: Session, value: Any, client: Any) -> None:
+    editor = session.editor
     r = float(value)
-    slider = s.panels.edit.radius
-    current = float(ed.stack.current.radius) if ed.stack else 0.0
+    slider = session.panels.edit.radius
+    current = float(editor.stack.current.radius) if editor.stack else 0.0
     if not (math.isfinite(r) and 0.0 <= r <= float(slider.max)):
         slider.value = current
         raise ValueError(f"robot radius must be in 0..{slider.max:g}, got {r}")
     if abs(r - current) <= 1e-12:
         return
     try:
-        new = ed.scene.with_radius(r)
+        new = editor.scene.with_radius(r)
     except SceneError as exc:
         slider.value = current
-        ed.refuse(client, str(exc))
+        editor.refuse(client, str(exc))
         return
-    ed.commit(new, f"robot radius {r:g}", client)
+    editor.commit(new, f"robot radius {r:g}", client)
 
 
 EDITING = {
