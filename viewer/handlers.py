@@ -3,8 +3,8 @@
 A handler converts what the browser sent (never trusted: every value is checked against the
 viewer's ranges), changes the :class:`planner.runs.run.Run` or the session's pacing, and marks what
 must be redrawn. Handlers do not draw the run themselves; the worker does, within the frame
-budget. :func:`serve` turns a refused value into a one-line warning and a notification for
-the browser that sent it.
+budget. :func:`viewer.dispatch.serve` finds the handler of a request and turns a refused
+value into a one-line warning and a notification for the browser that sent it.
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ from planner.runs.problem import problem_for, scene_names
 from planner.runs.run import Phase
 from planner.scene.model import SceneError
 from planner.search.optimum import visibility_graph
-from viewer.downloads import on_path_download
 from viewer.draw.camera import set_view
 from viewer.panels import control_value
 
@@ -33,30 +32,6 @@ log = logging.getLogger("antlink.viewer")
 
 SNAP_BACK_S = 0.6
 """An invalid S/T position without a drag end is reverted after this long."""
-
-
-def serve(session: Session, kind: str, value: Any, client: Any) -> None:
-    """Run the handler of one request; failures become notifications, never crashes."""
-    from viewer.edit.handlers import EDITING
-    from viewer.teaching import TEACHING
-
-    handler = HANDLERS.get(kind) or TEACHING.get(kind) or EDITING.get(kind)
-    if handler is None:
-        log.warning("%s: unknown request %.40r", session.name, kind)
-        return
-    try:
-        handler(session, value, client)
-    except SceneError as exc:
-        log.warning("%s: refused %s: %.160s", session.name, kind, exc)
-        session.notify(client, "Not possible", str(exc))
-    except (ValueError, TypeError, KeyError, IndexError, OverflowError) as exc:
-        # A browser sent something we refuse: one line, no traceback.
-        log.warning("%s: refused %s=%.80r: %.160s", session.name, kind, value, exc)
-        session.notify(client, "Refused", f"{kind}: {exc}")
-    except Exception as exc:
-        session.errors += 1
-        log.exception("%s: request %s=%.80r failed", session.name, kind, value)
-        session.notify(client, "Request failed", f"{kind}: {exc}")
 
 
 def advance(session: Session) -> None:
@@ -259,13 +234,26 @@ def on_pause(session: Session, _value: Any, _client: Any) -> None:
 def on_step(session: Session, _value: Any, _client: Any) -> None:
     session.playing = False
     if session.cursor is not None:  # in a replay, Step moves on one iteration of it
-        from viewer.teaching import on_seek
-
         on_seek(session, session.cursor + 1, None)
         return
     run = session.run
     if run is not None and not run.finished:
         advance(session)
+
+
+def on_seek(session: Session, value: Any, client: Any) -> None:
+    """Show a past iteration of this run (0: back to live). Pauses; Play resumes live."""
+    k = int(round(float(value)))
+    run = session.run
+    assert run is not None
+    if k <= 0 or run.snapshot is None or k >= run.iteration:
+        session.cursor = None
+    else:
+        session.playing = False
+        session.cursor = k
+    if client is None or (session.cursor is None and k != 0):
+        session.panels.timeline.value = 0 if session.cursor is None else k
+    session.mark_dirty()
 
 
 def on_view(session: Session, value: Any, client: Any) -> None:
@@ -303,10 +291,3 @@ def _now() -> float:
 
     return time.monotonic()
 
-
-HANDLERS = {
-    "scene": on_scene, "reset": on_reset, "move": on_move, "param": on_param,
-    "speed": on_speed, "unlimited": on_unlimited, "animate": on_animate, "layer": on_layer,
-    "place": on_place, "click": on_click, "play": on_play, "pause": on_pause, "step": on_step,
-    "view": on_view, "export": on_export, "path_download": on_path_download,
-}

@@ -3,14 +3,15 @@
 Every colony control comes from ``planner.colony.params.COLONY_PARAMS`` (so a new parameter shows up
 in the browser without touching this file), every layer checkbox from ``drawing.LAYERS``.
 
-Callbacks here never plan, step or draw: they only hand a request to the session
-(``Session.request``), which its worker thread serves. That keeps viser's 32 callback threads
-free, makes slider drags coalesce (latest value wins), and leaves one writer per session.
+Callbacks here never plan, step or draw: they only record a request with the callbacks the
+panels are given (:data:`viewer.requests.Record`; the panels never see the session), which the
+session's worker thread serves. That keeps viser's 32 callback threads free, makes slider drags
+coalesce (latest value wins), and leaves one writer per session.
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import viser
@@ -21,6 +22,7 @@ from viewer import downloads, stats
 from viewer.draw import colors
 from viewer.draw.drawing import LAYERS
 from viewer.edit.panel import EditPanel
+from viewer.requests import Press, Record
 
 GRID_OPTIONS: tuple[str, ...] = ("paper", "5", "11", "21", "41", "101")
 """Lambda grids offered in the dropdown ("paper" = {0.1, ..., 1.0}, N = N evenly spaced)."""
@@ -38,15 +40,6 @@ LABELS: dict[str, str] = {
 }
 """Control labels: the paper's symbol and what it does (the declaration's label is the bare
 symbol, which means nothing to a class)."""
-
-
-class Requester(Protocol):
-    """What the panels need from a session."""
-
-    def request(self, kind: str, value: Any = None, client: Any = None,
-                once: bool = False) -> None: ...
-
-    def is_worker(self) -> bool: ...
 
 
 def grid_to_gui(value: Any) -> str:
@@ -138,11 +131,11 @@ def layer_legend_html() -> str:
 class Panels:
     """Handles of every control of one session's GUI (``server.gui`` or ``client.gui``)."""
 
-    def __init__(self, gui: Any, session: Requester, *, scene_names: list[str], scene_name: str,
-                 params: Any, speed: int, visible_layers: dict[str, bool], shared: bool,
-                 bounds: tuple[float, float, float, float]) -> None:
+    def __init__(self, gui: Any, record: Record, press: Press, *, scene_names: list[str],
+                 scene_name: str, params: Any, speed: int, visible_layers: dict[str, bool],
+                 shared: bool, bounds: tuple[float, float, float, float]) -> None:
         self.gui = gui
-        self.session = session
+        self.record = record
         self.params: dict[str, Any] = {}
         self.status = [gui.add_markdown("loading")]  # above the tabs: seen from every tab
         self.legends: list[Any] = []
@@ -164,7 +157,7 @@ class Panels:
         with tabs.add_tab("Scene", viser.Icon.MAP):
             self._scene_tab(scene_names, scene_name, visible_layers, shared, bounds)
         with tabs.add_tab("Edit", viser.Icon.PENCIL):
-            self.edit = EditPanel(gui, session)
+            self.edit = EditPanel(gui, record, press)
         self._wire()
 
     def _run_tab(self, speed: int, params: Any) -> None:
@@ -267,9 +260,8 @@ class Panels:
 
     def _path_cb(self):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request("path_download",
-                                     (self.path_which.value, event.target.value), event.client)
+            self.record("path_download", (self.path_which.value, event.target.value),
+                        event.client)
         return cb
 
     def _wire(self) -> None:
@@ -299,39 +291,32 @@ class Panels:
     # Callback factories: each returns a tiny function that records a request.
     def _simple(self, kind: str):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request(kind, None, event.client)
+            self.record(kind, None, event.client)
         return cb
 
     def _value_cb(self, kind: str):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request(kind, event.target.value, event.client)
+            self.record(kind, event.target.value, event.client)
         return cb
 
     def _param_cb(self, p: Param):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request("param", (p.name, event.target.value), event.client)
+            self.record("param", (p.name, event.target.value), event.client)
         return cb
 
     def _layer_cb(self, key: str):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request("layer", (key, bool(event.target.value)), event.client)
+            self.record("layer", (key, bool(event.target.value)), event.client)
         return cb
 
     def _end_cb(self, key: str):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request("move", (key, tuple(event.target.value), True),
-                                     event.client)
+            self.record("move", (key, tuple(event.target.value), True), event.client)
         return cb
 
     def _place_cb(self, key: str):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request("place", key, event.client)
+            self.record("place", key, event.client)
         return cb
 
     # Writes from the worker.

@@ -9,7 +9,16 @@ the worker. Value requests coalesce (the latest slider value wins); list kinds k
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from typing import Any
+
+Record = Callable[[str, Any, Any], None]
+"""What a control's callback is given: ``record(kind, value, client)`` records a request for the
+worker, unless it is the echo of the session's own write (viser runs a handle's callbacks when
+Python assigns its value)."""
+Press = Callable[[str, Any], None]
+"""What a key's callback is given: ``press(kind, client)`` records its button's request unless
+one already waits (a held key's repeats merge: :meth:`RequestQueue.put` ``once``)."""
 
 LIST_KINDS = frozenset({"param", "layer", "view", "export", "step", "move", "click",
                         "lesson_prev", "lesson_next", "edit_click", "edit_drag", "mesh_drag",

@@ -30,7 +30,7 @@ from planner.runs.problem import Problem, problem_for, scene_names
 from planner.runs.run import Phase, Run, RunState
 from planner.scene.model import Scene
 from planner.search.route import Route
-from viewer import handlers, render
+from viewer import dispatch, handlers, render
 from viewer.draw.drawing import Drawing
 from viewer.edit.editor import Editor
 from viewer.pacing import PLAYING, Pacer, frame_rates, step_interval
@@ -109,7 +109,7 @@ class Session:
         self.problem: Problem = problem_for(scene)
         self.run: Run | None = None
         self.drawing = Drawing(scene_api)
-        self.panels = Panels(gui_api, self, scene_names=self.scene_choices(),
+        self.panels = Panels(gui_api, self.record, self.press, scene_names=self.scene_choices(),
                              scene_name=scene.name, params=params or ColonyParams(),
                              speed=DEFAULT_SPEED, visible_layers=self.drawing.visible,
                              shared=shared, bounds=scene.bounds)
@@ -213,6 +213,15 @@ class Session:
         ``once``: unless one of this kind already waits (:meth:`RequestQueue.put`)."""
         self.queue.put(kind, value, client, once)
 
+    def record(self, kind: str, value: Any = None, client: Any = None) -> None:
+        """A control's callback: record a request, unless the session's own write fired it."""
+        if not self.is_worker():
+            self.queue.put(kind, value, client)
+
+    def press(self, kind: str, client: Any = None) -> None:
+        """A key's callback: its button's request, unless one already waits."""
+        self.queue.put(kind, None, client, once=True)
+
     def wait_idle(self, timeout: float = 5.0) -> bool:
         """Wait until nothing is pending or undrawn (tests, benchmarks). True if it got there."""
         end = time.monotonic() + timeout
@@ -230,6 +239,14 @@ class Session:
         return float(sum(1 for t in list(self._rate) if now - t <= 1.0))
 
     # ------------------------------------------------------------------ used by handlers
+    def serve(self, kind: str, value: Any, client: Any) -> None:
+        """Serve one request now (the worker; a handler serving part of its request)."""
+        dispatch.serve(self, kind, value, client)
+
+    def count_error(self) -> None:
+        """A request or a step failed unexpectedly (logged with its traceback)."""
+        self.errors += 1
+
     def mark_dirty(self, stats_only: bool = False) -> None:
         if not stats_only:
             self.dirty = True
@@ -344,10 +361,10 @@ class Session:
                 self._busy = True
             try:
                 for kind, value, client in batch:
-                    handlers.serve(self, kind, value, client)
+                    self.serve(kind, value, client)
                 self._tick()
             except Exception:  # never let the worker die; the session keeps serving
-                self.errors += 1
+                self.count_error()
                 log.exception("%s: worker error", self.name)
                 time.sleep(0.05)
             finally:
@@ -394,7 +411,7 @@ class Session:
                 handlers.advance(self)
             except Exception as exc:  # a failing planner pauses this session only
                 self.playing = False
-                self.errors += 1
+                self.count_error()
                 log.exception("%s: stepping failed", self.name)
                 self.notify(None, "Planner error", f"paused: {type(exc).__name__}: {exc}")
                 return

@@ -1,7 +1,9 @@
-"""Handlers of the teaching tools: reveal, race, lesson, replay and the probability inspector.
+"""Handlers of the teaching tools: reveal, race, lesson and the probability inspector.
 
-Like :mod:`viewer.handlers` (whose ``serve`` dispatches here too): run by the session's worker,
-checking what the browser sent, changing the run or the session, never drawing.
+Like :mod:`viewer.handlers` (whose run handlers these build on): run by the session's worker
+through :mod:`viewer.dispatch`, checking what the browser sent, changing the run or the
+session's view state, never drawing. The replay's ``on_seek`` is a run handler (Step walks the
+replay on).
 """
 
 from __future__ import annotations
@@ -117,21 +119,6 @@ def _lesson_step(session: Session) -> None:
                                 f"{step.caption}")
 
 
-def on_seek(session: Session, value: Any, client: Any) -> None:
-    """Show a past iteration of this run (0: back to live). Pauses; Play resumes live."""
-    k = int(round(float(value)))
-    run = session.run
-    assert run is not None
-    if k <= 0 or run.snapshot is None or k >= run.iteration:
-        session.cursor = None
-    else:
-        session.playing = False
-        session.cursor = k
-    if client is None or (session.cursor is None and k != 0):
-        session.panels.timeline.value = 0 if session.cursor is None else k
-    session.mark_dirty()
-
-
 def on_inspect(session: Session, value: Any, client: Any) -> None:
     """Choose the link of the probability inspector ("off" or a V name of the route)."""
     name = str(value)
@@ -143,9 +130,3 @@ def on_inspect(session: Session, value: Any, client: Any) -> None:
         session.panels.inspect.value = name
     session.mark_dirty(stats_only=True)
 
-
-TEACHING = {
-    "race": on_race, "lane": on_lane, "reveal": on_reveal, "inspect": on_inspect,
-    "seek": on_seek, "lesson": on_lesson, "lesson_prev": on_lesson_prev,
-    "lesson_next": on_lesson_next,
-}

@@ -95,9 +95,8 @@ class Editor:
         self.show()
 
     def _gizmo_cb(self, event: Any) -> None:
-        if not self.session.is_worker():
-            pos = tuple(float(v) for v in list(event.target.position)[:2])
-            self.session.request("edit_drag", (pos, str(event.phase)), event.client)
+        pos = tuple(float(v) for v in list(event.target.position)[:2])
+        self.session.record("edit_drag", (pos, str(event.phase)), event.client)
 
     def _mesh_drag_cb(self, event: Any) -> None:
         """An obstacle's body dragged (edit mode): where it was grabbed, where the pointer is

@@ -5,78 +5,39 @@ An upload is checked like a file given to ``antlink solve`` (it is loaded with
 :func:`planner.scene.model.load_scene` from a private temporary directory, so every limit and check
 of the loader applies), plus the viewer's own limits: its size and obstacle count. A ROS map
 comes as one zip of its YAML and image, or as the YAML and the image one after the other
-(either first; :class:`viewer.edit.map_files.MapParts` keeps the first until the second comes);
+(either first; :class:`viewer.edit.map_files.MapParts` keeps the first until the second comes,
+in the session's inbox :class:`viewer.edit.uploads.Uploads`);
 its image is read from the upload only (:mod:`viewer.edit.map_files`).
 """
 
 from __future__ import annotations
 
 import tempfile
-import threading
-from collections import deque
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from planner.formats.userscenes import PREFIX, UserScenes, check_name, scene_bytes
 from planner.scene.model import Scene, SceneError, load_scene
+from viewer import handlers
 from viewer.edit.editor import open_scene, show_choices
 from viewer.edit.map_files import (
     IMAGE_SUFFIXES,
     MAP_SUFFIXES,
-    MapParts,
     bundle_from_zip,
     placed_note,
     read_map_bundle,
 )
+from viewer.edit.uploads import MAX_UPLOAD_BYTES
 
 if TYPE_CHECKING:
     from viewer.session import Session
 
-MAX_UPLOAD_BYTES = 2 * 1024 * 1024
-"""Largest uploaded scene file (a 150-obstacle forest is about 40 KB)."""
 MAX_UPLOAD_OBSTACLES = 400
 """Most obstacles of an uploaded scene: its free space is built in the tab's worker."""
 UPLOAD_SUFFIXES = frozenset({".json", ".geojson", ".wkt", ".txt"})
 """Scene files (one upload each)."""
 ACCEPTED = UPLOAD_SUFFIXES | MAP_SUFFIXES | IMAGE_SUFFIXES | {".zip"}
-MAX_STAGED = 4
-"""Uploads waiting for the worker at most (a flood of uploads keeps only the latest)."""
-
-
-class Uploads:
-    """Files uploaded to a session, waiting for its worker.
-
-    viser's callbacks :meth:`put` them (a deque append under a lock), the worker takes them.
-    The upload *request* coalesces like every value request, so a map's YAML and image sent
-    one after the other wait here, not in the request. At most :data:`MAX_STAGED` wait; a
-    file over the byte limit is kept as its size only, for the refusal. ``parts`` (worker
-    only) holds the half of a map uploaded so far.
-    """
-
-    def __init__(self, max_bytes: int = MAX_UPLOAD_BYTES) -> None:
-        self.max_bytes = max_bytes
-        self._lock = threading.Lock()
-        self._items: deque[tuple[str, bytes | int | None, Any]] = deque(maxlen=MAX_STAGED)
-        self.parts = MapParts()
-
-    def put(self, value: Any, client: Any) -> None:
-        """Keep an uploaded file (viser's ``UploadedFile``) for the worker."""
-        name = str(getattr(value, "name", ""))[:120] or "upload"
-        content = getattr(value, "content", None)
-        if isinstance(content, (bytes, bytearray)):
-            content = len(content) if len(content) > self.max_bytes else bytes(content)
-        else:
-            content = None
-        with self._lock:
-            self._items.append((name, content, client))
-
-    def take(self) -> list[tuple[str, bytes | int | None, Any]]:
-        """The waiting files, oldest first (and forget them)."""
-        with self._lock:
-            items = list(self._items)
-            self._items.clear()
-        return items
 
 
 def on_random(session: Session, _value: Any, client: Any) -> None:
@@ -119,13 +80,11 @@ def on_download(session: Session, _value: Any, client: Any) -> None:
 
 def on_upload(session: Session, value: Any, client: Any) -> None:
     """Serve every waiting upload, each refused on its own (a notification each)."""
-    from viewer.handlers import serve
-
     uploads = session.panels.edit.uploads
     if value is not None:  # a request made with the file itself
         uploads.put(value, client)
     for name, content, by in uploads.take():
-        serve(session, "upload_file", (name, content), by)
+        session.serve("upload_file", (name, content), by)
 
 
 def on_upload_file(session: Session, value: Any, client: Any) -> None:
@@ -210,20 +169,11 @@ def on_restore(session: Session, _value: Any, client: Any) -> None:
              if e.startswith(PREFIX + "autosave-")]
     if not autos:
         raise SceneError("no autosave yet: edits are autosaved as you make them")
-    from viewer.handlers import on_scene
-
-    on_scene(session, autos[0], client)
+    handlers.on_scene(session, autos[0], client)
 
 
 def on_autosave(session: Session, _value: Any, _client: Any) -> None:
     session.editor.write()
-
-
-FILES = {
-    "random": on_random, "save_as": on_save_as, "download": on_download,
-    "upload": on_upload, "upload_file": on_upload_file, "restore": on_restore,
-    "autosave": on_autosave,
-}
 
 
 def _free_stem(store: UserScenes, stem: str) -> str:

@@ -1,5 +1,5 @@
 """Handlers of the edit requests: clicks, drags and buttons turned into :mod:`planner.scene.edit`
-edits (run by the session's worker through :func:`viewer.handlers.serve`).
+edits (run by the session's worker through :func:`viewer.dispatch.serve`).
 
 Clicks arrive as rays (``scene.on_click``): in edit mode a click selects the obstacle whose top
 face or footprint the ray meets, or a corner of the selected obstacle when it lands near one;
@@ -23,7 +23,6 @@ from planner.scene.edit import (
     move_vertex,
 )
 from planner.scene.model import Scene, SceneError
-from viewer.edit import files as edit_files
 from viewer.edit.editor import PICK_UNITS, _obstacle_at, obstacle_under
 
 if TYPE_CHECKING:
@@ -259,16 +258,6 @@ def on_radius(session: Session, value: Any, client: Any) -> None:
         editor.refuse(client, str(exc))
         return
     editor.commit(new, f"robot radius {r:g}", client)
-
-
-EDITING = {
-    "edit_mode": on_edit_mode, "draw": on_draw, "cancel": on_cancel,
-    "edit_click": on_edit_click, "close": on_close, "edit_drag": on_edit_drag,
-    "mesh_drag": on_mesh_drag, "delete_at": on_delete_at,
-    "delete": on_delete, "undo": on_undo, "redo": on_redo, "radius": on_radius,
-    **edit_files.FILES,
-}
-"""Handlers of the edit requests (looked up by :func:`viewer.handlers.serve`)."""
 
 
 def _on_plane(o: np.ndarray, d: np.ndarray, z: float) -> np.ndarray:

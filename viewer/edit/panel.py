@@ -1,8 +1,9 @@
 """The Edit tab: draw, select, move and delete obstacles, undo/redo, robot radius, random
 scenes, save/download/upload.
 
-Like every panel, its callbacks only record a request for the session's worker
-(:mod:`viewer.edit.editor` serves them); writes made by the worker itself do not come back.
+Like every panel, its callbacks only record a request for the session's worker with the
+callbacks it is given (:mod:`viewer.edit.handlers` and :mod:`viewer.edit.files` serve them);
+writes made by the worker itself do not come back.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ import viser
 
 from planner.scene.edit import MAX_DRAWN_VERTICES
 from viewer.edit import keys as edit_keys
-from viewer.edit.files import Uploads
+from viewer.edit.uploads import Uploads
+from viewer.requests import Press, Record
 
 RANDOM_OBSTACLES = (3, 40, 12)
 """Range and default of the Random button's obstacle count."""
@@ -27,9 +29,10 @@ WHAT = {"close": "finish the polygon being drawn", "cancel": "drop the polygon b
 class EditPanel:
     """Handles of the Edit tab's controls (built inside the tab's context)."""
 
-    def __init__(self, gui: Any, session: Any) -> None:
+    def __init__(self, gui: Any, record: Record, press: Press) -> None:
         self.gui = gui
-        self.session = session
+        self.record = record
+        self.press = press
         gui.add_markdown("Turn on **edit mode**, then drag an obstacle to move it, or click "
                          "it to select it and click one of its corners to move that corner "
                          "with its gizmo; **Shift+click** deletes one. **Draw obstacle**: "
@@ -99,32 +102,28 @@ class EditPanel:
 
     def _simple(self, kind: str):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request(kind, None, event.client)
+            self.record(kind, None, event.client)
         return cb
 
     def _key(self, kind: str):
         def cb(event: Any) -> None:  # the button's request; a held key's repeats merge
-            self.session.request(kind, None, event.client, once=True)
+            self.press(kind, event.client)
         return cb
 
     def _value(self, kind: str):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request(kind, event.target.value, event.client)
+            self.record(kind, event.target.value, event.client)
         return cb
 
     def _upload(self, event: Any) -> None:
         # the file waits in self.uploads: two quick uploads (a map's YAML, then its image)
         # would otherwise coalesce into one request and the first be lost
-        if not self.session.is_worker():
-            self.uploads.put(event.target.value, event.client)
-            self.session.request("upload", None, event.client)
+        self.uploads.put(event.target.value, event.client)
+        self.record("upload", None, event.client)
 
     def _read(self, field: Any, kind: str):
         def cb(event: Any) -> None:
-            if not self.session.is_worker():
-                self.session.request(kind, field.value, event.client)
+            self.record(kind, field.value, event.client)
         return cb
 
     # Writes from the worker.
