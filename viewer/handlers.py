@@ -40,12 +40,12 @@ def advance(session: Session) -> None:
     if run is None:
         return
     before = run.phase
-    session.cursor = None
+    session.view_state.cursor = None
     run.advance()
     if before is Phase.COLONY:
         session.stepped()
     if run.finished:
-        session.playing = False
+        session.view_state.playing = False
     session.mark_dirty()
 
 
@@ -56,7 +56,7 @@ def on_scene(session: Session, name: Any, client: Any) -> None:
         raise SceneError(f"unknown scene {name[:60]!r}")
     if name == session.entry:
         return
-    session.playing = False
+    session.view_state.playing = False
     try:
         if user:  # the user's saved, uploaded or autosaved scene, with its own S and T
             scene = session.store.load(name)
@@ -71,9 +71,9 @@ def on_scene(session: Session, name: Any, client: Any) -> None:
 
 
 def on_reset(session: Session, _value: Any, _client: Any) -> None:
-    session.playing = False
+    session.view_state.playing = False
     assert session.run is not None
-    session.run.animate = session.animate
+    session.run.animate = session.view_state.animate
     session.run.plan()
     session.after_plan()
 
@@ -86,7 +86,7 @@ def on_move(session: Session, value: Any, client: Any) -> None:
         raise ValueError(f"unknown end point {key[:10]!r}")
     run = session.run
     assert run is not None
-    run.animate = session.animate
+    run.animate = session.view_state.animate
     try:
         run.move(key, pos)
     except SceneError as exc:
@@ -95,20 +95,20 @@ def on_move(session: Session, value: Any, client: Any) -> None:
         if final:
             refuse_endpoint(session, key, client, str(exc))
         else:
-            session.snap_deadline[key] = (_now() + SNAP_BACK_S, client)
+            session.view_state.snap_backs[key] = (_now() + SNAP_BACK_S, client)
         return
-    session.snap_deadline.pop(key, None)
-    was_playing = session.playing
+    session.view_state.snap_backs.pop(key, None)
+    was_playing = session.view_state.playing
     session.after_plan()
     if run.phase is Phase.NOPATH:
         session.notify(client, "No path", "T cannot be reached from S from here.")
-    elif final and session.animate and was_playing:
-        session.playing = True  # the new search plays from its first step
+    elif final and session.view_state.animate and was_playing:
+        session.view_state.playing = True  # the new search plays from its first step
 
 
 def refuse_endpoint(session: Session, key: str, client: Any, why: str = "") -> None:
     """Tell the browser why, and put the gizmo back at the last valid place."""
-    session.snap_deadline.pop(key, None)
+    session.view_state.snap_backs.pop(key, None)
     name = "start S" if key == "S" else "target T"
     session.notify(client, f"Invalid {name}",
              (why or f"{name} must lie in free space inside the field") + "; moved back.")
@@ -125,7 +125,7 @@ def on_param(session: Session, value: Any, client: Any) -> None:
         raise ValueError(f"unknown parameter {str(name)[:40]!r}")
     run = session.run
     assert run is not None
-    lane = session.lane if run.params_b is not None else "A"
+    lane = session.view_state.lane if run.params_b is not None else "A"
     current = run.params_b if lane == "B" and run.params_b is not None else run.params
     try:
         v = validate_viewer_value(p, control_value(p, raw))
@@ -148,29 +148,29 @@ def on_speed(session: Session, value: Any, client: Any) -> None:
     if not math.isfinite(v) or v <= 0:
         raise ValueError(f"speed must be a positive number, got {v}")
     slider = session.panels.speed
-    session.speed = min(max(v, float(slider.min)), float(slider.max))
+    session.view_state.speed = min(max(v, float(slider.min)), float(slider.max))
     # Write the control only for a clamped value or a request from elsewhere: writing it on
     # every drag event would race the browser's newer values (viser keeps one value).
-    if client is None or session.speed != v:
-        slider.value = int(round(session.speed))
+    if client is None or session.view_state.speed != v:
+        slider.value = int(round(session.view_state.speed))
     session.pacer.now()
 
 
 def on_unlimited(session: Session, value: Any, client: Any) -> None:
-    session.unlimited = bool(value)
+    session.view_state.unlimited = bool(value)
     if client is None:
-        session.panels.unlimited.value = session.unlimited
+        session.panels.unlimited.value = session.view_state.unlimited
     session.pacer.now()
 
 
 def on_animate(session: Session, value: Any, client: Any) -> None:
-    session.animate = bool(value)
+    session.view_state.animate = bool(value)
     if client is None:
-        session.panels.animate.value = session.animate
+        session.panels.animate.value = session.view_state.animate
     run = session.run
     assert run is not None
-    run.animate = session.animate
-    if not session.animate and run.phase is Phase.DIJKSTRA:
+    run.animate = session.view_state.animate
+    if not session.view_state.animate and run.phase is Phase.DIJKSTRA:
         run.skip_dijkstra()
         session.mark_dirty()
 
@@ -191,13 +191,13 @@ def on_place(session: Session, value: Any, client: Any) -> None:
     key = str(value)
     if key not in ("S", "T"):
         raise ValueError(f"unknown end point {key[:10]!r}")
-    session.placing = key
+    session.view_state.placing = key
     session.notify(client, f"Place {key}", f"Click the field where {key} should go.", color="blue")
 
 
 def on_click(session: Session, value: Any, client: Any) -> None:
     """A click in the scene: where its ray meets the ground, if click-to-place is armed."""
-    if session.placing is None:
+    if session.view_state.placing is None:
         return
     origin, direction = (np.asarray(v, dtype=np.float64).reshape(3) for v in value)
     if not (np.all(np.isfinite(origin)) and np.all(np.isfinite(direction))):
@@ -206,7 +206,7 @@ def on_click(session: Session, value: Any, client: Any) -> None:
         raise ValueError("the click did not hit the ground (look down at the field)")
     t = -origin[2] / direction[2]
     x, y = (origin + t * direction)[:2]
-    key, session.placing = session.placing, None
+    key, session.view_state.placing = session.view_state.placing, None
     on_move(session, (key, (float(x), float(y)), True), client)
 
 
@@ -215,26 +215,26 @@ def on_play(session: Session, _value: Any, _client: Any) -> None:
     assert run is not None
     if run.phase is Phase.NOPATH:
         return
-    if session.cursor is not None:  # leave the replay: back to the live run
-        session.cursor = None
+    if session.view_state.cursor is not None:  # leave the replay: back to the live run
+        session.view_state.cursor = None
         session.panels.timeline.value = 0
     elif run.phase is Phase.DONE:
         run.restart_colony()  # play again from a fresh colony
-    session.playing = True
+    session.view_state.playing = True
     session.pacer.now()
     session.mark_dirty()
 
 
 def on_pause(session: Session, _value: Any, _client: Any) -> None:
-    session.playing = False
-    session.walk = None
+    session.view_state.playing = False
+    session.view_state.walk = None
     session.mark_dirty()
 
 
 def on_step(session: Session, _value: Any, _client: Any) -> None:
-    session.playing = False
-    if session.cursor is not None:  # in a replay, Step moves on one iteration of it
-        on_seek(session, session.cursor + 1, None)
+    session.view_state.playing = False
+    if session.view_state.cursor is not None:  # in a replay, Step moves on one iteration of it
+        on_seek(session, session.view_state.cursor + 1, None)
         return
     run = session.run
     if run is not None and not run.finished:
@@ -247,12 +247,12 @@ def on_seek(session: Session, value: Any, client: Any) -> None:
     run = session.run
     assert run is not None
     if k <= 0 or run.snapshot is None or k >= run.iteration:
-        session.cursor = None
+        session.view_state.cursor = None
     else:
-        session.playing = False
-        session.cursor = k
-    if client is None or (session.cursor is None and k != 0):
-        session.panels.timeline.value = 0 if session.cursor is None else k
+        session.view_state.playing = False
+        session.view_state.cursor = k
+    if client is None or (session.view_state.cursor is None and k != 0):
+        session.panels.timeline.value = 0 if session.view_state.cursor is None else k
     session.mark_dirty()
 
 
@@ -262,8 +262,8 @@ def on_view(session: Session, value: Any, client: Any) -> None:
         raise ValueError(f"unknown view {mode[:10]!r}")
     targets = [client] if client is not None else session.clients()
     for c in targets:
-        set_view(c, session.scene.bounds, mode, session.view_nudge)
-    session.view_nudge += 1
+        set_view(c, session.scene.bounds, mode, session.view_state.camera_nudge)
+    session.view_state.camera_nudge += 1
 
 
 def on_export(session: Session, _value: Any, client: Any) -> None:

@@ -36,7 +36,7 @@ def draw_frame(session: Session) -> None:
     dj_key = (state.route_version, state.dijkstra_index, searching)
     corridors = state.corridors.iteration if state.corridors is not None else -1
     colony_key = (state.colony_version, state.iteration, state.snapshot_b is not None,
-                  session.cursor, corridors)
+                  session.view_state.cursor, corridors)
     with session.atomic():
         if dj_key != session.drawn_dj:
             session.drawing.set_dijkstra(state.route, state.dijkstra, finished=not searching)
@@ -44,8 +44,8 @@ def draw_frame(session: Session) -> None:
         walking = draw_walk(session)
         if colony_key != session.drawn_colony and not walking:
             frame = None
-            if session.cursor is not None and session.run is not None:
-                frame = session.run.history.frame(session.cursor)
+            if session.view_state.cursor is not None and session.run is not None:
+                frame = session.run.history.frame(session.view_state.cursor)
             if frame is not None:
                 session.heat = session.drawing.set_snapshot(frame, state.route.portals)
             elif state.snapshot is not None:
@@ -56,18 +56,18 @@ def draw_frame(session: Session) -> None:
                 session.heat = (math.nan, math.nan)
             draw_corridors(session.drawing, state)
             session.drawn_colony = colony_key
-    session.dirty = session.walk is not None
+    session.dirty = session.view_state.walk is not None
     session.draw_count += 1
 
 
 def draw_walk(session: Session) -> bool:
     """Draw the ants part-way along their tours; True while they are still walking."""
-    if session.walk is None:
+    if session.view_state.walk is None:
         return False
-    start, duration, snap = session.walk
+    start, duration, snap = session.view_state.walk
     f = (time.monotonic() - start) / max(duration, 1e-6)
-    if f >= 1.0 or not session.playing or session.cursor is not None:
-        session.walk = None
+    if f >= 1.0 or not session.view_state.playing or session.view_state.cursor is not None:
+        session.view_state.walk = None
         session.drawing.clear_walk()
         return False
     session.drawing.set_walk(snap, f)
@@ -104,7 +104,7 @@ def reference_lengths(session: Session, state: RunState) -> tuple[float, float, 
         return (math.nan,) * 3
     corr = route.corridor.length if route.corridor is not None else math.nan
     # Hidden until revealed, and computed only then (Route computes it when first read).
-    revealed = session.revealed
+    revealed = session.view_state.revealed
     glob = route.global_opt.length if revealed and route.global_opt is not None else math.nan
     return (grid_length(session, state, state.snapshot), corr, glob)
 
@@ -115,32 +115,33 @@ def draw_stats(session: Session, now: float) -> None:
     refs = reference_lengths(session, state) if state is not None else (math.nan,) * 3
     grid_b = grid_length(session, state, state.snapshot_b) if state is not None else math.nan
     replay = None
-    if session.cursor is not None and session.run is not None:
-        frame = session.run.history.frame(session.cursor)
+    if session.view_state.cursor is not None and session.run is not None:
+        frame = session.run.history.frame(session.view_state.cursor)
         if frame is not None:
             first, last = session.run.history.span()
             replay = (frame.iteration, frame.best_length, len(session.run.history), first, last)
-    session.view.show(state, playing=session.playing, rate=session.iterations_per_second(),
-                   revealed=session.revealed, heat=session.heat, refs=refs, now=now,
-                   plot_hz=PLOT_HZ, grid_b=grid_b, replay=replay)
+    view = session.view_state
+    session.view.show(state, playing=view.playing, rate=session.iterations_per_second(),
+                      revealed=view.revealed, heat=session.heat, refs=refs, now=now,
+                      plot_hz=PLOT_HZ, grid_b=grid_b, replay=replay)
     if state is not None:
         nc = max(1, state.params.iterations)
         if session.panels.timeline.max != nc:
             session.panels.timeline.max = nc
     show_inspector(session)
-    if session.playing:  # the plot is rate-limited: come back for it
+    if session.view_state.playing:  # the plot is rate-limited: come back for it
         session.stats_dirty = True
 
 
 def show_inspector(session: Session) -> None:
     run = session.run
-    name = session.inspecting
+    name = session.view_state.inspecting
     if run is None or name is None:
         text = "Pick a link to see how the next ant chooses."
         session.drawing.set_inspected(None)
     else:
         layer = session.link_names().index(name)
-        lane = session.lane if run.colony_b is not None else "A"
+        lane = session.view_state.lane if run.colony_b is not None else "A"
         text = inspector_markdown(run.inspect(layer, lane), name)
         assert run.route is not None
         session.drawing.set_inspected(run.route.portals[layer])

@@ -33,18 +33,24 @@ from planner.search.route import Route
 from viewer import dispatch, handlers, render
 from viewer.draw.drawing import Drawing
 from viewer.edit.editor import Editor
-from viewer.pacing import PLAYING, Pacer, frame_rates, step_interval
+from viewer.pacing import Pacer, frame_rates, step_interval
 from viewer.panels import Panels
 from viewer.requests import RequestQueue
+from viewer.state import DEFAULT_SPEED, ViewState
 from viewer.stats import StatsView
 
 log = logging.getLogger("antlink.viewer")
 
-DEFAULT_SPEED = 20
 WALK_MAX_SPEED = 4.0
 """At this speed (iterations/s) or slower the ants walk their tours within each iteration."""
 WALK_SHARE = 0.75
 """Share of an iteration's interval the walk takes; the rest shows the arrival and deposit."""
+
+
+def _probe(owner: str, name: str) -> Any:
+    """A read-only attribute of the session reading ``self.<owner>.<name>``."""
+    return property(lambda self: getattr(getattr(self, owner), name),
+                    doc=f"``{owner}.{name}`` (read-only)")
 
 
 class Session:
@@ -77,21 +83,9 @@ class Session:
         self.atomic = atomic
         self.queue = RequestQueue()
         self.pacer = Pacer()
-        self.speed = float(DEFAULT_SPEED)
-        self.unlimited = False
-        self.animate = True
-        self.revealed = False
-        self.lane = "A"  # the colony the parameter controls edit (B only in a race)
-        self.walk: tuple[float, float, Any] | None = None  # (start, duration, snapshot)
-        self.cursor: int | None = None  # the replayed iteration (None: live)
-        self.lesson: tuple[Any, int] | None = None  # (Lesson, figure index) while one runs
-        self.inspecting: str | None = None  # V name of the inspected link
-        self.placing: str | None = None  # "S"/"T" while click-to-place is armed
+        self.view_state = ViewState()
         self.draw_count = 0
         self.errors = 0
-        self.view_nudge = 0
-        self.snap_deadline: dict[str, tuple[float, Any]] = {}
-        self._playing = False
         self._rate: collections.deque[float] = collections.deque(maxlen=400)
         self._busy = False
         self.dirty = self.stats_dirty = True
@@ -176,12 +170,19 @@ class Session:
     @property
     def playing(self) -> bool:
         """True while the session advances on its own."""
-        return self._playing
+        return self.view_state.playing
 
-    @playing.setter
-    def playing(self, value: bool) -> None:
-        self._playing = bool(value)
-        PLAYING.set(id(self), self._playing)
+    # Read-only probes of the view state (tests and benchmarks wait on them); the handlers
+    # change them through ``view_state``.
+    speed = _probe("view_state", "speed")
+    animate = _probe("view_state", "animate")
+    revealed = _probe("view_state", "revealed")
+    lane = _probe("view_state", "lane")
+    cursor = _probe("view_state", "cursor")
+    lesson = _probe("view_state", "lesson")
+    inspecting = _probe("view_state", "inspecting")
+    placing = _probe("view_state", "placing")
+    walk = _probe("view_state", "walk")
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> Session:
@@ -193,7 +194,7 @@ class Session:
     def close(self, timeout: float = 2.0) -> None:
         """Stop the worker (and wait for it): the session draws nothing afterwards."""
         self.queue.close()
-        PLAYING.set(id(self), False)
+        self.view_state.leave_budget()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
         self.editor.flush()  # an edit made just before the tab closed is not lost
@@ -267,16 +268,20 @@ class Session:
         return names if self.entry in names else [*names, self.entry]
 
     def load(self, problem: Problem, start: tuple[float, float] | None = None,
-             target: tuple[float, float] | None = None, entry: str | None = None) -> None:
+             target: tuple[float, float] | None = None, entry: str | None = None,
+             animate: bool | None = None) -> None:
         """Adopt a scene: drawing, a new run (S/T from the scene unless given); ``entry`` is
-        its scene picker entry (default: its name)."""
+        its scene picker entry (default: its name); ``animate`` whether the new run animates
+        its Dijkstra search (default: as the view state says; an edit's run does not)."""
         scene = problem.scene
         s = tuple(map(float, start if start is not None else scene.start))
         t = tuple(map(float, target if target is not None else scene.target))
         race = self.run.params_b if self.run is not None else None  # a race goes on
-        run = Run(problem.free_space, s, t, self.params, animate=self.animate, params_b=race)
+        if animate is None:
+            animate = self.view_state.animate
+        run = Run(problem.free_space, s, t, self.params, animate=animate, params_b=race)
         self.problem = problem
-        self.snap_deadline.clear()
+        self.view_state.snap_backs.clear()
         with self.atomic():  # the browser shows the new scene whole, in one update
             if self.drawing.build_scene(scene, problem.free_space,
                                         keep=self.editor.committing):
@@ -294,19 +299,19 @@ class Session:
         """A new route (or none): redraw it all, tell about a lost path, show S/T."""
         run = self.run
         assert run is not None
-        self.drawing.set_route(run.route, self.revealed)
+        self.drawing.set_route(run.route, self.view_state.revealed)
         self.drawn_dj = self.drawn_colony = ()
-        self.cursor = None
+        self.view_state.cursor = None
         self.view.reset()
         self.panels.show_endpoints(run.start, run.target)
         names = self.link_names()
-        if self.inspecting not in names:
-            self.inspecting = None
+        if self.view_state.inspecting not in names:
+            self.view_state.inspecting = None
         self.panels.show_links(names)
         for key, xy in (("S", run.start), ("T", run.target)):
             self.drawing.set_endpoint(key, xy, valid=True)
         if run.phase is Phase.NOPATH:
-            self.playing = False
+            self.view_state.playing = False
         self.mark_dirty()
         self.pacer.now()
 
@@ -319,7 +324,7 @@ class Session:
         self._rate.append(time.monotonic())
 
     def _click_cb(self, event: Any) -> None:
-        if self.placing is not None:  # clicks only matter while click-to-place is armed
+        if self.view_state.placing is not None:  # clicks only matter while click-to-place is armed
             self.request("click", (event.ray_origin, event.ray_direction), event.client)
         elif self.editor.wants_clicks:  # or while editing (the time tells a double click)
             self.request("edit_click", (event.ray_origin, event.ray_direction,
@@ -373,14 +378,14 @@ class Session:
     def _timeout(self) -> float | None:
         now = time.monotonic()
         waits: list[float] = []
-        if self.playing:
+        if self.view_state.playing:
             waits.append(self.pacer.wait())
         draw_hz, stats_hz = frame_rates()
         if self.dirty:
             waits.append(self._last_draw + 1.0 / draw_hz - now)
         if self.stats_dirty:
             waits.append(self._last_stats + 1.0 / stats_hz - now)
-        for deadline, _ in self.snap_deadline.values():
+        for deadline, _ in self.view_state.snap_backs.values():
             waits.append(deadline - now)
         if not waits:
             return None
@@ -388,11 +393,11 @@ class Session:
 
     def _tick(self) -> None:
         now = time.monotonic()
-        for key, (deadline, client) in list(self.snap_deadline.items()):
+        for key, (deadline, client) in list(self.view_state.snap_backs.items()):
             if now >= deadline:
                 handlers.refuse_endpoint(self, key, client)
         draw_hz, stats_hz = frame_rates()
-        if self.playing:
+        if self.view_state.playing:
             self._play(now + 1.0 / draw_hz)
         now = time.monotonic()
         if self.dirty and now - self._last_draw >= 1.0 / draw_hz:
@@ -405,21 +410,22 @@ class Session:
     def _play(self, batch_end: float) -> None:
         """Advance while steps are due, up to one frame period (then draw)."""
         run = self.run
-        while self.playing and run is not None and self.pacer.due():
+        while self.view_state.playing and run is not None and self.pacer.due():
             before = run.iteration
             try:
                 handlers.advance(self)
             except Exception as exc:  # a failing planner pauses this session only
-                self.playing = False
+                self.view_state.playing = False
                 self.count_error()
                 log.exception("%s: stepping failed", self.name)
                 self.notify(None, "Planner error", f"paused: {type(exc).__name__}: {exc}")
                 return
-            interval = step_interval(run.phase is Phase.DIJKSTRA, self.speed, self.unlimited)
+            view = self.view_state
+            interval = step_interval(run.phase is Phase.DIJKSTRA, view.speed, view.unlimited)
             self.pacer.stepped(interval)
-            if (run.iteration > before and not self.unlimited and self.speed <= WALK_MAX_SPEED
+            if (run.iteration > before and not view.unlimited and view.speed <= WALK_MAX_SPEED
                     and run.snapshot is not None):
-                self.walk = (time.monotonic(), WALK_SHARE * interval, run.snapshot)
+                self.view_state.walk = (time.monotonic(), WALK_SHARE * interval, run.snapshot)
             if time.monotonic() >= batch_end or self.queue.has_pending():
                 return  # draw now; serve requests promptly even at unlimited speed
 

@@ -30,12 +30,12 @@ def on_race(session: Session, value: Any, client: Any) -> None:
         run.set_race(run.params.replace(variant="improved"))
     else:
         run.set_race(None)
-        session.lane = "A"
+        session.view_state.lane = "A"
     if client is None:
         session.panels.race.value = on
     session.panels.lane.visible = on
-    session.panels.lane.value = session.lane
-    session.panels.show_params(run.params if session.lane == "A" else run.params_b)
+    session.panels.lane.value = session.view_state.lane
+    session.panels.show_params(run.params if session.view_state.lane == "A" else run.params_b)
     session.mark_dirty()
 
 
@@ -46,18 +46,18 @@ def on_lane(session: Session, value: Any, client: Any) -> None:
         raise ValueError(f"unknown colony {lane[:10]!r}")
     run = session.run
     assert run is not None
-    session.lane = lane if run.params_b is not None else "A"
+    session.view_state.lane = lane if run.params_b is not None else "A"
     if client is None:
-        session.panels.lane.value = session.lane
-    session.panels.show_params(run.params_b if session.lane == "B" else run.params)
+        session.panels.lane.value = session.view_state.lane
+    session.panels.show_params(run.params_b if session.view_state.lane == "B" else run.params)
 
 
 def on_reveal(session: Session, value: Any, client: Any) -> None:
     """Show (or hide again) the exact optima: ghosts, plot lines, table rows."""
-    session.revealed = bool(value)
+    session.view_state.revealed = bool(value)
     if client is None:
-        session.panels.reveal.value = session.revealed
-    session.drawing.set_revealed(session.revealed)
+        session.panels.reveal.value = session.view_state.revealed
+    session.drawing.set_revealed(session.view_state.revealed)
     session.mark_dirty(stats_only=True)
 
 
@@ -65,7 +65,7 @@ def on_lesson(session: Session, value: Any, client: Any) -> None:
     """Start a lesson (its scene and parameters, then its first figure), or end it."""
     name = str(value)
     if name == "off":  # leaving a lesson: the layers as a fresh session has them
-        session.lesson = None
+        session.view_state.lesson = None
         session.panels.caption.content = ""
         for key in session.drawing.visible:
             handlers.on_layer(session, (key, key not in DEFAULT_HIDDEN), None)
@@ -78,7 +78,7 @@ def on_lesson(session: Session, value: Any, client: Any) -> None:
     handlers.on_scene(session, lesson.scene, None)
     for key, v in lesson.params.items():
         handlers.on_param(session, (key, v), None)
-    session.lesson = (lesson, 0)
+    session.view_state.lesson = (lesson, 0)
     _lesson_step(session)
 
 
@@ -91,18 +91,18 @@ def on_lesson_next(session: Session, _value: Any, _client: Any) -> None:
 
 
 def _lesson_move(session: Session, delta: int) -> None:
-    if session.lesson is None:
+    if session.view_state.lesson is None:
         on_lesson(session, "paper", None)
         return
-    lesson, k = session.lesson
-    session.lesson = (lesson, min(max(k + delta, 0), len(lesson.steps) - 1))
+    lesson, k = session.view_state.lesson
+    session.view_state.lesson = (lesson, min(max(k + delta, 0), len(lesson.steps) - 1))
     _lesson_step(session)
 
 
 def _lesson_step(session: Session) -> None:
     """Apply one figure: its layers, its run (still, the search, or the colony), its caption."""
-    assert session.lesson is not None
-    lesson, k = session.lesson
+    assert session.view_state.lesson is not None
+    lesson, k = session.view_state.lesson
     step = lesson.steps[k]
     for key in session.drawing.visible:
         handlers.on_layer(session, (key, key in step.layers), None)
@@ -125,7 +125,7 @@ def on_inspect(session: Session, value: Any, client: Any) -> None:
     names = session.link_names()
     if name != "off" and name not in names:
         raise ValueError(f"{name[:20]!r} is not a link of the route")
-    session.inspecting = None if name == "off" else name
+    session.view_state.inspecting = None if name == "off" else name
     if client is None:
         session.panels.inspect.value = name
     session.mark_dirty(stats_only=True)

@@ -157,15 +157,15 @@ class Editor:
         # The new route at once, the colony starting on it: planned without the Dijkstra
         # animation (whose recorded trace costs ~0.1 s on forest); later re-plans (S/T moves)
         # animate again as the checkbox says.
-        self.committing, animate, session.animate = True, session.animate, False
+        self.committing = True
         try:
             session.load(problem, start=start, target=target,
-                   entry=self.entry or f"{scene.name} (edited)")
+                         entry=self.entry or f"{scene.name} (edited)", animate=False)
         finally:
-            self.committing, session.animate = False, animate
+            self.committing = False
         run = session.run
         assert run is not None
-        run.animate = animate
+        run.animate = session.view_state.animate
         self.last_edit_s = time.perf_counter() - t0
         self.edits += 1
         route = run.route
@@ -271,7 +271,7 @@ def show_choices(session: Session) -> None:
 
 def open_scene(session: Session, scene: Scene, entry: str | None, client: Any, what: str) -> None:
     """A new base scene (upload, random): a fresh run and edit stack."""
-    session.playing = False
+    session.view_state.playing = False
     session.load(problem_for(scene), start=scene.start, target=scene.target,
            entry=entry or scene.name)
     show_choices(session)
