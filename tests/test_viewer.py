@@ -359,7 +359,7 @@ def test_idle_session_sleeps(tab):
     draws = s.draw_count
     time.sleep(0.5)
     assert s.draw_count == draws  # nothing to do: no redraws
-    assert s._thread.is_alive()
+    assert s.alive
 
 
 def test_callbacks_only_record_requests(tab):

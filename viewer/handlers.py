@@ -43,7 +43,7 @@ def advance(session: Session) -> None:
     session.view_state.cursor = None
     run.advance()
     if before is Phase.COLONY:
-        session.stepped()
+        session.rate.stepped()
     if run.finished:
         session.view_state.playing = False
     session.mark_dirty()

@@ -8,6 +8,7 @@ nothing to do (an idle server costs ~0 CPU).
 
 from __future__ import annotations
 
+import collections
 import threading
 import time
 from collections.abc import Callable
@@ -79,6 +80,23 @@ class Pacer:
     def now(self) -> None:
         """Make the next step due at once (Play, a speed change)."""
         self.next = self.clock()
+
+
+class StepRate:
+    """Colony iterations per second over the last second (the status line's rate)."""
+
+    def __init__(self, clock: Callable[[], float] = time.monotonic, keep: int = 400) -> None:
+        self.clock = clock
+        self._times: collections.deque[float] = collections.deque(maxlen=keep)
+
+    def stepped(self) -> None:
+        """Record one colony iteration now."""
+        self._times.append(self.clock())
+
+    def per_second(self) -> float:
+        """How many were recorded within the last second."""
+        now = self.clock()
+        return float(sum(1 for t in list(self._times) if now - t <= 1.0))
 
 
 def step_interval(searching: bool, speed: float, unlimited: bool) -> float:

@@ -1,23 +1,20 @@
 """One viewer session (a browser tab, or the shared one): a run, its GUI, its one worker.
 
 The session is the composition root: a :class:`planner.runs.run.Run` (the stepping, viewer-free),
-a :class:`~viewer.requests.RequestQueue` the callbacks write to, a
-:class:`~viewer.draw.drawing.Drawing` and a :class:`~viewer.stats.StatsView` (the views), the
-:class:`~viewer.panels.Panels` (the controls) and one worker thread. The worker is the only thing
-that touches the run and the only writer of the session's handles (viser does not lock concurrent
-writes to one handle): it takes the pending requests, serves them with :mod:`viewer.handlers`,
-advances the run at the chosen pace and draws within the frame budget (:mod:`viewer.pacing`). It
-sleeps on the queue's condition when paused: an idle session costs no CPU.
-
-Nothing a browser sends may kill the worker: every request is served inside ``try``; a
-refused value is a one-line warning in the log and a notification to the browser that sent it.
+its :class:`~viewer.state.ViewState` (how the run is shown and paced), a
+:class:`~viewer.requests.RequestQueue` the callbacks write to, a
+:class:`~viewer.draw.drawing.Drawing` (the scene nodes), the :class:`~viewer.panels.Panels` (the
+controls, given callbacks that record requests), the :class:`~viewer.edit.editor.Editor`, a
+:class:`~viewer.render.Renderer` (drawing within the frame budget) and one
+:class:`~viewer.worker.Worker` thread, the only thing that touches the run and the only writer of
+the session's handles. Requests are served by the handlers of :mod:`viewer.dispatch`'s table;
+they change the run and the view state through the session's small methods (``load``,
+``after_plan``, ``mark_dirty``, ``notify``, ...), never its attributes.
 """
 
 from __future__ import annotations
 
-import collections
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable
@@ -30,21 +27,18 @@ from planner.runs.problem import Problem, problem_for, scene_names
 from planner.runs.run import Phase, Run, RunState
 from planner.scene.model import Scene
 from planner.search.route import Route
-from viewer import dispatch, handlers, render
+from viewer import dispatch, handlers
 from viewer.draw.drawing import Drawing
 from viewer.edit.editor import Editor
-from viewer.pacing import Pacer, frame_rates, step_interval
+from viewer.pacing import Pacer, StepRate
 from viewer.panels import Panels
+from viewer.render import Renderer
 from viewer.requests import RequestQueue
 from viewer.state import DEFAULT_SPEED, ViewState
 from viewer.stats import StatsView
+from viewer.worker import Worker
 
 log = logging.getLogger("antlink.viewer")
-
-WALK_MAX_SPEED = 4.0
-"""At this speed (iterations/s) or slower the ants walk their tours within each iteration."""
-WALK_SHARE = 0.75
-"""Share of an iteration's interval the walk takes; the rest shows the arrival and deposit."""
 
 
 def _probe(owner: str, name: str) -> Any:
@@ -84,19 +78,11 @@ class Session:
         self.queue = RequestQueue()
         self.pacer = Pacer()
         self.view_state = ViewState()
-        self.draw_count = 0
+        self.rate = StepRate()
         self.errors = 0
-        self._rate: collections.deque[float] = collections.deque(maxlen=400)
-        self._busy = False
-        self.dirty = self.stats_dirty = True
-        self._last_draw = self._last_stats = 0.0
-        self.drawn_dj: tuple[Any, ...] = ()
-        self.drawn_colony: tuple[Any, ...] = ()
-        self.heat = (math.nan, math.nan)
         self.grid_cache: dict[tuple[Any, ...], float] = {}
         self._closed_endpoints: dict[str, tuple[float, float]] = {}
-        self._thread = threading.Thread(target=self._run_worker, name=f"antlink-{name}",
-                                        daemon=True)
+        self.worker = Worker(self)
         # Until the worker starts, the constructing thread is the session's writer: its GUI
         # writes fire callbacks synchronously, which must not come back as requests.
         self._writer: threading.Thread | None = threading.current_thread()
@@ -110,8 +96,9 @@ class Session:
         self.editor = Editor(self, scene_api, store)
         scene_api.on_click()(self._click_cb)
         scene_api.on_click(modifier="shift")(self._shift_click_cb)
-        self.view = StatsView(self.panels.status, self.panels.stats, self.panels.legends,
-                              self.panels.plot, self.panels.sets)
+        self.renderer = Renderer(self, StatsView(self.panels.status, self.panels.stats,
+                                                 self.panels.legends, self.panels.plot,
+                                                 self.panels.sets))
         self.params0 = params or ColonyParams()
         # Build the first scene synchronously so a fresh client sees it at once.
         self.load(self.problem, start=start if start is not None else scene.start,
@@ -183,26 +170,32 @@ class Session:
     inspecting = _probe("view_state", "inspecting")
     placing = _probe("view_state", "placing")
     walk = _probe("view_state", "walk")
+    # ... and of the renderer's bookkeeping
+    dirty = _probe("renderer", "dirty")
+    draw_count = _probe("renderer", "draw_count")
+    drawn_dj = _probe("renderer", "drawn_dj")
+    drawn_colony = _probe("renderer", "drawn_colony")
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> Session:
         """Start the worker thread."""
-        self._writer = self._thread
-        self._thread.start()
+        self._writer = self.worker.thread
+        self.worker.start()
         return self
 
     def close(self, timeout: float = 2.0) -> None:
         """Stop the worker (and wait for it): the session draws nothing afterwards."""
         self.queue.close()
         self.view_state.leave_budget()
-        if self._thread.is_alive() and threading.current_thread() is not self._thread:
-            self._thread.join(timeout)
+        thread = self.worker.thread
+        if thread.is_alive() and threading.current_thread() is not thread:
+            thread.join(timeout)
         self.editor.flush()  # an edit made just before the tab closed is not lost
 
     @property
     def alive(self) -> bool:
         """True while the worker thread runs."""
-        return self._thread.is_alive()
+        return self.worker.thread.is_alive()
 
     def is_worker(self) -> bool:
         """True in the worker thread: its own GUI writes fire callbacks that must be ignored."""
@@ -228,16 +221,11 @@ class Session:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             with self.queue.cond:
-                if not (self.queue.has_pending() or self._busy or self.dirty
-                        or self.stats_dirty):
+                if not (self.queue.has_pending() or self.worker.busy
+                        or not self.renderer.idle):
                     return True
             time.sleep(0.005)
         return False
-
-    def iterations_per_second(self) -> float:
-        """Colony iterations per second over the last second."""
-        now = time.monotonic()
-        return float(sum(1 for t in list(self._rate) if now - t <= 1.0))
 
     # ------------------------------------------------------------------ used by handlers
     def serve(self, kind: str, value: Any, client: Any) -> None:
@@ -249,9 +237,13 @@ class Session:
         self.errors += 1
 
     def mark_dirty(self, stats_only: bool = False) -> None:
-        if not stats_only:
-            self.dirty = True
-        self.stats_dirty = True
+        """Something changed: the renderer redraws it (only the numbers if ``stats_only``)."""
+        self.renderer.mark_dirty(stats_only)
+
+    def release_run(self) -> None:
+        """The worker stops: drop the run (a closed tab's colony can be tens of MB), keep S/T."""
+        self._closed_endpoints = self.endpoints
+        self.run = None
 
     def notify(self, client: Any, title: str, body: str, color: str = "red") -> None:
         """A notification to ``client`` (None: every client of the session)."""
@@ -300,9 +292,8 @@ class Session:
         run = self.run
         assert run is not None
         self.drawing.set_route(run.route, self.view_state.revealed)
-        self.drawn_dj = self.drawn_colony = ()
+        self.renderer.forget()
         self.view_state.cursor = None
-        self.view.reset()
         self.panels.show_endpoints(run.start, run.target)
         names = self.link_names()
         if self.view_state.inspecting not in names:
@@ -319,9 +310,6 @@ class Session:
         """V names of the links the current route crosses, in order."""
         route = self.route
         return [] if route is None else [f"V{i + 1}" for i in route.link_ids]
-
-    def stepped(self) -> None:
-        self._rate.append(time.monotonic())
 
     def _click_cb(self, event: Any) -> None:
         if self.view_state.placing is not None:  # clicks only matter while click-to-place is armed
@@ -341,93 +329,6 @@ class Session:
             pos = tuple(float(v) for v in list(event.target.position)[:2])
             self.request("move", (key, pos, event.phase == "end"), event.client)
         return cb
-
-    # ------------------------------------------------------------------ worker
-    def _run_worker(self) -> None:
-        try:
-            self._loop()
-        finally:  # a closed tab's colony can be tens of MB: drop it now
-            self._closed_endpoints = self.endpoints
-            self.run = None
-
-    def _loop(self) -> None:
-        q = self.queue
-        while True:
-            with q.cond:
-                if q.closed:
-                    return
-                if not q.has_pending():
-                    timeout = self._timeout()
-                    if timeout is None or timeout > 0:
-                        q.cond.wait(timeout)
-                if q.closed:
-                    return
-                batch = q.take()
-                self._busy = True
-            try:
-                for kind, value, client in batch:
-                    self.serve(kind, value, client)
-                self._tick()
-            except Exception:  # never let the worker die; the session keeps serving
-                self.count_error()
-                log.exception("%s: worker error", self.name)
-                time.sleep(0.05)
-            finally:
-                self._busy = False
-
-    def _timeout(self) -> float | None:
-        now = time.monotonic()
-        waits: list[float] = []
-        if self.view_state.playing:
-            waits.append(self.pacer.wait())
-        draw_hz, stats_hz = frame_rates()
-        if self.dirty:
-            waits.append(self._last_draw + 1.0 / draw_hz - now)
-        if self.stats_dirty:
-            waits.append(self._last_stats + 1.0 / stats_hz - now)
-        for deadline, _ in self.view_state.snap_backs.values():
-            waits.append(deadline - now)
-        if not waits:
-            return None
-        return max(0.0, min(waits))
-
-    def _tick(self) -> None:
-        now = time.monotonic()
-        for key, (deadline, client) in list(self.view_state.snap_backs.items()):
-            if now >= deadline:
-                handlers.refuse_endpoint(self, key, client)
-        draw_hz, stats_hz = frame_rates()
-        if self.view_state.playing:
-            self._play(now + 1.0 / draw_hz)
-        now = time.monotonic()
-        if self.dirty and now - self._last_draw >= 1.0 / draw_hz:
-            render.draw_frame(self)
-            self._last_draw = now
-        if self.stats_dirty and now - self._last_stats >= 1.0 / stats_hz:
-            render.draw_stats(self, now)
-            self._last_stats = now
-
-    def _play(self, batch_end: float) -> None:
-        """Advance while steps are due, up to one frame period (then draw)."""
-        run = self.run
-        while self.view_state.playing and run is not None and self.pacer.due():
-            before = run.iteration
-            try:
-                handlers.advance(self)
-            except Exception as exc:  # a failing planner pauses this session only
-                self.view_state.playing = False
-                self.count_error()
-                log.exception("%s: stepping failed", self.name)
-                self.notify(None, "Planner error", f"paused: {type(exc).__name__}: {exc}")
-                return
-            view = self.view_state
-            interval = step_interval(run.phase is Phase.DIJKSTRA, view.speed, view.unlimited)
-            self.pacer.stepped(interval)
-            if (run.iteration > before and not view.unlimited and view.speed <= WALK_MAX_SPEED
-                    and run.snapshot is not None):
-                self.view_state.walk = (time.monotonic(), WALK_SHARE * interval, run.snapshot)
-            if time.monotonic() >= batch_end or self.queue.has_pending():
-                return  # draw now; serve requests promptly even at unlimited speed
 
     def export(self) -> dict[str, Any]:
         """The scene (with this S/T) as a scene file, the run's results under "results"."""
