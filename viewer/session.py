@@ -259,6 +259,13 @@ class Session:
         names = scene_names() + (self.store.entries() if self.store is not None else [])
         return names if self.entry in names else [*names, self.entry]
 
+    def show_choices(self, entry: str | None = None) -> None:
+        """Show the scene picker's entries (user scenes come and go); ``entry``: the scene is
+        listed under this name from now on (Save as)."""
+        if entry is not None:
+            self.entry = entry
+        self.panels.show_choices(self.scene_choices(), self.entry)
+
     def load(self, problem: Problem, start: tuple[float, float] | None = None,
              target: tuple[float, float] | None = None, entry: str | None = None,
              animate: bool | None = None) -> None:

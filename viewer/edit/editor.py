@@ -255,7 +255,7 @@ class Editor:
             self.session.notify(None, "Autosave failed", f"{self.store.dir}: {exc}")
             return
         if self.session.is_worker():
-            show_choices(self.session)
+            self.session.show_choices()
 
     def flush(self) -> None:
         """Write a pending autosave at once (the tab closes, another scene loads)."""
@@ -265,16 +265,12 @@ class Editor:
         self.write()
 
 
-def show_choices(session: Session) -> None:
-    session.panels.show_choices(session.scene_choices(), session.entry)
-
-
 def open_scene(session: Session, scene: Scene, entry: str | None, client: Any, what: str) -> None:
     """A new base scene (upload, random): a fresh run and edit stack."""
     session.view_state.playing = False
     session.load(problem_for(scene), start=scene.start, target=scene.target,
            entry=entry or scene.name)
-    show_choices(session)
+    session.show_choices()
     session.notify(client, "Scene opened", f"{what}" + (f": {entry}" if entry else ""),
              color="blue")
     session.editor.show(f"Opened {what}.")

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 from planner.formats.userscenes import PREFIX, UserScenes, check_name, scene_bytes
 from planner.scene.model import Scene, SceneError, load_scene
 from viewer import handlers
-from viewer.edit.editor import open_scene, show_choices
+from viewer.edit.editor import open_scene
 from viewer.edit.map_files import (
     IMAGE_SUFFIXES,
     MAP_SUFFIXES,
@@ -63,8 +63,7 @@ def on_save_as(session: Session, value: Any, client: Any) -> None:
     entry = editor.store.save(scene, stem)
     if editor.stack is not None:
         editor.stack.apply(scene)  # the name is part of the scene (undo gives the old one back)
-    session.entry = entry
-    show_choices(session)
+    session.show_choices(entry)
     session.notify(client, "Saved", f"{entry} ({editor.store.dir / (stem + '.json')})",
                    color="green")
     editor.show(f"Saved as **{entry}**.")
