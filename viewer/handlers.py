@@ -128,18 +128,19 @@ def on_param(session: Session, value: Any, client: Any) -> None:
     lane = session.view_state.lane if run.params_b is not None else "A"
     current = run.params_b if lane == "B" and run.params_b is not None else run.params
     try:
+        # The one check of a control's value: its type, then the viewer's range, in words
+        # that name the parameter. (Run.set_params keeps the declaration's own guard.)
         v = validate_viewer_value(p, control_value(p, raw))
-        new = current.replace(**{p.name: v})
     except (ValueError, TypeError, OverflowError) as exc:
         log.warning("%s: refused parameter %s=%.80r: %.160s", session.name, p.name, raw, exc)
         session.panels.show_params(current)  # put the control back
         session.notify(client, "Invalid parameter", str(exc)[:300])
         return
-    if new == current:
+    if getattr(current, p.name) == v:
         return
     run.set_params(lane, **{p.name: v})
     if client is None:  # not from the control itself (scripts, tests): show it there
-        session.panels.show_params(new)
+        session.panels.show_params(run.params_b if lane == "B" else run.params)
     session.mark_dirty()
 
 
