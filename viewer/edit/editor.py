@@ -279,13 +279,14 @@ def open_scene(session: Session, scene: Scene, entry: str | None, client: Any, w
 def obstacle_under(scene: Scene, top: np.ndarray, ground: np.ndarray) -> int | None:
     """The obstacle a click ray meets: at the obstacles' top face, else at the ground."""
     for p in (top, ground):
-        hit = _obstacle_at(scene, p)
+        hit = obstacle_at(scene, p)
         if hit is not None:
             return hit
     return None
 
 
-def _obstacle_at(scene: Scene, p: np.ndarray) -> int | None:
+def obstacle_at(scene: Scene, p: np.ndarray) -> int | None:
+    """The lowest-numbered obstacle covering point ``p`` (None: free ground)."""
     if not scene.obstacles:
         return None
     hits = shapely.STRtree(np.array(scene.obstacles, dtype=object)).query(

@@ -23,7 +23,7 @@ from planner.scene.edit import (
     move_vertex,
 )
 from planner.scene.model import Scene, SceneError
-from viewer.edit.editor import PICK_UNITS, _obstacle_at, obstacle_under
+from viewer.edit.editor import PICK_UNITS, obstacle_at, obstacle_under
 
 if TYPE_CHECKING:
     from viewer.session import Session
@@ -285,5 +285,5 @@ def _with_vertex(ring: np.ndarray, j: int, p: np.ndarray) -> np.ndarray:
 
 def _which(scene: Scene, ring: np.ndarray) -> int:
     """1-based number of the obstacle that now covers the drawn ring's first corner."""
-    hit = _obstacle_at(scene, ring[0])
+    hit = obstacle_at(scene, ring[0])
     return (hit if hit is not None else len(scene.obstacles) - 1) + 1
