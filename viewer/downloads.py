@@ -82,5 +82,5 @@ def on_path_download(session: Session, value: Any, client: Any) -> None:
     except NoPathYet as exc:
         session.notify(client, "No path to download", str(exc), color="yellow")
         return
-    for c in ([client] if client is not None else session.clients()):
-        c.send_file_download(name, data, save_immediately=True)
+    for browser in ([client] if client is not None else session.clients()):
+        browser.send_file_download(name, data, save_immediately=True)

@@ -120,8 +120,8 @@ def refuse_endpoint(session: Session, key: str, client: Any, why: str = "") -> N
 
 def on_param(session: Session, value: Any, client: Any) -> None:
     name, raw = value
-    p = PARAMS_BY_NAME.get(str(name))
-    if p is None:
+    param = PARAMS_BY_NAME.get(str(name))
+    if param is None:
         raise ValueError(f"unknown parameter {str(name)[:40]!r}")
     run = session.run
     assert run is not None
@@ -130,15 +130,16 @@ def on_param(session: Session, value: Any, client: Any) -> None:
     try:
         # The one check of a control's value: its type, then the viewer's range, in words
         # that name the parameter. (Run.set_params keeps the declaration's own guard.)
-        v = validate_viewer_value(p, control_value(p, raw))
+        v = validate_viewer_value(param, control_value(param, raw))
     except (ValueError, TypeError, OverflowError) as exc:
-        log.warning("%s: refused parameter %s=%.80r: %.160s", session.name, p.name, raw, exc)
+        log.warning("%s: refused parameter %s=%.80r: %.160s", session.name, param.name, raw,
+                    exc)
         session.panels.show_params(current)  # put the control back
         session.notify(client, "Invalid parameter", str(exc)[:300])
         return
-    if getattr(current, p.name) == v:
+    if getattr(current, param.name) == v:
         return
-    run.set_params(lane, **{p.name: v})
+    run.set_params(lane, **{param.name: v})
     if client is None:  # not from the control itself (scripts, tests): show it there
         session.panels.show_params(run.params_b if lane == "B" else run.params)
     session.mark_dirty()
@@ -262,16 +263,17 @@ def on_view(session: Session, value: Any, client: Any) -> None:
     if mode not in ("3D", "2D"):
         raise ValueError(f"unknown view {mode[:10]!r}")
     targets = [client] if client is not None else session.clients()
-    for c in targets:
-        set_view(c, session.scene.bounds, mode, session.view_state.camera_nudge)
+    for browser in targets:
+        set_view(browser, session.scene.bounds, mode, session.view_state.camera_nudge)
     session.view_state.camera_nudge += 1
 
 
 def on_export(session: Session, _value: Any, client: Any) -> None:
     data = json.dumps(session.export(), indent=1).encode()
     targets = [client] if client is not None else session.clients()
-    for c in targets:
-        c.send_file_download(f"antlink-{session.scene.name}.json", data, save_immediately=True)
+    for browser in targets:
+        browser.send_file_download(f"antlink-{session.scene.name}.json", data,
+                                   save_immediately=True)
 
 
 def show_visibility(session: Session) -> None:

@@ -248,9 +248,9 @@ class Session:
     def notify(self, client: Any, title: str, body: str, color: str = "red") -> None:
         """A notification to ``client`` (None: every client of the session)."""
         targets = [client] if client is not None else self.clients()
-        for c in targets:
+        for browser in targets:
             try:
-                c.add_notification(title, body[:300], auto_close_seconds=5.0, color=color)
+                browser.add_notification(title, body[:300], auto_close_seconds=5.0, color=color)
             except Exception:  # the client may just have gone
                 log.debug("notification to a closed client dropped", exc_info=True)
 
@@ -273,12 +273,13 @@ class Session:
         its scene picker entry (default: its name); ``animate`` whether the new run animates
         its Dijkstra search (default: as the view state says; an edit's run does not)."""
         scene = problem.scene
-        s = tuple(map(float, start if start is not None else scene.start))
-        t = tuple(map(float, target if target is not None else scene.target))
+        start_xy = tuple(map(float, start if start is not None else scene.start))
+        target_xy = tuple(map(float, target if target is not None else scene.target))
         race = self.run.params_b if self.run is not None else None  # a race goes on
         if animate is None:
             animate = self.view_state.animate
-        run = Run(problem.free_space, s, t, self.params, animate=animate, params_b=race)
+        run = Run(problem.free_space, start_xy, target_xy, self.params, animate=animate,
+                  params_b=race)
         self.problem = problem
         self.view_state.snap_backs.clear()
         with self.atomic():  # the browser shows the new scene whole, in one update

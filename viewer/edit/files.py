@@ -73,8 +73,8 @@ def on_download(session: Session, _value: Any, client: Any) -> None:
     scene = session.editor.scene
     name = Path(session.entry).name.replace(" ", "_") if session.entry else scene.name
     data = scene_bytes(scene)
-    for c in ([client] if client is not None else session.clients()):
-        c.send_file_download(f"{name}.json", data, save_immediately=True)
+    for browser in ([client] if client is not None else session.clients()):
+        browser.send_file_download(f"{name}.json", data, save_immediately=True)
 
 
 def on_upload(session: Session, value: Any, client: Any) -> None:
