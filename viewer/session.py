@@ -23,6 +23,7 @@ from typing import Any
 from planner.colony.colony import Colony, ColonySnapshot
 from planner.colony.params import ColonyParams
 from planner.formats.userscenes import UserScenes
+from planner.freespace.graph import link_name
 from planner.runs.problem import Problem, problem_for, scene_names
 from planner.runs.run import Phase, Run, RunState
 from planner.scene.model import Scene
@@ -80,7 +81,6 @@ class Session:
         self.view_state = ViewState()
         self.rate = StepRate()
         self.errors = 0
-        self.grid_cache: dict[tuple[Any, ...], float] = {}
         self._closed_endpoints: dict[str, tuple[float, float]] = {}
         self.worker = Worker(self)
         # Until the worker starts, the constructing thread is the session's writer: its GUI
@@ -317,7 +317,7 @@ class Session:
     def link_names(self) -> list[str]:
         """V names of the links the current route crosses, in order."""
         route = self.route
-        return [] if route is None else [f"V{i + 1}" for i in route.link_ids]
+        return [] if route is None else [link_name(i) for i in route.link_ids]
 
     def _click_cb(self, event: Any) -> None:
         if self.view_state.placing is not None:  # clicks only matter while click-to-place is armed
