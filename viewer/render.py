@@ -177,7 +177,7 @@ class Renderer:
             session.panels.inspector.content = text
 
 
-def grid_length(s: Session, state: RunState, snap: ColonySnapshot | None) -> float:
+def grid_length(session: Session, state: RunState, snap: ColonySnapshot | None) -> float:
     """The grid optimum of this route on ``snap``'s grid (kept by the route; NaN before a
     colony)."""
     route = state.route
@@ -188,7 +188,7 @@ def grid_length(s: Session, state: RunState, snap: ColonySnapshot | None) -> flo
     try:  # the CLI's and sweep's yardstick
         return float(grid_yardstick(route, np.asarray(snap.grid_values)).length)
     except ValueError:
-        log.warning("%s: grid optimum unavailable", s.name)
+        log.warning("%s: grid optimum unavailable", session.name)
         return math.nan
 
 
