@@ -1,10 +1,14 @@
-"""What each request does: one ``on_<kind>`` per request kind, run by the session's worker.
+"""The run's requests: one ``on_<kind>`` per kind (scene, S/T, parameters, pacing, replay,
+layers, camera, export), run by the session's worker; the family the teaching tools and the
+edit wing build on.
 
 A handler converts what the browser sent (never trusted: every value is checked against the
-viewer's ranges), changes the :class:`planner.runs.run.Run` or the session's pacing, and marks what
-must be redrawn. Handlers do not draw the run themselves; the worker does, within the frame
-budget. :func:`viewer.dispatch.serve` finds the handler of a request and turns a refused
-value into a one-line warning and a notification for the browser that sent it.
+viewer's ranges), changes the :class:`planner.runs.run.Run` or the session's
+:class:`~viewer.state.ViewState` (and its pacer), and marks what must be redrawn. Handlers do
+not draw the run themselves; the renderer does, within the frame budget.
+:func:`viewer.dispatch.serve` finds the handler of a request and turns a refused value into a
+one-line warning and a notification for the browser that sent it. Only ``TYPE_CHECKING``
+imports of the session: a handler gets it as its first argument.
 """
 
 from __future__ import annotations
