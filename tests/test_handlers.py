@@ -1,6 +1,7 @@
-"""The request handlers against a fake run and a fake session: no server, no browser, no
-threads. What each handler does to the run, the view state, the controls and the
-notifications, and how the dispatch table turns failures into notifications."""
+"""The request handlers and the worker's rounds against a fake run and a fake session: no
+server, no browser, no threads. What each handler does to the run, the view state, the
+controls and the notifications; how the dispatch table turns failures into notifications;
+when the worker wakes, what it steps and when it pauses."""
 
 from __future__ import annotations
 
@@ -37,6 +38,7 @@ class FakeRun:
         self.animate = True
         self.start, self.target = (0.0, 0.0), (10.0, 10.0)
         self.calls: list[Any] = []
+        self.ends_at: int | None = None  # the colony's last iteration (None: never)
 
     @property
     def finished(self) -> bool:
@@ -46,6 +48,8 @@ class FakeRun:
         self.calls.append("advance")
         if self.phase is Phase.COLONY:
             self.iteration += 1
+            if self.iteration == self.ends_at:
+                self.phase = Phase.DONE
 
     def restart_colony(self) -> None:
         self.calls.append("restart_colony")
@@ -455,3 +459,85 @@ def test_layers(session) -> None:
     assert session.panels.layers["ants"].value is False
     with pytest.raises(ValueError):
         handlers.on_layer(session, ("secrets", True), None)
+
+
+# ---------------------------------------------------------------- the worker's rounds
+class FakeRenderer:
+    def __init__(self) -> None:
+        self.pending: list[float] = []
+        self.ticks = 0
+
+    def waits(self, now: float, draw_hz: float, stats_hz: float) -> list[float]:
+        return list(self.pending)
+
+    def tick(self, draw_hz: float, stats_hz: float) -> None:
+        self.ticks += 1
+
+
+def worker_for(session: FakeSession) -> Any:
+    from viewer.requests import RequestQueue
+    from viewer.worker import Worker
+
+    session.renderer = FakeRenderer()
+    session.queue = RequestQueue()
+    return Worker(session)
+
+
+def test_a_paused_and_drawn_session_sleeps_until_woken(session) -> None:
+    worker = worker_for(session)
+    assert worker.timeout() is None  # the condition's wait without a timeout: no CPU
+    session.renderer.pending = [0.03]
+    assert worker.timeout() == pytest.approx(0.03)
+    session.renderer.pending = [-1.0]  # overdue: at once, never a negative wait
+    assert worker.timeout() == 0.0
+
+
+def test_a_playing_session_wakes_for_its_next_step(session) -> None:
+    worker = worker_for(session)
+    session.view_state.playing = True
+    session.pacer.stepped(0.25)
+    assert worker.timeout() == pytest.approx(0.25)
+
+
+def test_a_due_snap_back_puts_the_end_point_back(session) -> None:
+    import time
+
+    worker = worker_for(session)
+    session.view_state.snap_backs["S"] = (time.monotonic() - 0.01, "client")
+    session.view_state.snap_backs["T"] = (time.monotonic() + 60.0, "client")
+    assert worker.timeout() == 0.0
+    worker.tick()
+    assert list(session.view_state.snap_backs) == ["T"]  # T is not due yet
+    assert session.titles() == ["Invalid start S"] and session.renderer.ticks == 1
+    assert ("set_endpoint", "S", (0.0, 0.0)) in session.drawing.calls
+
+
+def test_playing_steps_while_due_and_pauses_at_the_end(session) -> None:
+    worker = worker_for(session)
+    run = session.run
+    run.ends_at = 13
+    session.view_state.playing = True
+    session.view_state.unlimited = True  # interval 0: every step is due at once
+    worker.play(batch_end=float("inf"))
+    assert run.calls == ["advance"] * 3 and run.phase is Phase.DONE
+    assert not session.view_state.playing and session.rate.per_second() == 3.0
+
+
+def test_a_waiting_request_ends_the_batch_after_one_step(session) -> None:
+    worker = worker_for(session)
+    session.view_state.playing = True
+    session.view_state.unlimited = True
+    session.queue.put("pause")
+    worker.play(batch_end=float("inf"))
+    assert session.run.calls == ["advance"] and session.view_state.playing
+
+
+def test_slow_speeds_walk_the_ants_within_the_iteration(session) -> None:
+    worker = worker_for(session)
+    session.view_state.playing = True
+    session.view_state.speed = 2.0
+    worker.play(batch_end=float("inf"))  # one step, then the next is half a second away
+    assert session.run.calls == ["advance"]
+    walk = session.view_state.walk
+    assert walk is not None and walk[1] == pytest.approx(0.75 * 0.5)
+    assert walk[2] is session.run.snapshot

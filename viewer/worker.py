@@ -45,6 +45,7 @@ class Worker:
         self.busy = False  # serving a batch (wait_idle waits for it)
 
     def start(self) -> None:
+        """Start the thread (it runs until the session's queue closes)."""
         self.thread.start()
 
     def _run(self) -> None:
@@ -61,7 +62,7 @@ class Worker:
                 if queue.closed:
                     return
                 if not queue.has_pending():
-                    timeout = self._timeout()
+                    timeout = self.timeout()
                     if timeout is None or timeout > 0:
                         queue.cond.wait(timeout)
                 if queue.closed:
@@ -71,7 +72,7 @@ class Worker:
             try:
                 for kind, value, client in batch:
                     session.serve(kind, value, client)
-                self._tick()
+                self.tick()
             except Exception:  # never let the worker die; the session keeps serving
                 session.count_error()
                 log.exception("%s: worker error", session.name)
@@ -79,7 +80,7 @@ class Worker:
             finally:
                 self.busy = False
 
-    def _timeout(self) -> float | None:
+    def timeout(self) -> float | None:
         """Seconds until the next step, redraw or snap-back is due (None: nothing is)."""
         session = self.session
         view = session.view_state
@@ -94,7 +95,8 @@ class Worker:
             return None
         return max(0.0, min(waits))
 
-    def _tick(self) -> None:
+    def tick(self) -> None:
+        """After serving a batch: put back the S/T whose refusal is due, play, draw."""
         session = self.session
         now = time.monotonic()
         for key, (deadline, client) in list(session.view_state.snap_backs.items()):
@@ -102,10 +104,10 @@ class Worker:
                 handlers.refuse_endpoint(session, key, client)
         draw_hz, stats_hz = frame_rates()
         if session.view_state.playing:
-            self._play(now + 1.0 / draw_hz)
+            self.play(now + 1.0 / draw_hz)
         session.renderer.tick(draw_hz, stats_hz)
 
-    def _play(self, batch_end: float) -> None:
+    def play(self, batch_end: float) -> None:
         """Advance while steps are due, up to one frame period (then draw)."""
         session = self.session
         view = session.view_state
