@@ -18,7 +18,7 @@ from planner.colony.corridor_search import (
 from planner.colony.params import ColonyParams
 from planner.freespace.build import build_free_space
 from planner.runs.problem import problem_for, scene_names
-from planner.scene.model import scene_from_dict
+from planner.scene.validate import scene_from_dict
 from planner.search.corridors import candidate_corridors
 from planner.search.funnel import corridor_optimum
 from planner.search.route import plan_route
