@@ -11,7 +11,7 @@ import pytest
 
 from planner.colony.params import ColonyParams
 from planner.runs.run import Phase
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 from viewer import dispatch, handlers, teaching
 from viewer.pacing import Pacer, Playing, StepRate
 from viewer.requests import LIST_KINDS, ORDER

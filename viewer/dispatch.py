@@ -14,7 +14,7 @@ import logging
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from planner.scene.model import SceneError
+from planner.scene.errors import SceneError
 from viewer import downloads, teaching
 from viewer import handlers as run
 from viewer.edit import files
