@@ -40,7 +40,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner.colony.colony import grid_lambdas, run_colony  # noqa: E402
+from planner.colony.colony import run_colony
+from planner.colony.graph import grid_lambdas  # noqa: E402
 from planner.colony.params import ColonyParams  # noqa: E402
 
 PAPER_LENGTH = 173.8837
@@ -280,9 +281,9 @@ ABLATIONS = [
 
 
 def ablate(seeds: int) -> list[str]:
-    """Refine's implementation constants, one change at a time (planner.colony.colony module
-    constants)."""
-    import planner.colony.colony as aco
+    """Refine's implementation constants, one change at a time (planner.colony.constants,
+    which the colony reads as attributes)."""
+    import planner.colony.constants as aco
 
     routes = {n: _route(n) for n in ("forest", "maze", "touching")}
     lines = ["| change | " + " | ".join(routes) + " |", "|---|" + "---|" * len(routes)]

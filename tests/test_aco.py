@@ -11,15 +11,11 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from planner.colony.colony import (
-    PAPER_GRID,
-    Colony,
-    ColonySnapshot,
-    grid_lambdas,
-    path_length,
-    run_colony,
-)
+from planner.colony.colony import Colony, run_colony
+from planner.colony.graph import PAPER_GRID, grid_lambdas
 from planner.colony.params import ColonyParams
+from planner.colony.snapshot import ColonySnapshot
+from planner.geometry import path_length
 
 # The paper route (paper-scene.md): links 8, 7, 6, 12, 13, 11 with their published ends A -> B.
 S = np.array([20.0, 180.0])
@@ -382,5 +378,6 @@ def test_obstacle_distances_vectorised() -> None:
     pts = PORTALS[:, 0][:, None] + (PORTALS[:, 1] - PORTALS[:, 0])[:, None] * np.linspace(
         0, 1, 11)[None, :, None]
     expect = [[union.distance(shapely.Point(*p)) for p in row] for row in pts]
-    np.testing.assert_allclose(c._dob, expect, atol=1e-12)
-    assert c._dob[0, 0] == 0.0
+    dob = c.state.layers.obstacle_distance
+    np.testing.assert_allclose(dob, expect, atol=1e-12)
+    assert dob[0, 0] == 0.0

@@ -20,7 +20,7 @@ from planner.colony.params import COLONY_PARAMS, Param
 from planner.runs.lessons import LESSONS
 from viewer import downloads, stats
 from viewer.draw import colors
-from viewer.draw.drawing import LAYERS
+from viewer.draw.layers import LAYERS
 from viewer.edit.panel import EditPanel
 from viewer.requests import Press, Record
 

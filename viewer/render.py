@@ -15,10 +15,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from planner.colony.colony import ColonySnapshot
+from planner.colony.snapshot import ColonySnapshot
 from planner.runs.pipeline import grid_yardstick
 from planner.runs.run import Phase, RunState
-from viewer.draw.corridors import draw_corridors
 from viewer.pacing import PLOT_HZ
 from viewer.stats import StatsView, inspector_markdown
 
@@ -112,7 +111,7 @@ class Renderer:
                 else:
                     drawing.clear_colony()
                     self.heat = (math.nan, math.nan)
-                draw_corridors(drawing, state)
+                drawing.set_corridors(state)
                 self.drawn_colony = colony_key
         self.dirty = view.walk is not None
         self.draw_count += 1
