@@ -375,8 +375,8 @@ def test_idle_session_sleeps(tab):
     # Time is the subject here: a worker with nothing to do must not wake up by itself (a
     # timer); only waiting can show that it does not.
     time.sleep(0.5)
-    assert s.draw_count == draws
-    assert s._thread.is_alive()
+    assert s.draw_count == draws  # nothing to do: no redraws
+    assert s.alive
 
 
 def test_callbacks_only_record_requests(tab):

@@ -1,23 +1,20 @@
 """One viewer session (a browser tab, or the shared one): a run, its GUI, its one worker.
 
 The session is the composition root: a :class:`planner.runs.run.Run` (the stepping, viewer-free),
-a :class:`~viewer.requests.RequestQueue` the callbacks write to, a
-:class:`~viewer.draw.drawing.Drawing` and a :class:`~viewer.stats.StatsView` (the views), the
-:class:`~viewer.panels.Panels` (the controls) and one worker thread. The worker is the only thing
-that touches the run and the only writer of the session's handles (viser does not lock concurrent
-writes to one handle): it takes the pending requests, serves them with :mod:`viewer.handlers`,
-advances the run at the chosen pace and draws within the frame budget (:mod:`viewer.pacing`). It
-sleeps on the queue's condition when paused: an idle session costs no CPU.
-
-Nothing a browser sends may kill the worker: every request is served inside ``try``; a
-refused value is a one-line warning in the log and a notification to the browser that sent it.
+its :class:`~viewer.state.ViewState` (how the run is shown and paced), a
+:class:`~viewer.requests.RequestQueue` the callbacks write to, a
+:class:`~viewer.draw.drawing.Drawing` (the scene nodes), the :class:`~viewer.panels.Panels` (the
+controls, given callbacks that record requests), the :class:`~viewer.edit.editor.Editor`, a
+:class:`~viewer.render.Renderer` (drawing within the frame budget) and one
+:class:`~viewer.worker.Worker` thread, the only thing that touches the run and the only writer of
+the session's handles. Requests are served by the handlers of :mod:`viewer.dispatch`'s table;
+they change the run and the view state through the session's small methods (``load``,
+``after_plan``, ``mark_dirty``, ``notify``, ...), never its attributes.
 """
 
 from __future__ import annotations
 
-import collections
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable
@@ -32,21 +29,24 @@ from planner.runs.problem import Problem, problem_for, scene_names
 from planner.runs.run import Phase, Run, RunState
 from planner.scene.model import Scene
 from planner.search.route import Route
-from viewer import handlers, render
+from viewer import dispatch, handlers
 from viewer.draw.drawing import Drawing
 from viewer.edit.editor import Editor
-from viewer.pacing import PLAYING, Pacer, frame_rates, step_interval
+from viewer.pacing import Pacer, StepRate
 from viewer.panels import Panels
+from viewer.render import Renderer
 from viewer.requests import RequestQueue
+from viewer.state import DEFAULT_SPEED, ViewState
 from viewer.stats import StatsView
+from viewer.worker import Worker
 
 log = logging.getLogger("antlink.viewer")
 
-DEFAULT_SPEED = 20
-WALK_MAX_SPEED = 4.0
-"""At this speed (iterations/s) or slower the ants walk their tours within each iteration."""
-WALK_SHARE = 0.75
-"""Share of an iteration's interval the walk takes; the rest shows the arrival and deposit."""
+
+def _probe(owner: str, name: str) -> Any:
+    """A read-only attribute of the session reading ``self.<owner>.<name>``."""
+    return property(lambda self: getattr(getattr(self, owner), name),
+                    doc=f"``{owner}.{name}`` (read-only)")
 
 
 class Session:
@@ -79,46 +79,27 @@ class Session:
         self.atomic = atomic
         self.queue = RequestQueue()
         self.pacer = Pacer()
-        self.speed = float(DEFAULT_SPEED)
-        self.unlimited = False
-        self.animate = True
-        self.revealed = False
-        self.lane = "A"  # the colony the parameter controls edit (B only in a race)
-        self.walk: tuple[float, float, Any] | None = None  # (start, duration, snapshot)
-        self.cursor: int | None = None  # the replayed iteration (None: live)
-        self.lesson: tuple[Any, int] | None = None  # (Lesson, figure index) while one runs
-        self.inspecting: str | None = None  # V name of the inspected link
-        self.placing: str | None = None  # "S"/"T" while click-to-place is armed
-        self.draw_count = 0
+        self.view_state = ViewState()
+        self.rate = StepRate()
         self.errors = 0
-        self.view_nudge = 0
-        self.snap_deadline: dict[str, tuple[float, Any]] = {}
-        self._playing = False
-        self._rate: collections.deque[float] = collections.deque(maxlen=400)
-        self._busy = False
-        self.dirty = self.stats_dirty = True
-        self._last_draw = self._last_stats = 0.0
-        self.drawn_dj: tuple[Any, ...] = ()
-        self.drawn_colony: tuple[Any, ...] = ()
-        self.heat = (math.nan, math.nan)
         self._closed_endpoints: dict[str, tuple[float, float]] = {}
-        self._thread = threading.Thread(target=self._run_worker, name=f"antlink-{name}",
-                                        daemon=True)
+        self.worker = Worker(self)
         # Until the worker starts, the constructing thread is the session's writer: its GUI
         # writes fire callbacks synchronously, which must not come back as requests.
         self._writer: threading.Thread | None = threading.current_thread()
         self.problem: Problem = problem_for(scene)
         self.run: Run | None = None
         self.drawing = Drawing(scene_api)
-        self.panels = Panels(gui_api, self, scene_names=self.scene_choices(),
+        self.panels = Panels(gui_api, self.record, self.press, scene_names=self.scene_choices(),
                              scene_name=scene.name, params=params or ColonyParams(),
                              speed=DEFAULT_SPEED, visible_layers=self.drawing.visible,
                              shared=shared, bounds=scene.bounds)
         self.editor = Editor(self, scene_api, store)
         scene_api.on_click()(self._click_cb)
         scene_api.on_click(modifier="shift")(self._shift_click_cb)
-        self.view = StatsView(self.panels.status, self.panels.stats, self.panels.legends,
-                              self.panels.plot, self.panels.sets)
+        self.renderer = Renderer(self, StatsView(self.panels.status, self.panels.stats,
+                                                 self.panels.legends, self.panels.plot,
+                                                 self.panels.sets))
         self.params0 = params or ColonyParams()
         # Build the first scene synchronously so a fresh client sees it at once.
         self.load(self.problem, start=start if start is not None else scene.start,
@@ -177,32 +158,45 @@ class Session:
     @property
     def playing(self) -> bool:
         """True while the session advances on its own."""
-        return self._playing
+        return self.view_state.playing
 
-    @playing.setter
-    def playing(self, value: bool) -> None:
-        self._playing = bool(value)
-        PLAYING.set(id(self), self._playing)
+    # Read-only probes of the view state (tests and benchmarks wait on them); the handlers
+    # change them through ``view_state``.
+    speed = _probe("view_state", "speed")
+    animate = _probe("view_state", "animate")
+    revealed = _probe("view_state", "revealed")
+    lane = _probe("view_state", "lane")
+    cursor = _probe("view_state", "cursor")
+    lesson = _probe("view_state", "lesson")
+    inspecting = _probe("view_state", "inspecting")
+    placing = _probe("view_state", "placing")
+    walk = _probe("view_state", "walk")
+    # ... and of the renderer's bookkeeping
+    dirty = _probe("renderer", "dirty")
+    draw_count = _probe("renderer", "draw_count")
+    drawn_dj = _probe("renderer", "drawn_dj")
+    drawn_colony = _probe("renderer", "drawn_colony")
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> Session:
         """Start the worker thread."""
-        self._writer = self._thread
-        self._thread.start()
+        self._writer = self.worker.thread
+        self.worker.start()
         return self
 
     def close(self, timeout: float = 2.0) -> None:
         """Stop the worker (and wait for it): the session draws nothing afterwards."""
         self.queue.close()
-        PLAYING.set(id(self), False)
-        if self._thread.is_alive() and threading.current_thread() is not self._thread:
-            self._thread.join(timeout)
+        self.view_state.leave_budget()
+        thread = self.worker.thread
+        if thread.is_alive() and threading.current_thread() is not thread:
+            thread.join(timeout)
         self.editor.flush()  # an edit made just before the tab closed is not lost
 
     @property
     def alive(self) -> bool:
         """True while the worker thread runs."""
-        return self._thread.is_alive()
+        return self.worker.thread.is_alive()
 
     def is_worker(self) -> bool:
         """True in the worker thread: its own GUI writes fire callbacks that must be ignored."""
@@ -214,34 +208,50 @@ class Session:
         ``once``: unless one of this kind already waits (:meth:`RequestQueue.put`)."""
         self.queue.put(kind, value, client, once)
 
+    def record(self, kind: str, value: Any = None, client: Any = None) -> None:
+        """A control's callback: record a request, unless the session's own write fired it."""
+        if not self.is_worker():
+            self.queue.put(kind, value, client)
+
+    def press(self, kind: str, client: Any = None) -> None:
+        """A key's callback: its button's request, unless one already waits."""
+        self.queue.put(kind, None, client, once=True)
+
     def wait_idle(self, timeout: float = 5.0) -> bool:
         """Wait until nothing is pending or undrawn (tests, benchmarks). True if it got there."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             with self.queue.cond:
-                if not (self.queue.has_pending() or self._busy or self.dirty
-                        or self.stats_dirty):
+                if not (self.queue.has_pending() or self.worker.busy
+                        or not self.renderer.idle):
                     return True
             time.sleep(0.005)
         return False
 
-    def iterations_per_second(self) -> float:
-        """Colony iterations per second over the last second."""
-        now = time.monotonic()
-        return float(sum(1 for t in list(self._rate) if now - t <= 1.0))
-
     # ------------------------------------------------------------------ used by handlers
+    def serve(self, kind: str, value: Any, client: Any) -> None:
+        """Serve one request now (the worker; a handler serving part of its request)."""
+        dispatch.serve(self, kind, value, client)
+
+    def count_error(self) -> None:
+        """A request or a step failed unexpectedly (logged with its traceback)."""
+        self.errors += 1
+
     def mark_dirty(self, stats_only: bool = False) -> None:
-        if not stats_only:
-            self.dirty = True
-        self.stats_dirty = True
+        """Something changed: the renderer redraws it (only the numbers if ``stats_only``)."""
+        self.renderer.mark_dirty(stats_only)
+
+    def release_run(self) -> None:
+        """The worker stops: drop the run (a closed tab's colony can be tens of MB), keep S/T."""
+        self._closed_endpoints = self.endpoints
+        self.run = None
 
     def notify(self, client: Any, title: str, body: str, color: str = "red") -> None:
         """A notification to ``client`` (None: every client of the session)."""
         targets = [client] if client is not None else self.clients()
-        for c in targets:
+        for browser in targets:
             try:
-                c.add_notification(title, body[:300], auto_close_seconds=5.0, color=color)
+                browser.add_notification(title, body[:300], auto_close_seconds=5.0, color=color)
             except Exception:  # the client may just have gone
                 log.debug("notification to a closed client dropped", exc_info=True)
 
@@ -250,17 +260,29 @@ class Session:
         names = scene_names() + (self.store.entries() if self.store is not None else [])
         return names if self.entry in names else [*names, self.entry]
 
+    def show_choices(self, entry: str | None = None) -> None:
+        """Show the scene picker's entries (user scenes come and go); ``entry``: the scene is
+        listed under this name from now on (Save as)."""
+        if entry is not None:
+            self.entry = entry
+        self.panels.show_choices(self.scene_choices(), self.entry)
+
     def load(self, problem: Problem, start: tuple[float, float] | None = None,
-             target: tuple[float, float] | None = None, entry: str | None = None) -> None:
+             target: tuple[float, float] | None = None, entry: str | None = None,
+             animate: bool | None = None) -> None:
         """Adopt a scene: drawing, a new run (S/T from the scene unless given); ``entry`` is
-        its scene picker entry (default: its name)."""
+        its scene picker entry (default: its name); ``animate`` whether the new run animates
+        its Dijkstra search (default: as the view state says; an edit's run does not)."""
         scene = problem.scene
-        s = tuple(map(float, start if start is not None else scene.start))
-        t = tuple(map(float, target if target is not None else scene.target))
+        start_xy = tuple(map(float, start if start is not None else scene.start))
+        target_xy = tuple(map(float, target if target is not None else scene.target))
         race = self.run.params_b if self.run is not None else None  # a race goes on
-        run = Run(problem.free_space, s, t, self.params, animate=self.animate, params_b=race)
+        if animate is None:
+            animate = self.view_state.animate
+        run = Run(problem.free_space, start_xy, target_xy, self.params, animate=animate,
+                  params_b=race)
         self.problem = problem
-        self.snap_deadline.clear()
+        self.view_state.snap_backs.clear()
         with self.atomic():  # the browser shows the new scene whole, in one update
             if self.drawing.build_scene(scene, problem.free_space,
                                         keep=self.editor.committing):
@@ -278,19 +300,18 @@ class Session:
         """A new route (or none): redraw it all, tell about a lost path, show S/T."""
         run = self.run
         assert run is not None
-        self.drawing.set_route(run.route, self.revealed)
-        self.drawn_dj = self.drawn_colony = ()
-        self.cursor = None
-        self.view.reset()
+        self.drawing.set_route(run.route, self.view_state.revealed)
+        self.renderer.forget()
+        self.view_state.cursor = None
         self.panels.show_endpoints(run.start, run.target)
         names = self.link_names()
-        if self.inspecting not in names:
-            self.inspecting = None
+        if self.view_state.inspecting not in names:
+            self.view_state.inspecting = None
         self.panels.show_links(names)
         for key, xy in (("S", run.start), ("T", run.target)):
             self.drawing.set_endpoint(key, xy, valid=True)
         if run.phase is Phase.NOPATH:
-            self.playing = False
+            self.view_state.playing = False
         self.mark_dirty()
         self.pacer.now()
 
@@ -299,11 +320,8 @@ class Session:
         route = self.route
         return [] if route is None else [link_name(i) for i in route.link_ids]
 
-    def stepped(self) -> None:
-        self._rate.append(time.monotonic())
-
     def _click_cb(self, event: Any) -> None:
-        if self.placing is not None:  # clicks only matter while click-to-place is armed
+        if self.view_state.placing is not None:  # clicks only matter while click-to-place is armed
             self.request("click", (event.ray_origin, event.ray_direction), event.client)
         elif self.editor.wants_clicks:  # or while editing (the time tells a double click)
             self.request("edit_click", (event.ray_origin, event.ray_direction,
@@ -320,92 +338,6 @@ class Session:
             pos = tuple(float(v) for v in list(event.target.position)[:2])
             self.request("move", (key, pos, event.phase == "end"), event.client)
         return cb
-
-    # ------------------------------------------------------------------ worker
-    def _run_worker(self) -> None:
-        try:
-            self._loop()
-        finally:  # a closed tab's colony can be tens of MB: drop it now
-            self._closed_endpoints = self.endpoints
-            self.run = None
-
-    def _loop(self) -> None:
-        q = self.queue
-        while True:
-            with q.cond:
-                if q.closed:
-                    return
-                if not q.has_pending():
-                    timeout = self._timeout()
-                    if timeout is None or timeout > 0:
-                        q.cond.wait(timeout)
-                if q.closed:
-                    return
-                batch = q.take()
-                self._busy = True
-            try:
-                for kind, value, client in batch:
-                    handlers.serve(self, kind, value, client)
-                self._tick()
-            except Exception:  # never let the worker die; the session keeps serving
-                self.errors += 1
-                log.exception("%s: worker error", self.name)
-                time.sleep(0.05)
-            finally:
-                self._busy = False
-
-    def _timeout(self) -> float | None:
-        now = time.monotonic()
-        waits: list[float] = []
-        if self.playing:
-            waits.append(self.pacer.wait())
-        draw_hz, stats_hz = frame_rates()
-        if self.dirty:
-            waits.append(self._last_draw + 1.0 / draw_hz - now)
-        if self.stats_dirty:
-            waits.append(self._last_stats + 1.0 / stats_hz - now)
-        for deadline, _ in self.snap_deadline.values():
-            waits.append(deadline - now)
-        if not waits:
-            return None
-        return max(0.0, min(waits))
-
-    def _tick(self) -> None:
-        now = time.monotonic()
-        for key, (deadline, client) in list(self.snap_deadline.items()):
-            if now >= deadline:
-                handlers.refuse_endpoint(self, key, client)
-        draw_hz, stats_hz = frame_rates()
-        if self.playing:
-            self._play(now + 1.0 / draw_hz)
-        now = time.monotonic()
-        if self.dirty and now - self._last_draw >= 1.0 / draw_hz:
-            render.draw_frame(self)
-            self._last_draw = now
-        if self.stats_dirty and now - self._last_stats >= 1.0 / stats_hz:
-            render.draw_stats(self, now)
-            self._last_stats = now
-
-    def _play(self, batch_end: float) -> None:
-        """Advance while steps are due, up to one frame period (then draw)."""
-        run = self.run
-        while self.playing and run is not None and self.pacer.due():
-            before = run.iteration
-            try:
-                handlers.advance(self)
-            except Exception as exc:  # a failing planner pauses this session only
-                self.playing = False
-                self.errors += 1
-                log.exception("%s: stepping failed", self.name)
-                self.notify(None, "Planner error", f"paused: {type(exc).__name__}: {exc}")
-                return
-            interval = step_interval(run.phase is Phase.DIJKSTRA, self.speed, self.unlimited)
-            self.pacer.stepped(interval)
-            if (run.iteration > before and not self.unlimited and self.speed <= WALK_MAX_SPEED
-                    and run.snapshot is not None):
-                self.walk = (time.monotonic(), WALK_SHARE * interval, run.snapshot)
-            if time.monotonic() >= batch_end or self.queue.has_pending():
-                return  # draw now; serve requests promptly even at unlimited speed
 
     def export(self) -> dict[str, Any]:
         """The scene (with this S/T) as a scene file, the run's results under "results"."""
