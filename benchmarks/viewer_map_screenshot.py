@@ -30,8 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--height", type=int, default=960)
     args = ap.parse_args(argv)
 
+    from planner.formats.endpoints import load_with_endpoints
     from tests.support.chromium import play_to, shoot, viewer_tab
-    from viewer.edit.map_files import load_with_endpoints
 
     # the load of antlink serve: once, the flags applied first
     scene, _ = load_with_endpoints(args.map, start=args.start, target=args.target)

@@ -11,7 +11,7 @@ those under ``if TYPE_CHECKING:`` may point anywhere), and
 (d) no module imports or reads another module's private (``_name``) names; a private submodule
     (``planner.colony._kernel``) is its own package's.
 
-``KNOWN`` lists today's violations, which the helpers of issue 18 are removing: the test fails on
+``KNOWN`` lists violations accepted for a while (empty since issue 18 landed): the test fails on
 a violation not in it and on an entry that no longer occurs, so the list only shrinks.
 """
 
@@ -66,23 +66,8 @@ _floor("viewer.draw", "planner.runs")
 _floor("viewer.edit", "viewer.draw")
 _floor("viewer", "viewer.edit", "viewer.draw", "planner.study", "planner")
 
-KNOWN: frozenset[str] = frozenset({
-    # (a) cycles: one entry per import whose two ends are in the same cycle
-    "cycle: viewer.edit.files -> viewer.handlers",
-    "cycle: viewer.edit.handlers -> viewer.edit.files",
-    "cycle: viewer.edit.panel -> viewer.edit.files",
-    "cycle: viewer.handlers -> viewer.edit.handlers",
-    "cycle: viewer.handlers -> viewer.panels",
-    "cycle: viewer.handlers -> viewer.teaching",
-    "cycle: viewer.panels -> viewer.edit.panel",
-    "cycle: viewer.teaching -> viewer.handlers",
-    # (b) imports into a wing above (or beside) the importer's
-    "layer: planner.cli.serve -> viewer.edit.map_files",  # placing S/T on a map: a planner job
-    "layer: viewer.edit.files -> viewer.handlers",
-    # (d) private names read from another module
-    "private: viewer.edit.handlers -> viewer.edit.editor._obstacle_at",
-})
-"""Today's violations (issue 18): each goes once its helper's branch is merged."""
+KNOWN: frozenset[str] = frozenset()
+"""Violations accepted for now, each with the reason (none: a new one is fixed, not listed)."""
 
 
 # ---------------------------------------------------------------- reading the modules

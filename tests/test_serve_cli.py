@@ -22,8 +22,8 @@ import pytest
 import shapely
 
 from planner.cli.main import main
+from planner.formats.endpoints import load_with_endpoints
 from tests.support.slam_map import FREE_S, FREE_T, ROOM, write_slam_map
-from viewer.edit.map_files import load_with_endpoints
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 

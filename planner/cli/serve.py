@@ -52,8 +52,8 @@ def run_serve(args: argparse.Namespace) -> int:
     scene is one line before the server starts), then serve until Ctrl-C (``viewer.app``)."""
     if not (0 <= args.port <= 65535):
         return fail(f"--port {args.port}: must be 0..65535")
+    from planner.formats.endpoints import load_with_endpoints, placed_note
     from planner.runs.problem import problem_for
-    from viewer.edit.map_files import load_with_endpoints, placed_note  # no viser: fails fast
 
     # Loaded once, the flags applied before any check (a map without S/T in its YAML).
     scene, placed = load_with_endpoints(args.scene, radius=args.radius, start=args.start,

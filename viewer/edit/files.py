@@ -17,17 +17,16 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from planner.formats.endpoints import placed_note
 from planner.formats.load import load_scene
 from planner.formats.userscenes import PREFIX, UserScenes, check_name, scene_bytes
 from planner.scene.errors import SceneError
 from planner.scene.model import Scene
-from viewer import handlers
 from viewer.edit.editor import open_scene
 from viewer.edit.map_files import (
     IMAGE_SUFFIXES,
     MAP_SUFFIXES,
     bundle_from_zip,
-    placed_note,
     read_map_bundle,
 )
 from viewer.edit.uploads import MAX_UPLOAD_BYTES
@@ -170,7 +169,7 @@ def on_restore(session: Session, _value: Any, client: Any) -> None:
              if e.startswith(PREFIX + "autosave-")]
     if not autos:
         raise SceneError("no autosave yet: edits are autosaved as you make them")
-    handlers.on_scene(session, autos[0], client)
+    session.serve("scene", autos[0], client)  # the newest autosave, opened like a picked scene
 
 
 def on_autosave(session: Session, _value: Any, _client: Any) -> None:

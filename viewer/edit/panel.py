@@ -8,14 +8,16 @@ writes made by the worker itself do not come back.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import viser
 
 from planner.scene.edit import MAX_DRAWN_VERTICES
 from viewer.edit import keys as edit_keys
 from viewer.edit.uploads import Uploads
-from viewer.requests import Press, Record
+
+if TYPE_CHECKING:  # the callback types the session hands in (viewer.requests sits above)
+    from viewer.requests import Press, Record
 
 RANDOM_OBSTACLES = (3, 40, 12)
 """Range and default of the Random button's obstacle count."""
