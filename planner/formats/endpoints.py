@@ -52,7 +52,8 @@ def load_with_endpoints(name_or_path: str | Path, *, radius: float | None = None
         return load_scene(name_or_path, radius=radius, start=start, target=target,
                           unknown=unknown, max_cells=max_cells), ()
     except MissingEndpoints as exc:  # its cells read, no outline built yet
-        missing, data, grid = exc.missing, exc.data, exc.grid
+        missing, data = exc.missing, exc.data
+        grid: Any = exc.grid  # a rosmap.MapGrid (errors.py, a leaf, cannot name the type)
     r = float(radius if radius is not None else data.get("radius", 0.0))
     keep_s = None if "start" in missing else (start if start is not None else data["start"])
     keep_t = None if "target" in missing else (target if target is not None else data["target"])
