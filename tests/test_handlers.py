@@ -135,6 +135,7 @@ class FakeSession:
         self.notes: list[tuple[Any, str, str]] = []
         self.marks: list[bool] = []
         self.plans = 0
+        self.dragged: list[str | None] = []
         self.errors = 0
 
     def notify(self, client: Any, title: str, body: str, color: str = "red") -> None:
@@ -143,8 +144,9 @@ class FakeSession:
     def mark_dirty(self, stats_only: bool = False) -> None:
         self.marks.append(stats_only)
 
-    def after_plan(self) -> None:
+    def after_plan(self, dragged: str | None = None) -> None:
         self.plans += 1
+        self.dragged.append(dragged)
 
     def count_error(self) -> None:
         self.errors += 1
@@ -386,6 +388,15 @@ def test_without_a_race_the_lane_stays_a(session) -> None:
 def test_a_move_replans(session) -> None:
     handlers.on_move(session, ("S", (5.0, 6.0), True), "client")
     assert session.run.start == (5.0, 6.0) and session.plans == 1 and session.notes == []
+
+
+def test_a_dragged_gizmo_is_not_written_back_a_typed_move_is(session) -> None:
+    handlers.on_move(session, ("S", (5.0, 6.0), False, True), None)  # a drag update
+    handlers.on_move(session, ("S", (5.0, 7.0), True, True), None)  # its end
+    handlers.on_move(session, ("T", (8.0, 8.0), True), None)  # the number fields
+    assert session.dragged == ["S", "S", None]
+    with pytest.raises(ValueError, match="a move is"):
+        handlers.on_move(session, ("S", (5.0, 6.0), True, True, "extra"), None)
 
 
 def test_a_refused_drag_snaps_back_later_and_a_refused_end_at_once(session) -> None:

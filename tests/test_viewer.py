@@ -159,6 +159,11 @@ def test_gizmo_move_to_valid_place_replans(tab, app):
     browser.click(s.panels.step)
     wait_for(lambda: s.iteration == 1)
     old_route = s.route
+
+    def moved_s() -> int:  # positions the server sent to the S gizmo
+        return sum(m.get("name") == "/antlink/S" for m in browser.of_type("SetPositionMessage"))
+
+    sent = moved_s()
     browser.drag("/antlink/S", [(20.0, 150.0), (20.0, 120.0), (20.0, 100.0)], owner=str(cid))
     wait_for(lambda: s.endpoints["S"] == (20.0, 100.0))
     wait_for(lambda: s.route is not old_route and s.route.start == (20.0, 100.0))
@@ -166,6 +171,27 @@ def test_gizmo_move_to_valid_place_replans(tab, app):
     assert s.phase == "colony" and s.snapshot is None  # colony restarted
     barrier(browser, s)  # a refusal would be here by now
     assert not browser.notifications()
+    # The dragged gizmo is never written back: a write of an earlier update's position could
+    # land between viser's update of the gizmo and the drag end's callback reading it.
+    assert moved_s() == sent
+
+
+def test_a_drag_update_served_late_leaves_the_gizmo_where_the_user_holds_it(tab):
+    """viser moves the gizmo when an update arrives and runs the callbacks later, on a pool:
+    when the worker plans an earlier update, the gizmo may already be further on. Writing the
+    planned position back would pull it behind the pointer, and the drag end (which reads
+    the gizmo) would end there."""
+    browser, s, _ = tab
+    gizmo = s.drawing.gizmos["S"]
+    gizmo.position = (20.0, 100.0, 0.0)  # the later update, applied by viser
+    s.request("move", ("S", (20.0, 150.0), False, True))  # the earlier one, served now
+    wait_for(lambda: s.endpoints["S"] == (20.0, 150.0))
+    assert s.wait_idle()
+    np.testing.assert_allclose(gizmo.position, (20.0, 100.0, 0.0))
+    s.request("move", ("S", (20.0, 120.0), True))  # the number fields: the gizmo follows
+    wait_for(lambda: s.endpoints["S"] == (20.0, 120.0))
+    assert s.wait_idle()
+    np.testing.assert_allclose(gizmo.position, (20.0, 120.0, 0.0))
 
 
 def test_gizmo_move_into_obstacle_is_refused(tab):

@@ -83,8 +83,12 @@ def on_reset(session: Session, _value: Any, _client: Any) -> None:
 
 
 def on_move(session: Session, value: Any, client: Any) -> None:
-    """Move S or T: from a gizmo drag (``final`` at its end) or the number fields."""
-    key, pos, final = value
+    """Move S or T: from a gizmo drag (``final`` at its end; ``dragged`` set, so the gizmo
+    is not written back) or the number fields: ``(key, position, final[, dragged])``."""
+    key, pos, final, *rest = value
+    if len(rest) > 1:
+        raise ValueError("a move is (end point, position, final[, dragged])")
+    dragged = bool(rest) and rest[0] is True
     key = str(key)
     if key not in ("S", "T"):
         raise ValueError(f"unknown end point {key[:10]!r}")
@@ -103,7 +107,7 @@ def on_move(session: Session, value: Any, client: Any) -> None:
         return
     session.view_state.snap_backs.pop(key, None)
     was_playing = session.view_state.playing
-    session.after_plan()
+    session.after_plan(dragged=key if dragged else None)
     if run.phase is Phase.NOPATH:
         session.notify(client, "No path", "T cannot be reached from S from here.")
     elif final and session.view_state.animate and was_playing:

@@ -296,8 +296,14 @@ class Session:
         if self.drawing.visible["visibility"]:
             handlers.show_visibility(self)
 
-    def after_plan(self) -> None:
-        """A new route (or none): redraw it all, tell about a lost path, show S/T."""
+    def after_plan(self, dragged: str | None = None) -> None:
+        """A new route (or none): redraw it all, tell about a lost path, show S/T.
+
+        ``dragged``: the end point whose gizmo the user is dragging. Its gizmo is left where
+        it is: viser's drag callbacks read the gizmo's position when they run (on a thread
+        pool), so writing back the position just planned could pull the gizmo behind the
+        pointer and make the drag end where an earlier update was.
+        """
         run = self.run
         assert run is not None
         self.drawing.set_route(run.route, self.view_state.revealed)
@@ -309,7 +315,10 @@ class Session:
             self.view_state.inspecting = None
         self.panels.show_links(names)
         for key, xy in (("S", run.start), ("T", run.target)):
-            self.drawing.set_endpoint(key, xy, valid=True)
+            if key == dragged:
+                self.drawing.mark_endpoint(key, True)
+            else:
+                self.drawing.set_endpoint(key, xy, valid=True)
         if run.phase is Phase.NOPATH:
             self.view_state.playing = False
         self.mark_dirty()
@@ -336,7 +345,8 @@ class Session:
             if event.phase == "start":  # no new position yet; and viser may run this last
                 return
             pos = tuple(float(v) for v in list(event.target.position)[:2])
-            self.request("move", (key, pos, event.phase == "end"), event.client)
+            # dragged: the gizmo is where the user holds it; the worker must not write it back
+            self.request("move", (key, pos, event.phase == "end", True), event.client)
         return cb
 
     def export(self) -> dict[str, Any]:
