@@ -162,11 +162,11 @@ def test_history_stays_under_budget_and_replays(paper):
     from hypothesis import given, settings
     from hypothesis import strategies as st
 
-    from planner.runs.history import Frame, History, incoming_pheromone
+    from planner.runs.history import History, ReplayFrame, incoming_pheromone
 
     run = _run(paper, params=FAST.replace(iterations=200), animate=False)
     snaps = [run.advance().snapshot for _ in range(200)]
-    frame_bytes = Frame.of(snaps[0]).nbytes
+    frame_bytes = ReplayFrame.of(snaps[0]).nbytes
     np.testing.assert_allclose(incoming_pheromone(snaps[5].pheromone, 6, 11)[1],
                                np.asarray(snaps[5].pheromone)[1].max(axis=0))
     assert run.history.span() == (1, 200)

@@ -52,7 +52,7 @@ from planner.colony.pheromone import best_tour_every, update_classic, update_imp
 from planner.colony.refine import refine_grid
 from planner.colony.snapshot import ColonySnapshot, LastIteration, make_snapshot
 from planner.colony.stagnation import stagnated
-from planner.colony.state import ColonyState, Problem, layers_for, new_state
+from planner.colony.state import ColonyProblem, ColonyState, layers_for, new_state
 
 __all__ = ["Colony", "run_colony", "colony_result"]
 
@@ -101,7 +101,7 @@ class Colony:
             raise ValueError(f"portals must have shape (n, 2, 2), got {portals.shape}")
         # d(j, b) through planner.geometry.obstacle_distance_for
         d_st = float(np.hypot(*(target - start))) or 1.0
-        self._problem = Problem(start, target, portals, tuple(obstacles), d_st)
+        self._problem = ColonyProblem(start, target, portals, tuple(obstacles), d_st)
         self._params = params if params is not None else ColonyParams()
         self._restart()
 

@@ -29,11 +29,11 @@ from planner.colony.refine import RefineWindows
 from planner.colony.snapshot import BestSoFar, Records
 from planner.colony.stagnation import SearchControl, Stagnation
 
-__all__ = ["ColonyState", "Problem", "new_state"]
+__all__ = ["ColonyState", "ColonyProblem", "new_state"]
 
 
 @dataclass(frozen=True, eq=False)
-class Problem:
+class ColonyProblem:
     """What a colony refines: S, T, the portals ``(n, 2, 2)``, the obstacles (for d(j, b)),
     ``d_st``, the straight S-T distance (1 if S == T: the heuristic's scale), and ``n``, the
     number of link lines (read every iteration: a field, not a property)."""
@@ -84,14 +84,14 @@ def first_grid(n: int, grid: int | str) -> np.ndarray:
     return np.tile(base, (n, 1))
 
 
-def layers_for(problem: Problem, grid: np.ndarray, params: ColonyParams, refines: int,
+def layers_for(problem: ColonyProblem, grid: np.ndarray, params: ColonyParams, refines: int,
                best_path: np.ndarray) -> Layers:
     """The layered graph of ``problem`` on ``grid``."""
     return build_layers(problem.start, problem.target, problem.portals, grid,
                         problem.obstacles, params, problem.d_st, refines, best_path)
 
 
-def new_state(problem: Problem, params: ColonyParams) -> ColonyState:
+def new_state(problem: ColonyProblem, params: ColonyParams) -> ColonyState:
     """A colony at iteration 0: a new generator from the seed, the first grid and its
     layered graph, pheromone at tau0, empty records."""
     p = params

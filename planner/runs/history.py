@@ -2,8 +2,8 @@
 
 A :class:`~planner.colony.colony.ColonySnapshot` is too heavy to keep per iteration: it copies the
 whole history (O(iteration)) and the pheromone, ``(n + 1) x G x G`` floats (0.7 MB at G = 101). A
-:class:`Frame` keeps what a replay shows: every ant's tour and length, the best so far, and the
-pheromone *arriving* at each candidate point (``n x G``), in float32. The curves need no frames:
+:class:`ReplayFrame` keeps what a replay shows: every ant's tour and length, the best so far, and
+the pheromone *arriving* at each candidate point (``n x G``), in float32. The curves need no frames:
 they are prefixes of the latest snapshot's histories.
 
 :class:`History` keeps frames under ``max_bytes``: when full it thins the older half (every
@@ -20,7 +20,7 @@ import numpy as np
 
 from planner.colony.snapshot import ColonySnapshot
 
-__all__ = ["Frame", "History", "incoming_pheromone", "DEFAULT_MAX_BYTES"]
+__all__ = ["ReplayFrame", "History", "incoming_pheromone", "DEFAULT_MAX_BYTES"]
 
 DEFAULT_MAX_BYTES = 24 * 1024 * 1024
 
@@ -43,7 +43,7 @@ def incoming_pheromone(pheromone: np.ndarray, n: int, g: int) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Frame:
+class ReplayFrame:
     """One past iteration, slim (float32): what a replay draws."""
 
     iteration: int
@@ -56,7 +56,7 @@ class Frame:
     heat_values: np.ndarray
 
     @classmethod
-    def of(cls, snap: ColonySnapshot) -> Frame:
+    def of(cls, snap: ColonySnapshot) -> ReplayFrame:
         grid = np.asarray(snap.grid_values)
         n, g = (grid.shape if grid.ndim == 2 else (0, 0))
         return cls(int(snap.iteration), np.asarray(snap.tours, np.float32),
@@ -75,7 +75,7 @@ class History:
 
     def __init__(self, max_bytes: int = DEFAULT_MAX_BYTES) -> None:
         self.max_bytes = int(max_bytes)
-        self._frames: list[Frame] = []
+        self._frames: list[ReplayFrame] = []
         self.nbytes = 0
 
     def __len__(self) -> int:
@@ -90,7 +90,7 @@ class History:
         """Keep a slim frame of ``snap`` (iterations must increase; a repeat is ignored)."""
         if self._frames and snap.iteration <= self._frames[-1].iteration:
             return
-        frame = Frame.of(snap)
+        frame = ReplayFrame.of(snap)
         self._frames.append(frame)
         self.nbytes += frame.nbytes
         while self.nbytes > self.max_bytes and self._thin():
@@ -113,7 +113,7 @@ class History:
             return (0, 0)
         return (self._frames[0].iteration, self._frames[-1].iteration)
 
-    def frame(self, iteration: int) -> Frame | None:
+    def frame(self, iteration: int) -> ReplayFrame | None:
         """The kept frame nearest to ``iteration`` at or before it (the first if before)."""
         if not self._frames:
             return None
