@@ -22,8 +22,6 @@ from pathlib import Path
 from planner.formats.common import SceneData
 from planner.formats.detect import STDIN, format_of, sidecar_path
 from planner.formats.geojson import is_geojson, scene_data_from_geojson
-from planner.formats.rosmap import MAX_CELLS, read_map
-from planner.formats.wkt import read_sidecar, scene_data_from_wkt
 from planner.jsonfile import JSONFileError, decode_text, parse_json, quote, read_limited
 from planner.scene.errors import MAX_DEPTH, MAX_FILE_BYTES, MAX_VALUES, SceneError
 from planner.scene.model import Scene
@@ -136,7 +134,9 @@ def read_scene_data(path: str | Path, *, unknown: str | None = None,
         if fmt is None:  # by content: JSON by default
             raw = read_limited(path, MAX_FILE_BYTES)
             fmt = format_of(path, raw[:4096]) or "json"
-        if fmt == "rosmap":
+        if fmt == "rosmap":  # the map reader (and its image decoding) only for a map
+            from planner.formats.rosmap import MAX_CELLS, read_map
+
             return read_map(path, unknown=unknown, start=start, target=target, radius=radius,
                             max_cells=MAX_CELLS if max_cells is None else max_cells)
         if not raw:
@@ -188,6 +188,8 @@ def read_scene_bytes(src: str, raw: bytes, fmt: str, *, unknown: str | None = No
     given = {"start": start, "target": target}
     try:
         if fmt == "wkt":
+            from planner.formats.wkt import read_sidecar, scene_data_from_wkt
+
             extra = read_sidecar(sidecar) if sidecar is not None else None
             return scene_data_from_wkt(decode_text(src, raw, "WKT"), src, given, extra)
         data = parse_json(src, raw, max_depth=MAX_DEPTH, max_values=MAX_VALUES)
