@@ -63,6 +63,8 @@ def on_scene(session: Session, name: Any, client: Any) -> None:
     session.view_state.playing = False
     try:
         if user:  # the user's saved, uploaded or autosaved scene, with its own S and T
+            if session.store is None:
+                raise SceneError(f"{name[:60]!r}: this server keeps no user scenes")
             scene = session.store.load(name)
             session.load(problem_for(scene), start=scene.start, target=scene.target, entry=name)
         else:

@@ -11,6 +11,7 @@ coalesce (latest value wins), and leaves one writer per session.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -78,15 +79,16 @@ def param_control(gui: Any, p: Param, value: Any) -> Any:
         return gui.add_dropdown(label, tuple(options), initial_value=grid_to_gui(value),
                                 hint=hint)
     top = p.hi if p.viewer_hi is None else p.viewer_hi  # the viewer's own range
+    assert p.lo is not None and top is not None  # a numeric parameter has a range
     if p.kind == "int":
         lo, hi, step = int(p.lo), int(top), int(p.step or 1)
         if hi - lo > 2000:
             return gui.add_number(label, int(value), min=lo, max=hi, step=step, hint=hint)
         return gui.add_slider(label, lo, hi, step, int(value), hint=hint)
-    lo, hi, step = float(p.lo), float(top), float(p.step or 0.01)
-    if (hi - lo) / step > 5000:
-        return gui.add_number(label, float(value), min=lo, max=hi, step=step, hint=hint)
-    return gui.add_slider(label, lo, hi, step, float(value), hint=hint)
+    flo, fhi, fstep = float(p.lo), float(top), float(p.step or 0.01)
+    if (fhi - flo) / fstep > 5000:
+        return gui.add_number(label, float(value), min=flo, max=fhi, step=fstep, hint=hint)
+    return gui.add_slider(label, flo, fhi, fstep, float(value), hint=hint)
 
 
 def control_value(p: Param, raw: Any) -> Any:
@@ -258,7 +260,7 @@ class Panels:
                              "(YAML): the files of `antlink solve --path-out`.")
         self.path_download.on_click(self._path_cb())
 
-    def _path_cb(self):
+    def _path_cb(self) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record("path_download", (self.path_which.value, event.target.value),
                         event.client)
@@ -289,32 +291,32 @@ class Panels:
             button.on_click(self._place_cb(key))
 
     # Callback factories: each returns a tiny function that records a request.
-    def _simple(self, kind: str):
+    def _simple(self, kind: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record(kind, None, event.client)
         return cb
 
-    def _value_cb(self, kind: str):
+    def _value_cb(self, kind: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record(kind, event.target.value, event.client)
         return cb
 
-    def _param_cb(self, p: Param):
+    def _param_cb(self, p: Param) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record("param", (p.name, event.target.value), event.client)
         return cb
 
-    def _layer_cb(self, key: str):
+    def _layer_cb(self, key: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record("layer", (key, bool(event.target.value)), event.client)
         return cb
 
-    def _end_cb(self, key: str):
+    def _end_cb(self, key: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record("move", (key, tuple(event.target.value), True), event.client)
         return cb
 
-    def _place_cb(self, key: str):
+    def _place_cb(self, key: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record("place", key, event.client)
         return cb

@@ -274,8 +274,9 @@ class Session:
         its scene picker entry (default: its name); ``animate`` whether the new run animates
         its Dijkstra search (default: as the view state says; an edit's run does not)."""
         scene = problem.scene
-        start_xy = tuple(map(float, start if start is not None else scene.start))
-        target_xy = tuple(map(float, target if target is not None else scene.target))
+        s, t = (start if start is not None else scene.start,
+                target if target is not None else scene.target)
+        start_xy, target_xy = (float(s[0]), float(s[1])), (float(t[0]), float(t[1]))
         race = self.run.params_b if self.run is not None else None  # a race goes on
         if animate is None:
             animate = self.view_state.animate

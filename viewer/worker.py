@@ -65,8 +65,8 @@ class Worker:
                     timeout = self.timeout()
                     if timeout is None or timeout > 0:
                         queue.cond.wait(timeout)
-                if queue.closed:
-                    return
+                if queue.closed:  # close() may have run while we waited (mypy cannot know)
+                    return  # type: ignore[unreachable]
                 batch = queue.take()
                 self.busy = True
             try:

@@ -39,7 +39,7 @@ MAX_DRAWN_VERTICES = 200
 _SOURCE = "edit"
 
 
-def add_obstacle(scene: Scene, vertices: Sequence[Sequence[float]]) -> Scene:
+def add_obstacle(scene: Scene, vertices: Sequence[Sequence[float]] | np.ndarray) -> Scene:
     """``scene`` with a new polygon obstacle (merged with any obstacle it overlaps).
 
     Raises:
@@ -66,7 +66,7 @@ def delete_obstacle(scene: Scene, i: int) -> Scene:
     return _validated(scene, obstacles, None, "")
 
 
-def move_vertex(scene: Scene, i: int, j: int, xy: Sequence[float]) -> Scene:
+def move_vertex(scene: Scene, i: int, j: int, xy: Sequence[float] | np.ndarray) -> Scene:
     """``scene`` with vertex ``j`` of obstacle ``i`` at ``xy`` (merged where it now overlaps)."""
     i = _index(scene, i)
     coords = np.asarray(scene.obstacles[i].exterior.coords[:-1], dtype=np.float64)
@@ -156,7 +156,7 @@ def _shown(v: object, offset: int) -> str:
     return repr(v)[:20]
 
 
-def _finite_pair(what: str, xy: Sequence[float]) -> np.ndarray:
+def _finite_pair(what: str, xy: Sequence[float] | np.ndarray) -> np.ndarray:
     try:
         p = np.asarray(xy, dtype=np.float64).reshape(2)
     except (TypeError, ValueError):
@@ -166,7 +166,7 @@ def _finite_pair(what: str, xy: Sequence[float]) -> np.ndarray:
     return p
 
 
-def _ring(what: str, vertices: Sequence[Sequence[float]]) -> np.ndarray:
+def _ring(what: str, vertices: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
     try:
         ring = np.asarray(vertices, dtype=np.float64)
     except (TypeError, ValueError):

@@ -113,7 +113,8 @@ class Editor:
         an obstacle turns the camera, as anywhere else)."""
         meshes = {id(mesh): mesh for mesh in self.session.drawing.layers.get("obstacles", [])}
         # By identity (an id alone may be a freed mesh's): meshes removed since drop out.
-        held = {key: mesh for key, mesh in self._draggable.items() if meshes.get(key) is mesh}
+        held: dict[int, Any] = {key: mesh for key, mesh in self._draggable.items()
+                                if meshes.get(key) is mesh}
         if not self.enabled:
             for mesh in held.values():
                 mesh.remove_drag_callback("all")

@@ -8,6 +8,7 @@ writes made by the worker itself do not come back.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import viser
@@ -102,17 +103,17 @@ class EditPanel:
         self.upload.on_upload(self._upload)
         self.radius.on_update(self._value("radius"))
 
-    def _simple(self, kind: str):
+    def _simple(self, kind: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record(kind, None, event.client)
         return cb
 
-    def _key(self, kind: str):
+    def _key(self, kind: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:  # the button's request; a held key's repeats merge
             self.press(kind, event.client)
         return cb
 
-    def _value(self, kind: str):
+    def _value(self, kind: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record(kind, event.target.value, event.client)
         return cb
@@ -123,7 +124,7 @@ class EditPanel:
         self.uploads.put(event.target.value, event.client)
         self.record("upload", None, event.client)
 
-    def _read(self, field: Any, kind: str):
+    def _read(self, field: Any, kind: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
             self.record(kind, field.value, event.client)
         return cb

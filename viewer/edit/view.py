@@ -135,7 +135,7 @@ class EditView:
         self.ghost.colors = np.broadcast_to(np.asarray(colors.GHOST, np.uint8),
                                             (len(segs), 2, 3)).copy()
 
-    def place_gizmo(self, xy: Sequence[float] | None) -> None:
+    def place_gizmo(self, xy: Sequence[float] | np.ndarray | None) -> None:
         """Put the move gizmo at ``xy`` (None hides it). Does not fire its callback."""
         if self.gizmo is None:
             return
