@@ -125,6 +125,10 @@ def test_serve_loads_the_scene_once_with_every_flag(tmp_path, monkeypatch):
     reads = _counted(monkeypatch, "planner.formats.load.read_scene_data")
     builds = _counted(monkeypatch, "planner.freespace.build.build_free_space")
     routes = _counted(monkeypatch, "planner.runs.run.plan_route")  # the session's S/T
+    points = [_counted(monkeypatch, f"planner.scene.{m}.check_point")
+              for m in ("model", "validate")]
+    clears = [_counted(monkeypatch, f"planner.scene.{m}.check_clearance")
+              for m in ("model", "cspace")]
     monkeypatch.setattr(viewer.app, "run_server", fake_run_server)
     assert main(["serve", str(path), "--start", *map(str, FREE_S), "--target",
                  *map(str, FREE_T), "--radius", "0.1", "--unknown", "free", "--port", "0"]) == 0
@@ -135,6 +139,11 @@ def test_serve_loads_the_scene_once_with_every_flag(tmp_path, monkeypatch):
     app = viewer.app.start_server(scene, port=0, shared=True, scenes_dir=tmp_path / "user")
     try:
         assert (len(reads), len(builds), len(routes)) == (1, 1, 1)
+        # S and T checked twice each: on load against the real obstacles (a point check and
+        # R's clearance), and once more on the grown ones when the configuration scene is
+        # made (the clearance again, kept for Scenes built by hand, and the point snapped onto
+        # the grown obstacles); the session's route checks nothing again.
+        assert (sum(map(len, points)), sum(map(len, clears))) == (4, 4)
     finally:
         app.stop()
     # --unknown free: the unknown space around the room is no obstacle (by default it is)

@@ -98,9 +98,15 @@ class Route:
 def plan_route(fs: FreeSpace, start: Sequence[float], target: Sequence[float]) -> Route:
     """Attach S and T and run Dijkstra (the corridor and global optima follow on demand).
 
+    S and T equal to the free space's own scene's were checked when that scene was made (a
+    file's load, ``with_endpoints``, the configuration scene): they are not checked again.
+
     Raises SceneError if S or T lies inside an obstacle or outside the bounds.
     """
-    scene = fs.scene.with_endpoints(start, target)
+    own = fs.scene
+    same = (tuple(map(float, start)) == tuple(own.start)
+            and tuple(map(float, target)) == tuple(own.target))
+    scene = own if same else own.with_endpoints(start, target)
     graph = attach_endpoints(fs, scene.start, scene.target)
     dj = dijkstra(graph)
     n = len(fs.links)
