@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import shapely
@@ -43,6 +44,21 @@ def frozen(a: np.ndarray, dtype: type | None = None) -> np.ndarray:
     """A read-only copy of ``a`` (optionally cast), for the immutable results we hand out."""
     out = np.array(a, dtype=dtype, copy=True)
     out.setflags(write=False)
+    return out
+
+
+def as_portals(portals: Any) -> np.ndarray:
+    """Link lines crossed in order as a float array ``(n, 2, 2)`` (end A, end B), the form the
+    colony and the grid optimum take; an empty sequence is ``(0, 2, 2)``.
+
+    Raises:
+        ValueError: any other shape.
+    """
+    out = np.asarray(portals, dtype=float)
+    if out.size == 0:
+        out = np.zeros((0, 2, 2))
+    if out.ndim != 3 or out.shape[1:] != (2, 2):
+        raise ValueError(f"portals must have shape (n, 2, 2), got {out.shape}")
     return out
 
 

@@ -53,6 +53,7 @@ from planner.colony.refine import refine_grid
 from planner.colony.snapshot import ColonySnapshot, LastIteration, make_snapshot
 from planner.colony.stagnation import stagnated
 from planner.colony.state import ColonyProblem, ColonyState, layers_for, new_state
+from planner.geometry import as_portals
 
 __all__ = ["Colony", "run_colony", "colony_result"]
 
@@ -94,11 +95,7 @@ class Colony:
         self._kernel = kernel
         start = np.asarray(start, dtype=float).reshape(2)
         target = np.asarray(target, dtype=float).reshape(2)
-        portals = np.asarray(portals, dtype=float)
-        if portals.size == 0:
-            portals = np.zeros((0, 2, 2))
-        if portals.ndim != 3 or portals.shape[1:] != (2, 2):
-            raise ValueError(f"portals must have shape (n, 2, 2), got {portals.shape}")
+        portals = as_portals(portals)
         # d(j, b) through planner.geometry.obstacle_distance_for
         d_st = float(np.hypot(*(target - start))) or 1.0
         self._problem = ColonyProblem(start, target, portals, tuple(obstacles), d_st)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.geometry import frozen, path_length
+from planner.geometry import as_portals, frozen, path_length
 
 __all__ = ["GridOptimum", "grid_optimum", "gap_decomposition"]
 
@@ -54,11 +54,7 @@ def grid_optimum(start: Sequence[float] | np.ndarray, target: Sequence[float] | 
     """
     s = np.asarray(start, dtype=float).reshape(2)
     t = np.asarray(target, dtype=float).reshape(2)
-    portals = np.asarray(portals, dtype=float)
-    if portals.size == 0:
-        portals = np.zeros((0, 2, 2))
-    if portals.ndim != 3 or portals.shape[1:] != (2, 2):
-        raise ValueError(f"portals must have shape (n, 2, 2), got {portals.shape}")
+    portals = as_portals(portals)
     n = len(portals)
     grid = np.asarray(grid, dtype=float)
     if grid.ndim == 1:
