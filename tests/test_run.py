@@ -189,3 +189,19 @@ def test_history_stays_under_budget_and_replays(paper):
     bounded()
     run.set_params(ants=3)  # a restart clears it
     assert len(run.history) == 0
+
+
+def test_plan_route_skips_no_check_of_a_new_or_bad_end_point():
+    """S/T equal to the free space's scene's are not checked again; anything else is, and a
+    value that is not a pair of numbers is still the loader's one-line SceneError."""
+    from planner.runs.problem import problem_for
+    from planner.scene.errors import SceneError
+    from planner.search.route import plan_route
+
+    fs = problem_for("paper").free_space
+    own = plan_route(fs, fs.scene.start, fs.scene.target)
+    again = plan_route(fs, [float(v) for v in fs.scene.start], list(fs.scene.target))
+    assert own.dijkstra.length == again.dijkstra.length and own.start == again.start
+    for bad in (("x", 1.0), None, (1.0,), (145.0, 60.0)):  # the last one inside O4
+        with pytest.raises(SceneError):
+            plan_route(fs, bad, fs.scene.target)

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -104,8 +105,7 @@ def plan_route(fs: FreeSpace, start: Sequence[float], target: Sequence[float]) -
     Raises SceneError if S or T lies inside an obstacle or outside the bounds.
     """
     own = fs.scene
-    same = (tuple(map(float, start)) == tuple(own.start)
-            and tuple(map(float, target)) == tuple(own.target))
+    same = _same_point(start, own.start) and _same_point(target, own.target)
     scene = own if same else own.with_endpoints(start, target)
     graph = attach_endpoints(fs, scene.start, scene.target)
     dj = dijkstra(graph)
@@ -118,3 +118,12 @@ def plan_route(fs: FreeSpace, start: Sequence[float], target: Sequence[float]) -
     portals = fs.links[list(link_ids)].copy() if link_ids else np.zeros((0, 2, 2))
     portals.setflags(write=False)
     return Route(scene.start, scene.target, graph, dj, link_ids, portals, fs)
+
+
+def _same_point(p: Any, q: Sequence[float]) -> bool:
+    """``p`` is the point ``q``; anything that is not a pair of numbers is not (and is left to
+    :meth:`Scene.with_endpoints` to refuse in one line)."""
+    try:
+        return len(p) == 2 and float(p[0]) == q[0] and float(p[1]) == q[1]
+    except (TypeError, ValueError, OverflowError):
+        return False
